@@ -1,0 +1,2 @@
+//! The `hemobim` command-line program.
+fn main() {}

@@ -1,0 +1,31 @@
+//! Triangle meshes: the [`TriMesh`] type, generators, geometry, adjacency, checks and file formats.
+//!
+//! A mesh is a list of vertex positions and a list of triangles given as three vertex indices in
+//! counter-clockwise order seen from outside, so that `(x1 - x0) x (x2 - x0)` points along the outward normal
+//! (DESIGN.md section 3). Lengths are dimensionless inside hemobim; the config converts from micrometres.
+
+/// A triangulated surface: vertex positions and counter-clockwise (outward) triangles.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TriMesh {
+    /// Vertex positions.
+    pub vertices: Vec<[f64; 3]>,
+    /// Triangles as vertex indices, counter-clockwise seen from outside.
+    pub faces: Vec<[usize; 3]>,
+}
+
+impl TriMesh {
+    /// A mesh from vertices and faces. No checks are made here; see the `check` module.
+    pub fn new(vertices: Vec<[f64; 3]>, faces: Vec<[usize; 3]>) -> Self {
+        Self { vertices, faces }
+    }
+
+    /// Number of vertices.
+    pub fn n_vertices(&self) -> usize {
+        self.vertices.len()
+    }
+
+    /// Number of triangles.
+    pub fn n_faces(&self) -> usize {
+        self.faces.len()
+    }
+}
