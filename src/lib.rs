@@ -7,4 +7,9 @@
 //! positive on a sphere (`H = 1/R`); the traction jump `Delta f = (sigma_out - sigma_in) . n`, so that the
 //! membrane force density on the fluid is `f_m = -Delta f`.
 
+pub mod bim;
+pub mod cli;
+pub mod config;
+pub mod io;
+pub mod mechanics;
 pub mod mesh;

@@ -1,0 +1,1 @@
+//! The command-line interface: `hemobim check`, `hemobim mesh` and the global flags.

@@ -1,0 +1,1 @@
+//! Output formats: VTK PolyData (.vtp) and PVD time series, CSV.
