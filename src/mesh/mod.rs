@@ -4,6 +4,16 @@
 //! counter-clockwise order seen from outside, so that `(x1 - x0) x (x2 - x0)` points along the outward normal
 //! (DESIGN.md section 3). Lengths are dimensionless inside hemobim; the config converts from micrometres.
 
+pub mod adjacency;
+pub mod error;
+pub mod generators;
+pub mod geometry;
+pub mod vec3;
+
+pub use adjacency::{Adjacency, Edge};
+pub use error::{MeshError, Result};
+pub use generators::icosphere;
+
 /// A triangulated surface: vertex positions and counter-clockwise (outward) triangles.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TriMesh {

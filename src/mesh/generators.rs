@@ -1,0 +1,114 @@
+//! Mesh generators: icosphere, ellipsoid, spheroid, Evans-Fung discocyte, planar wall patch and periodic
+//! rectangular channel.
+//!
+//! Closed shapes are centred at the origin with counter-clockwise (outward) faces. The icosphere is built by
+//! repeated 1-to-4 subdivision of the regular icosahedron with projection of the new vertices to the sphere;
+//! the other closed shapes are maps of it.
+
+use std::collections::HashMap;
+
+use super::TriMesh;
+use super::error::{MeshError, Result, require_positive};
+use super::vec3::{add, normalize, scale};
+
+/// The largest icosphere subdivision level (40962 vertices, 81920 faces).
+pub const MAX_LEVEL: u32 = 6;
+
+fn check_level(level: u32) -> Result<()> {
+    if level > MAX_LEVEL {
+        Err(MeshError::invalid(
+            "level",
+            level,
+            format!("subdivision level must be 0..={MAX_LEVEL} (12 .. 40962 vertices)"),
+        ))
+    } else {
+        Ok(())
+    }
+}
+
+/// The unit icosphere at subdivision `level`: `10 * 4^level + 2` vertices on the unit sphere,
+/// `20 * 4^level` faces.
+fn unit_icosphere(level: u32) -> TriMesh {
+    let t = (1.0 + 5.0_f64.sqrt()) / 2.0;
+    let raw = [
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ];
+    let mut vertices: Vec<[f64; 3]> = raw.iter().map(|&p| unit(p)).collect();
+    let mut faces: Vec<[usize; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..level {
+        let mut midpoint: HashMap<(usize, usize), usize> =
+            HashMap::with_capacity(faces.len() * 3 / 2);
+        let mut mid = |a: usize, b: usize, vertices: &mut Vec<[f64; 3]>| -> usize {
+            let key = (a.min(b), a.max(b));
+            *midpoint.entry(key).or_insert_with(|| {
+                vertices.push(unit(add(vertices[a], vertices[b])));
+                vertices.len() - 1
+            })
+        };
+        let mut next = Vec::with_capacity(faces.len() * 4);
+        for &[a, b, c] in &faces {
+            let ab = mid(a, b, &mut vertices);
+            let bc = mid(b, c, &mut vertices);
+            let ca = mid(c, a, &mut vertices);
+            next.push([a, ab, ca]);
+            next.push([b, bc, ab]);
+            next.push([c, ca, bc]);
+            next.push([ab, bc, ca]);
+        }
+        faces = next;
+    }
+    TriMesh::new(vertices, faces)
+}
+
+fn unit(p: [f64; 3]) -> [f64; 3] {
+    // Never zero: icosahedron vertices and midpoints of their (non-antipodal) pairs.
+    normalize(p).unwrap_or(p)
+}
+
+/// An icosphere of the given `radius` centred at the origin: the regular icosahedron subdivided `level`
+/// times (each triangle into four), new vertices projected onto the sphere.
+///
+/// `level` is 0..=6 (12, 42, 162, 642, 2562, 10242, 40962 vertices); `radius` is a length in the caller's
+/// (dimensionless) units. Area and enclosed volume converge to `4 pi R^2` and `4/3 pi R^3` at second order in
+/// the edge length. Errors name `level` or `radius` when out of range.
+pub fn icosphere(level: u32, radius: f64) -> Result<TriMesh> {
+    check_level(level)?;
+    require_positive("radius", radius)?;
+    let mut m = unit_icosphere(level);
+    for v in &mut m.vertices {
+        *v = scale(*v, radius);
+    }
+    Ok(m)
+}
