@@ -5,14 +5,17 @@
 //! (DESIGN.md section 3). Lengths are dimensionless inside hemobim; the config converts from micrometres.
 
 pub mod adjacency;
+pub mod check;
+pub mod discocyte;
 pub mod error;
 pub mod generators;
 pub mod geometry;
 pub mod vec3;
 
 pub use adjacency::{Adjacency, Edge};
+pub use check::Quality;
 pub use error::{MeshError, Result};
-pub use generators::icosphere;
+pub use generators::{discocyte, ellipsoid, icosphere, spheroid};
 
 /// A triangulated surface: vertex positions and counter-clockwise (outward) triangles.
 #[derive(Clone, Debug, PartialEq)]
