@@ -11,6 +11,8 @@ use super::TriMesh;
 use super::error::{MeshError, Result, require_positive};
 use super::vec3::{add, normalize, scale};
 
+pub use super::walls::{ChannelLayout, channel, periodic_seam_pairs, plane_patch};
+
 /// The largest icosphere subdivision level (40962 vertices, 81920 faces).
 pub const MAX_LEVEL: u32 = 6;
 

@@ -10,12 +10,17 @@ pub mod discocyte;
 pub mod error;
 pub mod generators;
 pub mod geometry;
+pub mod off;
+pub mod transform;
 pub mod vec3;
+pub mod walls;
 
 pub use adjacency::{Adjacency, Edge};
 pub use check::Quality;
 pub use error::{MeshError, Result};
-pub use generators::{discocyte, ellipsoid, icosphere, spheroid};
+pub use generators::{channel, discocyte, ellipsoid, icosphere, plane_patch, spheroid};
+pub use off::{read_off, write_off};
+pub use transform::rotation_from_axis_angle;
 
 /// A triangulated surface: vertex positions and counter-clockwise (outward) triangles.
 #[derive(Clone, Debug, PartialEq)]
