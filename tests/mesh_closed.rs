@@ -146,5 +146,9 @@ fn open_and_broken_meshes_are_refused() {
     m.vertices[7][2] = f64::NAN;
     let e = m.check_closed_manifold().unwrap_err().to_string();
     assert!(e.contains("vertex 7"), "{e}");
+    let mut m = icosphere(1, 1.0).unwrap();
+    m.vertices.push([5.0, 0.0, 0.0]);
+    let e = m.check_closed_manifold().unwrap_err();
+    assert!(matches!(e, MeshError::UnusedVertex { vertex: 42 }), "{e}");
     assert!(norm(icosphere(0, 1.0).unwrap().centroid()) < 1e-14);
 }

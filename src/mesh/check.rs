@@ -71,8 +71,8 @@ impl TriMesh {
     }
 
     /// Checks that the mesh is a closed, consistently oriented 2-manifold: every edge has exactly two
-    /// faces running it in opposite directions, and the faces at each vertex form one closed fan. Errors name
-    /// the first offending edge or vertex.
+    /// faces running it in opposite directions, the faces at each vertex form one closed fan, and every vertex
+    /// belongs to a face. Errors name the first offending edge or vertex.
     pub fn check_closed_manifold(&self) -> Result<()> {
         if self.faces.is_empty() {
             return Err(MeshError::Empty {
@@ -82,6 +82,9 @@ impl TriMesh {
         }
         self.check_indices()?;
         let adj = self.adjacency()?;
+        if let Some(v) = adj.vertex_faces.iter().position(Vec::is_empty) {
+            return Err(MeshError::UnusedVertex { vertex: v });
+        }
         let boundary = adj.boundary_edges();
         if let Some(&e) = boundary.first() {
             let edge = &adj.edges[e];

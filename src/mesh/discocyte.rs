@@ -6,7 +6,7 @@
 //! With `rho = R sin t` the profile is the smooth curve `(rho, z) = (R sin t, (R/2) cos t P(sin^2 t))`,
 //! `P(s) = c0 + c1 s + c2 s^2`, `t` in `[0, pi/2]` from the pole to the rim: the square-root singularity at the
 //! rim disappears. The mesh maps the icosphere's polar angle `u` to the profile parameter `t(u)`; see
-//! [`discocyte`] for the choice of `t(u)`.
+//! [`super::generators::discocyte()`] for the choice of `t(u)`.
 
 use std::f64::consts::FRAC_PI_2;
 

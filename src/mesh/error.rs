@@ -69,6 +69,14 @@ pub enum MeshError {
         /// Number of faces incident to the vertex.
         n_faces: usize,
     },
+    /// A vertex belongs to no face (it would get zero area and no normal).
+    #[error(
+        "vertex {vertex} belongs to no face; every vertex of a surface mesh must be a corner of a triangle"
+    )]
+    UnusedVertex {
+        /// Vertex index.
+        vertex: usize,
+    },
     /// A closed surface was required but an edge has only one face.
     #[error(
         "edge ({v0}, {v1}) of face {face} is a boundary edge; a closed mesh needs exactly 2 faces on every edge ({n_boundary} boundary edges in all)"

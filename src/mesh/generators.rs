@@ -154,7 +154,7 @@ pub fn spheroid(level: u32, equatorial: f64, polar: f64) -> Result<TriMesh> {
 pub const DISCOCYTE_CONFORMAL_WEIGHT: f64 = 0.5;
 
 /// The Evans-Fung discocyte of radius `radius` (the rim radius R, a length), symmetry axis z, centred at the
-/// origin (see [`super::discocyte`] for the profile).
+/// origin (see the module [`super::discocyte`](mod@super::discocyte) for the profile).
 ///
 /// A vertex of the unit icosphere at polar angle `u` (measured from the nearer pole) and azimuth `phi` goes to
 /// `rho = R sin t(u)`, `z = +-(R/2) cos t P(sin^2 t)`, same azimuth, with `t(u)` a blend of the identity and

@@ -3,6 +3,26 @@
 //! A mesh is a list of vertex positions and a list of triangles given as three vertex indices in
 //! counter-clockwise order seen from outside, so that `(x1 - x0) x (x2 - x0)` points along the outward normal
 //! (DESIGN.md section 3). Lengths are dimensionless inside hemobim; the config converts from micrometres.
+//!
+//! Walls (open meshes from [`plane_patch`] and [`channel`]) follow the same rule with "outside" meaning the
+//! fluid side: every surface's normal points into the suspending fluid (see [`walls`]).
+//!
+//! The geometry methods ([`geometry`]) assume face indices in range; [`TriMesh::check_indices`],
+//! [`TriMesh::check_closed_manifold`] and [`Adjacency::new`] report bad ones with an error.
+//!
+//! ```
+//! use hemobim::mesh::{discocyte, Adjacency};
+//! # fn main() -> hemobim::mesh::Result<()> {
+//! let cell = discocyte(3, 3.91)?; // Evans-Fung red blood cell, radius 3.91 (micrometres)
+//! cell.check_closed_manifold()?;
+//! let adjacency = Adjacency::new(&cell)?;
+//! assert_eq!(cell.euler_characteristic(), 2);
+//! assert_eq!(adjacency.edges.len(), cell.edge_lengths().len());
+//! let area: f64 = cell.mixed_areas().iter().sum();
+//! assert!((area - cell.area()).abs() < 1e-12 * area);
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod adjacency;
 pub mod check;
