@@ -165,3 +165,48 @@ fn wall_bad_input_names_the_parameter() {
         .to_string();
     assert!(e.contains("edge_length"), "{e}");
 }
+
+#[test]
+fn open_mesh_one_rings_run_counter_clockwise_about_the_normal() {
+    // A patch with normal +z: every one-ring (closed inside, open on the boundary) turns counter-clockwise
+    // about +z, and vertex_faces[v][k] is the face (v, ring[k], ring[k + 1]).
+    let m = plane_patch([0.0; 3], [2.0, 0.0, 0.0], [0.0, 1.5, 0.0], 0.5).unwrap();
+    let adj = m.adjacency().unwrap();
+    let mut n_boundary = 0;
+    for v in 0..m.n_vertices() {
+        let ring = &adj.one_rings[v];
+        let fans = &adj.vertex_faces[v];
+        let closed = !adj.is_boundary_vertex(v);
+        assert_eq!(ring.len(), fans.len() + usize::from(!closed));
+        n_boundary += usize::from(!closed);
+        for (k, &f) in fans.iter().enumerate() {
+            let (a, b) = (ring[k], ring[(k + 1) % ring.len()]);
+            let face = m.faces[f];
+            let r = face.iter().position(|&i| i == v).unwrap();
+            assert_eq!([face[(r + 1) % 3], face[(r + 2) % 3]], [a, b]);
+            let x = m.vertices[v];
+            let (ea, eb) = (sub(m.vertices[a], x), sub(m.vertices[b], x));
+            assert!(ea[0] * eb[1] - ea[1] * eb[0] > 0.0);
+        }
+    }
+    // 4 x 3 cells: 2 (4 + 3) boundary vertices and edges.
+    assert_eq!(n_boundary, 14);
+    assert_eq!(adj.boundary_edges().len(), 14);
+}
+
+#[test]
+fn pinched_vertex_is_non_manifold() {
+    // Two triangles sharing only vertex 0 (a bow tie): vertex 0 has two separate fans.
+    let m = TriMesh::new(
+        vec![
+            [0.0; 3],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [-1.0, 0.0, 0.0],
+            [-1.0, -1.0, 0.0],
+        ],
+        vec![[0, 1, 2], [0, 3, 4]],
+    );
+    let e = m.adjacency().unwrap_err().to_string();
+    assert!(e.contains("vertex 0") && e.contains("non-manifold"), "{e}");
+}

@@ -19,6 +19,16 @@ impl TriMesh {
         [self.vertices[a], self.vertices[b], self.vertices[c]]
     }
 
+    /// The centroid `(x0 + x1 + x2)/3` of every face.
+    pub fn face_centroids(&self) -> Vec<[f64; 3]> {
+        (0..self.faces.len())
+            .map(|f| {
+                let [p0, p1, p2] = self.face_points(f);
+                scale(add(add(p0, p1), p2), 1.0 / 3.0)
+            })
+            .collect()
+    }
+
     /// `(x1 - x0) x (x2 - x0)` for every face: the outward normal scaled by twice the face area.
     pub fn face_area_vectors(&self) -> Vec<[f64; 3]> {
         (0..self.faces.len())
