@@ -1,4 +1,5 @@
-//! VTK output for ParaView: triangle meshes with point (and cell) data as XML PolyData (`.vtp`, ASCII), and
+//! VTK output for ParaView: triangle meshes with point (and cell) data as XML PolyData (`.vtp`, ASCII or
+//! inline base64 binary), and
 //! `.pvd` collection files that list frames with their times.
 //!
 //! Files are written to a temporary sibling first and then renamed into place, so a reader never sees a
@@ -85,11 +86,44 @@ fn check_fields(fields: &[(&str, Field)], n: usize, kind: &str) -> std::io::Resu
     Ok(())
 }
 
+/// How the data arrays of a `.vtp` file are encoded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum VtpEncoding {
+    /// Human-readable decimal text (shortest round-trip form of each `f64`).
+    #[default]
+    Ascii,
+    /// Inline base64 of the little-endian bytes, preceded by a `UInt64` byte count (VTK's `format="binary"`):
+    /// about 11 characters per `f64` instead of up to 24, faster to read for large meshes, still exact.
+    Base64,
+}
+
+/// Writes `mesh` with point and cell data in the chosen encoding (see [`write_vtp_with_cells`]).
+pub fn write_vtp_encoded(
+    path: impl AsRef<Path>,
+    mesh: &TriMesh,
+    point_data: &[(&str, Field)],
+    cell_data: &[(&str, Field)],
+    encoding: VtpEncoding,
+) -> std::io::Result<()> {
+    let text = vtp_string_encoded(mesh, point_data, cell_data, encoding)?;
+    write_atomically(path.as_ref(), text.as_bytes())
+}
+
 /// The ASCII XML PolyData text (see [`write_vtp_with_cells`] for the checks).
 pub fn vtp_string(
     mesh: &TriMesh,
     point_data: &[(&str, Field)],
     cell_data: &[(&str, Field)],
+) -> std::io::Result<String> {
+    vtp_string_encoded(mesh, point_data, cell_data, VtpEncoding::Ascii)
+}
+
+/// The XML PolyData text in the chosen encoding (see [`write_vtp_with_cells`] for the checks).
+pub fn vtp_string_encoded(
+    mesh: &TriMesh,
+    point_data: &[(&str, Field)],
+    cell_data: &[(&str, Field)],
+    encoding: VtpEncoding,
 ) -> std::io::Result<String> {
     let nv = mesh.vertices.len();
     let nf = mesh.faces.len();
@@ -128,41 +162,26 @@ pub fn vtp_string(
         s,
         "<Piece NumberOfPoints=\"{nv}\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"{nf}\">"
     );
-    write_data_block(&mut s, "PointData", point_data);
-    write_data_block(&mut s, "CellData", cell_data);
-    let _ = writeln!(
-        s,
-        "<Points>\n<DataArray type=\"Float64\" Name=\"Points\" NumberOfComponents=\"3\" format=\"ascii\">"
-    );
-    for v in &mesh.vertices {
-        let _ = writeln!(s, "{:?} {:?} {:?}", v[0], v[1], v[2]);
-    }
-    let _ = writeln!(s, "</DataArray>\n</Points>");
-    let _ = writeln!(
-        s,
-        "<Polys>\n<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">"
-    );
-    for f in &mesh.faces {
-        let _ = writeln!(s, "{} {} {}", f[0], f[1], f[2]);
-    }
-    let _ = writeln!(
-        s,
-        "</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">"
-    );
-    for k in 1..=nf {
-        let _ = write!(
-            s,
-            "{}{}",
-            3 * k,
-            if k % 16 == 0 || k == nf { '\n' } else { ' ' }
-        );
-    }
-    let _ = writeln!(s, "</DataArray>\n</Polys>");
+    write_data_block(&mut s, "PointData", point_data, encoding);
+    write_data_block(&mut s, "CellData", cell_data, encoding);
+    let _ = writeln!(s, "<Points>");
+    float_array(&mut s, "Points", 3, mesh.vertices.as_flattened(), encoding);
+    let _ = writeln!(s, "</Points>\n<Polys>");
+    let connectivity: Vec<i64> = mesh
+        .faces
+        .as_flattened()
+        .iter()
+        .map(|&i| i as i64)
+        .collect();
+    let offsets: Vec<i64> = (1..=nf as i64).map(|k| 3 * k).collect();
+    int_array(&mut s, "connectivity", &connectivity, encoding);
+    int_array(&mut s, "offsets", &offsets, encoding);
+    let _ = writeln!(s, "</Polys>");
     let _ = writeln!(s, "</Piece>\n</PolyData>\n</VTKFile>");
     Ok(s)
 }
 
-fn write_data_block(s: &mut String, tag: &str, fields: &[(&str, Field)]) {
+fn write_data_block(s: &mut String, tag: &str, fields: &[(&str, Field)], encoding: VtpEncoding) {
     if fields.is_empty() {
         return;
     }
@@ -184,28 +203,95 @@ fn write_data_block(s: &mut String, tag: &str, fields: &[(&str, Field)]) {
     let _ = writeln!(s, ">");
     for (name, f) in fields {
         match f {
-            Field::Scalar(v) => {
-                let _ = writeln!(
-                    s,
-                    "<DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"1\" format=\"ascii\">"
-                );
-                for x in *v {
-                    let _ = writeln!(s, "{x:?}");
-                }
-            }
-            Field::Vector(v) => {
-                let _ = writeln!(
-                    s,
-                    "<DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"3\" format=\"ascii\">"
-                );
-                for x in *v {
-                    let _ = writeln!(s, "{:?} {:?} {:?}", x[0], x[1], x[2]);
-                }
-            }
+            Field::Scalar(v) => float_array(s, name, 1, v, encoding),
+            Field::Vector(v) => float_array(s, name, 3, v.as_flattened(), encoding),
         }
-        let _ = writeln!(s, "</DataArray>");
     }
     let _ = writeln!(s, "</{tag}>");
+}
+
+/// One `Float64` DataArray with `ncomp` components per tuple.
+fn float_array(s: &mut String, name: &str, ncomp: usize, data: &[f64], encoding: VtpEncoding) {
+    let format = match encoding {
+        VtpEncoding::Ascii => "ascii",
+        VtpEncoding::Base64 => "binary",
+    };
+    let _ = writeln!(
+        s,
+        "<DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"{ncomp}\" format=\"{format}\">"
+    );
+    match encoding {
+        VtpEncoding::Ascii => {
+            for tuple in data.chunks(ncomp) {
+                for (k, x) in tuple.iter().enumerate() {
+                    let _ = write!(s, "{}{x:?}", if k > 0 { " " } else { "" });
+                }
+                s.push('\n');
+            }
+        }
+        VtpEncoding::Base64 => {
+            let bytes: Vec<u8> = data.iter().flat_map(|x| x.to_le_bytes()).collect();
+            push_base64_block(s, &bytes);
+        }
+    }
+    let _ = writeln!(s, "</DataArray>");
+}
+
+/// One `Int64` DataArray.
+fn int_array(s: &mut String, name: &str, data: &[i64], encoding: VtpEncoding) {
+    let format = match encoding {
+        VtpEncoding::Ascii => "ascii",
+        VtpEncoding::Base64 => "binary",
+    };
+    let _ = writeln!(
+        s,
+        "<DataArray type=\"Int64\" Name=\"{name}\" format=\"{format}\">"
+    );
+    match encoding {
+        VtpEncoding::Ascii => {
+            for (k, x) in data.iter().enumerate() {
+                let end = if (k + 1) % 12 == 0 || k + 1 == data.len() {
+                    '\n'
+                } else {
+                    ' '
+                };
+                let _ = write!(s, "{x}{end}");
+            }
+        }
+        VtpEncoding::Base64 => {
+            let bytes: Vec<u8> = data.iter().flat_map(|x| x.to_le_bytes()).collect();
+            push_base64_block(s, &bytes);
+        }
+    }
+    let _ = writeln!(s, "</DataArray>");
+}
+
+/// Appends VTK's inline binary form of `bytes`: base64 of the `UInt64` little-endian byte count, followed by
+/// base64 of the bytes (two separately padded streams, as VTK's own writer does for uncompressed data).
+fn push_base64_block(s: &mut String, bytes: &[u8]) {
+    base64_encode(s, &(bytes.len() as u64).to_le_bytes());
+    base64_encode(s, bytes);
+    s.push('\n');
+}
+
+/// Standard base64 (RFC 4648, alphabet `A-Z a-z 0-9 + /`, `=` padding) appended to `s`.
+fn base64_encode(s: &mut String, bytes: &[u8]) {
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    for chunk in bytes.chunks(3) {
+        let b = [
+            chunk[0],
+            *chunk.get(1).unwrap_or(&0),
+            *chunk.get(2).unwrap_or(&0),
+        ];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for k in 0..4 {
+            if k <= chunk.len() {
+                s.push(char::from(ALPHABET[((n >> (18 - 6 * k)) & 63) as usize]));
+            } else {
+                s.push('=');
+            }
+        }
+    }
 }
 
 /// Writes `bytes` to `path` through a temporary sibling file and a rename.
@@ -276,5 +362,28 @@ impl PvdSeries {
     /// The frames so far.
     pub fn frames(&self) -> &[(f64, String)] {
         &self.frames
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::base64_encode;
+
+    #[test]
+    fn base64_matches_rfc4648_test_vectors() {
+        // RFC 4648 section 10.
+        for (plain, coded) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            let mut s = String::new();
+            base64_encode(&mut s, plain.as_bytes());
+            assert_eq!(s, coded);
+        }
     }
 }
