@@ -178,3 +178,52 @@ fn vtp_is_well_formed_and_checks_fields() {
     assert!(pvd.contains("timestep=\"0.5\""));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Independent base64 decoder (RFC 4648 alphabet, `=` padding) for checking the binary VTP encoding.
+fn base64_decode(s: &str) -> Vec<u8> {
+    let val = |c: u8| match c {
+        b'A'..=b'Z' => c - b'A',
+        b'a'..=b'z' => c - b'a' + 26,
+        b'0'..=b'9' => c - b'0' + 52,
+        b'+' => 62,
+        b'/' => 63,
+        _ => panic!("not base64: {c}"),
+    };
+    let mut out = Vec::new();
+    for q in s.as_bytes().chunks(4) {
+        let pad = q.iter().filter(|&&c| c == b'=').count();
+        let n = q.iter().fold(0u32, |acc, &c| {
+            (acc << 6) | if c == b'=' { 0 } else { u32::from(val(c)) }
+        });
+        let b = [(n >> 16) as u8, (n >> 8) as u8, n as u8];
+        out.extend_from_slice(&b[..3 - pad]);
+    }
+    out
+}
+
+#[test]
+fn binary_vtp_decodes_to_the_exact_points() {
+    use hemobim::io::vtk::{VtpEncoding, vtp_string_encoded};
+    let m = discocyte(2, 3.91).unwrap();
+    let s = vtp_string_encoded(&m, &[], &[], VtpEncoding::Base64).unwrap();
+    let block = s
+        .split("Name=\"Points\"")
+        .nth(1)
+        .unwrap()
+        .lines()
+        .nth(1)
+        .unwrap()
+        .trim();
+    // Header: base64 of 8 bytes is 12 characters (with one '=' of padding); then the data stream.
+    let header = base64_decode(&block[..12]);
+    let count = u64::from_le_bytes(header.try_into().unwrap());
+    assert_eq!(count as usize, 24 * m.n_vertices());
+    let data = base64_decode(&block[12..]);
+    assert_eq!(data.len(), count as usize);
+    for (k, v) in m.vertices.iter().enumerate() {
+        for c in 0..3 {
+            let o = 8 * (3 * k + c);
+            assert_eq!(f64::from_le_bytes(data[o..o + 8].try_into().unwrap()), v[c]);
+        }
+    }
+}
