@@ -221,9 +221,9 @@ fn binary_vtp_decodes_to_the_exact_points() {
     let data = base64_decode(&block[12..]);
     assert_eq!(data.len(), count as usize);
     for (k, v) in m.vertices.iter().enumerate() {
-        for c in 0..3 {
+        for (c, &x) in v.iter().enumerate() {
             let o = 8 * (3 * k + c);
-            assert_eq!(f64::from_le_bytes(data[o..o + 8].try_into().unwrap()), v[c]);
+            assert_eq!(f64::from_le_bytes(data[o..o + 8].try_into().unwrap()), x);
         }
     }
 }
