@@ -6,3 +6,12 @@
 //!
 //! Conventions (DESIGN.md section 3): `S_ij(r) = delta_ij/r + r_i r_j/r^3`, `T_ijk(r) = -6 r_i r_j r_k/r^5`,
 //! `r = x_target - x_source`, and no `1/(8 pi mu)` prefactor.
+
+pub mod direct;
+pub mod error;
+pub mod kernels;
+pub mod periodic_box;
+
+pub use error::{FmmError, Result};
+pub use kernels::KernelKind;
+pub use periodic_box::PeriodicBox;
