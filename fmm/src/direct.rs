@@ -320,10 +320,8 @@ fn half_modes(bx: &PeriodicBox, p: &ClassicalParams) -> Vec<([i64; 3], [f64; 3])
                 }
                 let kv = bx.wave_vector([i, j, k]);
                 let k2 = kv[0] * kv[0] + kv[1] * kv[1] + kv[2] * kv[2];
-                if let Some(km) = p.k_max {
-                    if k2 > km * km {
-                        continue;
-                    }
+                if p.k_max.is_some_and(|km| k2 > km * km) {
+                    continue;
                 }
                 modes.push(([i, j, k], kv));
             }

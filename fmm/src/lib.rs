@@ -7,6 +7,9 @@
 //! Conventions (DESIGN.md section 3): `S_ij(r) = delta_ij/r + r_i r_j/r^3`, `T_ijk(r) = -6 r_i r_j r_k/r^5`,
 //! `r = x_target - x_source`, and no `1/(8 pi mu)` prefactor.
 
+// Index loops read as the tensor formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
 pub mod direct;
 pub mod error;
 pub mod kernels;

@@ -1,5 +1,6 @@
 //! Kernel tests: symmetry, divergence (finite differences), the Ewald split against the whole
 //! (total independent of xi), Hasimoto's lattice constant and the free-space limit.
+#![allow(clippy::needless_range_loop)] // index loops read as the tensor formulas
 
 use hemobim_fmm::PeriodicBox;
 use hemobim_fmm::direct::{self, ClassicalParams, EwaldPart, PeriodicGreen};
@@ -180,7 +181,8 @@ fn ewald_total_is_independent_of_xi() {
         .map(|_| std::array::from_fn(|d| rng.gen_range(0.0..bx.lengths[d])))
         .collect();
     tgt.extend_from_slice(&src[..5]);
-    for xi in [(1.2, 3.0)] {
+    {
+        let xi = (1.2, 3.0);
         let pa = ClassicalParams::from_xi(&bx, xi.0);
         let pb = ClassicalParams::from_xi(&bx, xi.1);
         let a = direct::ewald_stokeslet_with(&bx, &pa, EwaldPart::Total, &src, &f, &tgt).unwrap();
