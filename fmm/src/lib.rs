@@ -12,9 +12,11 @@
 
 pub mod direct;
 pub mod error;
+pub mod ewald;
 pub mod kernels;
 pub mod periodic_box;
 
 pub use error::{FmmError, Result};
+pub use ewald::{EwaldOptions, EwaldParams, EwaldPlan, PhaseTimings, StressletZeroMode};
 pub use kernels::KernelKind;
 pub use periodic_box::PeriodicBox;

@@ -1,0 +1,188 @@
+//! The 3-D real-to-complex FFT of the grid, built on realfft (z lines) and rustfft (y and x lines), with
+//! rayon over planes and lines.
+//!
+//! Layouts: the real grid is the padded spreading grid (x-planes, y-rows, z contiguous), of which the
+//! main region is transformed. After the z (real-to-complex) and y transforms, plane by plane in the
+//! complex buffer `A` (`[x][y][kz]`, `kz < M3/2 + 1`), the data are transposed into the spectrum
+//! `B` (`[y][kz][x]`, x contiguous) and transformed along x. The inverse runs the same steps backwards.
+//! Transforms are unnormalised: `forward` computes `sum_m g_m e^{-i k.x_m}`, `inverse` computes
+//! `sum_k W_k e^{+i k.x_m}`.
+
+use std::cell::RefCell;
+use std::sync::Arc;
+
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSliceMut};
+use rustfft::num_complex::Complex64;
+use rustfft::{Fft, FftPlanner};
+
+use super::spread::GridGeometry;
+
+thread_local! {
+    static SCRATCH: RefCell<(Vec<Complex64>, Vec<Complex64>)> = const { RefCell::new((Vec::new(), Vec::new())) };
+}
+
+/// Runs `f` with two per-thread scratch buffers of at least the given lengths (grown on first use only).
+fn with_scratch<R>(n1: usize, n2: usize, f: impl FnOnce(&mut [Complex64], &mut [Complex64]) -> R) -> R {
+    SCRATCH.with(|s| {
+        let mut s = s.borrow_mut();
+        let (a, b) = &mut *s;
+        if a.len() < n1 {
+            a.resize(n1, Complex64::default());
+        }
+        if b.len() < n2 {
+            b.resize(n2, Complex64::default());
+        }
+        f(&mut a[..n1], &mut b[..n2])
+    })
+}
+
+/// FFT plans of one grid size.
+pub struct Fft3d {
+    m: [usize; 3],
+    mzc: usize,
+    r2c: Arc<dyn RealToComplex<f64>>,
+    c2r: Arc<dyn ComplexToReal<f64>>,
+    fy: Arc<dyn Fft<f64>>,
+    iy: Arc<dyn Fft<f64>>,
+    fx: Arc<dyn Fft<f64>>,
+    ix: Arc<dyn Fft<f64>>,
+}
+
+impl std::fmt::Debug for Fft3d {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Fft3d({:?})", self.m)
+    }
+}
+
+/// Planes per parallel task in the inverse transpose (a cache line holds 4 complex numbers).
+const XB: usize = 4;
+
+impl Fft3d {
+    /// Plans the transforms of an `m` grid.
+    pub fn new(m: [usize; 3]) -> Self {
+        let mut rp = RealFftPlanner::<f64>::new();
+        let mut cp = FftPlanner::<f64>::new();
+        Fft3d {
+            m,
+            mzc: m[2] / 2 + 1,
+            r2c: rp.plan_fft_forward(m[2]),
+            c2r: rp.plan_fft_inverse(m[2]),
+            fy: cp.plan_fft_forward(m[1]),
+            iy: cp.plan_fft_inverse(m[1]),
+            fx: cp.plan_fft_forward(m[0]),
+            ix: cp.plan_fft_inverse(m[0]),
+        }
+    }
+
+    /// Length of the complex buffers `A` and `B`: `M1 M2 (M3/2 + 1)`.
+    pub fn complex_len(&self) -> usize {
+        self.m[0] * self.m[1] * self.mzc
+    }
+
+    /// Number of kz values, `M3/2 + 1`.
+    pub fn mzc(&self) -> usize {
+        self.mzc
+    }
+
+    /// Forward transform of the main region of the padded real grid (destroyed) into the spectrum `b`,
+    /// using `a` as the intermediate buffer.
+    pub fn forward(&self, g: &GridGeometry, real: &mut [f64], a: &mut [Complex64], b: &mut [Complex64]) {
+        let [m1, m2, m3] = self.m;
+        let mzc = self.mzc;
+        let plane_p = g.plane();
+        let (off, m3p) = (g.off, g.mp[2]);
+        let main = &mut real[off * plane_p..(off + m1) * plane_p];
+        main.par_chunks_mut(plane_p).zip(a.par_chunks_mut(m2 * mzc)).for_each(|(rp, ap)| {
+            let rs = self.r2c.get_scratch_len();
+            let fs = self.fy.get_inplace_scratch_len();
+            with_scratch(m2 * mzc, rs.max(fs), |tmp, scr| {
+                for y in 0..m2 {
+                    let o = (y + off) * m3p + off;
+                    let input = &mut rp[o..o + m3];
+                    let out = &mut ap[y * mzc..(y + 1) * mzc];
+                    self.r2c.process_with_scratch(input, out, &mut scr[..rs]).expect("sizes match the plan");
+                }
+                // y transform: transpose to [kz][y], transform the rows, transpose back
+                for y in 0..m2 {
+                    for kz in 0..mzc {
+                        tmp[kz * m2 + y] = ap[y * mzc + kz];
+                    }
+                }
+                self.fy.process_with_scratch(tmp, &mut scr[..fs]);
+                for y in 0..m2 {
+                    for kz in 0..mzc {
+                        ap[y * mzc + kz] = tmp[kz * m2 + y];
+                    }
+                }
+            });
+        });
+        let a = &*a;
+        b.par_chunks_mut(mzc * m1).enumerate().for_each(|(y, bc)| {
+            for x in 0..m1 {
+                let row = &a[(x * m2 + y) * mzc..(x * m2 + y + 1) * mzc];
+                for (kz, v) in row.iter().enumerate() {
+                    bc[kz * m1 + x] = *v;
+                }
+            }
+        });
+        let fs = self.fx.get_inplace_scratch_len();
+        b.par_chunks_mut(m1 * 16).for_each(|c| {
+            with_scratch(0, fs, |_, scr| self.fx.process_with_scratch(c, scr));
+        });
+    }
+
+    /// Inverse transform of the spectrum `b` (destroyed) into the main region of the padded real grid,
+    /// using `a` as the intermediate buffer. The padding is left untouched.
+    pub fn inverse(&self, g: &GridGeometry, b: &mut [Complex64], a: &mut [Complex64], real: &mut [f64]) {
+        let [m1, m2, m3] = self.m;
+        let mzc = self.mzc;
+        let fs = self.ix.get_inplace_scratch_len();
+        b.par_chunks_mut(m1 * 16).for_each(|c| {
+            with_scratch(0, fs, |_, scr| self.ix.process_with_scratch(c, scr));
+        });
+        let bb = &*b;
+        a.par_chunks_mut(XB * m2 * mzc).enumerate().for_each(|(c, ac)| {
+            let x0 = c * XB;
+            let nx = ac.len() / (m2 * mzc);
+            for y in 0..m2 {
+                for kz in 0..mzc {
+                    let src = &bb[(y * mzc + kz) * m1 + x0..(y * mzc + kz) * m1 + x0 + nx];
+                    for (i, v) in src.iter().enumerate() {
+                        ac[(i * m2 + y) * mzc + kz] = *v;
+                    }
+                }
+            }
+        });
+        let plane_p = g.plane();
+        let (off, m3p) = (g.off, g.mp[2]);
+        let main = &mut real[off * plane_p..(off + m1) * plane_p];
+        main.par_chunks_mut(plane_p).zip(a.par_chunks_mut(m2 * mzc)).for_each(|(rp, ap)| {
+            let rs = self.c2r.get_scratch_len();
+            let fs = self.iy.get_inplace_scratch_len();
+            with_scratch(m2 * mzc, rs.max(fs), |tmp, scr| {
+                for y in 0..m2 {
+                    for kz in 0..mzc {
+                        tmp[kz * m2 + y] = ap[y * mzc + kz];
+                    }
+                }
+                self.iy.process_with_scratch(tmp, &mut scr[..fs]);
+                for y in 0..m2 {
+                    for kz in 0..mzc {
+                        ap[y * mzc + kz] = tmp[kz * m2 + y];
+                    }
+                }
+                for y in 0..m2 {
+                    let line = &mut ap[y * mzc..(y + 1) * mzc];
+                    line[0].im = 0.0;
+                    if m3 % 2 == 0 {
+                        line[mzc - 1].im = 0.0;
+                    }
+                    let o = (y + off) * m3p + off;
+                    let out = &mut rp[o..o + m3];
+                    self.c2r.process_with_scratch(line, out, &mut scr[..rs]).expect("sizes match the plan");
+                }
+            });
+        });
+    }
+}

@@ -1,0 +1,123 @@
+//! k-space scaling of the gridded spectrum: the Fourier multiplier of the kernel times the deconvolution
+//! by the window's transform (once for spreading, once for gathering), `W(k) = G^F(k) g^(k)/(V F(k)^2)`
+//! with `F(k) = F1(k1 h1) F2(k2 h2) F3(k3 h3)` in grid units (see `plan.rs` for the derivation). The
+//! `k = 0` mode and the Nyquist modes are set to zero.
+
+use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSlice, ParallelSliceMut};
+use rustfft::num_complex::Complex64;
+
+use super::window::EsWindow;
+use crate::kernels::stresslet;
+use crate::periodic_box::PeriodicBox;
+
+/// Per-dimension wavenumbers and scaling factors of one grid.
+#[derive(Clone, Debug)]
+pub struct KSpace {
+    m: [usize; 3],
+    mzc: usize,
+    k: [Vec<f64>; 3],
+    /// `e^{-k_d^2/(4 xi^2)}/F_d(k_d h_d)^2`, zero at the Nyquist index.
+    e: [Vec<f64>; 3],
+    xi: f64,
+    inv_v: f64,
+}
+
+impl KSpace {
+    /// The factors of an `m` grid in `bx` for splitting `xi` and window `win`.
+    pub fn new(bx: &PeriodicBox, m: [usize; 3], xi: f64, win: &EsWindow) -> Self {
+        let mzc = m[2] / 2 + 1;
+        let lens = [m[0], m[1], mzc];
+        let mut k: [Vec<f64>; 3] = Default::default();
+        let mut e: [Vec<f64>; 3] = Default::default();
+        for d in 0..3 {
+            let h = bx.lengths[d] / m[d] as f64;
+            for i in 0..lens[d] {
+                let n = if i <= m[d] / 2 { i as i64 } else { i as i64 - m[d] as i64 };
+                let kd = 2.0 * std::f64::consts::PI * n as f64 / bx.lengths[d];
+                let f = win.transform(kd * h);
+                k[d].push(kd);
+                let nyq = m[d] % 2 == 0 && i == m[d] / 2;
+                e[d].push(if nyq { 0.0 } else { (-kd * kd / (4.0 * xi * xi)).exp() / (f * f) });
+            }
+        }
+        KSpace { m, mzc, k, e, xi, inv_v: 1.0 / bx.volume() }
+    }
+
+    /// `8 pi (1 + k^2/(4 xi^2)) e1 e2 e3/(k^4 V)` and `k`, `k^2` at the mode `(y, kz, x)`.
+    #[inline]
+    fn coef(&self, x: usize, y: usize, z: usize) -> (f64, [f64; 3], f64) {
+        let kv = [self.k[0][x], self.k[1][y], self.k[2][z]];
+        let k2 = kv[0] * kv[0] + kv[1] * kv[1] + kv[2] * kv[2];
+        if k2 == 0.0 {
+            return (0.0, kv, 1.0);
+        }
+        let s = k2 / (4.0 * self.xi * self.xi);
+        let c = 8.0 * std::f64::consts::PI * (1.0 + s) * self.e[0][x] * self.e[1][y] * self.e[2][z] * self.inv_v
+            / (k2 * k2);
+        (c, kv, k2)
+    }
+
+    /// Scales the three force spectra in place into the velocity spectra of the Stokeslet:
+    /// `W = c(k) (k^2 I - k k) g^`.
+    pub fn scale_stokeslet(&self, b: &mut [Vec<Complex64>]) {
+        let [m1, _, _] = self.m;
+        let mzc = self.mzc;
+        let (b0, rest) = b.split_at_mut(1);
+        let (b1, b2) = rest.split_at_mut(1);
+        let cs = mzc * m1;
+        b0[0]
+            .par_chunks_mut(cs)
+            .zip(b1[0].par_chunks_mut(cs))
+            .zip(b2[0].par_chunks_mut(cs))
+            .enumerate()
+            .for_each(|(y, ((c0, c1), c2))| {
+                for z in 0..mzc {
+                    for x in 0..m1 {
+                        let i = z * m1 + x;
+                        let (c, k, k2) = self.coef(x, y, z);
+                        let g = [c0[i], c1[i], c2[i]];
+                        let kg = g[0] * k[0] + g[1] * k[1] + g[2] * k[2];
+                        c0[i] = (g[0] * k2 - kg * k[0]) * c;
+                        c1[i] = (g[1] * k2 - kg * k[1]) * c;
+                        c2[i] = (g[2] * k2 - kg * k[2]) * c;
+                    }
+                }
+            });
+    }
+
+    /// Scales the six symmetric dipole spectra `[xx, yy, zz, xy, xz, yz]` into the three velocity spectra
+    /// of the stresslet (in `b[0..3]`): `W = i c(k) [k^2 (2 q k + tr(q) k) - 2 k (k.q.k)]`.
+    pub fn scale_stresslet(&self, b: &mut [Vec<Complex64>]) {
+        let [m1, _, _] = self.m;
+        let mzc = self.mzc;
+        let (b0, rest) = b.split_at_mut(1);
+        let (b1, rest) = rest.split_at_mut(1);
+        let (b2, rest) = rest.split_at_mut(1);
+        let (b3, rest) = rest.split_at_mut(1);
+        let (b4, b5) = rest.split_at_mut(1);
+        let cs = mzc * m1;
+        b0[0]
+            .par_chunks_mut(cs)
+            .zip(b1[0].par_chunks_mut(cs))
+            .zip(b2[0].par_chunks_mut(cs))
+            .zip(b3[0].par_chunks(cs))
+            .zip(b4[0].par_chunks(cs))
+            .zip(b5[0].par_chunks(cs))
+            .enumerate()
+            .for_each(|(y, (((((c0, c1), c2), c3), c4), c5))| {
+                for z in 0..mzc {
+                    for x in 0..m1 {
+                        let i = z * m1 + x;
+                        let (c, k, k2) = self.coef(x, y, z);
+                        let q = [c0[i], c1[i], c2[i], c3[i], c4[i], c5[i]];
+                        let re = stresslet::fourier_sym_unscaled(k, k2, q.map(|v| v.re));
+                        let im = stresslet::fourier_sym_unscaled(k, k2, q.map(|v| v.im));
+                        // i c (re + i im) = c (-im + i re)
+                        c0[i] = Complex64::new(-im[0] * c, re[0] * c);
+                        c1[i] = Complex64::new(-im[1] * c, re[1] * c);
+                        c2[i] = Complex64::new(-im[2] * c, re[2] * c);
+                    }
+                }
+            });
+    }
+}

@@ -1,0 +1,472 @@
+//! Parameters from a tolerance: the splitting `xi`, the real-space cutoff `r_c`, the grid `M` and the
+//! window support `P` (with its shape `beta`), chosen from truncation estimates and a cost model.
+//!
+//! The estimates are the expected squared errors of a sum over `N` independent, uniformly placed sources
+//! of random strength (the derivation behind the estimates of formulas.md section 2, Lindbo and Tornberg
+//! 2010, af Klinteberg and Tornberg 2014), evaluated by quadrature instead of by their asymptotic forms:
+//!
+//! - real space: `delta_R^2 = (Q/V) int_{r_c}^inf 4 pi r^2 g_R(r) dr` with `g_R` the mean of
+//!   `|G^R(r) q|^2` over directions of a unit strength (for the Stokeslet
+//!   `(a^2 + 2ab/3 + b^2/3)/r^2` with the Hasimoto brackets `a, b`; for the stresslet
+//!   `sum_ijk (T^R_ijk)^2/9`); asymptotically `delta_R ~ sqrt(8 Q r_c/(3V)) e^{-xi^2 r_c^2}`, the formulas.md
+//!   form up to a factor 1.2;
+//! - Fourier truncation: `delta_F^2 = (Q/(c V)) (2 pi)^-3 int_{|k|>K} |G^F(k)|_F^2 d^3k` (`c = 3` or `9`
+//!   strength components), with `K = pi (M - 2)/L` the largest resolved wavenumber of the shortest
+//!   dimension;
+//! - the window (aliasing of spreading and of gathering): per dimension the ratio
+//!   `F(2 pi - theta)/F(theta)` of the window transform at the first alias to the mode itself, weighted by
+//!   the screening `H(k) = (1 + k^2/(4 xi^2)) e^{-k^2/(4 xi^2)}`, maximised over the resolved modes:
+//!   `delta_W = sqrt(6) max_theta H(theta/h) F(2 pi - theta)/F(theta)` relative to the signal.
+//!
+//! The tolerance is relative to the RMS of the sum. The RMS is estimated in the same model: for the
+//! Stokeslet `<|u|^2> = (Q/(3 V^2)) sum_{k != 0} 128 pi^2/k^4`; for the stresslet, whose near field
+//! `~ 1/r^2` is not square integrable, `<|u|^2> = 16 pi Q/(V a)` from the near field down to a quarter of
+//! the mean spacing, `a = (V/N)^(1/3)/4`. `Q` cancels, so the parameters depend on the kernel, the box,
+//! `N` and the tolerance only. Point sets with a different structure (clusters, surfaces) have other
+//! errors for the same parameters; the estimate is logged with the parameters.
+
+use crate::error::{FmmError, Result};
+use crate::kernels::{KernelKind, hasimoto_screen, stokeslet, stresslet};
+use crate::periodic_box::PeriodicBox;
+
+use super::StressletZeroMode;
+use super::window::EsWindow;
+
+/// Options of an [`super::EwaldPlan`]: a tolerance and, for experts, overrides of each parameter.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EwaldOptions {
+    /// Requested RMS relative error over targets, in `[1e-14, 1e-1]`.
+    pub tolerance: f64,
+    /// Expected number of sources (and targets, unless `n_targets_hint` is given), for the cost model and
+    /// the stresslet's RMS estimate.
+    pub n_sources_hint: usize,
+    /// Expected number of targets; `None`: as many as sources.
+    pub n_targets_hint: Option<usize>,
+    /// Override of the splitting parameter `xi` (1/length).
+    pub xi: Option<f64>,
+    /// Override of the real-space cutoff `r_c` (length).
+    pub r_c: Option<f64>,
+    /// Override of the grid size `[M1, M2, M3]` (each even, at least 8).
+    pub grid: Option<[usize; 3]>,
+    /// Override of the window support `P` (grid points, 3..=16).
+    pub support: Option<usize>,
+    /// Override of the window shape `beta`.
+    pub beta: Option<f64>,
+    /// Zero-mode convention of the stresslet sum (ignored by the Stokeslet).
+    pub zero_mode: StressletZeroMode,
+}
+
+impl EwaldOptions {
+    /// Options with a tolerance and the expected number of points; every parameter chosen automatically.
+    pub fn new(tolerance: f64, n_sources_hint: usize) -> Self {
+        EwaldOptions {
+            tolerance,
+            n_sources_hint,
+            n_targets_hint: None,
+            xi: None,
+            r_c: None,
+            grid: None,
+            support: None,
+            beta: None,
+            zero_mode: StressletZeroMode::None,
+        }
+    }
+}
+
+/// Predicted RMS relative errors of the parts of the sum (module docs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ErrorEstimate {
+    /// Real-space truncation.
+    pub real_space: f64,
+    /// Fourier truncation.
+    pub fourier: f64,
+    /// Window (aliasing of spreading and gathering).
+    pub window: f64,
+    /// `sqrt` of the sum of squares.
+    pub total: f64,
+}
+
+/// The parameters of a spectral Ewald sum.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EwaldParams {
+    /// Splitting parameter (1/length).
+    pub xi: f64,
+    /// Real-space cutoff (length).
+    pub r_c: f64,
+    /// Grid points per dimension.
+    pub grid: [usize; 3],
+    /// Window support, grid points per dimension.
+    pub support: usize,
+    /// Window shape.
+    pub beta: f64,
+    /// Predicted errors.
+    pub predicted: ErrorEstimate,
+    /// Modelled cost of one apply (arbitrary units, nanoseconds on one core of this machine roughly).
+    pub cost: f64,
+}
+
+/// Candidate window shapes `beta/P`.
+const BETA_PER_P: [f64; 7] = [1.5, 1.7, 1.9, 2.1, 2.3, 2.5, 2.7];
+/// Safety factor on the tolerance: the parts are each held to `SAFETY * tol/sqrt(3)`.
+const SAFETY: f64 = 0.5;
+
+/// Model constants (ns): a real-space pair within the cutoff, a candidate pair outside, one grid update
+/// of spreading or gathering per component, one FFT point per log2 and per transform.
+const COST_PAIR: f64 = 14.0;
+const COST_CANDIDATE: f64 = 1.5;
+const COST_GRID_UPDATE: f64 = 0.45;
+const COST_FFT: f64 = 0.35;
+const COST_WINDOW_POINT: f64 = 60.0;
+
+fn invalid(name: &'static str, value: impl std::fmt::Display, allowed: &str) -> FmmError {
+    FmmError::InvalidParameter { name, value: format!("{value}"), allowed: allowed.into() }
+}
+
+/// Checks the options.
+pub fn validate(opts: &EwaldOptions) -> Result<()> {
+    let t = opts.tolerance;
+    if !(t.is_finite() && (1e-14..=1e-1).contains(&t)) {
+        return Err(invalid("tolerance", t, "a relative tolerance in [1e-14, 1e-1]"));
+    }
+    if opts.n_sources_hint == 0 {
+        return Err(invalid("n_sources_hint", 0, "at least 1"));
+    }
+    if let Some(xi) = opts.xi {
+        if !(xi.is_finite() && xi > 0.0) {
+            return Err(invalid("xi", xi, "a finite value > 0 (1/length)"));
+        }
+    }
+    if let Some(rc) = opts.r_c {
+        if !(rc.is_finite() && rc > 0.0) {
+            return Err(invalid("r_c", rc, "a finite length > 0"));
+        }
+    }
+    if let Some(g) = opts.grid {
+        if g.iter().any(|&m| m < 8 || m % 2 != 0 || m > 4096) {
+            return Err(invalid("grid", format!("{g:?}"), "even sizes in [8, 4096]"));
+        }
+    }
+    if let Some(p) = opts.support {
+        if !(3..=16).contains(&p) {
+            return Err(invalid("support", p, "an integer in [3, 16]"));
+        }
+    }
+    if let Some(b) = opts.beta {
+        if !(b.is_finite() && b > 0.0) {
+            return Err(invalid("beta", b, "a finite value > 0"));
+        }
+    }
+    Ok(())
+}
+
+/// The smallest even `n >= m` of the form `2^a 3^b 5^c` (a fast FFT size).
+pub fn fast_size(m: usize) -> usize {
+    let mut n = m.max(2);
+    loop {
+        if n % 2 == 0 {
+            let mut r = n;
+            for p in [2, 3, 5] {
+                while r % p == 0 {
+                    r /= p;
+                }
+            }
+            if r == 1 {
+                return n;
+            }
+        }
+        n += 1;
+    }
+}
+
+/// Quadrature of `int_a^b f` by composite Simpson with `n` (even) intervals.
+fn simpson(a: f64, b: f64, n: usize, f: impl Fn(f64) -> f64) -> f64 {
+    let h = (b - a) / n as f64;
+    let mut s = f(a) + f(b);
+    for i in 1..n {
+        s += if i % 2 == 1 { 4.0 } else { 2.0 } * f(a + i as f64 * h);
+    }
+    s * h / 3.0
+}
+
+/// The error model of one kernel in one box (module docs), per unit `Q`.
+pub(crate) struct ErrorModel {
+    kind: KernelKind,
+    bx: PeriodicBox,
+    /// `<|u|^2>/Q`.
+    u2: f64,
+}
+
+impl ErrorModel {
+    pub(crate) fn new(kind: KernelKind, bx: &PeriodicBox, n: usize) -> Self {
+        let v = bx.volume();
+        let u2 = match kind {
+            KernelKind::Stokeslet => {
+                // (1/(3V^2)) sum_{k != 0} 128 pi^2/k^4, lattice sum to |n_d| <= 16 plus the tail integral.
+                let nm = 16i64;
+                let mut s = 0.0;
+                for i in -nm..=nm {
+                    for j in -nm..=nm {
+                        for k in -nm..=nm {
+                            if i == 0 && j == 0 && k == 0 {
+                                continue;
+                            }
+                            let kv = bx.wave_vector([i, j, k]);
+                            let k2 = kv[0] * kv[0] + kv[1] * kv[1] + kv[2] * kv[2];
+                            s += 1.0 / (k2 * k2);
+                        }
+                    }
+                }
+                let kmin = (0..3).map(|d| 2.0 * std::f64::consts::PI * nm as f64 / bx.lengths[d]).fold(f64::MAX, f64::min);
+                s += v / (8.0 * std::f64::consts::PI.powi(3)) * 4.0 * std::f64::consts::PI / kmin;
+                128.0 * std::f64::consts::PI.powi(2) * s / (3.0 * v * v)
+            }
+            KernelKind::Stresslet => {
+                let a = 0.25 * (v / n as f64).cbrt();
+                16.0 * std::f64::consts::PI / (v * a)
+            }
+        };
+        ErrorModel { kind, bx: *bx, u2 }
+    }
+
+    /// Predicted RMS relative real-space truncation error at `(xi, r_c)`.
+    pub(crate) fn real_space(&self, xi: f64, rc: f64) -> f64 {
+        let v = self.bx.volume();
+        let g = |r: f64| -> f64 {
+            match self.kind {
+                KernelKind::Stokeslet => {
+                    let s = stokeslet::real_space([r, 0.0, 0.0], xi);
+                    // mean over unit f of |S f|^2 = |S|_F^2/3
+                    s.iter().flatten().map(|x| x * x).sum::<f64>() / 3.0
+                }
+                KernelKind::Stresslet => {
+                    let t = stresslet::real_space([r, 0.0, 0.0], xi);
+                    t.iter().flatten().flatten().map(|x| x * x).sum::<f64>() / 9.0
+                }
+            }
+        };
+        let b = rc + 10.0 / xi;
+        let i = simpson(rc, b, 400, |r| 4.0 * std::f64::consts::PI * r * r * g(r));
+        (i.max(0.0) / v / self.u2).sqrt()
+    }
+
+    /// Predicted RMS relative Fourier truncation error beyond `k_max`.
+    pub(crate) fn fourier(&self, xi: f64, kmax: f64) -> f64 {
+        let v = self.bx.volume();
+        let g = |k: f64| -> f64 {
+            match self.kind {
+                KernelKind::Stokeslet => {
+                    let s = stokeslet::fourier([k, 0.0, 0.0], xi);
+                    s.iter().flatten().map(|x| x * x).sum::<f64>() / 3.0
+                }
+                KernelKind::Stresslet => {
+                    let t = stresslet::fourier([k, 0.0, 0.0], xi);
+                    t.iter().flatten().flatten().map(|x| x * x).sum::<f64>() / 9.0
+                }
+            }
+        };
+        let b = kmax + 20.0 * xi;
+        let i = simpson(kmax, b, 400, |k| 4.0 * std::f64::consts::PI * k * k * g(k))
+            / (8.0 * std::f64::consts::PI.powi(3));
+        (i.max(0.0) / v / self.u2).sqrt()
+    }
+}
+
+/// Tabulated alias ratios of a window candidate.
+struct WindowCandidate {
+    support: usize,
+    beta: f64,
+    /// `(theta, F(2 pi - theta)/F(theta))` on `[0, pi]`.
+    ratio: Vec<(f64, f64)>,
+}
+
+impl WindowCandidate {
+    fn new(support: usize, beta: f64) -> Self {
+        let w = EsWindow::new(support, beta);
+        let n = 96;
+        let ratio = (0..=n)
+            .map(|i| {
+                let th = std::f64::consts::PI * i as f64 / n as f64;
+                let f0 = w.transform(th).abs();
+                let fa = w.transform(2.0 * std::f64::consts::PI - th).abs()
+                    + w.transform(2.0 * std::f64::consts::PI + th).abs();
+                (th, fa / f0)
+            })
+            .collect();
+        WindowCandidate { support, beta, ratio }
+    }
+
+    /// `sqrt(6) max_theta H(theta/h) ratio(theta)` over the dimensions' spacings `h`.
+    fn error(&self, xi: f64, h: [f64; 3]) -> f64 {
+        let mut m: f64 = 0.0;
+        for hd in h {
+            for &(th, r) in &self.ratio {
+                let k = th / hd;
+                m = m.max(hasimoto_screen(k * k, xi) * r);
+            }
+        }
+        6f64.sqrt() * m
+    }
+}
+
+/// Chooses the parameters of a plan for `kind` in `bx` from the options (module docs).
+pub fn select(bx: &PeriodicBox, kind: KernelKind, opts: &EwaldOptions) -> Result<EwaldParams> {
+    bx.validate()?;
+    validate(opts)?;
+    let n = opts.n_sources_hint as f64;
+    let nt = opts.n_targets_hint.unwrap_or(opts.n_sources_hint) as f64;
+    let model = ErrorModel::new(kind, bx, opts.n_sources_hint);
+    let part_tol = SAFETY * opts.tolerance / 3f64.sqrt();
+    let v = bx.volume();
+    let lmax = bx.lengths.iter().cloned().fold(0.0, f64::max);
+    let lmin = bx.min_length();
+    let ncomp_in = match kind {
+        KernelKind::Stokeslet => 3.0,
+        KernelKind::Stresslet => 6.0,
+    };
+    let pair_cost = match kind {
+        KernelKind::Stokeslet => COST_PAIR,
+        KernelKind::Stresslet => 1.3 * COST_PAIR,
+    };
+    let candidates: Vec<WindowCandidate> = match (opts.support, opts.beta) {
+        (Some(p), Some(b)) => vec![WindowCandidate::new(p, b)],
+        (Some(p), None) => BETA_PER_P.iter().map(|c| WindowCandidate::new(p, c * p as f64)).collect(),
+        (None, Some(b)) => (3..=16).map(|p| WindowCandidate::new(p, b)).collect(),
+        (None, None) => (3..=16)
+            .flat_map(|p| BETA_PER_P.iter().map(move |c| (p, c * p as f64)))
+            .map(|(p, b)| WindowCandidate::new(p, b))
+            .collect(),
+    };
+    let xis: Vec<f64> = match opts.xi {
+        Some(x) => vec![x],
+        None => {
+            // xi V^(1/3) from 1 to 1e4 and xi r_c within the box
+            let lo = 1.0 / v.cbrt();
+            (0..120).map(|i| lo * 10f64.powf(i as f64 / 30.0)).collect()
+        }
+    };
+    let mut best: Option<EwaldParams> = None;
+    for &xi in &xis {
+        let rc = match opts.r_c {
+            Some(rc) => rc,
+            None => {
+                // smallest r_c with the real-space error below part_tol (bisection on log r_c)
+                let (mut a, mut b) = (1e-3 / xi, 20.0 / xi);
+                if model.real_space(xi, b) > part_tol {
+                    continue;
+                }
+                for _ in 0..50 {
+                    let m = (a * b).sqrt();
+                    if model.real_space(xi, m) > part_tol {
+                        a = m;
+                    } else {
+                        b = m;
+                    }
+                }
+                b
+            }
+        };
+        if opts.r_c.is_none() && rc > 2.0 * lmax {
+            continue;
+        }
+        let grid = match opts.grid {
+            Some(g) => g,
+            None => {
+                let (mut a, mut b) = (1e-3 * xi, 40.0 * xi);
+                for _ in 0..50 {
+                    let m = (a * b).sqrt();
+                    if model.fourier(xi, m) > part_tol {
+                        a = m;
+                    } else {
+                        b = m;
+                    }
+                }
+                let mut g = [0; 3];
+                for d in 0..3 {
+                    let need = (b * bx.lengths[d] / std::f64::consts::PI).ceil() as usize + 2;
+                    g[d] = fast_size(need.max(8));
+                }
+                if g.iter().any(|&m| m > 1024) {
+                    continue;
+                }
+                g
+            }
+        };
+        let h: [f64; 3] = std::array::from_fn(|d| bx.lengths[d] / grid[d] as f64);
+        let kres = (0..3)
+            .map(|d| std::f64::consts::PI * (grid[d] as f64 - 2.0) / bx.lengths[d])
+            .fold(f64::MAX, f64::min);
+        let mut window = None;
+        for c in &candidates {
+            if window.as_ref().is_some_and(|(p, _, _)| c.support > *p) {
+                break;
+            }
+            let e = c.error(xi, h);
+            let better = match &window {
+                None => true,
+                Some((p, _, eb)) => c.support < *p || e < *eb,
+            };
+            if (e <= part_tol || opts.support.is_some()) && better {
+                window = Some((c.support, c.beta, e));
+            }
+        }
+        let Some((p, beta, ew)) = window else { continue };
+        let er = model.real_space(xi, rc);
+        let ef = model.fourier(xi, kres);
+        let mtot = (grid[0] * grid[1] * grid[2]) as f64;
+        let pf = p as f64;
+        let cells = neighbour_volume_factor(rc, bx);
+        let cost = nt * (n / v) * (4.0 / 3.0 * std::f64::consts::PI * rc.powi(3)) * pair_cost
+            + nt * (n / v) * cells * COST_CANDIDATE
+            + (n + nt) * COST_WINDOW_POINT
+            + (n * ncomp_in + nt * 3.0) * pf.powi(3) * COST_GRID_UPDATE
+            + (ncomp_in + 3.0) * mtot * mtot.log2() * COST_FFT;
+        let total = (er * er + ef * ef + ew * ew).sqrt();
+        let cand = EwaldParams {
+            xi,
+            r_c: rc,
+            grid,
+            support: p,
+            beta,
+            predicted: ErrorEstimate { real_space: er, fourier: ef, window: ew, total },
+            cost,
+        };
+        if best.as_ref().is_none_or(|b| cand.cost < b.cost) {
+            best = Some(cand);
+        }
+    }
+    let _ = lmin;
+    let best = best.ok_or_else(|| {
+        FmmError::Unsupported(format!(
+            "no spectral Ewald parameters reach tolerance {} for the {kind} in box {:?} with the given \
+             overrides (grid at most 1024 per side, r_c at most twice the longest side, support at most 16)",
+            opts.tolerance, bx.lengths
+        ))
+    })?;
+    tracing::info!(
+        kernel = %kind,
+        tolerance = opts.tolerance,
+        xi = best.xi,
+        r_c = best.r_c,
+        grid = ?best.grid,
+        support = best.support,
+        beta = best.beta,
+        predicted_total = best.predicted.total,
+        predicted_real = best.predicted.real_space,
+        predicted_fourier = best.predicted.fourier,
+        predicted_window = best.predicted.window,
+        "spectral Ewald parameters"
+    );
+    Ok(best)
+}
+
+/// The volume of the candidate cells visited per target, in units of `r_c^3`, for the cell layout of
+/// [`super::realspace::CellList`].
+fn neighbour_volume_factor(rc: f64, bx: &PeriodicBox) -> f64 {
+    let layout = super::realspace::CellLayout::new(bx, rc, usize::MAX);
+    let mut vol = 1.0;
+    for d in 0..3 {
+        let cells = (2 * layout.reach[d] + 1) as f64;
+        vol *= cells * bx.lengths[d] / layout.cells[d] as f64;
+    }
+    vol
+}

@@ -1,0 +1,332 @@
+//! The plan: parameters, grids, FFT plans and scratch made once; `apply` many times without allocating
+//! after its first call at a given size.
+//!
+//! The k-space part, derived for the unnormalised DFT: spreading gives grid values
+//! `g_m = sum_n q_n phi(x_m - x_n)` whose DFT is `g^(k) = h^-3 phi^(k) q^(k)` up to aliasing, with
+//! `phi^(k) = h^3 F(k)` the window's transform (`F` in grid units, [`super::window::EsWindow::transform`]).
+//! The velocity `u(x) = (1/V) sum_k G^F(k) q^(k) e^{ikx}` is recovered as
+//! `u(x_t) = sum_m w_m phi(x_t - x_m)` with `w_m = sum_k W_k e^{i k.x_m}`, `W_k = G^F(k) g^(k)/(V F(k)^2)`.
+
+use std::time::Instant;
+
+use rustfft::num_complex::Complex64;
+
+use super::fft3d::Fft3d;
+use super::gather::{gather, unfold};
+use super::kspace::KSpace;
+use super::params::{EwaldOptions, EwaldParams, select};
+use super::realspace::{CellList, Strengths, real_space_sum};
+use super::spread::{GridGeometry, PointWeights, fold, spread};
+use super::window::EsWindow;
+use super::StressletZeroMode;
+use crate::direct::EwaldPart;
+use crate::error::{FmmError, Result, check_finite, check_len};
+use crate::kernels::{KernelKind, stokeslet, stresslet};
+use crate::periodic_box::PeriodicBox;
+
+/// Wall-clock seconds of the phases of the last apply.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseTimings {
+    /// Real-space sum, including the cell list build.
+    pub real_space: f64,
+    /// Window weights and the sort of points into slabs.
+    pub weights: f64,
+    /// Spreading and folding.
+    pub spreading: f64,
+    /// Forward and inverse FFTs.
+    pub fft: f64,
+    /// k-space scaling.
+    pub kspace: f64,
+    /// Unfolding and gathering.
+    pub gathering: f64,
+    /// The whole apply.
+    pub total: f64,
+}
+
+/// A spectral Ewald plan for one kernel in one box (module docs of [`crate::ewald`]).
+pub struct EwaldPlan {
+    bx: PeriodicBox,
+    kind: KernelKind,
+    opts: EwaldOptions,
+    params: EwaldParams,
+    geom: GridGeometry,
+    window: EsWindow,
+    fft: Fft3d,
+    ks: KSpace,
+    real: Vec<f64>,
+    a: Vec<Complex64>,
+    b: Vec<Vec<Complex64>>,
+    src_w: PointWeights,
+    tgt_w: PointWeights,
+    cells: CellList,
+    order: Vec<(u32, u32)>,
+    sorted: Vec<[f64; 3]>,
+    qbuf: Vec<f64>,
+    gbuf: Vec<f64>,
+    timings: PhaseTimings,
+}
+
+impl std::fmt::Debug for EwaldPlan {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EwaldPlan")
+            .field("box", &self.bx)
+            .field("kernel", &self.kind)
+            .field("params", &self.params)
+            .finish()
+    }
+}
+
+impl EwaldPlan {
+    /// Plans the sum of `kernel` in `bx` to the options' tolerance: chooses the parameters
+    /// ([`super::params::select`]), plans the FFTs, tabulates the k-space factors and allocates the grids.
+    pub fn new(bx: &PeriodicBox, kernel: KernelKind, options: EwaldOptions) -> Result<Self> {
+        let params = select(bx, kernel, &options)?;
+        let geom = GridGeometry::new(bx, params.grid, params.support);
+        let window = EsWindow::new(params.support, params.beta);
+        let fft = Fft3d::new(params.grid);
+        let ks = KSpace::new(bx, params.grid, params.xi, &window);
+        let ncomp = match kernel {
+            KernelKind::Stokeslet => 3,
+            KernelKind::Stresslet => 6,
+        };
+        let cl = fft.complex_len();
+        Ok(EwaldPlan {
+            bx: *bx,
+            kind: kernel,
+            opts: options,
+            real: vec![0.0; geom.len()],
+            a: vec![Complex64::default(); cl],
+            b: (0..ncomp).map(|_| vec![Complex64::default(); cl]).collect(),
+            params,
+            geom,
+            window,
+            fft,
+            ks,
+            src_w: PointWeights::default(),
+            tgt_w: PointWeights::default(),
+            cells: CellList::default(),
+            order: Vec::new(),
+            sorted: Vec::new(),
+            qbuf: Vec::new(),
+            gbuf: Vec::new(),
+            timings: PhaseTimings::default(),
+        })
+    }
+
+    /// The chosen parameters and their predicted errors.
+    pub fn params(&self) -> &EwaldParams {
+        &self.params
+    }
+
+    /// The options the plan was made with.
+    pub fn options(&self) -> &EwaldOptions {
+        &self.opts
+    }
+
+    /// The kernel.
+    pub fn kernel(&self) -> KernelKind {
+        self.kind
+    }
+
+    /// The box.
+    pub fn periodic_box(&self) -> &PeriodicBox {
+        &self.bx
+    }
+
+    /// The splitting parameter `xi` (1/length).
+    pub fn xi(&self) -> f64 {
+        self.params.xi
+    }
+
+    /// The real-space cutoff `r_c` (length).
+    pub fn r_c(&self) -> f64 {
+        self.params.r_c
+    }
+
+    /// Phase timings of the last apply.
+    pub fn timings(&self) -> PhaseTimings {
+        self.timings
+    }
+
+    /// The cell list of the sources built by the last apply (for near-field corrections: iterate the
+    /// source images within `r_c` of a point with [`CellList::for_each_neighbour`]).
+    pub fn neighbours(&self) -> &CellList {
+        &self.cells
+    }
+
+    /// The real-space Stokeslet pair kernel of this plan, `S^R(r)` at its `xi` (the point contribution
+    /// that the real-space sum adds for a pair at separation `r = x_target - x_source`).
+    pub fn real_space_stokeslet(&self, r: [f64; 3]) -> [[f64; 3]; 3] {
+        stokeslet::real_space(r, self.params.xi)
+    }
+
+    /// The real-space stresslet pair kernel of this plan applied, `sum_jk T^R_ijk(r) f_j n_k`.
+    pub fn real_space_stresslet(&self, r: [f64; 3], f: [f64; 3], n: [f64; 3]) -> [f64; 3] {
+        stresslet::real_space_apply(r, self.params.xi, f, n)
+    }
+
+    /// Bytes held by the plan's grids and scratch.
+    pub fn memory_bytes(&self) -> usize {
+        self.real.capacity() * 8
+            + (self.a.capacity() + self.b.iter().map(|v| v.capacity()).sum::<usize>()) * 16
+            + (self.src_w.w.capacity() + self.tgt_w.w.capacity()) * 8
+            + (self.src_w.base.capacity() + self.tgt_w.base.capacity()) * 12
+    }
+
+    /// The periodic Stokeslet sum `out_t = sum_s sum_p S(x_t - x_s - p) f_s` (`k = 0` dropped) at the
+    /// targets (`None`: at the sources, coincident pairs skipped, self term included), into `out`.
+    pub fn apply_stokeslet(
+        &mut self,
+        sources: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        targets: Option<&[[f64; 3]]>,
+        out: &mut [[f64; 3]],
+    ) -> Result<()> {
+        self.apply_part(EwaldPart::Total, sources, forces, None, targets, out)
+    }
+
+    /// The periodic stresslet sum `out_t = sum_s sum_p T(x_t - x_s - p) : f_s n_s` (zero mode per the
+    /// options) at the targets (`None`: at the sources), into `out`.
+    pub fn apply_stresslet(
+        &mut self,
+        sources: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        normals: &[[f64; 3]],
+        targets: Option<&[[f64; 3]]>,
+        out: &mut [[f64; 3]],
+    ) -> Result<()> {
+        self.apply_part(EwaldPart::Total, sources, forces, Some(normals), targets, out)
+    }
+
+    /// One part of the sum (real space with self term, k space, or both); `normals` is required for the
+    /// stresslet and refused for the Stokeslet.
+    pub fn apply_part(
+        &mut self,
+        part: EwaldPart,
+        sources: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        normals: Option<&[[f64; 3]]>,
+        targets: Option<&[[f64; 3]]>,
+        out: &mut [[f64; 3]],
+    ) -> Result<()> {
+        let t_all = Instant::now();
+        check_len("forces", forces, sources.len())?;
+        check_finite("sources", sources)?;
+        check_finite("forces", forces)?;
+        match (self.kind, normals) {
+            (KernelKind::Stokeslet, Some(_)) => {
+                return Err(FmmError::Unsupported("normals given to a Stokeslet plan".into()));
+            }
+            (KernelKind::Stresslet, None) => {
+                return Err(FmmError::Unsupported("a stresslet plan needs normals".into()));
+            }
+            (KernelKind::Stresslet, Some(n)) => {
+                check_len("normals", n, sources.len())?;
+                check_finite("normals", n)?;
+            }
+            _ => {}
+        }
+        let tg = targets.unwrap_or(sources);
+        check_finite("targets", tg)?;
+        check_len("out", out, tg.len())?;
+        out.fill([0.0; 3]);
+        self.timings = PhaseTimings::default();
+        if sources.is_empty() || tg.is_empty() {
+            return Ok(());
+        }
+        let xi = self.params.xi;
+        if part != EwaldPart::Fourier {
+            let t = Instant::now();
+            self.cells.build(&self.bx, self.params.r_c, sources);
+            let st = match normals {
+                None => Strengths::Stokeslet(forces),
+                Some(n) => Strengths::Stresslet(forces, n),
+            };
+            real_space_sum(&self.cells, xi, st, tg, &mut self.order, &mut self.sorted, out);
+            self.timings.real_space = t.elapsed().as_secs_f64();
+        }
+        if part != EwaldPart::Real {
+            self.kspace_part(sources, forces, normals, targets, out);
+            if let (Some(n), StressletZeroMode::MeanDipole) = (normals, self.opts.zero_mode) {
+                let mut m = [0.0; 3];
+                for s in 0..sources.len() {
+                    let fn_ = forces[s][0] * n[s][0] + forces[s][1] * n[s][1] + forces[s][2] * n[s][2];
+                    for d in 0..3 {
+                        m[d] += sources[s][d] * fn_;
+                    }
+                }
+                let c = 8.0 * std::f64::consts::PI / self.bx.volume();
+                for o in out.iter_mut() {
+                    for d in 0..3 {
+                        o[d] += c * m[d];
+                    }
+                }
+            }
+        }
+        self.timings.total = t_all.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    fn kspace_part(
+        &mut self,
+        sources: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        normals: Option<&[[f64; 3]]>,
+        targets: Option<&[[f64; 3]]>,
+        out: &mut [[f64; 3]],
+    ) {
+        let g = self.geom;
+        let t = Instant::now();
+        self.src_w.compute(&self.bx, &g, &self.window, sources);
+        if let Some(tg) = targets {
+            self.tgt_w.compute(&self.bx, &g, &self.window, tg);
+        }
+        self.timings.weights += t.elapsed().as_secs_f64();
+        let ns = sources.len();
+        self.qbuf.resize(ns, 0.0);
+        let ncomp = self.b.len();
+        for c in 0..ncomp {
+            let t = Instant::now();
+            let order = &self.src_w.order;
+            match normals {
+                None => {
+                    for (q, &o) in self.qbuf.iter_mut().zip(order) {
+                        *q = forces[o as usize][c];
+                    }
+                }
+                Some(n) => {
+                    for (q, &o) in self.qbuf.iter_mut().zip(order) {
+                        let o = o as usize;
+                        *q = stresslet::symmetric_dipole(forces[o], n[o])[c];
+                    }
+                }
+            }
+            spread(&g, &self.src_w, &self.qbuf, &mut self.real);
+            fold(&g, &mut self.real);
+            self.timings.spreading += t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            self.fft.forward(&g, &mut self.real, &mut self.a, &mut self.b[c]);
+            self.timings.fft += t.elapsed().as_secs_f64();
+        }
+        let t = Instant::now();
+        match normals {
+            None => self.ks.scale_stokeslet(&mut self.b),
+            Some(_) => self.ks.scale_stresslet(&mut self.b),
+        }
+        self.timings.kspace += t.elapsed().as_secs_f64();
+        let pw = if targets.is_some() { &self.tgt_w } else { &self.src_w };
+        self.gbuf.resize(pw.len(), 0.0);
+        for j in 0..3 {
+            let t = Instant::now();
+            self.fft.inverse(&g, &mut self.b[j], &mut self.a, &mut self.real);
+            self.timings.fft += t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            unfold(&g, &mut self.real);
+            gather(&g, pw, &self.real, &mut self.gbuf);
+            for (v, &o) in self.gbuf.iter().zip(&pw.order) {
+                out[o as usize][j] += *v;
+            }
+            self.timings.gathering += t.elapsed().as_secs_f64();
+        }
+    }
+}

@@ -1,0 +1,243 @@
+//! Spreading point strengths onto the padded grid with the ES window, and the per-point window weights.
+//!
+//! The grid is padded by `P + 2` planes per dimension so that every window fits without wrapping; the
+//! padding is folded back periodically afterwards ([`fold`]). Spreading runs in parallel without races:
+//! points are sorted into slabs of `w >= P - 1` x-planes, and the slabs are spread in two phases (even,
+//! then odd), each slab owning the `2w` planes from its start, which do not overlap within a phase.
+
+use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSliceMut};
+
+use super::window::EsWindow;
+use crate::periodic_box::PeriodicBox;
+
+/// The grid and its padding.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridGeometry {
+    /// Grid points per dimension.
+    pub m: [usize; 3],
+    /// Padded points per dimension, `m + P + 2`.
+    pub mp: [usize; 3],
+    /// Offset of periodic index 0 in the padded grid, `ceil(P/2)`.
+    pub off: usize,
+    /// Window support.
+    pub p: usize,
+    /// Grid spacing per dimension.
+    pub h: [f64; 3],
+    /// Slab width in x-planes.
+    pub slab: usize,
+}
+
+impl GridGeometry {
+    /// The geometry of an `m` grid in `bx` with window support `p`.
+    pub fn new(bx: &PeriodicBox, m: [usize; 3], p: usize) -> Self {
+        let mp = m.map(|v| v + p + 2);
+        GridGeometry {
+            m,
+            mp,
+            off: p.div_ceil(2),
+            p,
+            h: std::array::from_fn(|d| bx.lengths[d] / m[d] as f64),
+            slab: (p - 1).max(1),
+        }
+    }
+
+    /// Points of one padded x-plane.
+    #[inline]
+    pub fn plane(&self) -> usize {
+        self.mp[1] * self.mp[2]
+    }
+
+    /// Length of the padded grid.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.mp[0] * self.plane()
+    }
+
+    /// Whether the grid is empty (never, for a valid geometry).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Number of slabs.
+    #[inline]
+    pub fn slabs(&self) -> usize {
+        self.mp[0].div_ceil(self.slab)
+    }
+}
+
+/// Window weights of a point set, sorted by slab.
+#[derive(Clone, Debug, Default)]
+pub struct PointWeights {
+    /// Padded grid index of each point's first support point, in sorted order.
+    pub(crate) base: Vec<[u32; 3]>,
+    /// `3 P` weights per point (x, y, z), in sorted order.
+    pub(crate) w: Vec<f64>,
+    /// Original index of each sorted point.
+    pub(crate) order: Vec<u32>,
+    /// `slab_start[s]..slab_start[s + 1]` are the sorted points of slab `s`.
+    pub(crate) slab_start: Vec<usize>,
+    slab_of: Vec<u32>,
+    next: Vec<usize>,
+}
+
+impl PointWeights {
+    /// Computes the weights of `points` (wrapped into the box), reusing the buffers.
+    pub fn compute(&mut self, bx: &PeriodicBox, g: &GridGeometry, win: &EsWindow, points: &[[f64; 3]]) {
+        let n = points.len();
+        let p = g.p;
+        let ns = g.slabs();
+        self.slab_of.resize(n, 0);
+        let lo = |x: f64, d: usize| -> (i64, f64) {
+            let mut t = x.rem_euclid(bx.lengths[d]) / g.h[d];
+            if t >= g.m[d] as f64 {
+                t -= g.m[d] as f64;
+            }
+            ((t - 0.5 * p as f64).ceil() as i64, t)
+        };
+        self.slab_of.par_chunks_mut(4096).enumerate().for_each(|(c, ch)| {
+            for (k, s) in ch.iter_mut().enumerate() {
+                let (i0, _) = lo(points[c * 4096 + k][0], 0);
+                *s = ((i0 + g.off as i64) as usize / g.slab) as u32;
+            }
+        });
+        self.slab_start.clear();
+        self.slab_start.resize(ns + 1, 0);
+        for &s in &self.slab_of {
+            self.slab_start[s as usize + 1] += 1;
+        }
+        for s in 0..ns {
+            self.slab_start[s + 1] += self.slab_start[s];
+        }
+        self.order.resize(n, 0);
+        // counting sort, stable
+        self.next.clear();
+        self.next.extend_from_slice(&self.slab_start[..ns]);
+        for (i, &s) in self.slab_of.iter().enumerate() {
+            self.order[self.next[s as usize]] = i as u32;
+            self.next[s as usize] += 1;
+        }
+        self.base.resize(n, [0; 3]);
+        self.w.resize(n * 3 * p, 0.0);
+        let half = 0.5 * p as f64;
+        let order = &self.order;
+        self.base
+            .par_chunks_mut(1024)
+            .zip(self.w.par_chunks_mut(1024 * 3 * p))
+            .enumerate()
+            .for_each(|(c, (bch, wch))| {
+                for (k, b) in bch.iter_mut().enumerate() {
+                    let x = points[order[c * 1024 + k] as usize];
+                    let ws = &mut wch[k * 3 * p..(k + 1) * 3 * p];
+                    for d in 0..3 {
+                        let (i0, t) = lo(x[d], d);
+                        b[d] = (i0 + g.off as i64) as u32;
+                        for j in 0..p {
+                            ws[d * p + j] = win.psi(((i0 + j as i64) as f64 - t) / half);
+                        }
+                    }
+                }
+            });
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.order.len()
+    }
+
+    /// Whether there are no points.
+    pub fn is_empty(&self) -> bool {
+        self.order.is_empty()
+    }
+}
+
+/// Spreads the sorted strengths `q` (one component) onto the padded grid `grid`, which is zeroed first.
+pub fn spread(g: &GridGeometry, pw: &PointWeights, q: &[f64], grid: &mut [f64]) {
+    grid.par_chunks_mut(1 << 16).for_each(|c| c.fill(0.0));
+    macro_rules! dispatch {
+        ($($p:literal),*) => {
+            match g.p {
+                $($p => spread_p::<$p>(g, pw, q, grid),)*
+                _ => unreachable!("support checked at plan time"),
+            }
+        };
+    }
+    dispatch!(3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16);
+}
+
+fn spread_p<const P: usize>(g: &GridGeometry, pw: &PointWeights, q: &[f64], grid: &mut [f64]) {
+    let plane = g.plane();
+    let m3p = g.mp[2];
+    let w = g.slab;
+    let ns = g.slabs();
+    for phase in 0..2 {
+        let region = &mut grid[phase * w * plane..];
+        region.par_chunks_mut(2 * w * plane).enumerate().for_each(|(c, chunk)| {
+            let s = 2 * c + phase;
+            if s >= ns {
+                return;
+            }
+            let x0 = s * w;
+            for i in pw.slab_start[s]..pw.slab_start[s + 1] {
+                let b = pw.base[i];
+                let ws = &pw.w[i * 3 * P..(i + 1) * 3 * P];
+                let wx: &[f64; P] = ws[..P].try_into().unwrap();
+                let wy: &[f64; P] = ws[P..2 * P].try_into().unwrap();
+                let wz: &[f64; P] = ws[2 * P..].try_into().unwrap();
+                let qi = q[i];
+                let start = (b[0] as usize - x0) * plane + b[1] as usize * m3p + b[2] as usize;
+                for a in 0..P {
+                    let ca = qi * wx[a];
+                    let pa = start + a * plane;
+                    for bb in 0..P {
+                        let c = ca * wy[bb];
+                        let o = pa + bb * m3p;
+                        let row: &mut [f64; P] = (&mut chunk[o..o + P]).try_into().unwrap();
+                        for k in 0..P {
+                            row[k] += c * wz[k];
+                        }
+                    }
+                }
+            }
+        });
+    }
+}
+
+/// Folds the padding of the grid back onto the periodic main region `[off, off + m)^3`.
+pub fn fold(g: &GridGeometry, grid: &mut [f64]) {
+    let plane = g.plane();
+    let (m, mp, off) = (g.m, g.mp, g.off);
+    // x: planes below off map to +m, planes at or above off + m map to -m
+    for ip in (0..mp[0]).filter(|&ip| ip < off || ip >= off + m[0]) {
+        let dst = if ip < off { ip + m[0] } else { ip - m[0] };
+        let (a, b) = if dst < ip {
+            let (lo, hi) = grid.split_at_mut(ip * plane);
+            (&mut lo[dst * plane..(dst + 1) * plane], &hi[..plane])
+        } else {
+            let (lo, hi) = grid.split_at_mut(dst * plane);
+            (&mut hi[..plane], &lo[ip * plane..(ip + 1) * plane])
+        };
+        for (x, y) in a.iter_mut().zip(b.iter()) {
+            *x += *y;
+        }
+    }
+    let m3p = mp[2];
+    let main = &mut grid[off * plane..(off + m[0]) * plane];
+    main.par_chunks_mut(plane).for_each(|pl| {
+        // y rows
+        for jp in (0..mp[1]).filter(|&jp| jp < off || jp >= off + m[1]) {
+            let dst = if jp < off { jp + m[1] } else { jp - m[1] };
+            for k in 0..m3p {
+                let v = pl[jp * m3p + k];
+                pl[dst * m3p + k] += v;
+            }
+        }
+        // z within main rows
+        for j in off..off + m[1] {
+            let row = &mut pl[j * m3p..(j + 1) * m3p];
+            for kp in (0..m3p).filter(|&kp| kp < off || kp >= off + m[2]) {
+                let dst = if kp < off { kp + m[2] } else { kp - m[2] };
+                row[dst] += row[kp];
+            }
+        }
+    });
+}
