@@ -16,8 +16,12 @@ struct Case {
 fn case(l: [f64; 3], n: usize, seed: u64) -> Case {
     let bx = PeriodicBox::new(l).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let src = (0..n).map(|_| std::array::from_fn(|d| rng.gen_range(0.0..l[d]))).collect();
-    let f = (0..n).map(|_| std::array::from_fn(|_| rng.gen_range(-1.0..1.0))).collect();
+    let src = (0..n)
+        .map(|_| std::array::from_fn(|d| rng.gen_range(0.0..l[d])))
+        .collect();
+    let f = (0..n)
+        .map(|_| std::array::from_fn(|_| rng.gen_range(-1.0..1.0)))
+        .collect();
     let nn = (0..n)
         .map(|_| {
             let v: [f64; 3] = std::array::from_fn(|_| rng.gen_range(-1.0..1.0));
@@ -40,21 +44,74 @@ fn achieved(c: &Case, kind: KernelKind, tol: f64, nt: usize) -> (f64, f64) {
             direct::ewald_stokeslet(&c.bx, &c.src, &c.f, tg).unwrap()
         }
         KernelKind::Stresslet => {
-            plan.apply_stresslet(&c.src, &c.f, &c.n, None, &mut out).unwrap();
+            plan.apply_stresslet(&c.src, &c.f, &c.n, None, &mut out)
+                .unwrap();
             direct::ewald_stresslet(&c.bx, &c.src, &c.f, &c.n, tg).unwrap()
         }
     };
-    (direct::rms_relative_error(&out[..nt], &reference), plan.params().predicted.total)
+    (
+        direct::rms_relative_error(&out[..nt], &reference),
+        plan.params().predicted.total,
+    )
 }
 
 #[test]
 fn explore() {
-    for (l, kind) in [([1.0, 1.0, 1.0], KernelKind::Stokeslet), ([1.0, 2.0, 3.0], KernelKind::Stokeslet), ([1.0, 1.0, 1.0], KernelKind::Stresslet), ([1.0, 2.0, 3.0], KernelKind::Stresslet)] {
+    for (l, kind) in [
+        ([1.0, 1.0, 1.0], KernelKind::Stokeslet),
+        ([1.0, 2.0, 3.0], KernelKind::Stokeslet),
+        ([1.0, 1.0, 1.0], KernelKind::Stresslet),
+        ([1.0, 2.0, 3.0], KernelKind::Stresslet),
+    ] {
         let c = case(l, 10_000, 7);
         for tol in [1e-3, 1e-6, 1e-9, 1e-12] {
             let t = std::time::Instant::now();
             let (e, p) = achieved(&c, kind, tol, 200);
-            println!("{kind} {l:?} tol {tol:e}: achieved {e:.3e} predicted {p:.3e} ({:.2}s)", t.elapsed().as_secs_f64());
+            println!(
+                "{kind} {l:?} tol {tol:e}: achieved {e:.3e} predicted {p:.3e} ({:.2}s)",
+                t.elapsed().as_secs_f64()
+            );
         }
+    }
+}
+
+#[test]
+fn timing_probe() {
+    let c = case([1.0, 2.0, 3.0], 10_000, 7);
+    for kind in [KernelKind::Stokeslet, KernelKind::Stresslet] {
+        let t = std::time::Instant::now();
+        let opts = EwaldOptions::new(1e-9, c.src.len());
+        let mut plan = EwaldPlan::new(&c.bx, kind, opts).unwrap();
+        println!("plan {:.3}s {:?}", t.elapsed().as_secs_f64(), plan.params());
+        let mut out = vec![[0.0; 3]; c.src.len()];
+        let t = std::time::Instant::now();
+        if kind == KernelKind::Stokeslet {
+            plan.apply_stokeslet(&c.src, &c.f, None, &mut out).unwrap();
+        } else {
+            plan.apply_stresslet(&c.src, &c.f, &c.n, None, &mut out)
+                .unwrap();
+        }
+        println!(
+            "apply {:.3}s {:?}",
+            t.elapsed().as_secs_f64(),
+            plan.timings()
+        );
+        let t = std::time::Instant::now();
+        let p = ClassicalParams::converged(&c.bx, c.src.len(), 200);
+        let _ =
+            direct::ewald_stokeslet_with(&c.bx, &p, EwaldPart::Real, &c.src, &c.f, &c.src[..200])
+                .unwrap();
+        println!("real ref {:.3}s {:?}", t.elapsed().as_secs_f64(), p);
+        let t = std::time::Instant::now();
+        let _ = direct::ewald_stokeslet_with(
+            &c.bx,
+            &p,
+            EwaldPart::Fourier,
+            &c.src,
+            &c.f,
+            &c.src[..200],
+        )
+        .unwrap();
+        println!("fourier ref {:.3}s", t.elapsed().as_secs_f64());
     }
 }

@@ -11,8 +11,8 @@
 use std::cell::RefCell;
 use std::sync::Arc;
 
-use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSliceMut};
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
 
@@ -23,7 +23,11 @@ thread_local! {
 }
 
 /// Runs `f` with two per-thread scratch buffers of at least the given lengths (grown on first use only).
-fn with_scratch<R>(n1: usize, n2: usize, f: impl FnOnce(&mut [Complex64], &mut [Complex64]) -> R) -> R {
+fn with_scratch<R>(
+    n1: usize,
+    n2: usize,
+    f: impl FnOnce(&mut [Complex64], &mut [Complex64]) -> R,
+) -> R {
     SCRATCH.with(|s| {
         let mut s = s.borrow_mut();
         let (a, b) = &mut *s;
@@ -87,36 +91,46 @@ impl Fft3d {
 
     /// Forward transform of the main region of the padded real grid (destroyed) into the spectrum `b`,
     /// using `a` as the intermediate buffer.
-    pub fn forward(&self, g: &GridGeometry, real: &mut [f64], a: &mut [Complex64], b: &mut [Complex64]) {
+    pub fn forward(
+        &self,
+        g: &GridGeometry,
+        real: &mut [f64],
+        a: &mut [Complex64],
+        b: &mut [Complex64],
+    ) {
         let [m1, m2, m3] = self.m;
         let mzc = self.mzc;
         let plane_p = g.plane();
         let (off, m3p) = (g.off, g.mp[2]);
         let main = &mut real[off * plane_p..(off + m1) * plane_p];
-        main.par_chunks_mut(plane_p).zip(a.par_chunks_mut(m2 * mzc)).for_each(|(rp, ap)| {
-            let rs = self.r2c.get_scratch_len();
-            let fs = self.fy.get_inplace_scratch_len();
-            with_scratch(m2 * mzc, rs.max(fs), |tmp, scr| {
-                for y in 0..m2 {
-                    let o = (y + off) * m3p + off;
-                    let input = &mut rp[o..o + m3];
-                    let out = &mut ap[y * mzc..(y + 1) * mzc];
-                    self.r2c.process_with_scratch(input, out, &mut scr[..rs]).expect("sizes match the plan");
-                }
-                // y transform: transpose to [kz][y], transform the rows, transpose back
-                for y in 0..m2 {
-                    for kz in 0..mzc {
-                        tmp[kz * m2 + y] = ap[y * mzc + kz];
+        main.par_chunks_mut(plane_p)
+            .zip(a.par_chunks_mut(m2 * mzc))
+            .for_each(|(rp, ap)| {
+                let rs = self.r2c.get_scratch_len();
+                let fs = self.fy.get_inplace_scratch_len();
+                with_scratch(m2 * mzc, rs.max(fs), |tmp, scr| {
+                    for y in 0..m2 {
+                        let o = (y + off) * m3p + off;
+                        let input = &mut rp[o..o + m3];
+                        let out = &mut ap[y * mzc..(y + 1) * mzc];
+                        self.r2c
+                            .process_with_scratch(input, out, &mut scr[..rs])
+                            .expect("sizes match the plan");
                     }
-                }
-                self.fy.process_with_scratch(tmp, &mut scr[..fs]);
-                for y in 0..m2 {
-                    for kz in 0..mzc {
-                        ap[y * mzc + kz] = tmp[kz * m2 + y];
+                    // y transform: transpose to [kz][y], transform the rows, transpose back
+                    for y in 0..m2 {
+                        for kz in 0..mzc {
+                            tmp[kz * m2 + y] = ap[y * mzc + kz];
+                        }
                     }
-                }
+                    self.fy.process_with_scratch(tmp, &mut scr[..fs]);
+                    for y in 0..m2 {
+                        for kz in 0..mzc {
+                            ap[y * mzc + kz] = tmp[kz * m2 + y];
+                        }
+                    }
+                });
             });
-        });
         let a = &*a;
         b.par_chunks_mut(mzc * m1).enumerate().for_each(|(y, bc)| {
             for x in 0..m1 {
@@ -134,7 +148,13 @@ impl Fft3d {
 
     /// Inverse transform of the spectrum `b` (destroyed) into the main region of the padded real grid,
     /// using `a` as the intermediate buffer. The padding is left untouched.
-    pub fn inverse(&self, g: &GridGeometry, b: &mut [Complex64], a: &mut [Complex64], real: &mut [f64]) {
+    pub fn inverse(
+        &self,
+        g: &GridGeometry,
+        b: &mut [Complex64],
+        a: &mut [Complex64],
+        real: &mut [f64],
+    ) {
         let [m1, m2, m3] = self.m;
         let mzc = self.mzc;
         let fs = self.ix.get_inplace_scratch_len();
@@ -142,47 +162,53 @@ impl Fft3d {
             with_scratch(0, fs, |_, scr| self.ix.process_with_scratch(c, scr));
         });
         let bb = &*b;
-        a.par_chunks_mut(XB * m2 * mzc).enumerate().for_each(|(c, ac)| {
-            let x0 = c * XB;
-            let nx = ac.len() / (m2 * mzc);
-            for y in 0..m2 {
-                for kz in 0..mzc {
-                    let src = &bb[(y * mzc + kz) * m1 + x0..(y * mzc + kz) * m1 + x0 + nx];
-                    for (i, v) in src.iter().enumerate() {
-                        ac[(i * m2 + y) * mzc + kz] = *v;
+        a.par_chunks_mut(XB * m2 * mzc)
+            .enumerate()
+            .for_each(|(c, ac)| {
+                let x0 = c * XB;
+                let nx = ac.len() / (m2 * mzc);
+                for y in 0..m2 {
+                    for kz in 0..mzc {
+                        let src = &bb[(y * mzc + kz) * m1 + x0..(y * mzc + kz) * m1 + x0 + nx];
+                        for (i, v) in src.iter().enumerate() {
+                            ac[(i * m2 + y) * mzc + kz] = *v;
+                        }
                     }
                 }
-            }
-        });
+            });
         let plane_p = g.plane();
         let (off, m3p) = (g.off, g.mp[2]);
         let main = &mut real[off * plane_p..(off + m1) * plane_p];
-        main.par_chunks_mut(plane_p).zip(a.par_chunks_mut(m2 * mzc)).for_each(|(rp, ap)| {
-            let rs = self.c2r.get_scratch_len();
-            let fs = self.iy.get_inplace_scratch_len();
-            with_scratch(m2 * mzc, rs.max(fs), |tmp, scr| {
-                for y in 0..m2 {
-                    for kz in 0..mzc {
-                        tmp[kz * m2 + y] = ap[y * mzc + kz];
+        main.par_chunks_mut(plane_p)
+            .zip(a.par_chunks_mut(m2 * mzc))
+            .for_each(|(rp, ap)| {
+                let rs = self.c2r.get_scratch_len();
+                let fs = self.iy.get_inplace_scratch_len();
+                with_scratch(m2 * mzc, rs.max(fs), |tmp, scr| {
+                    for y in 0..m2 {
+                        for kz in 0..mzc {
+                            tmp[kz * m2 + y] = ap[y * mzc + kz];
+                        }
                     }
-                }
-                self.iy.process_with_scratch(tmp, &mut scr[..fs]);
-                for y in 0..m2 {
-                    for kz in 0..mzc {
-                        ap[y * mzc + kz] = tmp[kz * m2 + y];
+                    self.iy.process_with_scratch(tmp, &mut scr[..fs]);
+                    for y in 0..m2 {
+                        for kz in 0..mzc {
+                            ap[y * mzc + kz] = tmp[kz * m2 + y];
+                        }
                     }
-                }
-                for y in 0..m2 {
-                    let line = &mut ap[y * mzc..(y + 1) * mzc];
-                    line[0].im = 0.0;
-                    if m3 % 2 == 0 {
-                        line[mzc - 1].im = 0.0;
+                    for y in 0..m2 {
+                        let line = &mut ap[y * mzc..(y + 1) * mzc];
+                        line[0].im = 0.0;
+                        if m3 % 2 == 0 {
+                            line[mzc - 1].im = 0.0;
+                        }
+                        let o = (y + off) * m3p + off;
+                        let out = &mut rp[o..o + m3];
+                        self.c2r
+                            .process_with_scratch(line, out, &mut scr[..rs])
+                            .expect("sizes match the plan");
                     }
-                    let o = (y + off) * m3p + off;
-                    let out = &mut rp[o..o + m3];
-                    self.c2r.process_with_scratch(line, out, &mut scr[..rs]).expect("sizes match the plan");
-                }
+                });
             });
-        });
     }
 }

@@ -32,15 +32,30 @@ impl KSpace {
         for d in 0..3 {
             let h = bx.lengths[d] / m[d] as f64;
             for i in 0..lens[d] {
-                let n = if i <= m[d] / 2 { i as i64 } else { i as i64 - m[d] as i64 };
+                let n = if i <= m[d] / 2 {
+                    i as i64
+                } else {
+                    i as i64 - m[d] as i64
+                };
                 let kd = 2.0 * std::f64::consts::PI * n as f64 / bx.lengths[d];
                 let f = win.transform(kd * h);
                 k[d].push(kd);
                 let nyq = m[d] % 2 == 0 && i == m[d] / 2;
-                e[d].push(if nyq { 0.0 } else { (-kd * kd / (4.0 * xi * xi)).exp() / (f * f) });
+                e[d].push(if nyq {
+                    0.0
+                } else {
+                    (-kd * kd / (4.0 * xi * xi)).exp() / (f * f)
+                });
             }
         }
-        KSpace { m, mzc, k, e, xi, inv_v: 1.0 / bx.volume() }
+        KSpace {
+            m,
+            mzc,
+            k,
+            e,
+            xi,
+            inv_v: 1.0 / bx.volume(),
+        }
     }
 
     /// `8 pi (1 + k^2/(4 xi^2)) e1 e2 e3/(k^4 V)` and `k`, `k^2` at the mode `(y, kz, x)`.
@@ -52,7 +67,13 @@ impl KSpace {
             return (0.0, kv, 1.0);
         }
         let s = k2 / (4.0 * self.xi * self.xi);
-        let c = 8.0 * std::f64::consts::PI * (1.0 + s) * self.e[0][x] * self.e[1][y] * self.e[2][z] * self.inv_v
+        let c = 8.0
+            * std::f64::consts::PI
+            * (1.0 + s)
+            * self.e[0][x]
+            * self.e[1][y]
+            * self.e[2][z]
+            * self.inv_v
             / (k2 * k2);
         (c, kv, k2)
     }

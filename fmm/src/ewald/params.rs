@@ -110,23 +110,33 @@ const BETA_PER_P: [f64; 7] = [1.5, 1.7, 1.9, 2.1, 2.3, 2.5, 2.7];
 /// Safety factor on the tolerance: the parts are each held to `SAFETY * tol/sqrt(3)`.
 const SAFETY: f64 = 0.5;
 
-/// Model constants (ns): a real-space pair within the cutoff, a candidate pair outside, one grid update
-/// of spreading or gathering per component, one FFT point per log2 and per transform.
-const COST_PAIR: f64 = 14.0;
+/// Model constants (ns on one core, measured with `examples/se_probe` at N = 1e5 and calibrated by their
+/// ratios): a real-space pair within the cutoff, a candidate pair in the visited cells, one grid update of
+/// spreading or gathering per component, one FFT point per log2 and per transform, the window weights of
+/// one point.
+const COST_PAIR: f64 = 25.0;
 const COST_CANDIDATE: f64 = 1.5;
-const COST_GRID_UPDATE: f64 = 0.45;
-const COST_FFT: f64 = 0.35;
-const COST_WINDOW_POINT: f64 = 60.0;
+const COST_GRID_UPDATE: f64 = 0.5;
+const COST_FFT: f64 = 0.3;
+const COST_WINDOW_POINT: f64 = 200.0;
 
 fn invalid(name: &'static str, value: impl std::fmt::Display, allowed: &str) -> FmmError {
-    FmmError::InvalidParameter { name, value: format!("{value}"), allowed: allowed.into() }
+    FmmError::InvalidParameter {
+        name,
+        value: format!("{value}"),
+        allowed: allowed.into(),
+    }
 }
 
 /// Checks the options.
 pub fn validate(opts: &EwaldOptions) -> Result<()> {
     let t = opts.tolerance;
     if !(t.is_finite() && (1e-14..=1e-1).contains(&t)) {
-        return Err(invalid("tolerance", t, "a relative tolerance in [1e-14, 1e-1]"));
+        return Err(invalid(
+            "tolerance",
+            t,
+            "a relative tolerance in [1e-14, 1e-1]",
+        ));
     }
     if opts.n_sources_hint == 0 {
         return Err(invalid("n_sources_hint", 0, "at least 1"));
@@ -216,7 +226,9 @@ impl ErrorModel {
                         }
                     }
                 }
-                let kmin = (0..3).map(|d| 2.0 * std::f64::consts::PI * nm as f64 / bx.lengths[d]).fold(f64::MAX, f64::min);
+                let kmin = (0..3)
+                    .map(|d| 2.0 * std::f64::consts::PI * nm as f64 / bx.lengths[d])
+                    .fold(f64::MAX, f64::min);
                 s += v / (8.0 * std::f64::consts::PI.powi(3)) * 4.0 * std::f64::consts::PI / kmin;
                 128.0 * std::f64::consts::PI.powi(2) * s / (3.0 * v * v)
             }
@@ -292,7 +304,11 @@ impl WindowCandidate {
                 (th, fa / f0)
             })
             .collect();
-        WindowCandidate { support, beta, ratio }
+        WindowCandidate {
+            support,
+            beta,
+            ratio,
+        }
     }
 
     /// `sqrt(6) max_theta H(theta/h) ratio(theta)` over the dimensions' spacings `h`.
@@ -318,7 +334,6 @@ pub fn select(bx: &PeriodicBox, kind: KernelKind, opts: &EwaldOptions) -> Result
     let part_tol = SAFETY * opts.tolerance / 3f64.sqrt();
     let v = bx.volume();
     let lmax = bx.lengths.iter().cloned().fold(0.0, f64::max);
-    let lmin = bx.min_length();
     let ncomp_in = match kind {
         KernelKind::Stokeslet => 3.0,
         KernelKind::Stresslet => 6.0,
@@ -329,7 +344,10 @@ pub fn select(bx: &PeriodicBox, kind: KernelKind, opts: &EwaldOptions) -> Result
     };
     let candidates: Vec<WindowCandidate> = match (opts.support, opts.beta) {
         (Some(p), Some(b)) => vec![WindowCandidate::new(p, b)],
-        (Some(p), None) => BETA_PER_P.iter().map(|c| WindowCandidate::new(p, c * p as f64)).collect(),
+        (Some(p), None) => BETA_PER_P
+            .iter()
+            .map(|c| WindowCandidate::new(p, c * p as f64))
+            .collect(),
         (None, Some(b)) => (3..=16).map(|p| WindowCandidate::new(p, b)).collect(),
         (None, None) => (3..=16)
             .flat_map(|p| BETA_PER_P.iter().map(move |c| (p, c * p as f64)))
@@ -368,73 +386,90 @@ pub fn select(bx: &PeriodicBox, kind: KernelKind, opts: &EwaldOptions) -> Result
         if opts.r_c.is_none() && rc > 2.0 * lmax {
             continue;
         }
-        let grid = match opts.grid {
-            Some(g) => g,
+        // the Fourier truncation fixes the smallest resolved wavenumber; larger grids trade against
+        // smaller windows
+        let kneed = {
+            let (mut a, mut b) = (1e-3 * xi, 40.0 * xi);
+            for _ in 0..50 {
+                let m = (a * b).sqrt();
+                if model.fourier(xi, m) > part_tol {
+                    a = m;
+                } else {
+                    b = m;
+                }
+            }
+            b
+        };
+        let grids: Vec<[usize; 3]> = match opts.grid {
+            Some(g) => vec![g],
             None => {
-                let (mut a, mut b) = (1e-3 * xi, 40.0 * xi);
-                for _ in 0..50 {
-                    let m = (a * b).sqrt();
-                    if model.fourier(xi, m) > part_tol {
-                        a = m;
-                    } else {
-                        b = m;
+                let mut v: Vec<[usize; 3]> = Vec::new();
+                for i in 0..13 {
+                    let s = 1.0 + 0.05 * i as f64;
+                    let g: [usize; 3] = std::array::from_fn(|d| {
+                        let need =
+                            (s * kneed * bx.lengths[d] / std::f64::consts::PI).ceil() as usize + 2;
+                        fast_size(need.max(8))
+                    });
+                    if g.iter().all(|&m| m <= 1024) && !v.contains(&g) {
+                        v.push(g);
                     }
                 }
-                let mut g = [0; 3];
-                for d in 0..3 {
-                    let need = (b * bx.lengths[d] / std::f64::consts::PI).ceil() as usize + 2;
-                    g[d] = fast_size(need.max(8));
-                }
-                if g.iter().any(|&m| m > 1024) {
-                    continue;
-                }
-                g
+                v
             }
         };
-        let h: [f64; 3] = std::array::from_fn(|d| bx.lengths[d] / grid[d] as f64);
-        let kres = (0..3)
-            .map(|d| std::f64::consts::PI * (grid[d] as f64 - 2.0) / bx.lengths[d])
-            .fold(f64::MAX, f64::min);
-        let mut window = None;
-        for c in &candidates {
-            if window.as_ref().is_some_and(|(p, _, _)| c.support > *p) {
-                break;
+        for grid in grids {
+            let h: [f64; 3] = std::array::from_fn(|d| bx.lengths[d] / grid[d] as f64);
+            let kres = (0..3)
+                .map(|d| std::f64::consts::PI * (grid[d] as f64 - 2.0) / bx.lengths[d])
+                .fold(f64::MAX, f64::min);
+            let mut window: Option<(usize, f64, f64)> = None;
+            for c in &candidates {
+                if window.as_ref().is_some_and(|(p, _, _)| c.support > *p) {
+                    break;
+                }
+                let e = c.error(xi, h);
+                let better = match &window {
+                    None => true,
+                    Some((p, _, eb)) => c.support < *p || e < *eb,
+                };
+                if (e <= part_tol || opts.support.is_some()) && better {
+                    window = Some((c.support, c.beta, e));
+                }
             }
-            let e = c.error(xi, h);
-            let better = match &window {
-                None => true,
-                Some((p, _, eb)) => c.support < *p || e < *eb,
+            let Some((p, beta, ew)) = window else {
+                continue;
             };
-            if (e <= part_tol || opts.support.is_some()) && better {
-                window = Some((c.support, c.beta, e));
+            let er = model.real_space(xi, rc);
+            let ef = model.fourier(xi, kres);
+            let mtot = (grid[0] * grid[1] * grid[2]) as f64;
+            let pf = p as f64;
+            let cells = neighbour_volume_factor(rc, bx);
+            let cost = nt * (n / v) * (4.0 / 3.0 * std::f64::consts::PI * rc.powi(3)) * pair_cost
+                + nt * (n / v) * cells * COST_CANDIDATE
+                + (n + nt) * COST_WINDOW_POINT
+                + (n * ncomp_in + nt * 3.0) * pf.powi(3) * COST_GRID_UPDATE
+                + (ncomp_in + 3.0) * mtot * mtot.log2() * COST_FFT;
+            let total = (er * er + ef * ef + ew * ew).sqrt();
+            let cand = EwaldParams {
+                xi,
+                r_c: rc,
+                grid,
+                support: p,
+                beta,
+                predicted: ErrorEstimate {
+                    real_space: er,
+                    fourier: ef,
+                    window: ew,
+                    total,
+                },
+                cost,
+            };
+            if best.as_ref().is_none_or(|b| cand.cost < b.cost) {
+                best = Some(cand);
             }
-        }
-        let Some((p, beta, ew)) = window else { continue };
-        let er = model.real_space(xi, rc);
-        let ef = model.fourier(xi, kres);
-        let mtot = (grid[0] * grid[1] * grid[2]) as f64;
-        let pf = p as f64;
-        let cells = neighbour_volume_factor(rc, bx);
-        let cost = nt * (n / v) * (4.0 / 3.0 * std::f64::consts::PI * rc.powi(3)) * pair_cost
-            + nt * (n / v) * cells * COST_CANDIDATE
-            + (n + nt) * COST_WINDOW_POINT
-            + (n * ncomp_in + nt * 3.0) * pf.powi(3) * COST_GRID_UPDATE
-            + (ncomp_in + 3.0) * mtot * mtot.log2() * COST_FFT;
-        let total = (er * er + ef * ef + ew * ew).sqrt();
-        let cand = EwaldParams {
-            xi,
-            r_c: rc,
-            grid,
-            support: p,
-            beta,
-            predicted: ErrorEstimate { real_space: er, fourier: ef, window: ew, total },
-            cost,
-        };
-        if best.as_ref().is_none_or(|b| cand.cost < b.cost) {
-            best = Some(cand);
         }
     }
-    let _ = lmin;
     let best = best.ok_or_else(|| {
         FmmError::Unsupported(format!(
             "no spectral Ewald parameters reach tolerance {} for the {kind} in box {:?} with the given \

@@ -11,6 +11,7 @@ use std::time::Instant;
 
 use rustfft::num_complex::Complex64;
 
+use super::StressletZeroMode;
 use super::fft3d::Fft3d;
 use super::gather::{gather, unfold};
 use super::kspace::KSpace;
@@ -18,7 +19,6 @@ use super::params::{EwaldOptions, EwaldParams, select};
 use super::realspace::{CellList, Strengths, real_space_sum};
 use super::spread::{GridGeometry, PointWeights, fold, spread};
 use super::window::EsWindow;
-use super::StressletZeroMode;
 use crate::direct::EwaldPart;
 use crate::error::{FmmError, Result, check_finite, check_len};
 use crate::kernels::{KernelKind, stokeslet, stresslet};
@@ -195,7 +195,14 @@ impl EwaldPlan {
         targets: Option<&[[f64; 3]]>,
         out: &mut [[f64; 3]],
     ) -> Result<()> {
-        self.apply_part(EwaldPart::Total, sources, forces, Some(normals), targets, out)
+        self.apply_part(
+            EwaldPart::Total,
+            sources,
+            forces,
+            Some(normals),
+            targets,
+            out,
+        )
     }
 
     /// One part of the sum (real space with self term, k space, or both); `normals` is required for the
@@ -215,10 +222,14 @@ impl EwaldPlan {
         check_finite("forces", forces)?;
         match (self.kind, normals) {
             (KernelKind::Stokeslet, Some(_)) => {
-                return Err(FmmError::Unsupported("normals given to a Stokeslet plan".into()));
+                return Err(FmmError::Unsupported(
+                    "normals given to a Stokeslet plan".into(),
+                ));
             }
             (KernelKind::Stresslet, None) => {
-                return Err(FmmError::Unsupported("a stresslet plan needs normals".into()));
+                return Err(FmmError::Unsupported(
+                    "a stresslet plan needs normals".into(),
+                ));
             }
             (KernelKind::Stresslet, Some(n)) => {
                 check_len("normals", n, sources.len())?;
@@ -242,7 +253,15 @@ impl EwaldPlan {
                 None => Strengths::Stokeslet(forces),
                 Some(n) => Strengths::Stresslet(forces, n),
             };
-            real_space_sum(&self.cells, xi, st, tg, &mut self.order, &mut self.sorted, out);
+            real_space_sum(
+                &mut self.cells,
+                xi,
+                st,
+                tg,
+                &mut self.order,
+                &mut self.sorted,
+                out,
+            );
             self.timings.real_space = t.elapsed().as_secs_f64();
         }
         if part != EwaldPart::Real {
@@ -250,7 +269,8 @@ impl EwaldPlan {
             if let (Some(n), StressletZeroMode::MeanDipole) = (normals, self.opts.zero_mode) {
                 let mut m = [0.0; 3];
                 for s in 0..sources.len() {
-                    let fn_ = forces[s][0] * n[s][0] + forces[s][1] * n[s][1] + forces[s][2] * n[s][2];
+                    let fn_ =
+                        forces[s][0] * n[s][0] + forces[s][1] * n[s][1] + forces[s][2] * n[s][2];
                     for d in 0..3 {
                         m[d] += sources[s][d] * fn_;
                     }
@@ -305,7 +325,8 @@ impl EwaldPlan {
             fold(&g, &mut self.real);
             self.timings.spreading += t.elapsed().as_secs_f64();
             let t = Instant::now();
-            self.fft.forward(&g, &mut self.real, &mut self.a, &mut self.b[c]);
+            self.fft
+                .forward(&g, &mut self.real, &mut self.a, &mut self.b[c]);
             self.timings.fft += t.elapsed().as_secs_f64();
         }
         let t = Instant::now();
@@ -314,11 +335,16 @@ impl EwaldPlan {
             Some(_) => self.ks.scale_stresslet(&mut self.b),
         }
         self.timings.kspace += t.elapsed().as_secs_f64();
-        let pw = if targets.is_some() { &self.tgt_w } else { &self.src_w };
+        let pw = if targets.is_some() {
+            &self.tgt_w
+        } else {
+            &self.src_w
+        };
         self.gbuf.resize(pw.len(), 0.0);
         for j in 0..3 {
             let t = Instant::now();
-            self.fft.inverse(&g, &mut self.b[j], &mut self.a, &mut self.real);
+            self.fft
+                .inverse(&g, &mut self.b[j], &mut self.a, &mut self.real);
             self.timings.fft += t.elapsed().as_secs_f64();
             let t = Instant::now();
             unfold(&g, &mut self.real);

@@ -23,8 +23,9 @@ impl CellLayout {
     pub fn new(bx: &PeriodicBox, rc: f64, max_cells: usize) -> Self {
         let mut div = 2.0;
         loop {
-            let cells: [usize; 3] =
-                std::array::from_fn(|d| ((bx.lengths[d] * div / rc).floor() as usize).clamp(1, 1 << 20));
+            let cells: [usize; 3] = std::array::from_fn(|d| {
+                ((bx.lengths[d] * div / rc).floor() as usize).clamp(1, 1 << 20)
+            });
             let total = cells.iter().map(|&c| c as f64).product::<f64>();
             if total <= max_cells as f64 || div <= 1.0 {
                 let reach = std::array::from_fn(|d| {
@@ -50,6 +51,8 @@ pub struct CellList {
     index: Vec<usize>,
     /// Wrapped position of each sorted entry.
     pos: Vec<[f64; 3]>,
+    /// Strengths `[f, n]` of each sorted entry (loaded by the sums).
+    strength: Vec<[f64; 6]>,
     count: Vec<usize>,
 }
 
@@ -110,7 +113,35 @@ impl CellList {
     /// Coincident pairs (`|r|` below `1e-12` of the shortest box side) are included with `r2` about 0.
     #[inline]
     pub fn for_each_neighbour(&self, x: [f64; 3], mut f: impl FnMut(usize, [f64; 3], f64)) {
-        let (Some(l), Some(bx)) = (self.layout, self.bx) else { return };
+        self.for_each_sorted(x, |k, r, r2| f(self.index[k], r, r2));
+    }
+
+    /// Copies the strengths into cell order.
+    fn load_strengths(&mut self, st: Strengths<'_>) {
+        self.strength.resize(self.index.len(), [0.0; 6]);
+        let idx = &self.index;
+        self.strength
+            .par_chunks_mut(4096)
+            .enumerate()
+            .for_each(|(c, ch)| {
+                for (k, s) in ch.iter_mut().enumerate() {
+                    let j = idx[c * 4096 + k];
+                    *s = match st {
+                        Strengths::Stokeslet(f) => [f[j][0], f[j][1], f[j][2], 0.0, 0.0, 0.0],
+                        Strengths::Stresslet(f, n) => {
+                            [f[j][0], f[j][1], f[j][2], n[j][0], n[j][1], n[j][2]]
+                        }
+                    };
+                }
+            });
+    }
+
+    /// As [`Self::for_each_neighbour`], with the sorted entry index instead of the original one.
+    #[inline]
+    fn for_each_sorted(&self, x: [f64; 3], mut f: impl FnMut(usize, [f64; 3], f64)) {
+        let (Some(l), Some(bx)) = (self.layout, self.bx) else {
+            return;
+        };
         let w = bx.wrap(x);
         let cc: [i64; 3] = std::array::from_fn(|d| {
             ((w[d] / bx.lengths[d] * l.cells[d] as f64) as i64).min(l.cells[d] as i64 - 1)
@@ -128,12 +159,12 @@ impl CellList {
                     let (cz, sz) = wrap_cell(cc[2] + dz, ncell[2]);
                     let oz = w[2] + sz * bx.lengths[2];
                     let c = ((cx * ncell[1] + cy) * ncell[2] + cz) as usize;
-                    let range = self.start[c]..self.start[c + 1];
-                    for (p, &j) in self.pos[range.clone()].iter().zip(&self.index[range]) {
+                    let s0 = self.start[c];
+                    for (k, p) in self.pos[s0..self.start[c + 1]].iter().enumerate() {
                         let r = [ox - p[0], oy - p[1], oz - p[2]];
                         let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
                         if r2 < rc2 {
-                            f(j, r, r2);
+                            f(s0 + k, r, r2);
                         }
                     }
                 }
@@ -160,7 +191,7 @@ pub(crate) enum Strengths<'a> {
 /// Adds the real-space part at every target to `out` (same order as `targets`), with the self term of
 /// the Stokeslet at coincident pairs. `order` is scratch for the target sort, `sorted` scratch output.
 pub(crate) fn real_space_sum(
-    list: &CellList,
+    list: &mut CellList,
     xi: f64,
     strengths: Strengths<'_>,
     targets: &[[f64; 3]],
@@ -169,44 +200,62 @@ pub(crate) fn real_space_sum(
     out: &mut [[f64; 3]],
 ) {
     let Some(bx) = list.bx else { return };
+    list.load_strengths(strengths);
+    let list = &*list;
+    let st = &list.strength;
     let thr2 = (COINCIDENT_FRACTION * bx.min_length()).powi(2);
     // sort targets by cell for locality
     order.clear();
-    order.extend(targets.iter().enumerate().map(|(i, x)| (list.cell_of(&bx.wrap(*x)) as u32, i as u32)));
+    order.extend(
+        targets
+            .iter()
+            .enumerate()
+            .map(|(i, x)| (list.cell_of(&bx.wrap(*x)) as u32, i as u32)),
+    );
     order.par_sort_unstable();
     sorted.resize(targets.len(), [0.0; 3]);
     let selfc = stokeslet::self_coefficient(xi);
-    sorted.par_chunks_mut(256).enumerate().for_each(|(ci, chunk)| {
-        for (k, o) in chunk.iter_mut().enumerate() {
-            let t = order[ci * 256 + k].1 as usize;
-            let x = targets[t];
-            let mut u = [0.0; 3];
-            match strengths {
-                Strengths::Stokeslet(f) => list.for_each_neighbour(x, |j, r, r2| {
-                    if r2 <= thr2 {
-                        let fj = f[j];
-                        u[0] += selfc * fj[0];
-                        u[1] += selfc * fj[1];
-                        u[2] += selfc * fj[2];
-                    } else {
-                        let v = stokeslet::real_space_apply(r, xi, f[j]);
-                        u[0] += v[0];
-                        u[1] += v[1];
-                        u[2] += v[2];
-                    }
-                }),
-                Strengths::Stresslet(f, n) => list.for_each_neighbour(x, |j, r, r2| {
-                    if r2 > thr2 {
-                        let v = stresslet::real_space_apply(r, xi, f[j], n[j]);
-                        u[0] += v[0];
-                        u[1] += v[1];
-                        u[2] += v[2];
-                    }
-                }),
+    sorted
+        .par_chunks_mut(256)
+        .enumerate()
+        .for_each(|(ci, chunk)| {
+            for (k, o) in chunk.iter_mut().enumerate() {
+                let t = order[ci * 256 + k].1 as usize;
+                let x = targets[t];
+                let mut u = [0.0; 3];
+                match strengths {
+                    Strengths::Stokeslet(_) => list.for_each_sorted(x, |k, r, r2| {
+                        let q = &st[k];
+                        let fj = [q[0], q[1], q[2]];
+                        if r2 <= thr2 {
+                            u[0] += selfc * fj[0];
+                            u[1] += selfc * fj[1];
+                            u[2] += selfc * fj[2];
+                        } else {
+                            let v = stokeslet::real_space_apply(r, xi, fj);
+                            u[0] += v[0];
+                            u[1] += v[1];
+                            u[2] += v[2];
+                        }
+                    }),
+                    Strengths::Stresslet(..) => list.for_each_sorted(x, |k, r, r2| {
+                        if r2 > thr2 {
+                            let q = &st[k];
+                            let v = stresslet::real_space_apply(
+                                r,
+                                xi,
+                                [q[0], q[1], q[2]],
+                                [q[3], q[4], q[5]],
+                            );
+                            u[0] += v[0];
+                            u[1] += v[1];
+                            u[2] += v[2];
+                        }
+                    }),
+                }
+                *o = u;
             }
-            *o = u;
-        }
-    });
+        });
     for (k, &(_, t)) in order.iter().enumerate() {
         let o = &mut out[t as usize];
         let v = sorted[k];

@@ -82,7 +82,13 @@ pub struct PointWeights {
 
 impl PointWeights {
     /// Computes the weights of `points` (wrapped into the box), reusing the buffers.
-    pub fn compute(&mut self, bx: &PeriodicBox, g: &GridGeometry, win: &EsWindow, points: &[[f64; 3]]) {
+    pub fn compute(
+        &mut self,
+        bx: &PeriodicBox,
+        g: &GridGeometry,
+        win: &EsWindow,
+        points: &[[f64; 3]],
+    ) {
         let n = points.len();
         let p = g.p;
         let ns = g.slabs();
@@ -94,12 +100,15 @@ impl PointWeights {
             }
             ((t - 0.5 * p as f64).ceil() as i64, t)
         };
-        self.slab_of.par_chunks_mut(4096).enumerate().for_each(|(c, ch)| {
-            for (k, s) in ch.iter_mut().enumerate() {
-                let (i0, _) = lo(points[c * 4096 + k][0], 0);
-                *s = ((i0 + g.off as i64) as usize / g.slab) as u32;
-            }
-        });
+        self.slab_of
+            .par_chunks_mut(4096)
+            .enumerate()
+            .for_each(|(c, ch)| {
+                for (k, s) in ch.iter_mut().enumerate() {
+                    let (i0, _) = lo(points[c * 4096 + k][0], 0);
+                    *s = ((i0 + g.off as i64) as usize / g.slab) as u32;
+                }
+            });
         self.slab_start.clear();
         self.slab_start.resize(ns + 1, 0);
         for &s in &self.slab_of {
@@ -171,34 +180,37 @@ fn spread_p<const P: usize>(g: &GridGeometry, pw: &PointWeights, q: &[f64], grid
     let ns = g.slabs();
     for phase in 0..2 {
         let region = &mut grid[phase * w * plane..];
-        region.par_chunks_mut(2 * w * plane).enumerate().for_each(|(c, chunk)| {
-            let s = 2 * c + phase;
-            if s >= ns {
-                return;
-            }
-            let x0 = s * w;
-            for i in pw.slab_start[s]..pw.slab_start[s + 1] {
-                let b = pw.base[i];
-                let ws = &pw.w[i * 3 * P..(i + 1) * 3 * P];
-                let wx: &[f64; P] = ws[..P].try_into().unwrap();
-                let wy: &[f64; P] = ws[P..2 * P].try_into().unwrap();
-                let wz: &[f64; P] = ws[2 * P..].try_into().unwrap();
-                let qi = q[i];
-                let start = (b[0] as usize - x0) * plane + b[1] as usize * m3p + b[2] as usize;
-                for a in 0..P {
-                    let ca = qi * wx[a];
-                    let pa = start + a * plane;
-                    for bb in 0..P {
-                        let c = ca * wy[bb];
-                        let o = pa + bb * m3p;
-                        let row: &mut [f64; P] = (&mut chunk[o..o + P]).try_into().unwrap();
-                        for k in 0..P {
-                            row[k] += c * wz[k];
+        region
+            .par_chunks_mut(2 * w * plane)
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                let s = 2 * c + phase;
+                if s >= ns {
+                    return;
+                }
+                let x0 = s * w;
+                for i in pw.slab_start[s]..pw.slab_start[s + 1] {
+                    let b = pw.base[i];
+                    let ws = &pw.w[i * 3 * P..(i + 1) * 3 * P];
+                    let wx: &[f64; P] = ws[..P].try_into().unwrap();
+                    let wy: &[f64; P] = ws[P..2 * P].try_into().unwrap();
+                    let wz: &[f64; P] = ws[2 * P..].try_into().unwrap();
+                    let qi = q[i];
+                    let start = (b[0] as usize - x0) * plane + b[1] as usize * m3p + b[2] as usize;
+                    for a in 0..P {
+                        let ca = qi * wx[a];
+                        let pa = start + a * plane;
+                        for bb in 0..P {
+                            let c = ca * wy[bb];
+                            let o = pa + bb * m3p;
+                            let row: &mut [f64; P] = (&mut chunk[o..o + P]).try_into().unwrap();
+                            for k in 0..P {
+                                row[k] += c * wz[k];
+                            }
                         }
                     }
                 }
-            }
-        });
+            });
     }
 }
 

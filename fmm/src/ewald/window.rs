@@ -18,14 +18,22 @@ impl EsWindow {
     /// resolves the transform at wavenumbers up to `2 pi` per grid spacing to round-off.
     pub fn new(support: usize, beta: f64) -> Self {
         let nodes = gauss_legendre(4 * support + 40);
-        EsWindow { support, beta, nodes }
+        EsWindow {
+            support,
+            beta,
+            nodes,
+        }
     }
 
     /// `psi(z)` for `|z| <= 1`, else 0.
     #[inline]
     pub fn psi(&self, z: f64) -> f64 {
         let s = 1.0 - z * z;
-        if s <= 0.0 { 0.0 } else { (self.beta * (s.sqrt() - 1.0)).exp() }
+        if s <= 0.0 {
+            0.0
+        } else {
+            (self.beta * (s.sqrt() - 1.0)).exp()
+        }
     }
 
     /// The transform of the window in grid units, `F(theta) = int phi(s) e^{-i theta s} ds` with

@@ -9,6 +9,7 @@
 //! `u(x) = sum_images G^R(x - x_n - p) q_n + (1/V) sum_{k != 0} G^F(k) q^(k) e^{i k.x}`, with
 //! `q^(k) = sum_n q_n e^{-i k.x_n}`.
 
+pub mod special;
 pub mod stokeslet;
 pub mod stresslet;
 
@@ -41,8 +42,7 @@ pub(crate) const TWO_OVER_SQRT_PI: f64 = std::f64::consts::FRAC_2_SQRT_PI;
 #[inline]
 pub(crate) fn hasimoto_factors(r: f64, xi: f64) -> (f64, f64, f64) {
     let x = xi * r;
-    let g = (-x * x).exp();
-    let e = libm::erfc(x);
+    let (e, g) = special::erfc_and_gaussian(x);
     let t = TWO_OVER_SQRT_PI * x * g;
     (e - t, e + t, g)
 }

@@ -39,8 +39,9 @@ pub fn real_space(r: [f64; 3], xi: f64) -> [[f64; 3]; 3] {
 pub fn real_space_apply(r: [f64; 3], xi: f64, f: [f64; 3]) -> [f64; 3] {
     let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
     let rn = r2.sqrt();
+    let ir = 1.0 / rn;
     let (a, b, _) = hasimoto_factors(rn, xi);
-    apply_ab(a / rn, b / (rn * r2), r, f)
+    apply_ab(a * ir, b * ir * ir * ir, r, f)
 }
 
 /// The Fourier multiplier `S^F(k) = 8 pi (1 + k^2/(4 xi^2)) e^{-k^2/(4 xi^2)} (k^2 I - k k)/k^4` for

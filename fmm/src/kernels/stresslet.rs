@@ -125,9 +125,10 @@ fn real_coefficients(r: [f64; 3], xi: f64) -> (f64, f64) {
     let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
     let rn = r2.sqrt();
     let x = xi * rn;
-    let g = (-x * x).exp();
-    let e = libm::erfc(x);
-    let c = -(2.0 / (r2 * r2)) * (3.0 * e / rn + TWO_OVER_SQRT_PI * xi * (3.0 + 2.0 * x * x) * g);
+    let (e, g) = super::special::erfc_and_gaussian(x);
+    let ir = 1.0 / rn;
+    let ir2 = ir * ir;
+    let c = -2.0 * ir2 * ir2 * (3.0 * e * ir + TWO_OVER_SQRT_PI * xi * (3.0 + 2.0 * x * x) * g);
     let d = 2.0 * TWO_OVER_SQRT_PI * xi * xi * xi * g;
     (c, d)
 }
