@@ -105,9 +105,9 @@ impl ClassicalParams {
         let v13 = bx.volume().cbrt();
         let ns = n_sources.max(1) as f64;
         let nt = n_targets.max(1) as f64;
-        // real: nt ns 4/3 pi c^3 / u^3 (weight 3 for erfc); k: (ns + nt) (4/3 pi (2c)^3 u^3/(8 pi^3))/2.
+        // real: nt ns 4/3 pi c^3 / u^3 (weight 12: erfc and the image candidates); k: (ns + nt) (4/3 pi (2c)^3 u^3/(8 pi^3))/2.
         let c = REFERENCE_CUT;
-        let real = 3.0 * nt * ns * 4.0 / 3.0 * std::f64::consts::PI * c.powi(3);
+        let real = 12.0 * nt * ns * 4.0 / 3.0 * std::f64::consts::PI * c.powi(3);
         let kspace = (ns + nt) * 0.5 * 4.0 / 3.0 * std::f64::consts::PI * (2.0 * c).powi(3)
             / (8.0 * std::f64::consts::PI.powi(3));
         let u = (real / kspace).powf(1.0 / 6.0).max(1.0);

@@ -257,7 +257,7 @@ impl ErrorModel {
             }
         };
         let b = rc + 10.0 / xi;
-        let i = simpson(rc, b, 400, |r| 4.0 * std::f64::consts::PI * r * r * g(r));
+        let i = simpson(rc, b, 240, |r| 4.0 * std::f64::consts::PI * r * r * g(r));
         (i.max(0.0) / v / self.u2).sqrt()
     }
 
@@ -277,7 +277,7 @@ impl ErrorModel {
             }
         };
         let b = kmax + 20.0 * xi;
-        let i = simpson(kmax, b, 400, |k| 4.0 * std::f64::consts::PI * k * k * g(k))
+        let i = simpson(kmax, b, 240, |k| 4.0 * std::f64::consts::PI * k * k * g(k))
             / (8.0 * std::f64::consts::PI.powi(3));
         (i.max(0.0) / v / self.u2).sqrt()
     }
@@ -294,7 +294,7 @@ struct WindowCandidate {
 impl WindowCandidate {
     fn new(support: usize, beta: f64) -> Self {
         let w = EsWindow::new(support, beta);
-        let n = 96;
+        let n = 64;
         let ratio = (0..=n)
             .map(|i| {
                 let th = std::f64::consts::PI * i as f64 / n as f64;
@@ -359,7 +359,7 @@ pub fn select(bx: &PeriodicBox, kind: KernelKind, opts: &EwaldOptions) -> Result
         None => {
             // xi V^(1/3) from 1 to 1e4 and xi r_c within the box
             let lo = 1.0 / v.cbrt();
-            (0..120).map(|i| lo * 10f64.powf(i as f64 / 30.0)).collect()
+            (0..64).map(|i| lo * 10f64.powf(i as f64 / 16.0)).collect()
         }
     };
     let mut best: Option<EwaldParams> = None;
@@ -372,7 +372,7 @@ pub fn select(bx: &PeriodicBox, kind: KernelKind, opts: &EwaldOptions) -> Result
                 if model.real_space(xi, b) > part_tol {
                     continue;
                 }
-                for _ in 0..50 {
+                for _ in 0..36 {
                     let m = (a * b).sqrt();
                     if model.real_space(xi, m) > part_tol {
                         a = m;
@@ -390,7 +390,7 @@ pub fn select(bx: &PeriodicBox, kind: KernelKind, opts: &EwaldOptions) -> Result
         // smaller windows
         let kneed = {
             let (mut a, mut b) = (1e-3 * xi, 40.0 * xi);
-            for _ in 0..50 {
+            for _ in 0..36 {
                 let m = (a * b).sqrt();
                 if model.fourier(xi, m) > part_tol {
                     a = m;
