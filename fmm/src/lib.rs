@@ -10,6 +10,7 @@
 // Index loops read as the tensor formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod bench;
 pub mod direct;
 pub mod error;
 pub mod ewald;

@@ -84,16 +84,15 @@ fn accuracy_stresslet_box_1x2x3() {
 }
 
 /// The SE k-space part differs from the direct k-space sum over the same modes (all `|n_d| < M_d/2`,
-/// `k = 0` dropped) only by the window's aliasing error; with support 16 that is below 1e-14 (the
-/// window estimate of the plan, asserted first), so the two agree to 1e-12.
+/// `k = 0` dropped) only by the window's aliasing error. A plan for tolerance 1e-13 holds that below
+/// 3e-14 of the total (its window estimate, asserted first), so the two agree to 1e-12.
 #[test]
 fn kspace_part_equals_direct_mode_sum() {
     for (l, kind) in [([1.0, 1.0, 1.0], KernelKind::Stokeslet), ([1.0, 2.0, 3.0], KernelKind::Stresslet)] {
         let c = case(l, 500, 12);
-        let mut opts = EwaldOptions::new(1e-6, c.src.len());
-        opts.support = Some(16);
+        let opts = EwaldOptions::new(1e-13, c.src.len());
         let mut plan = EwaldPlan::new(&c.bx, kind, opts).unwrap();
-        assert!(plan.params().predicted.window < 1e-13, "{:?}", plan.params());
+        assert!(plan.params().predicted.window < 3e-14, "{:?}", plan.params());
         let g = plan.params().grid;
         let p = ClassicalParams {
             xi: plan.xi(),

@@ -1,0 +1,373 @@
+//! The benchmark of the fast layer, as a library function that `hemobim bench ewald` prints as a table
+//! and CSV: spectral Ewald plan and apply times split by phase, the plan's memory and the process's peak
+//! resident memory, the achieved error against the classical sum at a few targets, the free-space direct
+//! sum and FMM3D's `stfmm3d` (through `fmm/benches/fmm3d_compare.py`) at the same `N` and tolerance.
+//!
+//! Point sets: uniform random points in the unit cube, or points on spheres of 642 quasi-uniform
+//! (Fibonacci) points each, as many spheres as `N` needs, at 20 % volume fraction on a jittered lattice
+//! (what a suspension of cells looks like); strengths are random forces, normals the outward radial
+//! (spheres) or random unit vectors (uniform). Runs are timed inside a rayon pool of the requested size.
+
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::Instant;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::direct;
+use crate::error::{FmmError, Result};
+use crate::ewald::{EwaldOptions, EwaldPlan};
+use crate::kernels::KernelKind;
+use crate::periodic_box::PeriodicBox;
+
+/// A kind of point set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PointSet {
+    /// Uniform random points in the box.
+    Uniform,
+    /// Points on spheres of `vertices` points each (module docs).
+    Spheres {
+        /// Points per sphere (642: an icosphere of 4 levels).
+        vertices: usize,
+    },
+}
+
+impl std::fmt::Display for PointSet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PointSet::Uniform => write!(f, "uniform"),
+            PointSet::Spheres { vertices } => write!(f, "spheres{vertices}"),
+        }
+    }
+}
+
+/// What to run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BenchConfig {
+    /// Numbers of points (sources = targets).
+    pub sizes: Vec<usize>,
+    /// Requested tolerances.
+    pub tolerances: Vec<f64>,
+    /// Kernels.
+    pub kernels: Vec<KernelKind>,
+    /// Thread counts.
+    pub threads: Vec<usize>,
+    /// Point sets.
+    pub point_sets: Vec<PointSet>,
+    /// Applies per configuration; the fastest is reported.
+    pub repeats: usize,
+    /// Targets at which the classical Ewald sum checks the result (0: no check), for `N` up to
+    /// `check_max_n`.
+    pub check_targets: usize,
+    /// Largest `N` checked against the classical sum.
+    pub check_max_n: usize,
+    /// Largest `N` for the free-space direct sum (timed at up to 20 000 targets and scaled to `N`).
+    pub direct_max_n: usize,
+    /// The FMM3D comparison script (`None`: skipped), run with `python3`.
+    pub fmm3d_script: Option<PathBuf>,
+    /// Largest `N` for FMM3D.
+    pub fmm3d_max_n: usize,
+    /// Seed of the point sets.
+    pub seed: u64,
+}
+
+impl Default for BenchConfig {
+    /// The issue's benchmark: N = 1e3..1e6, tolerances 1e-3..1e-12, both kernels, 1 and 2 threads,
+    /// uniform and sphere points, direct sums to 1e5, FMM3D to 1e6.
+    fn default() -> Self {
+        BenchConfig {
+            sizes: vec![1_000, 10_000, 100_000, 1_000_000],
+            tolerances: vec![1e-3, 1e-6, 1e-9, 1e-12],
+            kernels: vec![KernelKind::Stokeslet, KernelKind::Stresslet],
+            threads: vec![1, 2],
+            point_sets: vec![PointSet::Uniform, PointSet::Spheres { vertices: 642 }],
+            repeats: 2,
+            check_targets: 20,
+            check_max_n: 100_000,
+            direct_max_n: 100_000,
+            fmm3d_script: Some(PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/benches/fmm3d_compare.py"))),
+            fmm3d_max_n: 1_000_000,
+            seed: 1,
+        }
+    }
+}
+
+/// One measured configuration. Times in seconds, memory in bytes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BenchRow {
+    /// Kernel.
+    pub kernel: KernelKind,
+    /// Point set.
+    pub points: PointSet,
+    /// Number of points.
+    pub n: usize,
+    /// Requested tolerance.
+    pub tolerance: f64,
+    /// Threads.
+    pub threads: usize,
+    /// Chosen `xi`.
+    pub xi: f64,
+    /// Chosen `r_c`.
+    pub r_c: f64,
+    /// Chosen grid.
+    pub grid: [usize; 3],
+    /// Chosen window support.
+    pub support: usize,
+    /// Predicted RMS relative error.
+    pub predicted_error: f64,
+    /// Plan time.
+    pub plan_s: f64,
+    /// Fastest apply.
+    pub apply_s: f64,
+    /// Its real-space phase.
+    pub real_s: f64,
+    /// Its window-weight phase.
+    pub weights_s: f64,
+    /// Its spreading phase.
+    pub spread_s: f64,
+    /// Its FFT phase.
+    pub fft_s: f64,
+    /// Its k-space scaling phase.
+    pub kspace_s: f64,
+    /// Its gathering phase.
+    pub gather_s: f64,
+    /// Bytes held by the plan.
+    pub plan_bytes: usize,
+    /// Peak resident memory of the process so far (`VmHWM`), if readable.
+    pub peak_rss_bytes: Option<usize>,
+    /// Achieved RMS relative error against the classical sum at the check targets.
+    pub achieved_error: Option<f64>,
+    /// Free-space direct sum time (scaled from the timed targets to all `N`).
+    pub direct_s: Option<f64>,
+    /// FMM3D `stfmm3d` time at the same `N`, tolerance and threads.
+    pub fmm3d_s: Option<f64>,
+}
+
+impl BenchRow {
+    /// The CSV header matching [`Self::csv_line`].
+    pub const CSV_HEADER: &'static str = "kernel,points,n,tolerance,threads,xi,r_c,m1,m2,m3,support,\
+predicted_error,plan_s,apply_s,real_s,weights_s,spread_s,fft_s,kspace_s,gather_s,plan_bytes,peak_rss_bytes,\
+achieved_error,direct_s,fmm3d_s";
+
+    /// The row as one CSV line (empty fields for absent values).
+    pub fn csv_line(&self) -> String {
+        let o = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x:e}"));
+        format!(
+            "{},{},{},{:e},{},{},{},{},{},{},{},{:e},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            self.kernel,
+            self.points,
+            self.n,
+            self.tolerance,
+            self.threads,
+            self.xi,
+            self.r_c,
+            self.grid[0],
+            self.grid[1],
+            self.grid[2],
+            self.support,
+            self.predicted_error,
+            self.plan_s,
+            self.apply_s,
+            self.real_s,
+            self.weights_s,
+            self.spread_s,
+            self.fft_s,
+            self.kspace_s,
+            self.gather_s,
+            self.plan_bytes,
+            self.peak_rss_bytes.map_or(String::new(), |v| v.to_string()),
+            o(self.achieved_error),
+            o(self.direct_s),
+            o(self.fmm3d_s),
+        )
+    }
+}
+
+/// Points, forces and normals of a point set in the unit cube.
+pub fn point_set(set: PointSet, n: usize, seed: u64) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<[f64; 3]>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut x = Vec::with_capacity(n);
+    let mut nr = Vec::with_capacity(n);
+    match set {
+        PointSet::Uniform => {
+            for _ in 0..n {
+                x.push(std::array::from_fn(|_| rng.gen_range(0.0..1.0)));
+                let v: [f64; 3] = std::array::from_fn(|_| rng.gen_range(-1.0..1.0));
+                let s = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt().max(1e-12);
+                nr.push(v.map(|c| c / s));
+            }
+        }
+        PointSet::Spheres { vertices } => {
+            let count = n.div_ceil(vertices.max(1));
+            let side = (count as f64).cbrt().ceil() as usize;
+            let radius = (0.2 * 3.0 / (4.0 * std::f64::consts::PI * count as f64)).cbrt();
+            let cell = 1.0 / side as f64;
+            let jitter = (0.5 * cell - radius).max(0.0);
+            let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+            'outer: for s in 0..count {
+                let c = [s % side, (s / side) % side, s / (side * side)];
+                let centre: [f64; 3] =
+                    std::array::from_fn(|d| (c[d] as f64 + 0.5) * cell + rng.gen_range(-jitter..=jitter));
+                for i in 0..vertices {
+                    if x.len() == n {
+                        break 'outer;
+                    }
+                    let z = 1.0 - 2.0 * (i as f64 + 0.5) / vertices as f64;
+                    let r = (1.0 - z * z).sqrt();
+                    let ph = golden * i as f64;
+                    let u = [r * ph.cos(), r * ph.sin(), z];
+                    x.push(std::array::from_fn(|d| (centre[d] + radius * u[d]).rem_euclid(1.0)));
+                    nr.push(u);
+                }
+            }
+        }
+    }
+    let f = (0..n).map(|_| std::array::from_fn(|_| rng.gen_range(-1.0..1.0))).collect();
+    (x, f, nr)
+}
+
+/// The peak resident memory of this process (`VmHWM` of `/proc/self/status`), if readable.
+pub fn peak_rss_bytes() -> Option<usize> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: usize = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Runs the benchmark, calling `progress` with each row as it is measured.
+pub fn run(cfg: &BenchConfig, mut progress: impl FnMut(&BenchRow)) -> Result<Vec<BenchRow>> {
+    let bx = PeriodicBox::cube(1.0)?;
+    let mut rows = Vec::new();
+    for &set in &cfg.point_sets {
+        for &n in &cfg.sizes {
+            let (x, f, nr) = point_set(set, n, cfg.seed);
+            for &kind in &cfg.kernels {
+                for &tol in &cfg.tolerances {
+                    let mut check: Option<Vec<[f64; 3]>> = None;
+                    let mut direct_done: Option<f64> = None;
+                    for &threads in &cfg.threads {
+                        let pool = rayon::ThreadPoolBuilder::new()
+                            .num_threads(threads)
+                            .build()
+                            .map_err(|e| FmmError::Unsupported(format!("thread pool of {threads}: {e}")))?;
+                        let row = pool.install(|| -> Result<BenchRow> {
+                            let t = Instant::now();
+                            let mut plan = EwaldPlan::new(&bx, kind, EwaldOptions::new(tol, n))?;
+                            let plan_s = t.elapsed().as_secs_f64();
+                            let mut out = vec![[0.0; 3]; n];
+                            let mut best: Option<crate::ewald::PhaseTimings> = None;
+                            for _ in 0..cfg.repeats.max(1) {
+                                match kind {
+                                    KernelKind::Stokeslet => plan.apply_stokeslet(&x, &f, None, &mut out)?,
+                                    KernelKind::Stresslet => plan.apply_stresslet(&x, &f, &nr, None, &mut out)?,
+                                }
+                                let tm = plan.timings();
+                                if best.is_none_or(|b| tm.total < b.total) {
+                                    best = Some(tm);
+                                }
+                            }
+                            let tm = best.unwrap_or_default();
+                            let nt = cfg.check_targets.min(n);
+                            let achieved = if nt > 0 && n <= cfg.check_max_n {
+                                if check.is_none() {
+                                    let tg = &x[..nt];
+                                    check = Some(match kind {
+                                        KernelKind::Stokeslet => direct::ewald_stokeslet(&bx, &x, &f, tg)?,
+                                        KernelKind::Stresslet => direct::ewald_stresslet(&bx, &x, &f, &nr, tg)?,
+                                    });
+                                }
+                                check.as_ref().map(|r| direct::rms_relative_error(&out[..nt], r))
+                            } else {
+                                None
+                            };
+                            let direct_s = if n <= cfg.direct_max_n && (threads == 1 || direct_done.is_none()) {
+                                let nt = n.min(20_000);
+                                let t = Instant::now();
+                                match kind {
+                                    KernelKind::Stokeslet => {
+                                        direct::free_space_stokeslet(&x, &f, &x[..nt])?;
+                                    }
+                                    KernelKind::Stresslet => {
+                                        direct::free_space_stresslet(&x, &f, &nr, &x[..nt])?;
+                                    }
+                                }
+                                Some(t.elapsed().as_secs_f64() * n as f64 / nt as f64)
+                            } else {
+                                None
+                            };
+                            let p = plan.params().clone();
+                            Ok(BenchRow {
+                                kernel: kind,
+                                points: set,
+                                n,
+                                tolerance: tol,
+                                threads,
+                                xi: p.xi,
+                                r_c: p.r_c,
+                                grid: p.grid,
+                                support: p.support,
+                                predicted_error: p.predicted.total,
+                                plan_s,
+                                apply_s: tm.total,
+                                real_s: tm.real_space,
+                                weights_s: tm.weights,
+                                spread_s: tm.spreading,
+                                fft_s: tm.fft,
+                                kspace_s: tm.kspace,
+                                gather_s: tm.gathering,
+                                plan_bytes: plan.memory_bytes(),
+                                peak_rss_bytes: peak_rss_bytes(),
+                                achieved_error: achieved,
+                                direct_s,
+                                fmm3d_s: None,
+                            })
+                        })?;
+                        direct_done = direct_done.or(row.direct_s);
+                        let mut row = row;
+                        if set == PointSet::Uniform && n <= cfg.fmm3d_max_n {
+                            if let Some(script) = &cfg.fmm3d_script {
+                                row.fmm3d_s = fmm3d_time(script, kind, n, tol, threads, cfg.seed);
+                            }
+                        }
+                        progress(&row);
+                        rows.push(row);
+                    }
+                }
+            }
+        }
+    }
+    Ok(rows)
+}
+
+/// Runs the FMM3D script and reads the time of `stfmm3d` from its output line `time <seconds>`; `None`
+/// when Python or fmm3dpy is missing or the run fails (a warning is logged).
+pub fn fmm3d_time(
+    script: &std::path::Path,
+    kind: KernelKind,
+    n: usize,
+    tol: f64,
+    threads: usize,
+    seed: u64,
+) -> Option<f64> {
+    let out = Command::new("python3")
+        .arg(script)
+        .args(["--kernel", &kind.to_string(), "--n", &n.to_string(), "--eps", &format!("{tol:e}")])
+        .args(["--seed", &seed.to_string()])
+        .env("OMP_NUM_THREADS", threads.to_string())
+        .output();
+    match out {
+        Ok(o) if o.status.success() => {
+            let s = String::from_utf8_lossy(&o.stdout);
+            s.lines().find_map(|l| l.strip_prefix("time ").and_then(|v| v.trim().parse().ok()))
+        }
+        Ok(o) => {
+            tracing::warn!(stderr = %String::from_utf8_lossy(&o.stderr), "fmm3d comparison failed");
+            None
+        }
+        Err(e) => {
+            tracing::warn!(error = %e, "python3 not runnable; fmm3d comparison skipped");
+            None
+        }
+    }
+}
