@@ -4,3 +4,93 @@
 //! Sign convention (DESIGN.md section 3): a law returns the nodal force `F_i` that the membrane exerts on the
 //! fluid at vertex `i` (for an energy `W`, `F_i = -dW/dx_i`), and the traction jump is
 //! `Delta f_i = -F_i / A_i` with `A_i` the Meyer mixed area of vertex `i`.
+//!
+//! Units: the laws work in any consistent unit system. Lengths are those of the mesh, moduli and tensions are
+//! force per length, bending moduli are energy; a nodal force then has the unit modulus x length, an energy
+//! modulus x length^2 and a traction jump modulus / length. Inside hemobim everything is dimensionless
+//! (DESIGN.md section 3); with SI input (m, N/m, J) the output is SI (N, J, Pa).
+
+pub mod error;
+
+pub use error::{MechanicsError, Result};
+
+use crate::mesh::TriMesh;
+
+/// Output of a surface force law: the nodal force on the fluid and, for energy-based laws, the energy.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SurfaceForce {
+    /// Nodal force `F_i` the membrane exerts on the fluid at each vertex (`F_i = -dW/dx_i` for an energy `W`).
+    pub nodal: Vec<[f64; 3]>,
+    /// The discrete energy `W` whose negative gradient is `nodal`, if the law derives from one.
+    pub energy: Option<f64>,
+}
+
+impl SurfaceForce {
+    /// A zero force on `n` vertices with zero energy.
+    pub fn zeros(n: usize) -> Self {
+        Self {
+            nodal: vec![[0.0; 3]; n],
+            energy: Some(0.0),
+        }
+    }
+
+    /// Adds another law's output vertex by vertex; the energy stays `Some` only if both are `Some`.
+    pub fn add(&mut self, other: &SurfaceForce) -> Result<()> {
+        if other.nodal.len() != self.nodal.len() {
+            return Err(MechanicsError::LengthMismatch {
+                name: "nodal",
+                got: other.nodal.len(),
+                expected: self.nodal.len(),
+            });
+        }
+        for (a, b) in self.nodal.iter_mut().zip(&other.nodal) {
+            for k in 0..3 {
+                a[k] += b[k];
+            }
+        }
+        self.energy = match (self.energy, other.energy) {
+            (Some(a), Some(b)) => Some(a + b),
+            _ => None,
+        };
+        Ok(())
+    }
+
+    /// The traction jump `Delta f_i = -F_i / A_i` (see [`traction_jump`]).
+    pub fn traction_jump(&self, mixed_areas: &[f64]) -> Result<Vec<[f64; 3]>> {
+        traction_jump(&self.nodal, mixed_areas)
+    }
+}
+
+/// The traction jump `Delta f_i = -F_i / A_i` at each vertex from the nodal force `F_i` on the fluid and the
+/// vertex area `A_i` (Meyer et al. 2003 mixed Voronoi area), DESIGN.md section 3 (`f_m = -Delta f`).
+///
+/// Unit: force per area. Errors if the lengths differ or an area is not finite and positive.
+pub fn traction_jump(nodal: &[[f64; 3]], mixed_areas: &[f64]) -> Result<Vec<[f64; 3]>> {
+    if mixed_areas.len() != nodal.len() {
+        return Err(MechanicsError::LengthMismatch {
+            name: "mixed_areas",
+            got: mixed_areas.len(),
+            expected: nodal.len(),
+        });
+    }
+    nodal
+        .iter()
+        .zip(mixed_areas)
+        .enumerate()
+        .map(|(i, (f, &a))| {
+            if !(a.is_finite() && a > 0.0) {
+                return Err(MechanicsError::NonPositiveVertexArea { vertex: i, area: a });
+            }
+            Ok([-f[0] / a, -f[1] / a, -f[2] / a])
+        })
+        .collect()
+}
+
+/// A surface force law: maps a deformed mesh to the nodal force on the fluid (and its energy, if any).
+///
+/// Parameters and reference state live in the implementing type; [`ForceLaw::forces`] sees only the current
+/// configuration.
+pub trait ForceLaw {
+    /// Nodal force `F_i` on the fluid (and energy) for the deformed mesh `mesh`.
+    fn forces(&self, mesh: &TriMesh) -> Result<SurfaceForce>;
+}
