@@ -6,7 +6,7 @@ use thiserror::Error;
 ///
 /// Every message names the offending parameter, face or vertex, the value found and what is allowed, so that
 /// bad input stops a run with a clear diagnostic instead of producing a NaN force.
-#[derive(Debug, Error, Clone, PartialEq)]
+#[derive(Debug, Error)]
 #[non_exhaustive]
 pub enum MechanicsError {
     /// A scalar parameter (modulus, penalty constant, radius, ...) is out of its allowed range or not finite.
@@ -95,6 +95,9 @@ pub enum MechanicsError {
     /// The mesh fails a structural requirement of the law (closed, manifold, ...).
     #[error("mesh is not usable here: {0}")]
     Mesh(String),
+    /// A mesh operation (geometry, adjacency, checks) failed.
+    #[error(transparent)]
+    MeshOperation(#[from] crate::mesh::MeshError),
 }
 
 /// Result alias of the mechanics module.

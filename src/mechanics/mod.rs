@@ -10,6 +10,9 @@
 //! modulus x length^2 and a traction jump modulus / length. Inside hemobim everything is dimensionless
 //! (DESIGN.md section 3); with SI input (m, N/m, J) the output is SI (N, J, Pa).
 
+pub mod constraints;
+pub mod discrete;
+pub mod elastic;
 pub mod error;
 
 pub use error::{MechanicsError, Result};
