@@ -137,11 +137,13 @@ struct TriangleKinematics {
 impl<L: StrainEnergy> ForceLaw for ElasticMembrane<L> {
     fn forces(&self, mesh: &TriMesh) -> Result<SurfaceForce> {
         self.reference.check_deformed(mesh)?;
+        let kinematics = (0..mesh.faces.len())
+            .map(|t| self.triangle(mesh, t))
+            .collect::<Result<Vec<_>>>()?;
         self.reference.check_not_inverted(mesh)?;
         let mut nodal = vec![[0.0; 3]; mesh.vertices.len()];
         let mut energy = 0.0;
-        for (t, face) in mesh.faces.iter().enumerate() {
-            let k = self.triangle(mesh, t)?;
+        for (t, (face, k)) in mesh.faces.iter().zip(&kinematics).enumerate() {
             let r = &self.reference.faces_data()[t];
             let [h11, h12, h22] = r.inverse_metric;
             let [w1, w2] = self.law.density_gradient(k.i1, k.i2);
