@@ -95,6 +95,23 @@ pub enum MechanicsError {
     /// The mesh fails a structural requirement of the law (closed, manifold, ...).
     #[error("mesh is not usable here: {0}")]
     Mesh(String),
+    /// Two surfaces (or one surface with itself) intersect.
+    #[error(
+        "surfaces intersect: face {face_a} of surface {surface_a} and face {face_b} of surface {surface_b} \
+         meet at {point:?}"
+    )]
+    SurfaceIntersection {
+        /// First surface index.
+        surface_a: usize,
+        /// Its face.
+        face_a: usize,
+        /// Second surface index.
+        surface_b: usize,
+        /// Its face.
+        face_b: usize,
+        /// A common point.
+        point: [f64; 3],
+    },
     /// A mesh operation (geometry, adjacency, checks) failed.
     #[error(transparent)]
     MeshOperation(#[from] crate::mesh::MeshError),

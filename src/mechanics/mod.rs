@@ -11,9 +11,12 @@
 //! (DESIGN.md section 3); with SI input (m, N/m, J) the output is SI (N, J, Pa).
 
 pub mod constraints;
+pub mod contact;
 pub mod discrete;
 pub mod elastic;
 pub mod error;
+pub mod intersection;
+pub mod spatial;
 
 pub use error::{MechanicsError, Result};
 

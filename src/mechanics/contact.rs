@@ -1,0 +1,241 @@
+//! Short-range contact repulsion between objects, and between objects and walls (DESIGN.md section 6).
+//!
+//! The energy is a sum over vertex-triangle pairs of different surfaces,
+//!
+//! ```text
+//! E = sum_{a != b} sum_{v in a} sum_{T in b} phi(d(x_v, T)),     phi(d) = eps (r_c/d - 1)^2 for d < r_c, else 0,
+//! ```
+//!
+//! with `d(x, T)` the Euclidean distance from the vertex to the closest point `p = sum_k w_k x_k` of the
+//! triangle (barycentric weights `w_k`). `phi` and `phi'` vanish at the cut-off `r_c`, and `phi -> infinity`
+//! as `d -> 0`, so surfaces never touch in a stable time step. `r_c` is given in units of the mean edge length
+//! ([`ContactRepulsion::from_edge_length`]); `eps` is an energy. Wall-wall pairs are skipped (walls do not
+//! move), and a surface does not repel itself.
+//!
+//! The force on the fluid is the exact `F = -dE/dx`. With `u = (x_v - p)/d`, the envelope theorem (the
+//! closest point minimises the distance) gives `dd/dx_v = u` and `dd/dx_k = -w_k u` for the triangle
+//! corners, so `F_v = -phi'(d) u` and `F_k = phi'(d) w_k u`. Each pair's forces sum to zero and, being
+//! parallel to `x_v - p`, exert no torque.
+//!
+//! Candidate pairs come from a spatial hash of the triangles with cells of side `>= r_c`: the closest point
+//! lies in the triangle's bounding box, so a vertex within `r_c` of a triangle is at most one cell away from
+//! a cell the triangle covers. In a periodic box (minimum image) each triangle is made contiguous about its
+//! first corner and a vertex is taken at its minimum image relative to that corner; this is exact when
+//! `r_c` plus the largest triangle diameter is below half the shortest box side, which is checked.
+
+use crate::mechanics::elastic::reference::check_indices_and_coordinates;
+use crate::mechanics::spatial::{
+    CellGrid, PeriodicBox, TriangleHash, bounding_box, closest_point_on_triangle, face_corners,
+    mean_edge_length,
+};
+use crate::mechanics::{MechanicsError, Result};
+use crate::mesh::TriMesh;
+use crate::mesh::vec3::{add, add_scaled, dist, scale, sub};
+
+/// The contact repulsion law (module docs): strength `eps` (energy), cut-off range `r_c` (length), optional
+/// periodic box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactRepulsion {
+    strength: f64,
+    range: f64,
+    periodic: Option<PeriodicBox>,
+}
+
+/// Forces and diagnostics of a contact evaluation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContactForces {
+    /// Nodal force on the fluid at each vertex of each object (same order as the input).
+    pub objects: Vec<Vec<[f64; 3]>>,
+    /// Nodal force on each wall's vertices (the reaction; walls do not move, but the total balances).
+    pub walls: Vec<Vec<[f64; 3]>>,
+    /// Total contact energy `E`.
+    pub energy: f64,
+    /// Number of vertex-triangle pairs within range.
+    pub pairs: usize,
+    /// Smallest vertex-triangle distance among pairs within range (`+inf` if none).
+    pub min_distance: f64,
+}
+
+/// Which list a surface comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    Object,
+    Wall,
+}
+
+impl ContactRepulsion {
+    /// A repulsion of strength `eps > 0` (energy) and cut-off `range > 0` (length), in free space.
+    pub fn new(strength: f64, range: f64) -> Result<Self> {
+        if !(strength.is_finite() && strength > 0.0) {
+            return Err(MechanicsError::InvalidParameter {
+                name: "contact strength (eps)",
+                value: strength,
+                allowed: "must be finite and > 0",
+            });
+        }
+        if !(range.is_finite() && range > 0.0) {
+            return Err(MechanicsError::InvalidParameter {
+                name: "contact range (r_c)",
+                value: range,
+                allowed: "must be finite and > 0",
+            });
+        }
+        Ok(Self {
+            strength,
+            range,
+            periodic: None,
+        })
+    }
+
+    /// A repulsion whose range is `range_in_edge_lengths` times the mean edge length of `surfaces` (objects
+    /// and walls as they are now; the range is then fixed, so that the energy has an exact gradient).
+    pub fn from_edge_length(
+        strength: f64,
+        range_in_edge_lengths: f64,
+        surfaces: &[&TriMesh],
+        periodic: Option<PeriodicBox>,
+    ) -> Result<Self> {
+        if !(range_in_edge_lengths.is_finite() && range_in_edge_lengths > 0.0) {
+            return Err(MechanicsError::InvalidParameter {
+                name: "contact range in edge lengths",
+                value: range_in_edge_lengths,
+                allowed: "must be finite and > 0",
+            });
+        }
+        for m in surfaces {
+            check_indices_and_coordinates(m)?;
+        }
+        let h = mean_edge_length(surfaces, periodic.as_ref());
+        if !(h > 0.0) {
+            return Err(MechanicsError::Mesh(
+                "contact range: the surfaces have no edges".into(),
+            ));
+        }
+        let mut law = Self::new(strength, range_in_edge_lengths * h)?;
+        law.periodic = periodic;
+        Ok(law)
+    }
+
+    /// The same law with minimum-image distances in the periodic box `periodic`.
+    pub fn with_periodic_box(mut self, periodic: PeriodicBox) -> Self {
+        self.periodic = Some(periodic);
+        self
+    }
+
+    /// The cut-off range `r_c` (length).
+    pub fn range(&self) -> f64 {
+        self.range
+    }
+
+    /// The strength `eps` (energy).
+    pub fn strength(&self) -> f64 {
+        self.strength
+    }
+
+    /// The pair potential `phi(d)` and its derivative `phi'(d)` (module docs); zero beyond the range.
+    pub fn potential(&self, d: f64) -> (f64, f64) {
+        if d >= self.range {
+            return (0.0, 0.0);
+        }
+        let s = self.range / d - 1.0;
+        (
+            self.strength * s * s,
+            -2.0 * self.strength * s * self.range / (d * d),
+        )
+    }
+
+    /// Contact forces between all `objects` (pairwise) and between objects and `walls`.
+    ///
+    /// Errors on bad meshes, a vertex lying on a triangle of another surface (zero distance: the surfaces
+    /// touch or intersect), and, in a periodic box, a range or triangle too large for the minimum image.
+    pub fn forces(&self, objects: &[&TriMesh], walls: &[&TriMesh]) -> Result<ContactForces> {
+        let surfaces: Vec<&TriMesh> = objects.iter().chain(walls).copied().collect();
+        let kinds: Vec<Kind> = (0..surfaces.len())
+            .map(|i| {
+                if i < objects.len() {
+                    Kind::Object
+                } else {
+                    Kind::Wall
+                }
+            })
+            .collect();
+        for m in &surfaces {
+            check_indices_and_coordinates(m)?;
+        }
+        let periodic = self.periodic.as_ref();
+        if let Some(pb) = periodic {
+            self.check_minimum_image(&surfaces, pb)?;
+        }
+        let grid = CellGrid::new(self.range, periodic);
+        let hash = TriangleHash::new(&surfaces, grid, periodic);
+        let mut nodal: Vec<Vec<[f64; 3]>> = surfaces
+            .iter()
+            .map(|m| vec![[0.0; 3]; m.vertices.len()])
+            .collect();
+        let (mut energy, mut pairs, mut min_distance) = (0.0, 0usize, f64::INFINITY);
+        for (a, mesh) in surfaces.iter().enumerate() {
+            for (v, &x) in mesh.vertices.iter().enumerate() {
+                for (b, t) in hash.candidates(x, x, 1) {
+                    if a == b || (kinds[a] == Kind::Wall && kinds[b] == Kind::Wall) {
+                        continue;
+                    }
+                    let corners = face_corners(surfaces[b], t, periodic);
+                    let xv = match periodic {
+                        Some(pb) => add(corners[0], pb.minimum_image(sub(x, corners[0]))),
+                        None => x,
+                    };
+                    let (p, w) = closest_point_on_triangle(xv, corners[0], corners[1], corners[2]);
+                    let d = dist(xv, p);
+                    if d >= self.range {
+                        continue;
+                    }
+                    if !(d > 0.0) {
+                        return Err(MechanicsError::Mesh(format!(
+                            "contact: vertex {v} of surface {a} lies on triangle {t} of surface {b} \
+                             (distance {d:e}); the surfaces touch or intersect"
+                        )));
+                    }
+                    let (phi, dphi) = self.potential(d);
+                    let u = scale(sub(xv, p), 1.0 / d);
+                    energy += phi;
+                    pairs += 1;
+                    min_distance = min_distance.min(d);
+                    nodal[a][v] = add_scaled(nodal[a][v], -dphi, u);
+                    let face = surfaces[b].faces[t];
+                    for k in 0..3 {
+                        nodal[b][face[k]] = add_scaled(nodal[b][face[k]], dphi * w[k], u);
+                    }
+                }
+            }
+        }
+        let walls_out = nodal.split_off(objects.len());
+        Ok(ContactForces {
+            objects: nodal,
+            walls: walls_out,
+            energy,
+            pairs,
+            min_distance,
+        })
+    }
+
+    /// In a periodic box, `r_c + max triangle diameter < min(L)/2` makes the minimum image about a triangle's
+    /// first corner the right image.
+    fn check_minimum_image(&self, surfaces: &[&TriMesh], pb: &PeriodicBox) -> Result<()> {
+        let half = 0.5 * pb.lengths().iter().fold(f64::INFINITY, |a, &l| a.min(l));
+        for m in surfaces {
+            for f in 0..m.faces.len() {
+                let c = face_corners(m, f, Some(pb));
+                let (lo, hi) = bounding_box(&c);
+                let diameter = dist(lo, hi);
+                if self.range + diameter >= half {
+                    return Err(MechanicsError::InvalidParameter {
+                        name: "contact range (r_c) plus triangle diameter",
+                        value: self.range + diameter,
+                        allowed: "must be below half the shortest periodic box side",
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
