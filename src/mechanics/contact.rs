@@ -167,18 +167,18 @@ impl ContactRepulsion {
             self.check_minimum_image(&surfaces, pb)?;
         }
         let grid = CellGrid::new(self.range, periodic);
-        let hash = TriangleHash::new(&surfaces, grid, periodic);
+        let mut hash = TriangleHash::new(&surfaces, grid, periodic);
         let mut nodal: Vec<Vec<[f64; 3]>> = surfaces
             .iter()
             .map(|m| vec![[0.0; 3]; m.vertices.len()])
             .collect();
         let (mut energy, mut pairs, mut min_distance) = (0.0, 0usize, f64::INFINITY);
+        let mut candidates = Vec::new();
         for (a, mesh) in surfaces.iter().enumerate() {
+            let keep = |b: usize| b != a && !(kinds[a] == Kind::Wall && kinds[b] == Kind::Wall);
             for (v, &x) in mesh.vertices.iter().enumerate() {
-                for (b, t) in hash.candidates(x, x, 1) {
-                    if a == b || (kinds[a] == Kind::Wall && kinds[b] == Kind::Wall) {
-                        continue;
-                    }
+                hash.candidates_into(x, x, 1, keep, &mut candidates);
+                for &(b, t) in &candidates {
                     let corners = face_corners(surfaces[b], t, periodic);
                     let xv = match periodic {
                         Some(pb) => add(corners[0], pb.minimum_image(sub(x, corners[0]))),

@@ -63,14 +63,17 @@ pub fn find_intersections(
     if !(h > 0.0) {
         return Ok(Vec::new());
     }
-    let hash = TriangleHash::new(surfaces, CellGrid::new(h, periodic), periodic);
+    let mut hash = TriangleHash::new(surfaces, CellGrid::new(h, periodic), periodic);
+    let mut candidates = Vec::new();
     let mut out = Vec::new();
     for (a, mesh) in surfaces.iter().enumerate() {
         for fa in 0..mesh.faces.len() {
             let pa = face_corners(mesh, fa, periodic);
             let (lo, hi) = bounding_box(&pa);
-            for (b, fb) in hash.candidates(lo, hi, 0) {
-                if (b, fb) <= (a, fa) || (a == b && !options.self_intersections) {
+            let keep = |b: usize| b > a || (b == a && options.self_intersections);
+            hash.candidates_into(lo, hi, 0, keep, &mut candidates);
+            for &(b, fb) in &candidates {
+                if (b, fb) <= (a, fa) {
                     continue;
                 }
                 if a == b && mesh.faces[fa].iter().any(|v| mesh.faces[fb].contains(v)) {

@@ -16,6 +16,7 @@ pub mod discrete;
 pub mod elastic;
 pub mod error;
 pub mod intersection;
+pub mod shell;
 pub mod spatial;
 
 pub use error::{MechanicsError, Result};

@@ -2,6 +2,7 @@
 //! contact force and the intersection check.
 
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 use crate::mechanics::{MechanicsError, Result};
 use crate::mesh::TriMesh;
@@ -45,6 +46,36 @@ impl PeriodicBox {
 
 /// Key of a hash cell.
 pub(crate) type Cell = [i64; 3];
+
+/// A cheap multiplicative hasher for integer cell keys (the default SipHash dominated the contact cost).
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct CellHasher(u64);
+
+impl Hasher for CellHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+
+    fn write_u64(&mut self, v: u64) {
+        self.0 = (self.0.rotate_left(5) ^ v).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+
+    fn write_i64(&mut self, v: i64) {
+        self.write_u64(v as u64);
+    }
+
+    fn write_usize(&mut self, v: usize) {
+        self.write_u64(v as u64);
+    }
+}
+
+type CellMap<V> = HashMap<Cell, V, BuildHasherDefault<CellHasher>>;
 
 /// A uniform grid of cubic (free space) or box-fitted (periodic) cells.
 #[derive(Clone, Debug)]
@@ -110,41 +141,73 @@ impl CellGrid {
     }
 }
 
-/// Triangles of several bodies hashed by bounding box. Entries are `(body, face)`.
+/// Triangles of several bodies hashed by bounding box, addressed by a global face id
+/// (`offset[body] + face`).
 #[derive(Clone, Debug)]
 pub(crate) struct TriangleHash {
-    pub grid: CellGrid,
-    pub cells: HashMap<Cell, Vec<(usize, usize)>>,
+    grid: CellGrid,
+    cells: CellMap<Vec<usize>>,
+    offsets: Vec<usize>,
+    /// Last query tag that saw each global face (for de-duplication without sorting).
+    seen: Vec<usize>,
+    tag: usize,
 }
 
 impl TriangleHash {
-    /// Hashes every face of the given bodies; `corners` returns a face's three corners (unwrapped by the
-    /// caller in a periodic box).
+    /// Hashes every face of the given bodies by its bounding box (in a periodic box, of its contiguous
+    /// image about its first corner).
     pub fn new(bodies: &[&TriMesh], grid: CellGrid, periodic: Option<&PeriodicBox>) -> Self {
-        let mut cells: HashMap<Cell, Vec<(usize, usize)>> = HashMap::new();
-        for (b, mesh) in bodies.iter().enumerate() {
+        let mut cells: CellMap<Vec<usize>> = CellMap::default();
+        let mut offsets = Vec::with_capacity(bodies.len() + 1);
+        let mut id = 0;
+        for mesh in bodies {
+            offsets.push(id);
             for f in 0..mesh.faces.len() {
                 let p = face_corners(mesh, f, periodic);
                 let (lo, hi) = bounding_box(&p);
                 for c in grid.cells_of_box(lo, hi, 0) {
-                    cells.entry(c).or_default().push((b, f));
+                    cells.entry(c).or_default().push(id);
+                }
+                id += 1;
+            }
+        }
+        offsets.push(id);
+        Self {
+            grid,
+            cells,
+            offsets,
+            seen: vec![usize::MAX; id],
+            tag: 0,
+        }
+    }
+
+    /// Appends to `out` (after clearing it) each `(body, face)` hashed in the cells covering `[lo, hi]` grown
+    /// by `pad` cells, once, for which `keep(body)` holds; `out` is sorted.
+    pub fn candidates_into(
+        &mut self,
+        lo: [f64; 3],
+        hi: [f64; 3],
+        pad: i64,
+        keep: impl Fn(usize) -> bool,
+        out: &mut Vec<(usize, usize)>,
+    ) {
+        out.clear();
+        self.tag = self.tag.wrapping_add(1);
+        for c in self.grid.cells_of_box(lo, hi, pad) {
+            if let Some(ids) = self.cells.get(&c) {
+                for &id in ids {
+                    if self.seen[id] == self.tag {
+                        continue;
+                    }
+                    self.seen[id] = self.tag;
+                    let body = self.offsets.partition_point(|&o| o <= id) - 1;
+                    if keep(body) {
+                        out.push((body, id - self.offsets[body]));
+                    }
                 }
             }
         }
-        Self { grid, cells }
-    }
-
-    /// Sorted, de-duplicated `(body, face)` entries of the cells covering `[lo, hi]` grown by `pad` cells.
-    pub fn candidates(&self, lo: [f64; 3], hi: [f64; 3], pad: i64) -> Vec<(usize, usize)> {
-        let mut out = Vec::new();
-        for c in self.grid.cells_of_box(lo, hi, pad) {
-            if let Some(v) = self.cells.get(&c) {
-                out.extend_from_slice(v);
-            }
-        }
         out.sort_unstable();
-        out.dedup();
-        out
     }
 }
 

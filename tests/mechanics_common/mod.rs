@@ -91,6 +91,22 @@ pub fn random_deformation(
     TriMesh::new(vertices, mesh.faces.clone())
 }
 
+/// `mesh` with independent uniform vertex jitter of up to `amplitude` per coordinate (no rigid motion).
+pub fn jittered(mesh: &TriMesh, rng: &mut ChaCha8Rng, amplitude: f64) -> TriMesh {
+    let vertices = mesh
+        .vertices
+        .iter()
+        .map(|x| {
+            [
+                x[0] + rng.gen_range(-amplitude..amplitude),
+                x[1] + rng.gen_range(-amplitude..amplitude),
+                x[2] + rng.gen_range(-amplitude..amplitude),
+            ]
+        })
+        .collect();
+    TriMesh::new(vertices, mesh.faces.clone())
+}
+
 /// Checks `force = -dE/dx` by central differences with step `step` on every vertex coordinate.
 ///
 /// Returns the largest component error divided by the largest force component (a norm-wise relative error;
