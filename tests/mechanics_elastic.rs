@@ -161,6 +161,9 @@ fn stretch_patch<L: hemobim::mechanics::elastic::StrainEnergy>(
     (right, top, interior)
 }
 
+/// Transverse stretch, analytic tensions `[T_1, T_2]`, and the patch's (right, top, interior) forces.
+type StretchCase = (f64, [f64; 2], (f64, f64, f64));
+
 /// A homogeneous stretch is represented exactly by linear triangles, so the edge forces equal the analytic
 /// tension times the deformed edge length up to round-off (~1e-14 relative); the acceptance bound is 1e-6.
 /// The membrane pulls the fluid inwards: the force on the fluid at the right edge is `-T_1 l2 ly`.
@@ -174,7 +177,7 @@ fn uniaxial_and_biaxial_stretch_match_analytic_tensions() {
         // Uniaxial tension, transverse direction free (T_2 = 0):
         // Skalak: l2^2 - 1 + C l1^2 (l1^2 l2^2 - 1) = 0  =>  l2^2 = (1 + C l1^2)/(1 + C l1^4);
         // neo-Hookean: l2^2 = 1/(l1 l2)^2  =>  l2 = l1^(-1/2).
-        let cases: [(f64, [f64; 2], (f64, f64, f64)); 4] = {
+        let cases: [StretchCase; 4] = {
             let l2s = ((1.0 + c * l1 * l1) / (1.0 + c * l1.powi(4))).sqrt();
             let l2n = l1.powf(-0.5);
             let l2b = 0.8 + 0.3 * l1; // both stretches prescribed (biaxial)

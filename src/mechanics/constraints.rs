@@ -140,7 +140,7 @@ pub fn correct_volume(mesh: &mut TriMesh, target_volume: f64, tolerance: f64) ->
     let normals = mesh.vertex_normals();
     let original = mesh.vertices.clone();
     let (v_start, _) = volume_gradient(mesh);
-    if !(v_start > 0.0) {
+    if v_start.is_nan() || v_start <= 0.0 {
         return Err(MechanicsError::Mesh(format!(
             "volume correction needs a closed, outward-oriented mesh; its volume is {v_start:e}"
         )));

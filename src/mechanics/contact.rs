@@ -106,7 +106,7 @@ impl ContactRepulsion {
             check_indices_and_coordinates(m)?;
         }
         let h = mean_edge_length(surfaces, periodic.as_ref());
-        if !(h > 0.0) {
+        if h.is_nan() || h <= 0.0 {
             return Err(MechanicsError::Mesh(
                 "contact range: the surfaces have no edges".into(),
             ));
@@ -189,7 +189,7 @@ impl ContactRepulsion {
                     if d >= self.range {
                         continue;
                     }
-                    if !(d > 0.0) {
+                    if d.is_nan() || d <= 0.0 {
                         return Err(MechanicsError::Mesh(format!(
                             "contact: vertex {v} of surface {a} lies on triangle {t} of surface {b} \
                              (distance {d:e}); the surfaces touch or intersect"

@@ -60,7 +60,7 @@ pub fn find_intersections(
     }
     let periodic = options.periodic.as_ref();
     let h = mean_edge_length(surfaces, periodic);
-    if !(h > 0.0) {
+    if h.is_nan() || h <= 0.0 {
         return Ok(Vec::new());
     }
     let mut hash = TriangleHash::new(surfaces, CellGrid::new(h, periodic), periodic);

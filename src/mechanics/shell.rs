@@ -18,14 +18,19 @@
 //!
 //! # Shell viscosity
 //!
-//! Marmottant's pressure balance for a spherical bubble, `p_g - p_inf = 2 sigma(R)/R + 4 mu R'/R
-//! + 4 kappa_s R'/R^2`, carries the shell's surface dilatational viscosity `kappa_s` (unit kg/s = N s/m) in
+//! Marmottant's pressure balance for a spherical bubble,
+//!
+//! ```text
+//! p_g - p_inf = 2 sigma(R)/R + 4 mu R'/R + 4 kappa_s R'/R^2,
+//! ```
+//!
+//! carries the shell's surface dilatational viscosity `kappa_s` (unit kg/s = N s/m) in
 //! the last term. It is the normal stress of the isotropic viscous surface tension
 //! `sigma_v = kappa_s div_S u` of a Boussinesq-Scriven interface (Scriven 1960): for a uniformly dilating
 //! sphere `div_S u = 2 R'/R = A'/A`, and `2 sigma_v / R = 4 kappa_s R'/R^2`. hemobim applies it as the extra
 //! isotropic tension `sigma_v = kappa_s (dA/dt)/A` with the rate of the total area supplied by the time
-//! integrator, so `Delta f = 2 (sigma(A) + kappa_s A'/A) H n`. (The `4 mu R'/R` term is the liquid's own
-//! viscous stress, which the boundary integral solution supplies.)
+//! integrator, so `Delta f = 2 (sigma(A) + kappa_s A'/A) H n`. The `4 mu R'/R` term is the liquid's own
+//! viscous stress, which the boundary integral solution supplies.
 //!
 //! # Discrete curvature
 //!
@@ -35,6 +40,12 @@
 //! [`crate::mechanics::discrete::area_gradient`] computes. So the nodal force on the fluid is
 //! `F_i = -sigma dA/dx_i = -dE/dx_i` (exact gradient of the surface energy for a quasi-static tension) and
 //! `Delta f_i = -F_i/A_i = 2 sigma H_i n_i`, consistent with the other laws' traction-jump convention.
+//!
+//! Accuracy (tests/mechanics_shell.rs): on a sphere meshed without obtuse triangles the normal part of
+//! `Delta f` is exactly `2 sigma/R` (round-off), since `x_i . (x_i - x_j) = |x_i - x_j|^2/2` there. The
+//! cotangent normal carries a small tangential error that converges only at first order pointwise on meshes
+//! with irregular valences (Xu 2004): about 0.2 % of `2 sigma/R` at icosphere level 5. This form is kept
+//! because it is the exact gradient of the surface energy (zero net force and torque, energy-consistent).
 
 use std::f64::consts::PI;
 
@@ -183,14 +194,14 @@ pub struct BubbleForce {
 impl BubbleShell {
     /// A bubble interface with tension law `law` and shell viscosity `kappa_s >= 0` (kg/s).
     pub fn new(law: TensionLaw, shell_viscosity: f64) -> Result<Self> {
-        if let TensionLaw::Constant(s) = law {
-            if !(s.is_finite() && s >= 0.0) {
-                return Err(MechanicsError::InvalidParameter {
-                    name: "surface tension (sigma)",
-                    value: s,
-                    allowed: "must be finite and >= 0",
-                });
-            }
+        if let TensionLaw::Constant(s) = law
+            && !(s.is_finite() && s >= 0.0)
+        {
+            return Err(MechanicsError::InvalidParameter {
+                name: "surface tension (sigma)",
+                value: s,
+                allowed: "must be finite and >= 0",
+            });
         }
         if !(shell_viscosity.is_finite() && shell_viscosity >= 0.0) {
             return Err(MechanicsError::InvalidParameter {
@@ -227,7 +238,7 @@ impl BubbleShell {
             });
         }
         let (area, grad) = area_gradient(mesh);
-        if !(area > 0.0) {
+        if area.is_nan() || area <= 0.0 {
             return Err(MechanicsError::Mesh(format!(
                 "bubble mesh has area {area:e}; needs > 0"
             )));

@@ -256,10 +256,7 @@ pub fn mean_edge_length(bodies: &[&TriMesh], periodic: Option<&PeriodicBox>) -> 
         edges.sort_unstable();
         edges.dedup();
         for (a, b) in edges {
-            let mut d = [0.0; 3];
-            for k in 0..3 {
-                d[k] = m.vertices[b][k] - m.vertices[a][k];
-            }
+            let mut d = sub(m.vertices[b], m.vertices[a]);
             if let Some(pb) = periodic {
                 d = pb.minimum_image(d);
             }

@@ -119,8 +119,9 @@ where
     let scale = force.iter().flatten().fold(0.0f64, |a, f| a.max(f.abs()));
     assert!(scale > 0.0, "test needs a non-zero force");
     let mut worst = 0.0f64;
-    for i in 0..mesh.vertices.len() {
-        for c in 0..3 {
+    assert_eq!(force.len(), mesh.vertices.len());
+    for (i, fi) in force.iter().enumerate() {
+        for (c, &fc) in fi.iter().enumerate() {
             let x = mesh.vertices[i][c];
             m.vertices[i][c] = x + step;
             let ep = energy(&m);
@@ -128,7 +129,7 @@ where
             let em = energy(&m);
             m.vertices[i][c] = x;
             let fd = -(ep - em) / (2.0 * step);
-            worst = worst.max((fd - force[i][c]).abs());
+            worst = worst.max((fd - fc).abs());
         }
     }
     worst / scale

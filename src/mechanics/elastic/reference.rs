@@ -145,7 +145,7 @@ impl ReferenceState {
         for t in 0..self.faces.len() {
             if self.consistent[t] {
                 let s = orientation_agreement(mesh, &self.neighbours, t);
-                if !(s > 0.0) {
+                if s.is_nan() || s <= 0.0 {
                     return Err(MechanicsError::InvertedTriangle {
                         face: t,
                         detail: format!(
