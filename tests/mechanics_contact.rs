@@ -5,7 +5,7 @@ mod mechanics_common;
 use hemobim::mechanics::MechanicsError;
 use hemobim::mechanics::contact::ContactRepulsion;
 use hemobim::mechanics::intersection::{
-    IntersectionOptions, check_no_intersection, find_intersections, triangle_triangle,
+    IntersectionOptions, SurfaceId, check_no_intersection, find_intersections, triangle_triangle,
 };
 use hemobim::mechanics::spatial::{PeriodicBox, closest_point_on_triangle};
 use hemobim::mesh::{TriMesh, icosphere};
@@ -220,14 +220,21 @@ fn intersections_between_and_within_surfaces_are_found() {
         self_intersections: true,
         ..Default::default()
     };
-    assert!(find_intersections(&[&s, &apart], &opts).unwrap().is_empty());
-    check_no_intersection(&[&s, &apart], &opts).unwrap();
+    assert!(
+        find_intersections(&[&s, &apart], &[], &opts)
+            .unwrap()
+            .is_empty()
+    );
+    check_no_intersection(&[&s, &apart], &[], &opts).unwrap();
 
     let overlapping = translated(&s, [1.5, 0.0, 0.0]);
-    let found = find_intersections(&[&s, &overlapping], &opts).unwrap();
+    let found = find_intersections(&[&s, &overlapping], &[], &opts).unwrap();
     assert!(!found.is_empty());
     for i in &found {
-        assert_eq!((i.surface_a, i.surface_b), (0, 1));
+        assert_eq!(
+            (i.surface_a, i.surface_b),
+            (SurfaceId::Object(0), SurfaceId::Object(1))
+        );
         let ta = [0, 1, 2].map(|k| s.vertices[s.faces[i.face_a][k]]);
         let tb = [0, 1, 2].map(|k| overlapping.vertices[overlapping.faces[i.face_b][k]]);
         assert!(point_to_triangle_distance(i.point, &ta) < 1e-12);
@@ -235,13 +242,13 @@ fn intersections_between_and_within_surfaces_are_found() {
         // The two unit spheres meet on the plane x = 0.75.
         assert!((i.point[0] - 0.75).abs() < 0.05, "{:?}", i.point);
     }
-    let e = check_no_intersection(&[&s, &overlapping], &opts).unwrap_err();
+    let e = check_no_intersection(&[&s, &overlapping], &[], &opts).unwrap_err();
     assert!(
         matches!(
             e,
             MechanicsError::SurfaceIntersection {
-                surface_a: 0,
-                surface_b: 1,
+                surface_a: SurfaceId::Object(0),
+                surface_b: SurfaceId::Object(1),
                 ..
             }
         ),
@@ -254,19 +261,47 @@ fn intersections_between_and_within_surfaces_are_found() {
         .max_by(|&i, &j| folded.vertices[i][2].total_cmp(&folded.vertices[j][2]))
         .unwrap();
     folded.vertices[top] = [0.0, 0.0, -1.5];
-    let found = find_intersections(&[&folded], &opts).unwrap();
-    assert!(!found.is_empty() && found.iter().all(|i| i.surface_a == 0 && i.surface_b == 0));
+    let found = find_intersections(&[&folded], &[], &opts).unwrap();
+    assert!(!found.is_empty() && found.iter().all(|i| i.surface_a == SurfaceId::Object(0) && i.surface_b == SurfaceId::Object(0)));
     let no_self = IntersectionOptions::default();
-    assert!(find_intersections(&[&folded], &no_self).unwrap().is_empty());
+    assert!(
+        find_intersections(&[&folded], &[], &no_self)
+            .unwrap()
+            .is_empty()
+    );
 
     // Periodic: overlap only through the boundary.
     let l = 6.0;
     let a = translated(&s, [l - 0.8, 3.0, 3.0]);
     let b = translated(&s, [0.8, 3.0, 3.0]);
-    assert!(find_intersections(&[&a, &b], &opts).unwrap().is_empty());
+    assert!(
+        find_intersections(&[&a, &b], &[], &opts)
+            .unwrap()
+            .is_empty()
+    );
     let per = IntersectionOptions {
         periodic: Some(PeriodicBox::new([l; 3]).unwrap()),
         ..opts
     };
-    assert!(!find_intersections(&[&a, &b], &per).unwrap().is_empty());
+    assert!(!find_intersections(&[&a, &b], &[], &per).unwrap().is_empty());
+
+    // A wall through an object is found and named; wall-wall overlaps are not tested.
+    let wall = translated(&flat_patch(4, 4, 4.0, 4.0), [-2.0, -2.0, 0.3]);
+    let wall2 = translated(&flat_patch(4, 4, 4.0, 4.0), [-1.5, -2.0, 0.3]);
+    let found = find_intersections(&[&s], &[&wall, &wall2], &opts).unwrap();
+    assert!(!found.is_empty());
+    assert!(
+        found
+            .iter()
+            .all(|i| i.surface_a == SurfaceId::Object(0)
+                && matches!(i.surface_b, SurfaceId::Wall(_)))
+    );
+    for i in &found {
+        assert!((i.point[2] - 0.3).abs() < 1e-12, "{:?}", i.point);
+    }
+    let e = check_no_intersection(&[&s], &[&wall], &opts).unwrap_err();
+    assert!(
+        e.to_string().contains("object 0") && e.to_string().contains("wall 0"),
+        "{e}"
+    );
 }

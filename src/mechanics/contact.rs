@@ -9,8 +9,10 @@
 //! with `d(x, T)` the Euclidean distance from the vertex to the closest point `p = sum_k w_k x_k` of the
 //! triangle (barycentric weights `w_k`). `phi` and `phi'` vanish at the cut-off `r_c`, and `phi -> infinity`
 //! as `d -> 0`, so surfaces never touch in a stable time step. `r_c` is given in units of the mean edge length
-//! ([`ContactRepulsion::from_edge_length`]); `eps` is an energy. Wall-wall pairs are skipped (walls do not
-//! move), and a surface does not repel itself.
+//! ([`ContactRepulsion::from_edge_length`]); `eps` is an energy. The vertices `v` are those of the objects
+//! (cells, capsules, bubbles) and the triangles `T` those of the other objects and of the walls: walls do not
+//! move, so wall-wall pairs are skipped, and wall vertices are not used (a periodic channel carries duplicate
+//! vertices on its seam, which would count twice). A surface does not repel itself.
 //!
 //! The force on the fluid is the exact `F = -dE/dx`. With `u = (x_v - p)/d`, the envelope theorem (the
 //! closest point minimises the distance) gives `dd/dx_v = u` and `dd/dx_k = -w_k u` for the triangle
@@ -54,13 +56,6 @@ pub struct ContactForces {
     pub pairs: usize,
     /// Smallest vertex-triangle distance among pairs within range (`+inf` if none).
     pub min_distance: f64,
-}
-
-/// Which list a surface comes from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Kind {
-    Object,
-    Wall,
 }
 
 impl ContactRepulsion {
@@ -150,15 +145,6 @@ impl ContactRepulsion {
     /// touch or intersect), and, in a periodic box, a range or triangle too large for the minimum image.
     pub fn forces(&self, objects: &[&TriMesh], walls: &[&TriMesh]) -> Result<ContactForces> {
         let surfaces: Vec<&TriMesh> = objects.iter().chain(walls).copied().collect();
-        let kinds: Vec<Kind> = (0..surfaces.len())
-            .map(|i| {
-                if i < objects.len() {
-                    Kind::Object
-                } else {
-                    Kind::Wall
-                }
-            })
-            .collect();
         for m in &surfaces {
             check_indices_and_coordinates(m)?;
         }
@@ -174,8 +160,8 @@ impl ContactRepulsion {
             .collect();
         let (mut energy, mut pairs, mut min_distance) = (0.0, 0usize, f64::INFINITY);
         let mut candidates = Vec::new();
-        for (a, mesh) in surfaces.iter().enumerate() {
-            let keep = |b: usize| b != a && !(kinds[a] == Kind::Wall && kinds[b] == Kind::Wall);
+        for (a, mesh) in objects.iter().enumerate() {
+            let keep = |b: usize| b != a;
             for (v, &x) in mesh.vertices.iter().enumerate() {
                 hash.candidates_into(x, x, 1, keep, &mut candidates);
                 for &(b, t) in &candidates {

@@ -97,16 +97,15 @@ pub enum MechanicsError {
     Mesh(String),
     /// Two surfaces (or one surface with itself) intersect.
     #[error(
-        "surfaces intersect: face {face_a} of surface {surface_a} and face {face_b} of surface {surface_b} \
-         meet at {point:?}"
+        "surfaces intersect: face {face_a} of {surface_a} and face {face_b} of {surface_b} meet at {point:?}"
     )]
     SurfaceIntersection {
-        /// First surface index.
-        surface_a: usize,
+        /// First surface.
+        surface_a: crate::mechanics::intersection::SurfaceId,
         /// Its face.
         face_a: usize,
-        /// Second surface index.
-        surface_b: usize,
+        /// Second surface.
+        surface_b: crate::mechanics::intersection::SurfaceId,
         /// Its face.
         face_b: usize,
         /// A common point.

@@ -1,5 +1,5 @@
-//! Surface-intersection check: finds pairs of triangles of different surfaces (or, optionally, of one
-//! surface) that intersect, with the place, so that a run can stop with a clear message (DESIGN.md
+//! Surface-intersection check: finds pairs of triangles of different surfaces (objects with objects and
+//! with walls, or, optionally, of one object) that intersect, with the place, so that a run can stop with a clear message (DESIGN.md
 //! section 6).
 //!
 //! Triangle-triangle test: two non-coplanar triangles intersect if and only if an edge of one crosses the
@@ -23,15 +23,33 @@ use crate::mechanics::{MechanicsError, Result};
 use crate::mesh::TriMesh;
 use crate::mesh::vec3::{add, add_scaled, cross, dot, sub};
 
+/// Which surface of a scene: an object (cell, capsule, bubble, ...) or a wall, by its index in its list.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum SurfaceId {
+    /// Object number `i`.
+    Object(usize),
+    /// Wall number `i`.
+    Wall(usize),
+}
+
+impl std::fmt::Display for SurfaceId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SurfaceId::Object(i) => write!(f, "object {i}"),
+            SurfaceId::Wall(i) => write!(f, "wall {i}"),
+        }
+    }
+}
+
 /// One intersecting pair of triangles.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Intersection {
-    /// Index of the first surface (in the order given).
-    pub surface_a: usize,
+    /// The first surface (always an object).
+    pub surface_a: SurfaceId,
     /// Face of the first surface.
     pub face_a: usize,
-    /// Index of the second surface (equal to `surface_a` for a self-intersection).
-    pub surface_b: usize,
+    /// The second surface (an object, possibly `surface_a` itself, or a wall).
+    pub surface_b: SurfaceId,
     /// Face of the second surface.
     pub face_b: usize,
     /// A point common to both triangles (in the first triangle's periodic image).
@@ -41,7 +59,7 @@ pub struct Intersection {
 /// What to look for.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct IntersectionOptions {
-    /// Also look for self-intersections of each surface (pairs of its faces that share no vertex).
+    /// Also look for self-intersections of each object (pairs of its faces that share no vertex).
     pub self_intersections: bool,
     /// Minimum-image periodic box, if any.
     pub periodic: Option<PeriodicBox>,
@@ -49,12 +67,24 @@ pub struct IntersectionOptions {
     pub limit: usize,
 }
 
-/// All intersecting triangle pairs among `surfaces`, ordered by `(surface_a, face_a, surface_b, face_b)`
-/// with `surface_a <= surface_b` (up to `options.limit`).
+/// All intersecting triangle pairs object-object, object-wall and (optionally) object-self, ordered by
+/// `(surface_a, face_a, surface_b, face_b)` (up to `options.limit`). Walls are not tested against each
+/// other or themselves (they are fixed, and a periodic channel's seam faces coincide with their images).
 pub fn find_intersections(
-    surfaces: &[&TriMesh],
+    objects: &[&TriMesh],
+    walls: &[&TriMesh],
     options: &IntersectionOptions,
 ) -> Result<Vec<Intersection>> {
+    let n_objects = objects.len();
+    let id = |i: usize| {
+        if i < n_objects {
+            SurfaceId::Object(i)
+        } else {
+            SurfaceId::Wall(i - n_objects)
+        }
+    };
+    let all: Vec<&TriMesh> = objects.iter().chain(walls).copied().collect();
+    let surfaces = &all[..];
     for m in surfaces {
         check_indices_and_coordinates(m)?;
     }
@@ -66,7 +96,7 @@ pub fn find_intersections(
     let mut hash = TriangleHash::new(surfaces, CellGrid::new(h, periodic), periodic);
     let mut candidates = Vec::new();
     let mut out = Vec::new();
-    for (a, mesh) in surfaces.iter().enumerate() {
+    for (a, mesh) in objects.iter().enumerate() {
         for fa in 0..mesh.faces.len() {
             let pa = face_corners(mesh, fa, periodic);
             let (lo, hi) = bounding_box(&pa);
@@ -88,9 +118,9 @@ pub fn find_intersections(
                 }
                 if let Some(point) = triangle_triangle(&pa, &pb) {
                     out.push(Intersection {
-                        surface_a: a,
+                        surface_a: id(a),
                         face_a: fa,
-                        surface_b: b,
+                        surface_b: id(b),
                         face_b: fb,
                         point,
                     });
@@ -105,9 +135,14 @@ pub fn find_intersections(
 }
 
 /// Errors with [`MechanicsError::SurfaceIntersection`] naming the first intersecting pair, if any.
-pub fn check_no_intersection(surfaces: &[&TriMesh], options: &IntersectionOptions) -> Result<()> {
+pub fn check_no_intersection(
+    objects: &[&TriMesh],
+    walls: &[&TriMesh],
+    options: &IntersectionOptions,
+) -> Result<()> {
     let first = find_intersections(
-        surfaces,
+        objects,
+        walls,
         &IntersectionOptions {
             limit: 1,
             ..*options

@@ -5,10 +5,17 @@
 //! fluid at vertex `i` (for an energy `W`, `F_i = -dW/dx_i`), and the traction jump is
 //! `Delta f_i = -F_i / A_i` with `A_i` the Meyer mixed area of vertex `i`.
 //!
-//! Units: the laws work in any consistent unit system. Lengths are those of the mesh, moduli and tensions are
-//! force per length, bending moduli are energy; a nodal force then has the unit modulus x length, an energy
-//! modulus x length^2 and a traction jump modulus / length. Inside hemobim everything is dimensionless
-//! (DESIGN.md section 3); with SI input (m, N/m, J) the output is SI (N, J, Pa).
+//! Units: the laws work in any consistent unit system and do no conversion themselves. Inside hemobim they
+//! get the internal units of `crate::config::units` (DESIGN.md section 3): lengths in `L0`, moduli and
+//! tensions (kappa_S, G_s, C kappa_S, k_A, chi, sigma) in `mu0 L0/T0`, the volume-penalty modulus in
+//! `mu0/T0` (a pressure), energies (and the contact strength) in `mu0 L0^3/T0`, the shell viscosity kappa_s
+//! in `mu0 L0`. A nodal force then comes out in `mu0 L0^2/T0` and a traction jump in `mu0/T0`. With SI input
+//! (m, N/m, J, kg/s) the output is SI (N, J, Pa).
+//!
+//! Modules: [`elastic`] (Skalak, neo-Hookean), [`constraints`] (area and volume penalties, volume-drift
+//! correction), [`contact`] (short-range repulsion), [`intersection`] (surface-intersection check),
+//! [`shell`] (Young-Laplace with constant tension or the Marmottant lipid shell), [`discrete`] (exact area
+//! and volume gradients) and [`spatial`] (periodic box, spatial hash, closest point on a triangle).
 
 pub mod constraints;
 pub mod contact;
