@@ -155,6 +155,42 @@ fn periodic_minimum_image_matches_shifted_free_space() {
     assert_eq!(free.forces(&[&a, &b], &[]).unwrap().pairs, 0);
 }
 
+/// A sphere across the seam of a periodic channel feels the walls through the seam exactly as it feels the
+/// free-space tiling of the channel by its periods (copies at -L, 0, +L), to round-off.
+#[test]
+fn periodic_channel_matches_its_free_space_tiling() {
+    let l = 8.0;
+    let duct = hemobim::mesh::channel(l, 4.0, 4.0, [5.0, 5.0], 0.5).unwrap();
+    let sphere = translated(&icosphere(3, 1.0).unwrap(), [0.3, 5.0, 3.0 + 1.0 + 0.2]);
+    let pb = PeriodicBox::new([l, 10.0, 10.0]).unwrap();
+    let law = ContactRepulsion::new(1.0, 0.5).unwrap();
+    let periodic = law
+        .with_periodic_box(pb)
+        .forces(&[&sphere], &[&duct])
+        .unwrap();
+    let left = translated(&duct, [-l, 0.0, 0.0]);
+    let right = translated(&duct, [l, 0.0, 0.0]);
+    let tiled = law.forces(&[&sphere], &[&left, &duct, &right]).unwrap();
+    println!(
+        "channel: {} pairs, energy {:.6e}",
+        periodic.pairs, periodic.energy
+    );
+    assert!(periodic.pairs > 0 && periodic.pairs == tiled.pairs);
+    assert!((periodic.energy - tiled.energy).abs() <= 1e-12 * tiled.energy);
+    let scale = tiled.objects[0]
+        .iter()
+        .flatten()
+        .fold(0.0f64, |a, f| a.max(f.abs()));
+    for (x, y) in periodic.objects[0].iter().zip(&tiled.objects[0]) {
+        for k in 0..3 {
+            assert!((x[k] - y[k]).abs() <= 1e-12 * scale);
+        }
+    }
+    // The bottom wall pushes the sphere up (+z): the net force on the fluid at its vertices is along +z.
+    let fz: f64 = periodic.objects[0].iter().map(|f| f[2]).sum();
+    assert!(fz > 0.0);
+}
+
 #[test]
 fn bad_contact_input_is_rejected() {
     for v in [0.0, -1.0, f64::NAN] {
