@@ -146,7 +146,7 @@ impl CellGrid {
 #[derive(Clone, Debug)]
 pub(crate) struct TriangleHash {
     grid: CellGrid,
-    cells: CellMap<Vec<usize>>,
+    cells: CellMap<Vec<(u32, u32)>>,
     offsets: Vec<usize>,
     /// Last query tag that saw each global face (for de-duplication without sorting).
     seen: Vec<usize>,
@@ -157,16 +157,17 @@ impl TriangleHash {
     /// Hashes every face of the given bodies by its bounding box (in a periodic box, of its contiguous
     /// image about its first corner).
     pub fn new(bodies: &[&TriMesh], grid: CellGrid, periodic: Option<&PeriodicBox>) -> Self {
-        let mut cells: CellMap<Vec<usize>> = CellMap::default();
+        let mut cells: CellMap<Vec<(u32, u32)>> = CellMap::default();
         let mut offsets = Vec::with_capacity(bodies.len() + 1);
         let mut id = 0;
-        for mesh in bodies {
+        for (body, mesh) in bodies.iter().enumerate() {
             offsets.push(id);
             for f in 0..mesh.faces.len() {
                 let p = face_corners(mesh, f, periodic);
                 let (lo, hi) = bounding_box(&p);
                 for c in grid.cells_of_box(lo, hi, 0) {
-                    cells.entry(c).or_default().push(id);
+                    // Meshes hold far fewer than 2^32 faces (the mesh generators stop at 4e6 vertices).
+                    cells.entry(c).or_default().push((body as u32, f as u32));
                 }
                 id += 1;
             }
@@ -194,15 +195,16 @@ impl TriangleHash {
         out.clear();
         self.tag = self.tag.wrapping_add(1);
         for c in self.grid.cells_of_box(lo, hi, pad) {
-            if let Some(ids) = self.cells.get(&c) {
-                for &id in ids {
-                    if self.seen[id] == self.tag {
+            if let Some(entries) = self.cells.get(&c) {
+                for &(body, face) in entries {
+                    let (body, face) = (body as usize, face as usize);
+                    if !keep(body) {
                         continue;
                     }
-                    self.seen[id] = self.tag;
-                    let body = self.offsets.partition_point(|&o| o <= id) - 1;
-                    if keep(body) {
-                        out.push((body, id - self.offsets[body]));
+                    let id = self.offsets[body] + face;
+                    if self.seen[id] != self.tag {
+                        self.seen[id] = self.tag;
+                        out.push((body, face));
                     }
                 }
             }
