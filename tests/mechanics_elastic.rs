@@ -317,6 +317,22 @@ fn degenerate_and_inverted_triangles_are_rejected() {
     let e = membrane.forces(&folded).unwrap_err();
     assert!(matches!(e, MechanicsError::InvertedTriangle { .. }), "{e}");
 
+    // Inverted triangle on a closed mesh: slide a vertex of a sphere tangentially past a neighbour, so
+    // that the triangles on the far side of that neighbour are folded over.
+    let sphere = icosphere(2, 1.0).unwrap();
+    let membrane = ElasticMembrane::neo_hookean(&sphere, 1.0).unwrap();
+    let (v, w) = (sphere.faces[0][0], sphere.faces[0][1]);
+    let (xv, xw) = (sphere.vertices[v], sphere.vertices[w]);
+    let mut slid = sphere.clone();
+    slid.vertices[v] = [
+        xw[0] + 0.8 * (xw[0] - xv[0]),
+        xw[1] + 0.8 * (xw[1] - xv[1]),
+        xw[2] + 0.8 * (xw[2] - xv[2]),
+    ];
+    let e = membrane.forces(&slid).unwrap_err();
+    assert!(matches!(e, MechanicsError::InvertedTriangle { .. }), "{e}");
+    println!("{e}");
+
     // Non-finite coordinates.
     let mut bad = reference.clone();
     bad.vertices[4][1] = f64::NAN;

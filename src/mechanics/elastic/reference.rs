@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use super::doubled_area_vector;
 use crate::mechanics::{MechanicsError, Result};
 use crate::mesh::TriMesh;
-use crate::mesh::vec3::{add, dot, sub};
+use crate::mesh::vec3::{dot, sub};
 
 /// Reference triangles with an area below this fraction of the mean reference area are degenerate.
 pub const MIN_REFERENCE_AREA_FRACTION: f64 = 1e-10;
@@ -29,11 +29,9 @@ pub struct ReferenceState {
     n_vertices: usize,
     faces: Vec<[usize; 3]>,
     data: Vec<ReferenceTriangle>,
-    /// For each face, the faces sharing one of its edges.
-    neighbours: Vec<Vec<usize>>,
-    /// For each face, whether its normal agrees with its neighbours' in the reference (so that a sign change
-    /// in the deformed mesh means a fold-over).
-    consistent: Vec<bool>,
+    /// Pairs of edge-adjacent faces `(t, g)`, `t < g`, whose normals agree in the reference
+    /// (`n_t . n_g > 0`, dihedral fold below 90 degrees); a sign change in the deformed mesh is a fold-over.
+    folds: Vec<(usize, usize)>,
 }
 
 impl ReferenceState {
@@ -73,16 +71,18 @@ impl ReferenceState {
                 });
             }
         }
-        let neighbours = edge_neighbours(&reference.faces);
-        let consistent = (0..reference.faces.len())
-            .map(|t| orientation_agreement(reference, &neighbours, t) > 0.0)
+        let area_vectors: Vec<[f64; 3]> = (0..reference.faces.len())
+            .map(|t| doubled_area_vector(reference, t))
+            .collect();
+        let folds = edge_neighbours(&reference.faces)
+            .into_iter()
+            .filter(|&(t, g)| dot(area_vectors[t], area_vectors[g]) > 0.0)
             .collect();
         Ok(Self {
             n_vertices: reference.vertices.len(),
             faces: reference.faces.clone(),
             data,
-            neighbours,
-            consistent,
+            folds,
         })
     }
 
@@ -137,40 +137,30 @@ impl ReferenceState {
         check_indices_and_coordinates(mesh)
     }
 
-    /// Checks that no triangle of `mesh` is folded over: a triangle whose normal agreed with its
-    /// edge-neighbours' (area-weighted) normals in the reference must still agree in the deformed mesh.
+    /// Checks that no triangle of `mesh` is folded over onto a neighbour: two edge-adjacent triangles whose
+    /// normals agreed in the reference (`n_t . n_g > 0`) must still agree. A triangle pushed across the
+    /// opposite edge, or a crease sharper than 90 degrees, fails this test.
     ///
     /// The elastic energy depends only on metrics, so it cannot see such an inversion itself.
     pub fn check_not_inverted(&self, mesh: &TriMesh) -> Result<()> {
-        for t in 0..self.faces.len() {
-            if self.consistent[t] {
-                let s = orientation_agreement(mesh, &self.neighbours, t);
-                if s.is_nan() || s <= 0.0 {
-                    return Err(MechanicsError::InvertedTriangle {
-                        face: t,
-                        detail: format!(
-                            "its normal opposes its edge-neighbours' normals (n . sum n_nb = {s:e}); \
-                             it agreed in the reference"
-                        ),
-                    });
-                }
+        for &(t, g) in &self.folds {
+            let s = dot(doubled_area_vector(mesh, t), doubled_area_vector(mesh, g));
+            if s.is_nan() || s <= 0.0 {
+                return Err(MechanicsError::InvertedTriangle {
+                    face: t,
+                    detail: format!(
+                        "it folds over its edge-neighbour {g} (n_{t} . n_{g} = {s:e} <= 0; it was > 0 in the \
+                         reference)"
+                    ),
+                });
             }
         }
         Ok(())
     }
 }
 
-/// `c_t . sum_nb c_nb` with `c` twice the area vector: positive when the face agrees with its neighbours.
-fn orientation_agreement(mesh: &TriMesh, neighbours: &[Vec<usize>], t: usize) -> f64 {
-    let c = doubled_area_vector(mesh, t);
-    let sum = neighbours[t]
-        .iter()
-        .fold([0.0; 3], |acc, &g| add(acc, doubled_area_vector(mesh, g)));
-    dot(c, sum)
-}
-
-/// Faces sharing an edge with each face.
-fn edge_neighbours(faces: &[[usize; 3]]) -> Vec<Vec<usize>> {
+/// Pairs `(t, g)`, `t < g`, of faces sharing an edge.
+fn edge_neighbours(faces: &[[usize; 3]]) -> Vec<(usize, usize)> {
     let mut by_edge: HashMap<(usize, usize), Vec<usize>> = HashMap::new();
     for (t, f) in faces.iter().enumerate() {
         for k in 0..3 {
@@ -178,12 +168,16 @@ fn edge_neighbours(faces: &[[usize; 3]]) -> Vec<Vec<usize>> {
             by_edge.entry((a.min(b), a.max(b))).or_default().push(t);
         }
     }
-    let mut out = vec![Vec::new(); faces.len()];
+    let mut out = Vec::new();
     for ts in by_edge.values() {
-        for &t in ts {
-            out[t].extend(ts.iter().copied().filter(|&g| g != t));
+        for (i, &t) in ts.iter().enumerate() {
+            for &g in &ts[i + 1..] {
+                out.push((t.min(g), t.max(g)));
+            }
         }
     }
+    out.sort_unstable();
+    out.dedup();
     out
 }
 
