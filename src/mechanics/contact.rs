@@ -194,6 +194,12 @@ impl ContactRepulsion {
                 }
             }
         }
+        if !energy.is_finite() || nodal.iter().flatten().flatten().any(|f| !f.is_finite()) {
+            return Err(MechanicsError::Mesh(format!(
+                "contact force overflowed at a vertex-triangle distance of {min_distance:e}; the surfaces \
+                 have (nearly) touched"
+            )));
+        }
         let walls_out = nodal.split_off(objects.len());
         Ok(ContactForces {
             objects: nodal,

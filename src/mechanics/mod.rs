@@ -12,6 +12,30 @@
 //! in `mu0 L0`. A nodal force then comes out in `mu0 L0^2/T0` and a traction jump in `mu0/T0`. With SI input
 //! (m, N/m, J, kg/s) the output is SI (N, J, Pa).
 //!
+//! # Example
+//!
+//! A Skalak capsule stretched by 10 % along x, with a volume penalty, and its traction jump:
+//!
+//! ```
+//! use hemobim::mechanics::constraints::VolumePenalty;
+//! use hemobim::mechanics::elastic::ElasticMembrane;
+//! use hemobim::mechanics::{ForceLaw, traction_jump};
+//! use hemobim::mesh::{TriMesh, icosphere};
+//!
+//! let reference = icosphere(3, 3.91).unwrap();
+//! let membrane = ElasticMembrane::skalak(&reference, 5.0, 100.0).unwrap();
+//! let volume = VolumePenalty::from_mesh(1e3, &reference).unwrap();
+//! let deformed = TriMesh::new(
+//!     reference.vertices.iter().map(|x| [1.1 * x[0], x[1], x[2]]).collect(),
+//!     reference.faces.clone(),
+//! );
+//! let mut force = membrane.forces(&deformed).unwrap();
+//! force.add(&volume.forces(&deformed).unwrap()).unwrap();
+//! let delta_f = traction_jump(&force.nodal, &deformed.mixed_areas()).unwrap();
+//! assert_eq!(delta_f.len(), deformed.vertices.len());
+//! assert!(force.energy.unwrap() > 0.0);
+//! ```
+//!
 //! Modules: [`elastic`] (Skalak, neo-Hookean), [`constraints`] (area and volume penalties, volume-drift
 //! correction), [`contact`] (short-range repulsion), [`intersection`] (surface-intersection check),
 //! [`shell`] (Young-Laplace with constant tension or the Marmottant lipid shell), [`discrete`] (exact area
