@@ -226,6 +226,26 @@ fn uniaxial_and_biaxial_stretch_match_analytic_tensions() {
     }
 }
 
+/// Krüger's form (k_S/12)(I1^2 + 2 I1 - 2 I2) + (k_A/12) I2^2, evaluated here directly, equals the law built by
+/// `Skalak::from_kruger`; and in pure shear (l1 = 1 + e, l2 = 1/(1 + e)) w -> 2 G e^2 with G = kappa_S.
+#[test]
+fn skalak_conventions_agree() {
+    use hemobim::mechanics::elastic::StrainEnergy;
+    let (ks, ka) = (6.0, 240.0);
+    let law = Skalak::from_kruger(ks, ka).unwrap();
+    for &(i1, i2) in &[(0.1, 0.05), (1.3, -0.2), (0.0, 0.7)] {
+        let kruger = ks / 12.0 * (i1 * i1 + 2.0 * i1 - 2.0 * i2) + ka / 12.0 * i2 * i2;
+        assert!((law.density(i1, i2) - kruger).abs() < 1e-13 * kruger.abs());
+    }
+    let g = 2.0;
+    let skalak = Skalak::new(g, 50.0).unwrap();
+    let e: f64 = 1e-4;
+    let (l1, l2) = (1.0 + e, 1.0 / (1.0 + e));
+    let w = skalak.density(l1 * l1 + l2 * l2 - 2.0, (l1 * l2).powi(2) - 1.0);
+    // Pure shear with engineering strain ~ 2e: w = 2 G e^2 (1 + O(e)).
+    assert!((w / (2.0 * g * e * e) - 1.0).abs() < 10.0 * e);
+}
+
 #[test]
 fn bad_moduli_are_rejected_with_the_parameter_name() {
     for g in [0.0, -1.0, f64::NAN, f64::INFINITY] {

@@ -14,6 +14,10 @@
 //! move, so wall-wall pairs are skipped, and wall vertices are not used (a periodic channel carries duplicate
 //! vertices on its seam, which would count twice). A surface does not repel itself.
 //!
+//! A vertex within `r_c` of several triangles of a surface (near their common edge or corner) counts each,
+//! so the repulsion of a flat wall varies somewhat along it, and the total repulsion grows with the number
+//! of vertices in range: `eps` is per vertex-triangle pair and should be chosen with the mesh resolution.
+//!
 //! The force on the fluid is the exact `F = -dE/dx`. With `u = (x_v - p)/d`, the envelope theorem (the
 //! closest point minimises the distance) gives `dd/dx_v = u` and `dd/dx_k = -w_k u` for the triangle
 //! corners, so `F_v = -phi'(d) u` and `F_k = phi'(d) w_k u`. Each pair's forces sum to zero and, being

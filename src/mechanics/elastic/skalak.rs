@@ -41,6 +41,27 @@ impl Skalak {
         })
     }
 
+    /// A Skalak law in Krüger's convention (the seed's, chapter 2 footnote 2),
+    /// `w = (k_S/12)(I_1^2 + 2 I_1 - 2 I_2) + (k_A/12) I_2^2`: the same law as
+    /// `Skalak::new(k_S/3, k_A/k_S)` (both moduli force per length, `k_S > 0`, `k_A >= 0`).
+    pub fn from_kruger(k_s: f64, k_a: f64) -> Result<Self> {
+        if !(k_s.is_finite() && k_s > 0.0) {
+            return Err(MechanicsError::InvalidParameter {
+                name: "shear_modulus (k_S, Krüger convention)",
+                value: k_s,
+                allowed: "must be finite and > 0",
+            });
+        }
+        if !(k_a.is_finite() && k_a >= 0.0) {
+            return Err(MechanicsError::InvalidParameter {
+                name: "area_dilatation_modulus (k_A, Krüger convention)",
+                value: k_a,
+                allowed: "must be finite and >= 0",
+            });
+        }
+        Self::new(k_s / 3.0, k_a / k_s)
+    }
+
     /// The shear modulus `kappa_S` (force per length).
     pub fn shear_modulus(&self) -> f64 {
         self.shear_modulus
