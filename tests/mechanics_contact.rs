@@ -341,3 +341,31 @@ fn intersections_between_and_within_surfaces_are_found() {
         "{e}"
     );
 }
+
+/// Contact and elastic forces are found on rayon threads but applied in a fixed order: bit-for-bit the same
+/// with one thread and with three.
+#[test]
+fn forces_do_not_depend_on_the_thread_count() {
+    use hemobim::mechanics::ForceLaw;
+    use hemobim::mechanics::elastic::ElasticMembrane;
+    let (a, b, w) = scene(9);
+    let law = ContactRepulsion::from_edge_length(1.0, 1.0, &[&a, &b, &w], None).unwrap();
+    let reference = icosphere(1, 1.0).unwrap();
+    let membrane = ElasticMembrane::skalak(&reference, 1.0, 2.0).unwrap();
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            (
+                law.forces(&[&a, &b], &[&w]).unwrap(),
+                membrane.forces(&a).unwrap(),
+            )
+        })
+    };
+    let (c1, e1) = run(1);
+    let (c3, e3) = run(3);
+    assert_eq!(c1, c3);
+    assert_eq!(e1, e3);
+}

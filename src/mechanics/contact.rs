@@ -30,9 +30,11 @@
 //! `r_c` plus the largest triangle diameter is below half the shortest box side, which is checked.
 
 use crate::mechanics::elastic::reference::check_indices_and_coordinates;
+use rayon::prelude::*;
+
 use crate::mechanics::spatial::{
-    CellGrid, PeriodicBox, TriangleHash, bounding_box, closest_point_on_triangle, face_corners,
-    mean_edge_length,
+    CellGrid, PeriodicBox, SurfaceId, TriangleHash, bounding_box, closest_point_on_triangle,
+    face_corners, mean_edge_length,
 };
 use crate::mechanics::{MechanicsError, Result};
 use crate::mesh::TriMesh;
@@ -60,6 +62,18 @@ pub struct ContactForces {
     pub pairs: usize,
     /// Smallest vertex-triangle distance among pairs within range (`+inf` if none).
     pub min_distance: f64,
+}
+
+/// One vertex-triangle pair within range: vertex `v` of object `a`, triangle `t` of surface `b`, distance
+/// `d`, barycentric weights `w` of the closest point and unit direction `u` from it to the vertex.
+struct PairHit {
+    a: usize,
+    v: usize,
+    b: usize,
+    t: usize,
+    d: f64,
+    w: [f64; 3],
+    u: [f64; 3],
 }
 
 impl ContactRepulsion {
@@ -157,44 +171,70 @@ impl ContactRepulsion {
             self.check_minimum_image(&surfaces, pb)?;
         }
         let grid = CellGrid::new(self.range, periodic);
-        let mut hash = TriangleHash::new(&surfaces, grid, periodic);
+        let hash = TriangleHash::new(&surfaces, grid, periodic);
+        let id = |i: usize| {
+            if i < objects.len() {
+                SurfaceId::Object(i)
+            } else {
+                SurfaceId::Wall(i - objects.len())
+            }
+        };
+        // Pairs per object vertex, found on rayon threads and applied serially in vertex order, so that
+        // the result does not depend on the number of threads.
+        let mut hits_per_vertex: Vec<Result<Vec<PairHit>>> = Vec::new();
+        for (a, mesh) in objects.iter().enumerate() {
+            let found: Vec<Result<Vec<PairHit>>> = mesh
+                .vertices
+                .par_iter()
+                .enumerate()
+                .map_init(
+                    || (hash.scratch(), Vec::new()),
+                    |(scratch, candidates), (v, &x)| {
+                        hash.candidates_into(x, x, 1, |b| b != a, scratch, candidates);
+                        let mut hits = Vec::new();
+                        for &(b, t) in candidates.iter() {
+                            let corners = face_corners(surfaces[b], t, periodic);
+                            let xv = match periodic {
+                                Some(pb) => add(corners[0], pb.minimum_image(sub(x, corners[0]))),
+                                None => x,
+                            };
+                            let (p, w) =
+                                closest_point_on_triangle(xv, corners[0], corners[1], corners[2]);
+                            let d = dist(xv, p);
+                            if d >= self.range {
+                                continue;
+                            }
+                            if d.is_nan() || d <= 0.0 {
+                                return Err(MechanicsError::Mesh(format!(
+                                    "contact: vertex {v} of {} lies on triangle {t} of {} (distance {d:e}); \
+                                     the surfaces touch or intersect",
+                                    id(a),
+                                    id(b)
+                                )));
+                            }
+                            hits.push(PairHit { a, v, b, t, d, w, u: scale(sub(xv, p), 1.0 / d) });
+                        }
+                        Ok(hits)
+                    },
+                )
+                .collect();
+            hits_per_vertex.extend(found);
+        }
         let mut nodal: Vec<Vec<[f64; 3]>> = surfaces
             .iter()
             .map(|m| vec![[0.0; 3]; m.vertices.len()])
             .collect();
         let (mut energy, mut pairs, mut min_distance) = (0.0, 0usize, f64::INFINITY);
-        let mut candidates = Vec::new();
-        for (a, mesh) in objects.iter().enumerate() {
-            let keep = |b: usize| b != a;
-            for (v, &x) in mesh.vertices.iter().enumerate() {
-                hash.candidates_into(x, x, 1, keep, &mut candidates);
-                for &(b, t) in &candidates {
-                    let corners = face_corners(surfaces[b], t, periodic);
-                    let xv = match periodic {
-                        Some(pb) => add(corners[0], pb.minimum_image(sub(x, corners[0]))),
-                        None => x,
-                    };
-                    let (p, w) = closest_point_on_triangle(xv, corners[0], corners[1], corners[2]);
-                    let d = dist(xv, p);
-                    if d >= self.range {
-                        continue;
-                    }
-                    if d.is_nan() || d <= 0.0 {
-                        return Err(MechanicsError::Mesh(format!(
-                            "contact: vertex {v} of surface {a} lies on triangle {t} of surface {b} \
-                             (distance {d:e}); the surfaces touch or intersect"
-                        )));
-                    }
-                    let (phi, dphi) = self.potential(d);
-                    let u = scale(sub(xv, p), 1.0 / d);
-                    energy += phi;
-                    pairs += 1;
-                    min_distance = min_distance.min(d);
-                    nodal[a][v] = add_scaled(nodal[a][v], -dphi, u);
-                    let face = surfaces[b].faces[t];
-                    for k in 0..3 {
-                        nodal[b][face[k]] = add_scaled(nodal[b][face[k]], dphi * w[k], u);
-                    }
+        for hits in hits_per_vertex {
+            for h in hits? {
+                let (phi, dphi) = self.potential(h.d);
+                energy += phi;
+                pairs += 1;
+                min_distance = min_distance.min(h.d);
+                nodal[h.a][h.v] = add_scaled(nodal[h.a][h.v], -dphi, h.u);
+                let face = surfaces[h.b].faces[h.t];
+                for k in 0..3 {
+                    nodal[h.b][face[k]] = add_scaled(nodal[h.b][face[k]], dphi * h.w[k], h.u);
                 }
             }
         }

@@ -101,11 +101,11 @@ pub enum MechanicsError {
     )]
     SurfaceIntersection {
         /// First surface.
-        surface_a: crate::mechanics::intersection::SurfaceId,
+        surface_a: crate::mechanics::spatial::SurfaceId,
         /// Its face.
         face_a: usize,
         /// Second surface.
-        surface_b: crate::mechanics::intersection::SurfaceId,
+        surface_b: crate::mechanics::spatial::SurfaceId,
         /// Its face.
         face_b: usize,
         /// A common point.

@@ -16,30 +16,13 @@
 //! length). In a periodic box, the second triangle is shifted to the minimum image nearest the first.
 
 use crate::mechanics::elastic::reference::check_indices_and_coordinates;
+pub use crate::mechanics::spatial::SurfaceId;
 use crate::mechanics::spatial::{
     CellGrid, PeriodicBox, TriangleHash, bounding_box, face_corners, mean_edge_length,
 };
 use crate::mechanics::{MechanicsError, Result};
 use crate::mesh::TriMesh;
 use crate::mesh::vec3::{add, add_scaled, cross, dot, sub};
-
-/// Which surface of a scene: an object (cell, capsule, bubble, ...) or a wall, by its index in its list.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum SurfaceId {
-    /// Object number `i`.
-    Object(usize),
-    /// Wall number `i`.
-    Wall(usize),
-}
-
-impl std::fmt::Display for SurfaceId {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            SurfaceId::Object(i) => write!(f, "object {i}"),
-            SurfaceId::Wall(i) => write!(f, "wall {i}"),
-        }
-    }
-}
 
 /// One intersecting pair of triangles.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -93,7 +76,8 @@ pub fn find_intersections(
     if h.is_nan() || h <= 0.0 {
         return Ok(Vec::new());
     }
-    let mut hash = TriangleHash::new(surfaces, CellGrid::new(h, periodic), periodic);
+    let hash = TriangleHash::new(surfaces, CellGrid::new(h, periodic), periodic);
+    let mut scratch = hash.scratch();
     let mut candidates = Vec::new();
     let mut out = Vec::new();
     for (a, mesh) in objects.iter().enumerate() {
@@ -101,7 +85,7 @@ pub fn find_intersections(
             let pa = face_corners(mesh, fa, periodic);
             let (lo, hi) = bounding_box(&pa);
             let keep = |b: usize| b > a || (b == a && options.self_intersections);
-            hash.candidates_into(lo, hi, 0, keep, &mut candidates);
+            hash.candidates_into(lo, hi, 0, keep, &mut scratch, &mut candidates);
             for &(b, fb) in &candidates {
                 if (b, fb) <= (a, fa) {
                     continue;

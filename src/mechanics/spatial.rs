@@ -44,6 +44,24 @@ impl PeriodicBox {
     }
 }
 
+/// Which surface of a scene: an object (cell, capsule, bubble, ...) or a wall, by its index in its list.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum SurfaceId {
+    /// Object number `i`.
+    Object(usize),
+    /// Wall number `i`.
+    Wall(usize),
+}
+
+impl std::fmt::Display for SurfaceId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SurfaceId::Object(i) => write!(f, "object {i}"),
+            SurfaceId::Wall(i) => write!(f, "wall {i}"),
+        }
+    }
+}
+
 /// Key of a hash cell.
 pub(crate) type Cell = [i64; 3];
 
@@ -148,7 +166,12 @@ pub(crate) struct TriangleHash {
     grid: CellGrid,
     cells: CellMap<Vec<(u32, u32)>>,
     offsets: Vec<usize>,
-    /// Last query tag that saw each global face (for de-duplication without sorting).
+}
+
+/// Per-thread scratch of [`TriangleHash::candidates_into`]: the last query tag that saw each global face
+/// (de-duplication without sorting).
+#[derive(Clone, Debug)]
+pub(crate) struct QueryScratch {
     seen: Vec<usize>,
     tag: usize,
 }
@@ -177,7 +200,13 @@ impl TriangleHash {
             grid,
             cells,
             offsets,
-            seen: vec![usize::MAX; id],
+        }
+    }
+
+    /// A fresh query scratch for this hash.
+    pub fn scratch(&self) -> QueryScratch {
+        QueryScratch {
+            seen: vec![usize::MAX; *self.offsets.last().unwrap_or(&0)],
             tag: 0,
         }
     }
@@ -185,15 +214,16 @@ impl TriangleHash {
     /// Appends to `out` (after clearing it) each `(body, face)` hashed in the cells covering `[lo, hi]` grown
     /// by `pad` cells, once, for which `keep(body)` holds; `out` is sorted.
     pub fn candidates_into(
-        &mut self,
+        &self,
         lo: [f64; 3],
         hi: [f64; 3],
         pad: i64,
         keep: impl Fn(usize) -> bool,
+        scratch: &mut QueryScratch,
         out: &mut Vec<(usize, usize)>,
     ) {
         out.clear();
-        self.tag = self.tag.wrapping_add(1);
+        scratch.tag = scratch.tag.wrapping_add(1);
         for c in self.grid.cells_of_box(lo, hi, pad) {
             if let Some(entries) = self.cells.get(&c) {
                 for &(body, face) in entries {
@@ -202,8 +232,8 @@ impl TriangleHash {
                         continue;
                     }
                     let id = self.offsets[body] + face;
-                    if self.seen[id] != self.tag {
-                        self.seen[id] = self.tag;
+                    if scratch.seen[id] != scratch.tag {
+                        scratch.seen[id] = scratch.tag;
                         out.push((body, face));
                     }
                 }

@@ -32,9 +32,11 @@ pub use neo_hookean::NeoHookean;
 pub use reference::ReferenceState;
 pub use skalak::Skalak;
 
+use rayon::prelude::*;
+
 use crate::mechanics::{ForceLaw, MechanicsError, Result, SurfaceForce};
 use crate::mesh::TriMesh;
-use crate::mesh::vec3::{add_scaled, cross, dot, sub};
+use crate::mesh::vec3::{add, add_scaled, cross, dot, sub};
 
 /// Smallest accepted ratio `J = A / A^0` of deformed to reference triangle area; below it the deformed
 /// triangle counts as degenerate (a collapsed triangle has no meaningful stress).
@@ -44,7 +46,7 @@ pub const MIN_AREA_RATIO: f64 = 1e-6;
 /// Skalak invariants `I_1 = lambda_1^2 + lambda_2^2 - 2`, `I_2 = lambda_1^2 lambda_2^2 - 1`.
 ///
 /// Units: `w` is energy per area (the modulus' unit, force per length).
-pub trait StrainEnergy {
+pub trait StrainEnergy: Sync {
     /// The energy density `w(I_1, I_2)` per reference area.
     fn density(&self, i1: f64, i2: f64) -> f64;
     /// The partial derivatives `[dw/dI_1, dw/dI_2]`.
@@ -135,33 +137,23 @@ struct TriangleKinematics {
 }
 
 impl<L: StrainEnergy> ForceLaw for ElasticMembrane<L> {
+    /// Per-triangle work runs on rayon threads; the scatter to vertices is serial in face order, so the
+    /// result does not depend on the number of threads.
     fn forces(&self, mesh: &TriMesh) -> Result<SurfaceForce> {
         self.reference.check_deformed(mesh)?;
-        let kinematics = (0..mesh.faces.len())
-            .map(|t| self.triangle(mesh, t))
-            .collect::<Result<Vec<_>>>()?;
+        let per_face: Vec<Result<TriangleForce>> = (0..mesh.faces.len())
+            .into_par_iter()
+            .map(|t| self.triangle(mesh, t).map(|k| self.triangle_force(t, &k)))
+            .collect();
+        let per_face = per_face.into_iter().collect::<Result<Vec<_>>>()?;
         self.reference.check_not_inverted(mesh)?;
         let mut nodal = vec![[0.0; 3]; mesh.vertices.len()];
         let mut energy = 0.0;
-        for (t, (face, k)) in mesh.faces.iter().zip(&kinematics).enumerate() {
-            let r = &self.reference.faces_data()[t];
-            let [h11, h12, h22] = r.inverse_metric;
-            let [w1, w2] = self.law.density_gradient(k.i1, k.i2);
-            energy += r.area * self.law.density(k.i1, k.i2);
-            // dW/de_a = A^0 [w1 d(tr)/de_a + w2 d(J^2)/de_a]
-            let s1 = 2.0 * r.area * w1;
-            let s2 = 2.0 * r.area * w2 / r.det_metric;
-            let mut d1 = [0.0; 3];
-            let mut d2 = [0.0; 3];
-            d1 = add_scaled(d1, s1 * h11 + s2 * k.g22, k.e1);
-            d1 = add_scaled(d1, s1 * h12 - s2 * k.g12, k.e2);
-            d2 = add_scaled(d2, s1 * h12 - s2 * k.g12, k.e1);
-            d2 = add_scaled(d2, s1 * h22 + s2 * k.g11, k.e2);
-            for c in 0..3 {
-                nodal[face[0]][c] += d1[c] + d2[c];
-                nodal[face[1]][c] -= d1[c];
-                nodal[face[2]][c] -= d2[c];
-            }
+        for (face, tf) in mesh.faces.iter().zip(&per_face) {
+            energy += tf.energy;
+            nodal[face[0]] = add(nodal[face[0]], add(tf.d1, tf.d2));
+            nodal[face[1]] = sub(nodal[face[1]], tf.d1);
+            nodal[face[2]] = sub(nodal[face[2]], tf.d2);
         }
         if !energy.is_finite() || nodal.iter().flatten().any(|v| !v.is_finite()) {
             return Err(MechanicsError::Mesh(
@@ -172,6 +164,33 @@ impl<L: StrainEnergy> ForceLaw for ElasticMembrane<L> {
             nodal,
             energy: Some(energy),
         })
+    }
+}
+
+/// Energy `A^0 w` of one triangle and the derivatives `dW/de_1`, `dW/de_2` of its energy.
+struct TriangleForce {
+    energy: f64,
+    d1: [f64; 3],
+    d2: [f64; 3],
+}
+
+impl<L: StrainEnergy> ElasticMembrane<L> {
+    fn triangle_force(&self, t: usize, k: &TriangleKinematics) -> TriangleForce {
+        let r = &self.reference.faces_data()[t];
+        let [h11, h12, h22] = r.inverse_metric;
+        let [w1, w2] = self.law.density_gradient(k.i1, k.i2);
+        // dW/de_a = A^0 [w1 d(tr)/de_a + w2 d(J^2)/de_a]
+        let s1 = 2.0 * r.area * w1;
+        let s2 = 2.0 * r.area * w2 / r.det_metric;
+        let mut d1 = add_scaled([0.0; 3], s1 * h11 + s2 * k.g22, k.e1);
+        d1 = add_scaled(d1, s1 * h12 - s2 * k.g12, k.e2);
+        let mut d2 = add_scaled([0.0; 3], s1 * h12 - s2 * k.g12, k.e1);
+        d2 = add_scaled(d2, s1 * h22 + s2 * k.g11, k.e2);
+        TriangleForce {
+            energy: r.area * self.law.density(k.i1, k.i2),
+            d1,
+            d2,
+        }
     }
 }
 
