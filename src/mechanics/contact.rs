@@ -3,7 +3,8 @@
 //! The energy is a sum over vertex-triangle pairs of different surfaces,
 //!
 //! ```text
-//! E = sum_{a != b} sum_{v in a} sum_{T in b} phi(d(x_v, T)),     phi(d) = eps (r_c/d - 1)^2 for d < r_c, else 0,
+//! E = sum_{a in objects} sum_{b in objects + walls, b != a} sum_{v in a} sum_{T in b} phi(d(x_v, T)),
+//! phi(d) = eps (r_c/d - 1)^2 for d < r_c, else 0,
 //! ```
 //!
 //! with `d(x, T)` the Euclidean distance from the vertex to the closest point `p = sum_k w_k x_k` of the
@@ -29,9 +30,9 @@
 //! first corner and a vertex is taken at its minimum image relative to that corner; this is exact when
 //! `r_c` plus the largest triangle diameter is below half the shortest box side, which is checked.
 
-use crate::mechanics::elastic::reference::check_indices_and_coordinates;
 use rayon::prelude::*;
 
+use crate::mechanics::elastic::reference::check_indices_and_coordinates;
 use crate::mechanics::spatial::{
     CellGrid, PeriodicBox, SurfaceId, TriangleHash, bounding_box, closest_point_on_triangle,
     face_corners, mean_edge_length,
