@@ -246,6 +246,62 @@ fn skalak_conventions_agree() {
     assert!((w / (2.0 * g * e * e) - 1.0).abs() < 10.0 * e);
 }
 
+/// A closed membrane inflated uniformly, x -> lambda x, has every triangle stretched isotropically by lambda,
+/// so W = sum_T A^0_T w(lambda_T) with lambda_T^2 = A_T/A^0_T, and dW/dx = T(lambda) dA/dx exactly, with the
+/// isotropic Cauchy tension T = (1/(2 lambda)) dw(lambda, lambda)/dlambda: the membrane acts as a uniform
+/// surface tension (Laplace's law). Analytic tensions (from the Barthes-Biesel principal tensions with
+/// l1 = l2 = lambda): Skalak T = G (lambda^2 - 1)(1 + C lambda^2 (lambda^2 + 1)); neo-Hookean
+/// T = G (1 - lambda^-6). Holds for any reference shape, to round-off.
+#[test]
+fn uniform_inflation_acts_as_the_analytic_isotropic_tension() {
+    use hemobim::mechanics::discrete::area_gradient;
+    let (g, c) = (1.7, 4.0);
+    let reference = random_deformation(&icosphere(2, 1.0).unwrap(), &mut rng(21), 0.2, 0.02);
+    for &lambda in &[0.8f64, 1.05, 1.3, 2.0] {
+        let inflated = TriMesh::new(
+            reference
+                .vertices
+                .iter()
+                .map(|x| [lambda * x[0], lambda * x[1], lambda * x[2]])
+                .collect(),
+            reference.faces.clone(),
+        );
+        let (_, grad) = area_gradient(&inflated);
+        let t_skalak =
+            g * (lambda * lambda - 1.0) * (1.0 + c * lambda * lambda * (lambda * lambda + 1.0));
+        let t_nh = g * (1.0 - lambda.powi(-6));
+        for (out, t) in [
+            (
+                ElasticMembrane::skalak(&reference, g, c)
+                    .unwrap()
+                    .forces(&inflated)
+                    .unwrap(),
+                t_skalak,
+            ),
+            (
+                ElasticMembrane::neo_hookean(&reference, g)
+                    .unwrap()
+                    .forces(&inflated)
+                    .unwrap(),
+                t_nh,
+            ),
+        ] {
+            let scale = grad.iter().flatten().fold(0.0f64, |a, v| a.max(v.abs())) * t.abs();
+            let err = out
+                .nodal
+                .iter()
+                .zip(&grad)
+                .flat_map(|(f, g)| (0..3).map(move |k| (f[k] + t * g[k]).abs()))
+                .fold(0.0f64, f64::max);
+            println!(
+                "lambda {lambda}: T = {t:.6}, max |F + T dA/dx| / scale = {:.2e}",
+                err / scale
+            );
+            assert!(err <= 1e-12 * scale);
+        }
+    }
+}
+
 #[test]
 fn bad_moduli_are_rejected_with_the_parameter_name() {
     for g in [0.0, -1.0, f64::NAN, f64::INFINITY] {
