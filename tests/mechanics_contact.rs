@@ -208,6 +208,19 @@ fn bad_contact_input_is_rejected() {
     let touching = translated(&s, [2.0 * v0[0], 2.0 * v0[1], 2.0 * v0[2]]);
     let e = law.forces(&[&s, &touching], &[]).unwrap_err();
     assert!(e.to_string().contains("touch"), "{e}");
+    // A wall triangle far larger than every other triangle, and coordinates too far out for the hash: errors,
+    // no panic, no memory blow-up.
+    let huge_wall = TriMesh::new(
+        vec![[-1e8, -1e8, -2.0], [1e8, -1e8, -2.0], [0.0, 1e8, -2.0]],
+        vec![[0, 1, 2]],
+    );
+    let fine = icosphere(4, 1.0).unwrap();
+    let e = law.forces(&[&fine], &[&huge_wall]).unwrap_err();
+    assert!(e.to_string().contains("cells"), "{e}");
+    let far = translated(&s, [1e300, 0.0, 0.0]);
+    let e = law.forces(&[&s, &far], &[]).unwrap_err();
+    assert!(e.to_string().contains("too far out"), "{e}");
+    assert!(find_intersections(&[&s, &far], &[], &IntersectionOptions::default()).is_err());
     // Range too large for the minimum image.
     let big = law.with_periodic_box(PeriodicBox::new([2.0, 2.0, 2.0]).unwrap());
     assert!(matches!(

@@ -24,7 +24,8 @@
 //! corners, so `F_v = -phi'(d) u` and `F_k = phi'(d) w_k u`. Each pair's forces sum to zero and, being
 //! parallel to `x_v - p`, exert no torque.
 //!
-//! Candidate pairs come from a spatial hash of the triangles with cells of side `>= r_c`: the closest point
+//! Candidate pairs come from a spatial hash of the triangles with cells of side `>= r_c` (and at least the
+//! mean triangle size): the closest point
 //! lies in the triangle's bounding box, so a vertex within `r_c` of a triangle is at most one cell away from
 //! a cell the triangle covers. In a periodic box (minimum image) each triangle is made contiguous about its
 //! first corner and a vertex is taken at its minimum image relative to that corner; this is exact when
@@ -35,7 +36,7 @@ use rayon::prelude::*;
 use crate::mechanics::elastic::reference::check_indices_and_coordinates;
 use crate::mechanics::spatial::{
     CellGrid, PeriodicBox, SurfaceId, TriangleHash, bounding_box, closest_point_on_triangle,
-    face_corners, mean_edge_length,
+    face_corners, mean_edge_length, mean_face_extent,
 };
 use crate::mechanics::{MechanicsError, Result};
 use crate::mesh::TriMesh;
@@ -171,8 +172,11 @@ impl ContactRepulsion {
         if let Some(pb) = periodic {
             self.check_minimum_image(&surfaces, pb)?;
         }
-        let grid = CellGrid::new(self.range, periodic);
-        let hash = TriangleHash::new(&surfaces, grid, periodic);
+        // Cells of at least r_c (so that one ring of neighbour cells suffices) and at least the mean triangle
+        // size (so that a triangle covers few cells even when r_c is small).
+        let cell = self.range.max(mean_face_extent(&surfaces, periodic));
+        let grid = CellGrid::new(cell, periodic);
+        let hash = TriangleHash::new(&surfaces, grid, periodic)?;
         let id = |i: usize| {
             if i < objects.len() {
                 SurfaceId::Object(i)
@@ -191,6 +195,7 @@ impl ContactRepulsion {
                 .map_init(
                     || (hash.scratch(), Vec::new()),
                     |(scratch, candidates), (v, &x)| {
+                        hash.grid().check_box(x, x, 1, || format!("vertex {v} of {}", id(a)))?;
                         hash.candidates_into(x, x, 1, |b| b != a, scratch, candidates);
                         let mut hits = Vec::new();
                         for &(b, t) in candidates.iter() {

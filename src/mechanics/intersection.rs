@@ -76,7 +76,7 @@ pub fn find_intersections(
     if h.is_nan() || h <= 0.0 {
         return Ok(Vec::new());
     }
-    let hash = TriangleHash::new(surfaces, CellGrid::new(h, periodic), periodic);
+    let hash = TriangleHash::new(surfaces, CellGrid::new(h, periodic), periodic)?;
     let mut scratch = hash.scratch();
     let mut candidates = Vec::new();
     let mut out = Vec::new();

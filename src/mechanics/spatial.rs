@@ -62,10 +62,18 @@ impl std::fmt::Display for SurfaceId {
     }
 }
 
+/// Largest number of hash cells one triangle's bounding box may cover (a wall triangle much larger than the
+/// contact range would otherwise fill memory).
+pub const MAX_CELLS_PER_BOX: f64 = 1e6;
+
+/// Largest |coordinate / cell size| accepted, so that cell indices stay far from `i64` overflow.
+const MAX_CELL_INDEX: f64 = 1e15;
+
 /// Key of a hash cell.
 pub(crate) type Cell = [i64; 3];
 
-/// A cheap multiplicative hasher for integer cell keys (the default SipHash dominated the contact cost).
+/// A cheap multiplicative hasher for integer cell keys, in the manner of rustc's FxHash (rotate, xor,
+/// multiply); the default SipHash took a fifth of the contact cost.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct CellHasher(u64);
 
@@ -75,7 +83,14 @@ impl Hasher for CellHasher {
     }
 
     fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
+        // Integer slices (the `[i64; 3]` key) arrive here as one byte string: mix it 8 bytes at a time.
+        let mut chunks = bytes.chunks_exact(8);
+        for c in &mut chunks {
+            let mut word = [0u8; 8];
+            word.copy_from_slice(c);
+            self.write_u64(u64::from_le_bytes(word));
+        }
+        for &b in chunks.remainder() {
             self.write_u64(u64::from(b));
         }
     }
@@ -134,6 +149,42 @@ impl CellGrid {
         ]
     }
 
+    /// Errors if the box `[lo, hi]` (grown by `pad` cells) would cover more than [`MAX_CELLS_PER_BOX`] cells or
+    /// lies so far out that its cell indices would overflow.
+    pub fn check_box(
+        &self,
+        lo: [f64; 3],
+        hi: [f64; 3],
+        pad: i64,
+        what: impl Fn() -> String,
+    ) -> Result<()> {
+        let mut cells = 1.0;
+        for k in 0..3 {
+            let (a, b) = (lo[k] / self.size[k], hi[k] / self.size[k]);
+            if !(a.abs() < MAX_CELL_INDEX && b.abs() < MAX_CELL_INDEX) {
+                return Err(MechanicsError::Mesh(format!(
+                    "{} lies at {lo:?}..{hi:?}, too far out for a hash of cell size {:e}",
+                    what(),
+                    self.size[k]
+                )));
+            }
+            let n = (b.floor() - a.floor() + 1.0 + 2.0 * pad as f64).max(1.0);
+            cells *= match self.counts {
+                Some(c) => n.min(c[k] as f64),
+                None => n,
+            };
+        }
+        if cells > MAX_CELLS_PER_BOX {
+            return Err(MechanicsError::Mesh(format!(
+                "{} spans {cells:e} cells of size {:?} (at most {MAX_CELLS_PER_BOX:e} allowed); \
+                 refine that mesh or enlarge the contact range",
+                what(),
+                self.size
+            )));
+        }
+        Ok(())
+    }
+
     /// All cell keys covering the axis-aligned box `[lo, hi]`, optionally grown by `pad` cells per side.
     pub fn cells_of_box(&self, lo: [f64; 3], hi: [f64; 3], pad: i64) -> Vec<Cell> {
         let a = self.raw(lo);
@@ -178,8 +229,13 @@ pub(crate) struct QueryScratch {
 
 impl TriangleHash {
     /// Hashes every face of the given bodies by its bounding box (in a periodic box, of its contiguous
-    /// image about its first corner).
-    pub fn new(bodies: &[&TriMesh], grid: CellGrid, periodic: Option<&PeriodicBox>) -> Self {
+    /// image about its first corner). Errors if a triangle's box is too large for the grid
+    /// ([`CellGrid::check_box`]).
+    pub fn new(
+        bodies: &[&TriMesh],
+        grid: CellGrid,
+        periodic: Option<&PeriodicBox>,
+    ) -> Result<Self> {
         let mut cells: CellMap<Vec<(u32, u32)>> = CellMap::default();
         let mut offsets = Vec::with_capacity(bodies.len() + 1);
         let mut id = 0;
@@ -188,6 +244,7 @@ impl TriangleHash {
             for f in 0..mesh.faces.len() {
                 let p = face_corners(mesh, f, periodic);
                 let (lo, hi) = bounding_box(&p);
+                grid.check_box(lo, hi, 1, || format!("triangle {f} of surface {body}"))?;
                 for c in grid.cells_of_box(lo, hi, 0) {
                     // Meshes hold far fewer than 2^32 faces (the mesh generators stop at 4e6 vertices).
                     cells.entry(c).or_default().push((body as u32, f as u32));
@@ -196,11 +253,16 @@ impl TriangleHash {
             }
         }
         offsets.push(id);
-        Self {
+        Ok(Self {
             grid,
             cells,
             offsets,
-        }
+        })
+    }
+
+    /// The cell grid.
+    pub fn grid(&self) -> &CellGrid {
+        &self.grid
     }
 
     /// A fresh query scratch for this hash.
@@ -293,6 +355,20 @@ pub fn mean_edge_length(bodies: &[&TriMesh], periodic: Option<&PeriodicBox>) -> 
                 d = pb.minimum_image(d);
             }
             sum += (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            n += 1;
+        }
+    }
+    if n == 0 { 0.0 } else { sum / n as f64 }
+}
+
+/// Mean over all faces of the largest side of the face's bounding box (0 if there are no faces); in a
+/// periodic box each face is taken contiguous about its first corner.
+pub fn mean_face_extent(bodies: &[&TriMesh], periodic: Option<&PeriodicBox>) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for m in bodies {
+        for f in 0..m.faces.len() {
+            let (lo, hi) = bounding_box(&face_corners(m, f, periodic));
+            sum += (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
             n += 1;
         }
     }
