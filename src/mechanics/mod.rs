@@ -10,6 +10,7 @@
 //! modulus x length^2 and a traction jump modulus / length. Inside hemobim everything is dimensionless
 //! (DESIGN.md section 3); with SI input (m, N/m, J) the output is SI (N, J, Pa).
 
+pub mod bending;
 pub mod error;
 
 pub use error::{MechanicsError, Result};
