@@ -34,8 +34,8 @@ fn fd_error(mesh: &TriMesh, energy: &dyn Fn(&TriMesh) -> f64, nodal: &[[f64; 3]]
         .fold(0.0_f64, |m, c| m.max(c.abs()));
     let mut worst = 0.0_f64;
     let mut m = mesh.clone();
-    for i in 0..mesh.vertices.len() {
-        for c in 0..3 {
+    for (i, fi) in nodal.iter().enumerate() {
+        for (c, fic) in fi.iter().enumerate() {
             let x0 = mesh.vertices[i][c];
             m.vertices[i][c] = x0 + delta;
             let ep = energy(&m);
@@ -43,7 +43,7 @@ fn fd_error(mesh: &TriMesh, energy: &dyn Fn(&TriMesh) -> f64, nodal: &[[f64; 3]]
             let em = energy(&m);
             m.vertices[i][c] = x0;
             let fd = -(ep - em) / (2.0 * delta);
-            worst = worst.max((fd - nodal[i][c]).abs() / fmax);
+            worst = worst.max((fd - fic).abs() / fmax);
         }
     }
     worst
@@ -64,7 +64,9 @@ fn check(method: &str) {
             cases: 12,
             ..Config::default()
         },
-        proptest::test_runner::TestRng::deterministic_rng(proptest::test_runner::RngAlgorithm::ChaCha),
+        proptest::test_runner::TestRng::deterministic_rng(
+            proptest::test_runner::RngAlgorithm::ChaCha,
+        ),
     );
     runner
         .run(&strategy(), |(axes, d, kappa, h0)| {
@@ -84,7 +86,10 @@ fn check(method: &str) {
                     (err, r.force.energy.unwrap(), law.energy(&mesh).unwrap())
                 }
             };
-            assert!(err < 1e-6, "method {method}: FD mismatch {err:e} (kappa {kappa}, H0 {h0})");
+            assert!(
+                err < 1e-6,
+                "method {method}: FD mismatch {err:e} (kappa {kappa}, H0 {h0})"
+            );
             assert!((e_eval - e_direct).abs() <= 1e-12 * e_direct.abs());
             Ok(())
         })

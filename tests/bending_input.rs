@@ -45,7 +45,8 @@ fn degenerate_triangle_is_refused() {
     let [a, b, _] = mesh.faces[0];
     mesh.vertices[a] = mesh.vertices[b];
     all_methods_fail(&mesh, &|e| {
-        matches!(e, MechanicsError::DegenerateTriangle { .. }) && e.to_string().contains("degenerate")
+        matches!(e, MechanicsError::DegenerateTriangle { .. })
+            && e.to_string().contains("degenerate")
     });
 }
 
@@ -66,7 +67,10 @@ fn open_and_broken_meshes_are_refused() {
     let mut bad = icosphere(2, 1.0).unwrap();
     bad.faces[3][1] = 10_000;
     all_methods_fail(&bad, &|e| {
-        matches!(e, MechanicsError::VertexIndexOutOfRange { vertex: 10_000, .. })
+        matches!(
+            e,
+            MechanicsError::VertexIndexOutOfRange { vertex: 10_000, .. }
+        )
     });
 }
 
@@ -115,7 +119,11 @@ fn flat_regions_give_finite_forces() {
                 m.letter()
             ),
             // Method E may refuse a stencil too small for a fit; that must be a clear error.
-            Err(e) => assert!(e.to_string().contains("method E"), "method {}: {e}", m.letter()),
+            Err(e) => assert!(
+                e.to_string().contains("method E"),
+                "method {}: {e}",
+                m.letter()
+            ),
         }
     }
 }

@@ -62,7 +62,11 @@ fn net_force_and_torque_vanish_for_every_method() {
         for m in BendingMethod::ALL {
             let r = m.law(p).evaluate(&mesh).unwrap();
             let (f, t) = imbalance(&mesh, &r.force.nodal);
-            assert!(f < 1e-11 && t < 1e-11, "method {}: net force {f:e}, torque {t:e}", m.letter());
+            assert!(
+                f < 1e-11 && t < 1e-11,
+                "method {}: net force {f:e}, torque {t:e}",
+                m.letter()
+            );
         }
     }
 }
@@ -77,8 +81,14 @@ fn raw_strong_form_imbalance_shrinks_with_refinement() {
         params: p,
         balance_net_load: false,
     };
-    let r3 = imbalance(&random_mesh(3, 0.0, 0), &law.evaluate(&random_mesh(3, 0.0, 0)).unwrap().force.nodal);
-    let r5 = imbalance(&random_mesh(5, 0.0, 0), &law.evaluate(&random_mesh(5, 0.0, 0)).unwrap().force.nodal);
+    let r3 = imbalance(
+        &random_mesh(3, 0.0, 0),
+        &law.evaluate(&random_mesh(3, 0.0, 0)).unwrap().force.nodal,
+    );
+    let r5 = imbalance(
+        &random_mesh(5, 0.0, 0),
+        &law.evaluate(&random_mesh(5, 0.0, 0)).unwrap().force.nodal,
+    );
     assert!(r5.0 < 0.25 * r3.0, "net force {:e} -> {:e}", r3.0, r5.0);
     assert!(r5.1 < 0.25 * r3.1, "net torque {:e} -> {:e}", r3.1, r5.1);
 }

@@ -69,8 +69,8 @@ impl Jet {
 
     fn add(self, o: Self) -> Self {
         let mut a = self.0;
-        for k in 0..NJ {
-            a[k] += o.0[k];
+        for (x, y) in a.iter_mut().zip(o.0) {
+            *x += y;
         }
         Jet(a)
     }
@@ -81,10 +81,8 @@ impl Jet {
 
     fn mul(self, o: Self) -> Self {
         let mut a = [0.0; NJ];
-        for k in 0..NJ {
-            for i in 0..=k {
-                a[k] += self.0[i] * o.0[k - i];
-            }
+        for (k, ak) in a.iter_mut().enumerate() {
+            *ak = (0..=k).map(|i| self.0[i] * o.0[k - i]).sum();
         }
         Jet(a)
     }
@@ -117,8 +115,8 @@ impl Jet {
     /// The derivative series (its last coefficient is lost and set to zero).
     fn deriv(self) -> Self {
         let mut a = [0.0; NJ];
-        for k in 0..NJ - 1 {
-            a[k] = (k + 1) as f64 * self.0[k + 1];
+        for (k, ak) in a.iter_mut().take(NJ - 1).enumerate() {
+            *ak = (k + 1) as f64 * self.0[k + 1];
         }
         Jet(a)
     }
@@ -265,6 +263,30 @@ impl AxisymmetricShape {
         }
     }
 
+    /// The closest point of the surface to a point `x` near it: Newton's method on the meridian parameter
+    /// for `(rho(theta) - rho_x) rho'(theta) + (z(theta) - z_x) z'(theta) = 0`, from [`Self::theta_of`].
+    pub fn project(&self, x: [f64; 3]) -> [f64; 3] {
+        let rho_x = (x[0] * x[0] + x[1] * x[1]).sqrt();
+        let phi = x[1].atan2(x[0]);
+        let mut t = self.theta_of(x);
+        for _ in 0..30 {
+            let (rho, z) = self.meridian(t);
+            let (r1, z1) = (rho.deriv(), z.deriv());
+            let (r2, z2) = (r1.deriv(), z1.deriv());
+            let g = (rho.0[0] - rho_x) * r1.0[0] + (z.0[0] - x[2]) * z1.0[0];
+            let dg = r1.0[0] * r1.0[0]
+                + z1.0[0] * z1.0[0]
+                + (rho.0[0] - rho_x) * r2.0[0]
+                + (z.0[0] - x[2]) * z2.0[0];
+            let step = g / dg;
+            t = (t - step).clamp(0.0, PI);
+            if step.abs() < 1e-15 {
+                break;
+            }
+        }
+        self.point(t, phi)
+    }
+
     /// Distance-like residual of `x` from the surface: `|point(theta_of(x), phi) - x|` (length).
     pub fn residual(&self, x: [f64; 3]) -> f64 {
         let q = self.point(self.theta_of(x), x[1].atan2(x[0]));
@@ -293,32 +315,55 @@ impl AxisymmetricShape {
         )
     }
 
-    /// The exact normal, `H`, `K` and `Lap_S H` at the surface point `x`. Within `2e-3` of a pole
-    /// (where `rho = 0` makes the formulas 0/0) the values are extrapolated from `theta = d, 2d` with
-    /// `d = 2e-3` by Richardson's rule `(4 f(d) - f(2d))/3` (all fields are even in `theta` about a pole,
-    /// so the error is `O(d^4) ~ 1e-11`).
+    /// The exact normal, `H`, `K` and `Lap_S H` at the surface point `x`.
+    ///
+    /// Near a pole `rho = 0` makes the formulas 0/0, and the Taylor division by `rho` loses about
+    /// `eps / theta^3` to round-off. Within `POLE_ZONE = 0.02` of a pole, `H`, `K` and `Lap_S H` (even
+    /// functions of the distance `d` to the pole) are therefore interpolated as cubic polynomials in `d^2`
+    /// through their values at `d = 1, 2, 3, 4` times `POLE_ZONE`: interpolation error
+    /// `~ POLE_ZONE^8 * 4!^2 ~ 1e-11`, round-off `~ eps / POLE_ZONE^3 ~ 1e-11`, both in units of the shape's
+    /// curvature scale; outside the zone the round-off is below `1e-11` too.
     pub fn exact(&self, x: [f64; 3]) -> ExactFields {
+        const POLE_ZONE: f64 = 0.02;
         let theta = self.theta_of(x);
         let phi = x[1].atan2(x[0]);
-        const D: f64 = 2e-3;
-        let near = |t: f64| -> Option<f64> {
-            if t < D {
-                Some(0.0)
-            } else if t > PI - D {
-                Some(PI)
-            } else {
-                None
-            }
+        let (rho, z) = self.meridian(theta);
+        let (r1, z1) = (rho.deriv().0[0], z.deriv().0[0]);
+        let sp = (r1 * r1 + z1 * z1).sqrt();
+        let nm = [-z1 / sp, r1 / sp];
+        let (d, pole, dir) = if theta < POLE_ZONE {
+            (theta, 0.0, 1.0)
+        } else if theta > PI - POLE_ZONE {
+            (PI - theta, PI, -1.0)
+        } else {
+            (f64::NAN, 0.0, 0.0)
         };
-        let (nm, h, k, lh) = match near(theta) {
-            None => self.meridian_fields(theta),
-            Some(pole) => {
-                let dir = if pole == 0.0 { 1.0 } else { -1.0 };
-                let (_, h1, k1, l1) = self.meridian_fields(pole + dir * D);
-                let (_, h2, k2, l2) = self.meridian_fields(pole + dir * 2.0 * D);
-                let r = |a: f64, b: f64| (4.0 * a - b) / 3.0;
-                ([0.0, dir], r(h1, h2), r(k1, k2), r(l1, l2))
+        let (h, k, lh) = if d.is_nan() {
+            let (_, h, k, lh) = self.meridian_fields(theta);
+            (h, k, lh)
+        } else {
+            // Lagrange interpolation in u = d^2 through u_m = (m POLE_ZONE)^2, m = 1..4.
+            let u = d * d;
+            let nodes: Vec<(f64, (f64, f64, f64))> = (1..=4)
+                .map(|m| {
+                    let dm = m as f64 * POLE_ZONE;
+                    let (_, h, k, lh) = self.meridian_fields(pole + dir * dm);
+                    (dm * dm, (h, k, lh))
+                })
+                .collect();
+            let mut acc = (0.0, 0.0, 0.0);
+            for (a, (ua, va)) in nodes.iter().enumerate() {
+                let mut w = 1.0;
+                for (b, (ub, _)) in nodes.iter().enumerate() {
+                    if a != b {
+                        w *= (u - ub) / (ua - ub);
+                    }
+                }
+                acc.0 += w * va.0;
+                acc.1 += w * va.1;
+                acc.2 += w * va.2;
             }
+            acc
         };
         ExactFields {
             normal: [nm[0] * phi.cos(), nm[0] * phi.sin(), nm[1]],
@@ -342,15 +387,19 @@ mod tests {
             (1.5, 2.0),
             (3.0, -1.0),
             (1e-4, 0.0),
-            (3.14159, 0.0),
+            (std::f64::consts::PI - 1e-5, 0.0),
         ] {
             let x = s.point(t, p);
             let e = s.exact(x);
             assert!((e.mean_curvature - 0.5).abs() < 1e-12);
             assert!((e.gaussian_curvature - 0.25).abs() < 1e-12);
-            assert!(e.laplacian_mean_curvature.abs() < 1e-10);
-            for c in 0..3 {
-                assert!((e.normal[c] - x[c] / 2.0).abs() < 1e-12);
+            assert!(
+                e.laplacian_mean_curvature.abs() < 1e-10,
+                "{}",
+                e.laplacian_mean_curvature
+            );
+            for (n, xc) in e.normal.iter().zip(x) {
+                assert!((n - xc / 2.0).abs() < 1e-12);
             }
         }
     }
@@ -387,7 +436,7 @@ mod tests {
             let sp = (a * a * t.cos().powi(2) + c * c * t.sin().powi(2)).sqrt();
             a * t.sin() * (hcl(t + d) - hcl(t - d)) / (2.0 * d) / sp
         };
-        let t = 0.8;
+        let t = 0.8_f64;
         let d = 1e-3;
         let sp = (a * a * t.cos().powi(2) + c * c * t.sin().powi(2)).sqrt();
         let fd = (g(t + d) - g(t - d)) / (2.0 * d) / (a * t.sin() * sp);

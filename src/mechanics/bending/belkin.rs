@@ -21,8 +21,8 @@ use rayon::prelude::{IntoParallelIterator, ParallelIterator};
 use super::cotangent_strong::curvature_from_mean_curvature_normal;
 use super::stencil::{CotanLaplacian, angle_deficit_curvature, barycentric_areas};
 use super::{
-    BendingLaw, BendingMethod, BendingResult, HelfrichParams, assemble_strong_form, impl_force_law,
-    validate_closed_mesh,
+    BendingLaw, BendingMethod, BendingResult, HelfrichParams, assemble_strong_form, balance_result,
+    impl_force_law, validate_closed_mesh,
 };
 use crate::mechanics::{MechanicsError, Result};
 use crate::mesh::TriMesh;
@@ -36,6 +36,9 @@ const CUTOFF_LOG: f64 = 32.236_191_301_916_64;
 pub struct BelkinBending {
     /// Helfrich parameters.
     pub params: HelfrichParams,
+    /// Remove the (discretisation-error sized) net force and torque after assembly with
+    /// [`super::remove_net_force_and_torque`]. Default `true`; `false` gives the raw method.
+    pub balance_net_load: bool,
     /// The factor `c` of the local time parameter `t_i = c A_i` (dimensionless, > 0).
     pub time_factor: f64,
 }
@@ -46,6 +49,7 @@ impl BelkinBending {
         Self {
             params,
             time_factor: 1.0,
+            balance_net_load: true,
         }
     }
 
@@ -61,6 +65,7 @@ impl BelkinBending {
         Ok(Self {
             params,
             time_factor,
+            balance_net_load: true,
         })
     }
 }
@@ -172,7 +177,11 @@ impl BendingLaw for BelkinBending {
             .unzip();
         let k = angle_deficit_curvature(mesh, &areas);
         let lap_h = lap.apply_scalar(&h);
-        assemble_strong_form(&self.params, normal, h, k, lap_h, areas)
+        let mut result = assemble_strong_form(&self.params, normal, h, k, lap_h, areas)?;
+        if self.balance_net_load {
+            balance_result(mesh, &mut result)?;
+        }
+        Ok(result)
     }
 }
 

@@ -8,8 +8,8 @@
 
 use super::stencil::{CotanLaplacian, angle_deficit_curvature};
 use super::{
-    BendingLaw, BendingMethod, BendingResult, HelfrichParams, assemble_strong_form, impl_force_law,
-    validate_closed_mesh,
+    BendingLaw, BendingMethod, BendingResult, HelfrichParams, assemble_strong_form, balance_result,
+    impl_force_law, validate_closed_mesh,
 };
 use crate::mechanics::Result;
 use crate::mesh::TriMesh;
@@ -25,12 +25,18 @@ pub const FLAT_THRESHOLD: f64 = 1e-6;
 pub struct CotangentStrongBending {
     /// Helfrich parameters.
     pub params: HelfrichParams,
+    /// Remove the (discretisation-error sized) net force and torque after assembly with
+    /// [`super::remove_net_force_and_torque`]. Default `true`; `false` gives the raw method.
+    pub balance_net_load: bool,
 }
 
 impl CotangentStrongBending {
     /// Method C with the given parameters.
     pub fn new(params: HelfrichParams) -> Self {
-        Self { params }
+        Self {
+            params,
+            balance_net_load: true,
+        }
     }
 }
 
@@ -70,7 +76,11 @@ impl BendingLaw for CotangentStrongBending {
             .unzip();
         let k = angle_deficit_curvature(mesh, &areas);
         let lap_h = lap.apply_scalar(&h);
-        assemble_strong_form(&self.params, normal, h, k, lap_h, areas)
+        let mut result = assemble_strong_form(&self.params, normal, h, k, lap_h, areas)?;
+        if self.balance_net_load {
+            balance_result(mesh, &mut result)?;
+        }
+        Ok(result)
     }
 }
 

@@ -20,8 +20,8 @@ use rayon::prelude::{IntoParallelIterator, ParallelIterator};
 
 use super::stencil::CotanLaplacian;
 use super::{
-    BendingLaw, BendingMethod, BendingResult, HelfrichParams, assemble_strong_form, impl_force_law,
-    validate_closed_mesh,
+    BendingLaw, BendingMethod, BendingResult, HelfrichParams, assemble_strong_form, balance_result,
+    impl_force_law, validate_closed_mesh,
 };
 use crate::mechanics::{MechanicsError, Result};
 use crate::mesh::vec3::{cross, dot, norm, normalize, sub};
@@ -35,12 +35,18 @@ pub const FIT_ITERATIONS: usize = 4;
 pub struct FittingBending {
     /// Helfrich parameters.
     pub params: HelfrichParams,
+    /// Remove the (discretisation-error sized) net force and torque after assembly with
+    /// [`super::remove_net_force_and_torque`]. Default `true`; `false` gives the raw method.
+    pub balance_net_load: bool,
 }
 
 impl FittingBending {
     /// Method E with the given parameters.
     pub fn new(params: HelfrichParams) -> Self {
-        Self { params }
+        Self {
+            params,
+            balance_net_load: true,
+        }
     }
 }
 
@@ -212,7 +218,11 @@ impl BendingLaw for FittingBending {
         let areas = CotanLaplacian::new(mesh).mixed_areas;
         let k: Vec<f64> = local.iter().map(|f| f.k).collect();
         let normal: Vec<[f64; 3]> = local.iter().map(|f| f.frame[2]).collect();
-        assemble_strong_form(&self.params, normal, h, k, lap_h, areas)
+        let mut result = assemble_strong_form(&self.params, normal, h, k, lap_h, areas)?;
+        if self.balance_net_load {
+            balance_result(mesh, &mut result)?;
+        }
+        Ok(result)
     }
 }
 

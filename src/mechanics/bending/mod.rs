@@ -242,7 +242,7 @@ pub fn validate_closed_mesh(mesh: &TriMesh) -> Result<Adjacency> {
             })
             .fold(0.0, f64::max);
         let min_area = 0.5 * DEGENERATE_RATIO * lmax2;
-        if !(t.area > min_area) {
+        if t.area.is_nan() || t.area <= min_area {
             return Err(MechanicsError::DegenerateTriangle {
                 which: "deformed",
                 face: f,
@@ -309,4 +309,84 @@ pub(crate) fn check_finite_forces(nodal: &[[f64; 3]]) -> Result<()> {
             nodal[i]
         ))),
     }
+}
+
+/// Removes the net force and the net torque from nodal forces by the smallest area-weighted rigid
+/// correction: `F_i <- F_i - A_i (c + omega x (x_i - xbar))`, with `xbar` the `A`-weighted centroid,
+/// `c = sum F / sum A` and `omega = I^-1 sum (x_i - xbar) x F_i`, `I = sum A_i (|r_i|^2 1 - r_i r_i^T)`.
+/// Afterwards `sum F_i = 0` and `sum x_i x F_i = 0` to round-off. The correction of the force density is
+/// the rigid field `c + omega x r`, which minimises `sum |dF_i|^2 / A_i`.
+///
+/// The continuous Helfrich force has zero resultant and zero moment on a closed surface (translation and
+/// rotation invariance of the energy); the strong-form discretisations (C, D, E) keep this only up to their
+/// discretisation error, which in a periodic Stokes solver would make an object drift. Errors if the
+/// weights are not positive or the area-weighted inertia tensor is singular.
+pub fn remove_net_force_and_torque(
+    vertices: &[[f64; 3]],
+    weights: &[f64],
+    nodal: &mut [[f64; 3]],
+) -> Result<()> {
+    if weights.len() != vertices.len() || nodal.len() != vertices.len() {
+        return Err(MechanicsError::LengthMismatch {
+            name: "weights/nodal",
+            got: weights.len().min(nodal.len()),
+            expected: vertices.len(),
+        });
+    }
+    if let Some(i) = weights.iter().position(|w| !(w.is_finite() && *w > 0.0)) {
+        return Err(MechanicsError::NonPositiveVertexArea {
+            vertex: i,
+            area: weights[i],
+        });
+    }
+    let wsum: f64 = weights.iter().sum();
+    let mut xbar = [0.0; 3];
+    let mut fsum = [0.0; 3];
+    for ((x, w), f) in vertices.iter().zip(weights).zip(nodal.iter()) {
+        for c in 0..3 {
+            xbar[c] += w * x[c] / wsum;
+            fsum[c] += f[c];
+        }
+    }
+    let cvec = fsum.map(|f| f / wsum);
+    let mut inertia = nalgebra::Matrix3::<f64>::zeros();
+    let mut torque = nalgebra::Vector3::<f64>::zeros();
+    for ((x, w), f) in vertices.iter().zip(weights).zip(nodal.iter()) {
+        let r = nalgebra::Vector3::new(x[0] - xbar[0], x[1] - xbar[1], x[2] - xbar[2]);
+        inertia += (nalgebra::Matrix3::identity() * r.norm_squared() - r * r.transpose()) * *w;
+        torque += r.cross(&nalgebra::Vector3::new(f[0], f[1], f[2]));
+    }
+    let inv = inertia.try_inverse().ok_or_else(|| {
+        MechanicsError::Mesh(
+            "cannot balance net torque: the area-weighted inertia tensor is singular".into(),
+        )
+    })?;
+    let omega = inv * torque;
+    for ((x, w), f) in vertices.iter().zip(weights).zip(nodal.iter_mut()) {
+        let r = nalgebra::Vector3::new(x[0] - xbar[0], x[1] - xbar[1], x[2] - xbar[2]);
+        let rot = omega.cross(&r);
+        for c in 0..3 {
+            f[c] -= w * (cvec[c] + rot[c]);
+        }
+    }
+    Ok(())
+}
+
+/// Applies [`remove_net_force_and_torque`] to a strong-form result and refreshes its force density.
+pub(crate) fn balance_result(mesh: &TriMesh, result: &mut BendingResult) -> Result<()> {
+    remove_net_force_and_torque(
+        &mesh.vertices,
+        &result.fields.vertex_areas,
+        &mut result.force.nodal,
+    )?;
+    for ((d, f), a) in result
+        .fields
+        .force_density
+        .iter_mut()
+        .zip(&result.force.nodal)
+        .zip(&result.fields.vertex_areas)
+    {
+        *d = f.map(|c| c / a);
+    }
+    Ok(())
 }

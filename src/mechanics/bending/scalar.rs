@@ -67,12 +67,13 @@ impl<const N: usize> Dual<N> {
         Self { v, d }
     }
 
-    /// `self * a + b * c` for the derivative part (the chain rule of a binary operation).
+    /// The dual number with value `v` and derivative `a.d * da + b.d * db` (chain rule of a binary
+    /// operation with partial derivatives `da`, `db`).
     #[inline]
     fn chain(v: f64, a: &Self, da: f64, b: &Self, db: f64) -> Self {
         let mut d = [0.0; N];
-        for k in 0..N {
-            d[k] = a.d[k] * da + b.d[k] * db;
+        for ((x, ya), yb) in d.iter_mut().zip(a.d).zip(b.d) {
+            *x = ya * da + yb * db;
         }
         Self { v, d }
     }
