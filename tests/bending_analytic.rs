@@ -109,3 +109,23 @@ fn mixed_areas_and_gauss_bonnet() {
     let total: f64 = k.iter().zip(&lap.mixed_areas).map(|(k, a)| k * a).sum();
     assert!((total - 4.0 * std::f64::consts::PI).abs() < 1e-10);
 }
+
+/// The nodal force and the force density are tied by the Meyer mixed area exactly as the mechanics module's
+/// `traction_jump` expects: `Delta f = -F / A = -f_m`, for every method.
+#[test]
+fn traction_jump_is_minus_force_density() {
+    let p = HelfrichParams::new(1.0, 0.4).unwrap();
+    let mesh = AxisymmetricShape::spheroid(1.0, 0.7)
+        .unwrap()
+        .map_mesh(&icosphere(2, 1.0).unwrap());
+    let areas = mesh.mixed_areas();
+    for m in hemobim::mechanics::bending::BendingMethod::ALL {
+        let r = m.law(p).evaluate(&mesh).unwrap();
+        let jump = r.force.traction_jump(&areas).unwrap();
+        for (j, f) in jump.iter().zip(&r.fields.force_density) {
+            for c in 0..3 {
+                assert!((j[c] + f[c]).abs() <= 1e-12 * norm(*f).max(1e-300), "method {}", m.letter());
+            }
+        }
+    }
+}
