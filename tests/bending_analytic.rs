@@ -124,7 +124,11 @@ fn traction_jump_is_minus_force_density() {
         let jump = r.force.traction_jump(&areas).unwrap();
         for (j, f) in jump.iter().zip(&r.fields.force_density) {
             for c in 0..3 {
-                assert!((j[c] + f[c]).abs() <= 1e-12 * norm(*f).max(1e-300), "method {}", m.letter());
+                assert!(
+                    (j[c] + f[c]).abs() <= 1e-12 * norm(*f).max(1e-300),
+                    "method {}",
+                    m.letter()
+                );
             }
         }
     }

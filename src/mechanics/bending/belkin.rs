@@ -1,5 +1,5 @@
-//! Method D: the strong form with Belkin's heat-kernel Laplace-Beltrami operator ([Pub1] section 3.4; Belkin,
-//! Sun and Wang 2008, "Discrete Laplace operator on meshed surfaces", Proc. SoCG, eq. 3).
+//! Method D: the strong form with Belkin's heat-kernel Laplace-Beltrami operator (\[Pub1\]; Belkin,
+//! Sun and Wang 2008, "Discrete Laplace operator on meshed surfaces", Proc. SoCG).
 //!
 //! The mesh Laplacian of a vertex field `f` at vertex `i` is
 //!

@@ -1,5 +1,5 @@
-//! Method B: the cotangent discretisation of the Helfrich energy, differentiated exactly ([Pub1] section
-//! 3.2; the mean-curvature normal of Meyer et al. 2003).
+//! Method B: the cotangent discretisation of the Helfrich energy, differentiated exactly (\[Pub1\];
+//! the mean-curvature normal of Meyer et al. 2003).
 //!
 //! The discrete energy is `E_B = sum_i 2 kappa_B (H_i - H0)^2 A_i`, with `A_i` the Meyer mixed area and the
 //! signed mean curvature `H_i = -(1/2) (Lap_S x)_i . nhat_i` from the cotangent mean-curvature normal

@@ -1,5 +1,5 @@
 //! Method C: the strong form of the Helfrich force density with Meyer's cotangent Laplace-Beltrami operator
-//! ([Pub1] section 3.3; Meyer, Desbrun, Schroeder and Barr 2003). The production default.
+//! (\[Pub1\]; Meyer, Desbrun, Schroeder and Barr 2003). The production default.
 //!
 //! At every vertex: the mean-curvature normal `Lap_S x = -2 H n` from the cotangent operator gives `H` and
 //! `n` (eq. 4.4 of the seed thesis), `K` is the angle deficit over the mixed area, and `Lap_S H` is the same

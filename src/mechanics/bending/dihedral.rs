@@ -1,4 +1,4 @@
-//! Method A: dihedral angles, force formulation ([Pub1] section 3.1; Gompper and Kroll 1996, J. Phys. I
+//! Method A: dihedral angles, force formulation (\[Pub1\]; Gompper and Kroll 1996, J. Phys. I
 //! France 6, 1305; the dihedral form used by Fedosov et al. and many others, seed thesis chapter 4.3.2.1).
 //!
 //! The discrete energy is

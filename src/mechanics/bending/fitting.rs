@@ -1,4 +1,4 @@
-//! Method E: the strong form with local least-squares surface fitting ([Pub1] section 3.5; the idea of
+//! Method E: the strong form with local least-squares surface fitting (\[Pub1\]; the idea of
 //! Farutin, Biben and Misbah 2014, J. Comput. Phys. 275, 539, and of osculating jets, Cazals and Pouget
 //! 2005, Comput. Aided Geom. Des. 22, 121).
 //!

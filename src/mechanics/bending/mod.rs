@@ -1,6 +1,6 @@
 //! Helfrich bending forces by five methods (seed thesis chapter 4.3; Guckenberger, Schraml, Chen, Leonetti
 //! and Gekle 2016, "On the bending algorithms for soft objects in flows", Comput. Phys. Commun. 207, 1-23,
-//! here [Pub1]; Guckenberger and Gekle 2017, J. Phys.: Condens. Matter 29, 203001, here [Pub2]).
+//! here \[Pub1\]; Guckenberger and Gekle 2017, J. Phys.: Condens. Matter 29, 203001, here \[Pub2\]).
 //!
 //! The Helfrich energy is `E = 2 kappa_B int (H - H0)^2 dA` (the Gaussian term is a topological constant on
 //! a closed surface and is dropped). Its force density on the fluid (DESIGN.md section 3) is
@@ -109,7 +109,7 @@ pub struct BendingResult {
     pub fields: CurvatureFields,
 }
 
-/// The five bending methods of [Pub1] (letters as in the seed thesis, chapter 4.3).
+/// The five bending methods of \[Pub1\] (letters as in the seed thesis, chapter 4.3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum BendingMethod {
     /// A: dihedral angles, force formulation.

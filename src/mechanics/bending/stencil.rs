@@ -4,7 +4,8 @@
 //! curvature.
 //!
 //! References: Meyer, Desbrun, Schroeder and Barr 2003, "Discrete differential-geometry operators for
-//! triangulated 2-manifolds" (eqs. 7-8 and Fig. 4, section 3.3 mixed area; section 4 Gaussian curvature).
+//! triangulated 2-manifolds": eq. 7 and Fig. 4 for the Voronoi and mixed areas, eq. 8 for the
+//! mean-curvature normal, and their angle-deficit Gaussian curvature.
 
 use std::f64::consts::PI;
 
@@ -144,7 +145,7 @@ impl CotanLaplacian {
 }
 
 /// Gaussian curvature by the angle deficit, `K_i = (2 pi - sum_f theta_f,i) / A_i` (Meyer et al. 2003,
-/// section 4), with `A_i` the given vertex areas. Unit: 1/length^2. For a closed mesh
+/// the angle-deficit formula), with `A_i` the given vertex areas. Unit: 1/length^2. For a closed mesh
 /// `sum_i K_i A_i = 2 pi chi` exactly (discrete Gauss-Bonnet).
 pub fn angle_deficit_curvature(mesh: &TriMesh, areas: &[f64]) -> Vec<f64> {
     let mut deficit = vec![2.0 * PI; mesh.vertices.len()];
