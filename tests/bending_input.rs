@@ -74,6 +74,20 @@ fn open_and_broken_meshes_are_refused() {
     });
 }
 
+#[test]
+fn inverted_triangles_are_refused() {
+    // One face flipped: the orientation is inconsistent across its edges.
+    let mut one = icosphere(2, 1.0).unwrap();
+    one.faces[7].swap(1, 2);
+    all_methods_fail(&one, &|e| e.to_string().contains("orient"));
+    // All faces flipped: consistent but inward (negative volume).
+    let mut all = icosphere(2, 1.0).unwrap();
+    for f in &mut all.faces {
+        f.swap(1, 2);
+    }
+    all_methods_fail(&all, &|e| e.to_string().contains("outward"));
+}
+
 /// A flat-faced closed mesh (a cube split into triangles) has zero mean curvature on its faces: every
 /// method must return finite forces, no NaN from normalising a zero mean-curvature normal.
 #[test]

@@ -198,7 +198,8 @@ pub(crate) use impl_force_law;
 pub const DEGENERATE_RATIO: f64 = 1e-10;
 
 /// Checks that `mesh` is usable by a bending method and returns its adjacency: finite vertices, a closed
-/// oriented 2-manifold (every edge has two faces) and no degenerate triangle (see [`DEGENERATE_RATIO`]).
+/// consistently oriented 2-manifold (every edge has two faces), outward orientation (positive enclosed
+/// volume) and no degenerate triangle (see [`DEGENERATE_RATIO`]).
 pub fn validate_closed_mesh(mesh: &TriMesh) -> Result<Adjacency> {
     if mesh.faces.len() < 4 {
         return Err(MechanicsError::Mesh(format!(
@@ -230,6 +231,13 @@ pub fn validate_closed_mesh(mesh: &TriMesh) -> Result<Adjacency> {
         return Err(MechanicsError::Mesh(format!(
             "bending needs a closed surface, but edge ({}, {}) has only one face",
             e.vertices[0], e.vertices[1]
+        )));
+    }
+    let volume = mesh.volume();
+    if volume.is_nan() || volume <= 0.0 {
+        return Err(MechanicsError::Mesh(format!(
+            "bending needs outward-oriented faces, but the enclosed volume is {volume:e} (must be > 0; \
+             reverse the face orientation of an inward mesh)"
         )));
     }
     for (f, face) in mesh.faces.iter().enumerate() {
