@@ -41,6 +41,7 @@
 //! [`shell`] (Young-Laplace with constant tension or the Marmottant lipid shell), [`discrete`] (exact area
 //! and volume gradients) and [`spatial`] (periodic box, spatial hash, closest point on a triangle).
 
+pub mod bending;
 pub mod constraints;
 pub mod contact;
 pub mod discrete;
