@@ -1,2 +1,4 @@
-//! The `hemobim` command-line program.
-fn main() {}
+//! The `hemobim` command-line program; everything lives in [`hemobim::cli`].
+fn main() -> std::process::ExitCode {
+    hemobim::cli::main()
+}
