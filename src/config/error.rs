@@ -60,7 +60,7 @@ pub enum ConfigError {
         message: String,
     },
     /// The field asks for something that hemobim does not implement yet.
-    #[error("{field}: {what} is not yet implemented; {hint}")]
+    #[error("{field}: {what}: not yet implemented; {hint}")]
     NotImplemented {
         /// Path of the field.
         field: String,
@@ -91,7 +91,11 @@ fn location_suffix(origin: &str, location: &Option<(usize, usize)>) -> String {
 
 impl ConfigError {
     /// Shorthand for [`ConfigError::Invalid`].
-    pub fn invalid(field: impl Into<String>, value: impl Display, allowed: impl Into<String>) -> Self {
+    pub fn invalid(
+        field: impl Into<String>,
+        value: impl Display,
+        allowed: impl Into<String>,
+    ) -> Self {
         ConfigError::Invalid {
             field: field.into(),
             value: value.to_string(),

@@ -64,9 +64,7 @@ impl Aabb {
 
     /// The largest side length.
     pub fn max_extent(&self) -> f64 {
-        (0..3)
-            .map(|k| self.hi[k] - self.lo[k])
-            .fold(0.0, f64::max)
+        (0..3).map(|k| self.hi[k] - self.lo[k]).fold(0.0, f64::max)
     }
 }
 
@@ -159,7 +157,9 @@ impl<'a> MeshIndex<'a> {
                 / edges.len() as f64
         };
         let extent = [0, 1, 2].map(|k| (bbox.hi[k] - bbox.lo[k]).max(0.0));
-        let mut cell = mean_edge.max(bbox.max_extent() * 1e-6).max(f64::MIN_POSITIVE);
+        let mut cell = mean_edge
+            .max(bbox.max_extent() * 1e-6)
+            .max(f64::MIN_POSITIVE);
         let max_cells = 4 * mesh.faces.len().max(1) + 64;
         let mut dims = [1usize; 3];
         loop {
@@ -262,21 +262,13 @@ impl<'a> MeshIndex<'a> {
         false
     }
 
-    /// Whether the surfaces of `self` and of `other` moved by `shift` cross or touch.
+    /// Whether the surfaces of `self` and of `other` moved by `shift` cross or touch (within the relative
+    /// touch tolerance).
     pub fn surfaces_meet(&self, other: &MeshIndex<'_>, shift: [f64; 3]) -> bool {
         self.bbox
             .intersects(&other.bbox.shifted(shift), 1e-9 * self.bbox.max_extent())
             && (self.edges_of_hit(other, shift, TOUCH_TOLERANCE)
                 || other.edges_of_hit(self, [-shift[0], -shift[1], -shift[2]], TOUCH_TOLERANCE))
-    }
-
-    /// Whether the surfaces cross in their interiors: like [`Self::surfaces_meet`] but with the triangles
-    /// and edges shrunk by a small relative margin, so that surfaces that only share boundary edges (walls
-    /// that meet at a corner) do not count.
-    pub fn surfaces_cross(&self, other: &MeshIndex<'_>, shift: [f64; 3]) -> bool {
-        self.bbox.intersects(&other.bbox.shifted(shift), 0.0)
-            && (self.edges_of_hit(other, shift, -TOUCH_TOLERANCE)
-                || other.edges_of_hit(self, [-shift[0], -shift[1], -shift[2]], -TOUCH_TOLERANCE))
     }
 
     /// Whether the point `p` lies inside this mesh, which must be closed and outward-oriented (winding
@@ -326,7 +318,7 @@ pub fn closed_overlap(a: &MeshIndex<'_>, b: &MeshIndex<'_>, shift_b: [f64; 3]) -
 #[cfg(test)]
 mod tests {
     use super::{MeshIndex, Overlap, closed_overlap, winding_number};
-    use crate::mesh::{TriMesh, icosphere};
+    use crate::mesh::{TriMesh, icosphere, plane_patch};
 
     fn moved(mut m: TriMesh, d: [f64; 3]) -> TriMesh {
         for v in &mut m.vertices {
@@ -371,7 +363,10 @@ mod tests {
         for (dir, d) in [([1.0, 0.0, 0.0], 1.99 * r_in), ([0.6, 0.0, 0.8], 1.5)] {
             let b = moved(a.clone(), dir.map(|c: f64| c * d));
             let ib = MeshIndex::new(&b);
-            assert_eq!(closed_overlap(&ia, &ib, [0.0; 3]), Some(Overlap::SurfacesMeet));
+            assert_eq!(
+                closed_overlap(&ia, &ib, [0.0; 3]),
+                Some(Overlap::SurfacesMeet)
+            );
         }
         for (dir, d) in [([1.0, 0.0, 0.0], 2.001), ([0.0, 0.6, 0.8], 2.3)] {
             let b = moved(a.clone(), dir.map(|c: f64| c * d));
@@ -404,5 +399,19 @@ mod tests {
             closed_overlap(&i_unit, &i_far, [-10.0, 0.0, 0.0]),
             Some(Overlap::SurfacesMeet)
         );
+    }
+
+    #[test]
+    fn crossing_grids_are_found_even_when_crossings_lie_on_edges() {
+        // Two perpendicular planar grids of step 2 crossing along the line x = 5, z = 5: every crossing
+        // point lies on a grid line or a diagonal of the other mesh, the degenerate case that the touch
+        // tolerance must count. Grids 1 apart do not meet.
+        let a = plane_patch([0.0, 0.0, 5.0], [20.0, 0.0, 0.0], [0.0, 20.0, 0.0], 2.0).unwrap();
+        let b = plane_patch([5.0, 0.0, 0.0], [0.0, 20.0, 0.0], [0.0, 0.0, 20.0], 2.0).unwrap();
+        let (ia, ib) = (MeshIndex::new(&a), MeshIndex::new(&b));
+        assert!(ia.surfaces_meet(&ib, [0.0; 3]));
+        assert!(ib.surfaces_meet(&ia, [0.0; 3]));
+        assert!(!ia.surfaces_meet(&ib, [0.0, 0.0, 16.0]));
+        assert!(ia.surfaces_meet(&ib, [-5.0, 0.0, 0.0]));
     }
 }

@@ -11,16 +11,19 @@ use super::overlap::{MeshIndex, Overlap, closed_overlap};
 use super::scene::{Domain, SceneConfig, WallGeometry, transverse_axes};
 use super::units::Units;
 
-/// The image shifts to test: the 27 combinations of `{-1, 0, 1}` periods in a periodic box, only the zero
-/// shift in free space.
+/// The image shifts to test, the zero shift first: the 27 combinations of `{-1, 0, 1}` periods in a
+/// periodic box, only the zero shift in free space.
 fn image_shifts(domain: &Domain) -> Vec<[f64; 3]> {
     match domain {
         Domain::FreeSpace => vec![[0.0; 3]],
         Domain::Periodic { lengths } => {
-            let mut shifts = Vec::with_capacity(27);
+            let mut shifts = vec![[0.0; 3]];
             for i in -1..=1 {
                 for j in -1..=1 {
                     for k in -1..=1 {
+                        if (i, j, k) == (0, 0, 0) {
+                            continue;
+                        }
                         shifts.push([
                             f64::from(i) * lengths[0],
                             f64::from(j) * lengths[1],
@@ -128,7 +131,8 @@ pub fn check_placement(scene: &SceneConfig) -> Result<()> {
             } = w.geometry
             {
                 let axes = transverse_axes(axis);
-                let inside = (0..2).all(|k| (o.position[axes[k]] - centre[k]).abs() < 0.5 * size[k]);
+                let inside =
+                    (0..2).all(|k| (o.position[axes[k]] - centre[k]).abs() < 0.5 * size[k]);
                 if !inside {
                     return Err(ConfigError::conflict(
                         format!("objects[{i}].position"),
@@ -172,15 +176,15 @@ pub fn check_placement(scene: &SceneConfig) -> Result<()> {
             }
         }
     }
-    // Walls against each other (crossing interiors; meeting along an edge is allowed).
+    // Walls against each other: distinct walls may neither cross nor touch.
     for i in 0..walls.len() {
         for j in i + 1..walls.len() {
             for s in &shifts {
-                if walls[i].surfaces_cross(&walls[j], *s) {
+                if walls[i].surfaces_meet(&walls[j], *s) {
                     return Err(ConfigError::conflict(
                         format!("walls[{j}]"),
                         format!(
-                            "walls[{i}] ({:?}) and walls[{j}] ({:?}){} cross each other",
+                            "walls[{i}] ({:?}) and walls[{j}] ({:?}){} cross or touch each other; walls must be apart",
                             scene.walls[i].name,
                             scene.walls[j].name,
                             describe_shift(units, *s)

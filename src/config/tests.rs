@@ -28,7 +28,9 @@ fn parse(text: &str) -> Result<super::SceneConfig, ConfigError> {
 }
 
 fn err(text: &str) -> String {
-    parse(text).expect_err("scene should be refused").to_string()
+    parse(text)
+        .expect_err("scene should be refused")
+        .to_string()
 }
 
 #[test]
@@ -75,7 +77,10 @@ position = [0.0, 0.0, 0.0]
 "#
         )
     };
-    let a = parse(&base("orientation = { axis = [0.0, 0.0, 2.0], angle_deg = 90.0 }")).unwrap();
+    let a = parse(&base(
+        "orientation = { axis = [0.0, 0.0, 2.0], angle_deg = 90.0 }",
+    ))
+    .unwrap();
     let e = parse(&base("orientation = { euler_zyz_deg = [90.0, 0.0, 0.0] }")).unwrap();
     let ra = a.objects[0].rotation;
     let re = e.objects[0].rotation;
@@ -90,8 +95,18 @@ position = [0.0, 0.0, 0.0]
         "orientation = { axis = [1.0, 0.0, 0.0], angle_deg = 90.0 }",
     ))
     .unwrap();
-    let ys: Vec<f64> = tilted.objects[0].mesh.vertices.iter().map(|v| v[1]).collect();
-    let zs: Vec<f64> = tilted.objects[0].mesh.vertices.iter().map(|v| v[2]).collect();
+    let ys: Vec<f64> = tilted.objects[0]
+        .mesh
+        .vertices
+        .iter()
+        .map(|v| v[1])
+        .collect();
+    let zs: Vec<f64> = tilted.objects[0]
+        .mesh
+        .vertices
+        .iter()
+        .map(|v| v[2])
+        .collect();
     let span = |v: &[f64]| {
         v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)
     };
@@ -101,12 +116,21 @@ position = [0.0, 0.0, 0.0]
 
 #[test]
 fn serde_errors_name_the_field_path_and_line() {
-    let text = TWO_SPHERES.replace("level = 2 }\nposition = [15.0", "level = \"two\" }\nposition = [15.0");
+    let text = TWO_SPHERES.replace(
+        "level = 2 }\nposition = [15.0",
+        "level = \"two\" }\nposition = [15.0",
+    );
     let e = err(&text);
     assert!(e.starts_with("objects[1].mesh.level: "), "{e}");
     assert!(e.contains("test.toml:14"), "{e}");
-    let e = err(&TWO_SPHERES.replace("radius = 2.0 }\nmesh = { level = 2 }\nposition = [5.0", "radius = 2.0, colour = 1 }\nmesh = { level = 2 }\nposition = [5.0"));
-    assert!(e.contains("objects[0].shape") && e.contains("unknown field `colour`"), "{e}");
+    let e = err(&TWO_SPHERES.replace(
+        "radius = 2.0 }\nmesh = { level = 2 }\nposition = [5.0",
+        "radius = 2.0, colour = 1 }\nmesh = { level = 2 }\nposition = [5.0",
+    ));
+    assert!(
+        e.contains("objects[0].shape") && e.contains("unknown field `colour`"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -119,8 +143,14 @@ fn semantic_errors_name_field_value_and_allowed() {
     let e = err(&TWO_SPHERES.replacen("radius = 2.0", "radius = nan", 1));
     assert!(e.starts_with("objects[0].shape.radius = NaN: "), "{e}");
     let e = err(&TWO_SPHERES.replacen("radius = 2.0", "semi_axes = [1.0, 2.0, 3.0]", 1));
-    assert!(e.starts_with("objects[0].shape.semi_axes: not a parameter"), "{e}");
-    let e = err(&TWO_SPHERES.replace("lengths = [20.0, 10.0, 10.0]", "lengths = [20.0, 0.0, 10.0]"));
+    assert!(
+        e.starts_with("objects[0].shape.semi_axes: not a parameter"),
+        "{e}"
+    );
+    let e = err(&TWO_SPHERES.replace(
+        "lengths = [20.0, 10.0, 10.0]",
+        "lengths = [20.0, 0.0, 10.0]",
+    ));
     assert!(e.starts_with("domain.lengths[1] = 0: "), "{e}");
 }
 
@@ -128,7 +158,10 @@ fn semantic_errors_name_field_value_and_allowed() {
 fn overlaps_and_box_placement_are_refused() {
     // Spheres of radius 2 at distance 3.9 overlap.
     let e = err(&TWO_SPHERES.replace("[15.0, 5.0, 5.0]", "[8.9, 5.0, 5.0]"));
-    assert!(e.starts_with("objects[1]: objects[0]") && e.contains("overlap"), "{e}");
+    assert!(
+        e.starts_with("objects[1]: objects[0]") && e.contains("overlap"),
+        "{e}"
+    );
     // At x = 19 the second sphere's image at x = -1 is 6 from the first: fine; at x = 19.9 the image
     // (x = -0.1) is 5.1 away: fine too; put the first at x = 1 and the second at 18: image distance 3.
     let e = err(&TWO_SPHERES
@@ -146,7 +179,13 @@ fn overlaps_and_box_placement_are_refused() {
 #[test]
 fn reserved_physics_is_refused_as_not_implemented() {
     let e = err(&format!("{TWO_SPHERES}\n[flow]\nshear_rate = 1.0\n"));
-    assert!(e.starts_with("flow: ") && e.contains("not yet implemented"), "{e}");
+    assert!(
+        e.starts_with("flow: ") && e.contains("not yet implemented"),
+        "{e}"
+    );
     let e = err(&TWO_SPHERES.replacen("[[objects]]\n", "[[objects]]\ntype = \"rbc\"\n", 1));
-    assert!(e.starts_with("objects[0].type: ") && e.contains("not yet implemented"), "{e}");
+    assert!(
+        e.starts_with("objects[0].type: ") && e.contains("not yet implemented"),
+        "{e}"
+    );
 }

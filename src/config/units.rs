@@ -159,7 +159,12 @@ mod tests {
         let u = Units::from_scene(2.5, 1.2, 3e-4).unwrap();
         let rel = |a: f64, b: f64| ((a - b) / b).abs();
         assert!(rel(u.modulus_scale_n_per_m(), u.stress_scale_pa() * u.length_m) < 1e-14);
-        assert!(rel(u.energy_scale_j(), u.modulus_scale_n_per_m() * u.length_m.powi(2)) < 1e-14);
+        assert!(
+            rel(
+                u.energy_scale_j(),
+                u.modulus_scale_n_per_m() * u.length_m.powi(2)
+            ) < 1e-14
+        );
         assert!(rel(u.force_scale_n(), u.stress_scale_pa() * u.length_m.powi(2)) < 1e-14);
         assert!(rel(u.velocity_scale_m_per_s(), 2.5e-6 / 3e-4) < 1e-14);
         assert!(rel(u.length_to_um(u.length_from_um(7.3)), 7.3) < 1e-15);
@@ -169,7 +174,9 @@ mod tests {
     fn bad_scales_name_their_field() {
         let e = Units::from_scene(1.0, -1.0, 1.0).unwrap_err().to_string();
         assert!(e.contains("units.viscosity_mpa_s"), "{e}");
-        let e = Units::from_scene(f64::NAN, 1.0, 1.0).unwrap_err().to_string();
+        let e = Units::from_scene(f64::NAN, 1.0, 1.0)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("units.length_um") && e.contains("NaN"), "{e}");
     }
 }

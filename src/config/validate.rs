@@ -9,8 +9,7 @@ use nalgebra::{Rotation3, Unit, Vector3};
 use super::error::{ConfigError, Result};
 use super::placement::check_placement;
 use super::scene::{
-    Domain, ObjectConfig, SceneConfig, Shape, SignedAxis, WallConfig, WallGeometry,
-    transverse_axes,
+    Domain, ObjectConfig, SceneConfig, Shape, SignedAxis, WallConfig, WallGeometry, transverse_axes,
 };
 use super::schema::{
     DomainKind, DomainSpec, ObjectSpec, OrientationSpec, SceneFile, ShapeKind, ShapeSpec,

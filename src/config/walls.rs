@@ -132,8 +132,7 @@ pub fn wall_mesh(
             edge_length,
         } => {
             let period = domain.lengths().map_or(0.0, |l| l[axis]);
-            mesh::channel(period, size[0], size[1], centre, edge_length)
-                .map(|m| axis_x_to(m, axis))
+            mesh::channel(period, size[0], size[1], centre, edge_length).map(|m| axis_x_to(m, axis))
         }
         WallGeometry::Plane {
             normal,
