@@ -36,9 +36,9 @@ impl Aabb {
             hi: [f64::NEG_INFINITY; 3],
         };
         for p in points {
-            for k in 0..3 {
-                b.lo[k] = b.lo[k].min(p[k]);
-                b.hi[k] = b.hi[k].max(p[k]);
+            for (k, &x) in p.iter().enumerate() {
+                b.lo[k] = b.lo[k].min(x);
+                b.hi[k] = b.hi[k].max(x);
             }
         }
         b
@@ -302,15 +302,17 @@ pub fn closed_overlap(a: &MeshIndex<'_>, b: &MeshIndex<'_>, shift_b: [f64; 3]) -
     }
     // No crossing: all vertices of one mesh are on the same side of the other, so one vertex decides.
     let bb = b.bbox.shifted(shift_b);
-    if let Some(&v) = a.mesh.vertices.first() {
-        if a.bbox.is_inside(&bb) && b.encloses(sub(v, shift_b)) {
-            return Some(Overlap::FirstInsideSecond);
-        }
+    if let Some(&v) = a.mesh.vertices.first()
+        && a.bbox.is_inside(&bb)
+        && b.encloses(sub(v, shift_b))
+    {
+        return Some(Overlap::FirstInsideSecond);
     }
-    if let Some(&v) = b.mesh.vertices.first() {
-        if bb.is_inside(&a.bbox) && a.encloses(add(v, shift_b)) {
-            return Some(Overlap::SecondInsideFirst);
-        }
+    if let Some(&v) = b.mesh.vertices.first()
+        && bb.is_inside(&a.bbox)
+        && a.encloses(add(v, shift_b))
+    {
+        return Some(Overlap::SecondInsideFirst);
     }
     None
 }
