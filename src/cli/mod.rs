@@ -6,8 +6,10 @@
 
 pub mod check;
 pub mod error;
+pub mod ewald;
 pub mod mesh_cmd;
 
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -42,6 +44,9 @@ pub enum Command {
     /// Write a scene's initial meshes as VTK PolyData (.vtp) with a ParaView collection (.pvd), and print
     /// mesh quality figures.
     Mesh(MeshArgs),
+    /// Evaluate a periodic Stokeslet or stresslet sum for points from a CSV file by spectral Ewald, to a
+    /// tolerance (CSV out: x,y,z,ux,uy,uz; no 1/(8 pi mu) prefactor; r = x_target - x_source).
+    Ewald(ewald::EwaldArgs),
 }
 
 /// Arguments of `check`.
@@ -84,6 +89,7 @@ fn init_logging(verbose: u8, quiet: u8) {
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
         .with_target(false)
         .try_init();
 }
@@ -112,6 +118,7 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Check(args) => check::run(&args),
         Command::Mesh(args) => mesh_cmd::run(&args),
+        Command::Ewald(args) => ewald::run(&args),
     }
 }
 
