@@ -162,8 +162,8 @@ fn overlaps_and_box_placement_are_refused() {
         e.starts_with("objects[1]: objects[0]") && e.contains("overlap"),
         "{e}"
     );
-    // At x = 19 the second sphere's image at x = -1 is 6 from the first: fine; at x = 19.9 the image
-    // (x = -0.1) is 5.1 away: fine too; put the first at x = 1 and the second at 18: image distance 3.
+    // Box length 20 along x: spheres at x = 1 and x = 18 are 17 apart directly but 3 apart through the
+    // image of the second at x = -2, less than the sum of the radii, 4.
     let e = err(&TWO_SPHERES
         .replace("[5.0, 5.0, 5.0]", "[1.0, 5.0, 5.0]")
         .replace("[15.0, 5.0, 5.0]", "[18.0, 5.0, 5.0]"));
@@ -188,4 +188,107 @@ fn reserved_physics_is_refused_as_not_implemented() {
         e.starts_with("objects[0].type: ") && e.contains("not yet implemented"),
         "{e}"
     );
+}
+
+fn channel_scene(axis: &str, size: [f64; 2], centre: [f64; 2]) -> String {
+    format!(
+        r#"
+[domain]
+kind = "periodic"
+lengths = [12.0, 16.0, 20.0]
+[[walls]]
+kind = "channel"
+axis = "{axis}"
+size = [{}, {}]
+centre = [{}, {}]
+edge_length = 1.0
+"#,
+        size[0], size[1], centre[0], centre[1]
+    )
+}
+
+#[test]
+fn channels_along_every_axis_span_the_period_with_normals_into_the_duct() {
+    // For each axis the duct spans exactly [0, L_axis] along it (its period) and [c - w/2, c + w/2] across;
+    // every face normal points from the face towards the duct's centre line (into the fluid): for a flat
+    // wall face the transverse offset from the centre line is along the normal's opposite, so
+    // n . (centre_line - face_centroid) equals the half width, > 0.
+    let lengths = [12.0, 16.0, 20.0];
+    for (axis, a) in [("x", 0usize), ("y", 1), ("z", 2)] {
+        let t = super::scene::transverse_axes(a);
+        let size = [6.0, 8.0];
+        let centre = [0.5 * lengths[t[0]], 0.5 * lengths[t[1]]];
+        let scene = parse(&channel_scene(axis, size, centre)).unwrap();
+        let m = &scene.walls[0].mesh;
+        let lo = |k: usize| m.vertices.iter().map(|v| v[k]).fold(f64::MAX, f64::min);
+        let hi = |k: usize| m.vertices.iter().map(|v| v[k]).fold(f64::MIN, f64::max);
+        assert_eq!((lo(a), hi(a)), (0.0, lengths[a]), "axis {axis}");
+        for k in 0..2 {
+            assert!((lo(t[k]) - (centre[k] - 0.5 * size[k])).abs() < 1e-12);
+            assert!((hi(t[k]) - (centre[k] + 0.5 * size[k])).abs() < 1e-12);
+        }
+        let normals = m.face_normals();
+        for (f, n) in normals.iter().enumerate() {
+            let p = m.face_points(f);
+            let mut to_axis = [0.0; 3];
+            for k in 0..2 {
+                let c = (p[0][t[k]] + p[1][t[k]] + p[2][t[k]]) / 3.0;
+                to_axis[t[k]] = centre[k] - c;
+            }
+            assert!(
+                dot(*n, to_axis) > 0.0,
+                "axis {axis}, face {f}: normal {n:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn plane_walls_point_their_normal_where_asked() {
+    for (normal, axis, sign) in [
+        ("+z", 2usize, 1.0),
+        ("-z", 2, -1.0),
+        ("+y", 1, 1.0),
+        ("-x", 0, -1.0),
+    ] {
+        let text = format!(
+            "[domain]\nkind = \"periodic\"\nlengths = [10.0, 12.0, 14.0]\n[[walls]]\nkind = \"plane\"\n\
+             normal = \"{normal}\"\noffset = 3.0\nedge_length = 1.0\n"
+        );
+        let scene = parse(&text).unwrap();
+        let m = &scene.walls[0].mesh;
+        for n in m.face_normals() {
+            assert!((n[axis] - sign).abs() < 1e-12, "{normal}: {n:?}");
+        }
+        assert!(m.vertices.iter().all(|v| v[axis] == 3.0));
+    }
+}
+
+#[test]
+fn off_files_are_read_in_micrometres_and_centred_on_their_centroid() {
+    // An icosphere of radius 2 um centred at (1, 1, 1) written to OFF, placed at (5, 5, 5) with L0 = 2 um:
+    // the dimensionless mesh is a unit sphere around (2.5, 2.5, 2.5). Up to round-off in the OFF text
+    // (shortest round-trip floats) and the centroid (1e-12).
+    let dir = std::env::temp_dir().join(format!("hemobim-config-off-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut m = crate::mesh::icosphere(2, 2.0).unwrap();
+    m.translate([1.0, 1.0, 1.0]);
+    crate::mesh::write_off(&m, dir.join("ball.off")).unwrap();
+    let text = r#"
+[units]
+length_um = 2.0
+[domain]
+kind = "periodic"
+lengths = [10.0, 10.0, 10.0]
+[[objects]]
+shape = { kind = "off", file = "ball.off" }
+position = [5.0, 5.0, 5.0]
+"#;
+    let scene = parse_scene(text, Path::new("scene.toml"), &dir).unwrap();
+    let o = &scene.objects[0];
+    assert_eq!(o.level, None);
+    for v in &o.mesh.vertices {
+        let d = sub(*v, [2.5, 2.5, 2.5]);
+        assert!((dot(d, d).sqrt() - 1.0).abs() < 1e-12);
+    }
 }
