@@ -1,1 +1,68 @@
-//! The boundary integral system of eq. (3.5) of the seed: quadrature, layer potentials, operator backends, GMRES.
+//! The boundary integral system of eq. (3.5) of the seed: quadrature, layer potentials, operator backends,
+//! GMRES.
+//!
+//! Given the traction jumps `Delta f` on capsule-like objects and bubbles, the bubble fluxes `Q_k`, the
+//! prescribed velocities of walls and rigid particles, and an imposed background flow, the solver returns the
+//! velocity at every vertex (and the traction on walls). Collocation is at mesh vertices with `u` and
+//! `Delta f` linear on each flat triangle (DESIGN.md section 5).
+//!
+//! Conventions (DESIGN.md section 3): `S_ij(r) = delta_ij/r + r_i r_j/r^3`, `T_ijk(r) = -6 r_i r_j r_k/r^5`;
+//! the single layer `(N f)_j(x0) = int f_i S_ij(x - x0) dS` and the double layer
+//! `(K u)_j(x0) = int u_i T_ijk(x - x0) n_k dS` take `r = x - x0` (source minus target), so `K u` is minus the
+//! fast layer's stresslet sum with `f = u`. `n` is outward; `Delta f = (sigma_out - sigma_in) . n`, and the
+//! force the object exerts on the fluid is `-int Delta f dS`.
+//!
+//! Modules:
+//! - [`rules`]: Gauss-Legendre and triangle rules; [`quadrature`]: singular, near-singular and regular
+//!   integration per target and triangle, with the near-field threshold from the tolerance.
+//! - [`green`]: the kernels; [`geometry`]: the surfaces in one vertex numbering.
+//! - [`operator`]: the [`LayerOperator`] trait; [`dense`]: the assembled `Dense` backend.
+//! - [`system`]: eq. (3.5), its right-hand side, the block preconditioner, the solve and its skip paths;
+//!   [`gmres`]: restarted GMRES; [`reference`]: the dense reference solver.
+//! - [`evaluate`]: the velocity at points in the fluid; [`flow`]: background flows.
+//!
+//! Not implemented yet (refused, never faked): the triply periodic box and the `Fast` backend.
+//!
+//! ```
+//! use hemobim::bim::{Object, ObjectKind, Scene, SolverOptions, BackgroundFlow, solve_dense};
+//! use hemobim::mesh::icosphere;
+//! // A rigid sphere of radius 1 translating at U = (1, 0, 0): the drag is 6 pi mu a U.
+//! let mesh = icosphere(2, 1.0).unwrap();
+//! let scene = Scene {
+//!     objects: vec![Object {
+//!         mesh: &mesh,
+//!         kind: ObjectKind::Wall { velocity: vec![[1.0, 0.0, 0.0]; mesh.vertices.len()] },
+//!         traction_jump: vec![],
+//!     }],
+//!     viscosity: 1.0,
+//!     background: BackgroundFlow::None,
+//! };
+//! let opts = SolverOptions { tolerance: 1e-4, ..Default::default() };
+//! let sol = solve_dense(&scene, &opts).unwrap();
+//! assert!(sol.gmres.is_some());
+//! ```
+
+pub mod dense;
+pub mod error;
+pub mod evaluate;
+pub mod flow;
+pub mod geometry;
+pub mod gmres;
+pub mod green;
+pub mod operator;
+pub mod quadrature;
+pub mod reference;
+pub mod rules;
+pub mod system;
+
+pub use dense::Dense;
+pub use error::{BimError, Result};
+pub use evaluate::{double_layer_identity, layers_at, velocity_at_points};
+pub use flow::BackgroundFlow;
+pub use geometry::Geometry;
+pub use gmres::{GmresOptions, GmresReport, gmres};
+pub use green::{FreeSpace, GreensFunction};
+pub use operator::LayerOperator;
+pub use quadrature::NearField;
+pub use reference::{DenseSolver, solve_dense};
+pub use system::{Object, ObjectKind, Scene, Solution, SolvePath, SolverOptions, System};

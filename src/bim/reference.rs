@@ -1,0 +1,82 @@
+//! The dense reference solver: validate, assemble [`Dense`] once, solve eq. (3.5) for given data.
+
+use super::dense::Dense;
+use super::error::Result;
+use super::geometry::Geometry;
+use super::green::FreeSpace;
+use super::quadrature::NearField;
+use super::system::{Scene, Solution, SolverOptions, solve_with, validate_scene};
+
+/// Assembled dense operators for a scene's geometry, reusable for many right-hand sides.
+pub struct DenseSolver {
+    /// The scene's surfaces.
+    pub geometry: Geometry,
+    /// The assembled layer matrices.
+    pub dense: Dense,
+    /// The quadrature policy used.
+    pub near: NearField,
+    /// Whether each object's double layer was assembled.
+    pub double_layer: Vec<bool>,
+}
+
+impl DenseSolver {
+    /// Validate `scene` and assemble the free-space dense operators to `options.tolerance`.
+    pub fn new(scene: &Scene<'_>, options: &SolverOptions) -> Result<Self> {
+        options.validate()?;
+        let meshes: Vec<_> = scene.objects.iter().map(|o| o.mesh).collect();
+        let geometry = Geometry::new(&meshes)?;
+        validate_scene(scene, &geometry)?;
+        let near = NearField::from_tolerance(options.tolerance)?;
+        let double_layer: Vec<bool> = scene
+            .objects
+            .iter()
+            .map(|o| !o.kind.is_wall() && o.kind.lambda_bar() != 1.0)
+            .collect();
+        let t = std::time::Instant::now();
+        let dense = Dense::assemble(&geometry, &FreeSpace, &near, &double_layer)?;
+        tracing::info!(
+            vertices = geometry.n_vertices(),
+            seconds = t.elapsed().as_secs_f64(),
+            "bim: dense free-space assembly"
+        );
+        Ok(Self {
+            geometry,
+            dense,
+            near,
+            double_layer,
+        })
+    }
+
+    /// Solve eq. (3.5) for `scene` (same meshes as at assembly; kinds and data may differ, but an object
+    /// whose double layer was not assembled must keep `lambda = 1` or stay a wall).
+    pub fn solve(&self, scene: &Scene<'_>, options: &SolverOptions) -> Result<Solution> {
+        options.validate()?;
+        validate_scene(scene, &self.geometry)?;
+        let g = &self.geometry;
+        for (k, o) in scene.objects.iter().enumerate() {
+            if !o.kind.is_wall() && o.kind.lambda_bar() != 1.0 && !self.double_layer[k] {
+                return Err(super::error::BimError::Unsupported(format!(
+                    "object {k} now needs its double layer (lambda = {}), which was not assembled; build a new DenseSolver",
+                    o.kind.lambda_bar()
+                )));
+            }
+        }
+        let n3 = 3 * g.n_vertices();
+        let single = self.dense.single_matrix();
+        solve_with(scene, g, &self.dense, options, |k| {
+            let r = g.ranges[k].clone();
+            let m = 3 * r.len();
+            let mut block = vec![0.0; m * m];
+            for i in 0..m {
+                let row = 3 * r.start + i;
+                block[i * m..(i + 1) * m].copy_from_slice(&single[row * n3 + 3 * r.start..row * n3 + 3 * r.end]);
+            }
+            Some(block)
+        })
+    }
+}
+
+/// Validate, assemble and solve a free-space scene with the dense reference backend.
+pub fn solve_dense(scene: &Scene<'_>, options: &SolverOptions) -> Result<Solution> {
+    DenseSolver::new(scene, options)?.solve(scene, options)
+}

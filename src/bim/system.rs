@@ -1,0 +1,603 @@
+//! The boundary integral system of eq. (3.5) of the seed, its right-hand side and its solution.
+//!
+//! For `x0` on object `O_k` (DESIGN.md section 5; the seed's README gives the equation in order):
+//!
+//! ```text
+//! u_j(x0) = 2/(1 + lb_k) [ <u>_j + u_inf_j(x0) - (1/(8 pi mu)) sum_q (N_q Delta f)_j(x0)
+//!                          + (1/(8 pi)) sum_q (1 - lb_q) (K_q u)_j(x0) + (1/V) sum_bubbles Q_q chi_j(B_q) ]
+//!           - (1 - lb_k)/(1 + lb_k) z_j^(k)(x0) [ oint_{O_k} u . n dS - Q_k ],   z^(k) = n/S_k.
+//! ```
+//!
+//! `lb_k` is the viscosity ratio of a capsule-like object, 0 for a bubble and 1 for a wall. The objects:
+//!
+//! - **capsule-like** ([`ObjectKind::Capsule`]): `Delta f` given, `u` unknown, second kind.
+//! - **bubble** ([`ObjectKind::Bubble`]): `lb = 0`, flux `Q` prescribed, `Delta f` given, `u` unknown. The last
+//!   term (Wielandt deflation) fixes the otherwise undetermined volume change to `Q`.
+//! - **wall or rigid particle** ([`ObjectKind::Wall`]): `lb = 1`, the velocity `U` prescribed (no-slip or a
+//!   rigid motion), the traction `Delta f` unknown: the row becomes first kind,
+//!   `(1/(8 pi mu)) N_k Delta f_k - (1/(8 pi)) sum_q (1 - lb_q) K_q u_q = <u> + u_inf - U - ...`. The double
+//!   layer of the wall's own (rigid or zero) velocity drops out with `1 - lb = 0`: the interior of a closed
+//!   rigid object moves rigidly, so the interior and exterior representations combine to the single layer.
+//!   On a closed surface `N_k n = 0` (a uniform pressure exerts no flow), so `Delta f` is defined up to a
+//!   multiple of `n`. The analogue of the Wielandt term, `+(L_k/mu) z^(k)(x0) oint Delta f . n dS` with
+//!   `L_k = sqrt(S_k/(4 pi))`, removes this null space (the range of `N_k` carries no flux, so the added term
+//!   selects `oint Delta f . n = 0` and leaves the velocity unchanged). `L_k/mu` matches the size of
+//!   `N/(8 pi mu)` on a sphere (`2 a/(3 mu)` for a uniform density).
+//!
+//! Skipped paths (logged with `tracing`): with no walls, no bubbles and every `lb = 1` the velocity is
+//! explicit and no system is solved; without bubbles there are no flux terms; without walls no first-kind
+//! block.
+
+use super::error::{BimError, Result};
+use super::flow::{BackgroundFlow, plus};
+use super::geometry::Geometry;
+use super::gmres::{GmresOptions, GmresReport, gmres};
+use super::operator::LayerOperator;
+use crate::mesh::TriMesh;
+use crate::mesh::vec3::{add_scaled, scale, sub};
+use nalgebra::{DMatrix, DVector};
+use std::f64::consts::PI;
+
+/// What an object is, for eq. (3.5).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ObjectKind {
+    /// Capsule-like object (RBC, capsule, vesicle, drop) with viscosity ratio `lambda >= 0`; its traction jump
+    /// is given, its velocity solved for.
+    Capsule {
+        /// Viscosity ratio inner/outer.
+        viscosity_ratio: f64,
+    },
+    /// Volume-changing object (`lb = 0`) with prescribed volume flux `Q` (volume per time, positive when
+    /// growing).
+    Bubble {
+        /// Volume flux out of the bubble into the fluid.
+        flux: f64,
+    },
+    /// Wall or rigid particle (`lb = 1`) with prescribed velocity per vertex and unknown traction.
+    Wall {
+        /// Prescribed velocity at each vertex.
+        velocity: Vec<[f64; 3]>,
+    },
+}
+
+impl ObjectKind {
+    /// The effective viscosity ratio `lb` of eq. (3.5).
+    pub fn lambda_bar(&self) -> f64 {
+        match self {
+            Self::Capsule { viscosity_ratio } => *viscosity_ratio,
+            Self::Bubble { .. } => 0.0,
+            Self::Wall { .. } => 1.0,
+        }
+    }
+
+    /// Whether the traction is the unknown (first kind).
+    pub fn is_wall(&self) -> bool {
+        matches!(self, Self::Wall { .. })
+    }
+}
+
+/// One object of the scene: its mesh, its kind and (for capsules and bubbles) its traction jump.
+#[derive(Clone, Debug)]
+pub struct Object<'a> {
+    /// Surface mesh, outward counter-clockwise triangles.
+    pub mesh: &'a TriMesh,
+    /// Kind of the object.
+    pub kind: ObjectKind,
+    /// Traction jump `Delta f = (sigma_out - sigma_in) . n` per vertex (force per area); ignored (may be empty)
+    /// for walls, whose traction is solved for.
+    pub traction_jump: Vec<[f64; 3]>,
+}
+
+/// A scene for the boundary integral solver.
+#[derive(Clone, Debug)]
+pub struct Scene<'a> {
+    /// The objects.
+    pub objects: Vec<Object<'a>>,
+    /// Viscosity `mu` of the ambient fluid.
+    pub viscosity: f64,
+    /// Imposed background flow (free space).
+    pub background: BackgroundFlow,
+}
+
+/// Which path the solver took.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SolvePath {
+    /// All `lb = 1`, no walls, no bubbles: `u = u_inf - N Delta f/(8 pi mu)`, no solve.
+    Explicit,
+    /// GMRES on eq. (3.5).
+    Gmres {
+        /// Whether walls made part of the system first kind.
+        first_kind: bool,
+        /// Whether bubble flux terms are present.
+        flux_terms: bool,
+    },
+}
+
+/// The solution of eq. (3.5).
+#[derive(Clone, Debug)]
+pub struct Solution {
+    /// Velocity at every vertex of each object.
+    pub velocity: Vec<Vec<[f64; 3]>>,
+    /// Traction jump at every vertex of each object (given, or solved for walls).
+    pub traction_jump: Vec<Vec<[f64; 3]>>,
+    /// The path taken.
+    pub path: SolvePath,
+    /// The GMRES report, when a system was solved.
+    pub gmres: Option<GmresReport>,
+}
+
+/// Options of the solve.
+#[derive(Clone, Copy, Debug)]
+pub struct SolverOptions {
+    /// Requested relative accuracy: quadrature and GMRES residual.
+    pub tolerance: f64,
+    /// GMRES restart length.
+    pub restart: usize,
+    /// GMRES iteration limit.
+    pub max_iterations: usize,
+    /// Largest wall block (unknowns) factorised by LU for the block-diagonal preconditioner; larger wall
+    /// blocks get 3x3 vertex-block Jacobi.
+    pub max_lu_block: usize,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-6,
+            restart: 80,
+            max_iterations: 2000,
+            max_lu_block: 4000,
+        }
+    }
+}
+
+impl SolverOptions {
+    /// Check the options.
+    pub fn validate(&self) -> Result<()> {
+        if !(1e-12..=1e-2).contains(&self.tolerance) {
+            return Err(BimError::invalid("tolerance", self.tolerance, "a relative tolerance in [1e-12, 1e-2]"));
+        }
+        if self.restart == 0 {
+            return Err(BimError::invalid("restart", self.restart, "at least 1"));
+        }
+        if self.max_iterations == 0 {
+            return Err(BimError::invalid("max_iterations", self.max_iterations, "at least 1"));
+        }
+        Ok(())
+    }
+}
+
+/// Validate a scene against its geometry: fields, kinds, closedness, bubble volumes and overlaps.
+pub fn validate_scene(scene: &Scene<'_>, geometry: &Geometry) -> Result<()> {
+    if !(scene.viscosity > 0.0 && scene.viscosity.is_finite()) {
+        return Err(BimError::invalid("viscosity", scene.viscosity, "a positive finite viscosity"));
+    }
+    scene.background.validate()?;
+    if scene.objects.is_empty() {
+        return Err(BimError::invalid("objects", 0, "at least one object"));
+    }
+    for (k, obj) in scene.objects.iter().enumerate() {
+        let nv = obj.mesh.vertices.len();
+        let field = |field: &'static str, problem: String| BimError::InvalidField {
+            object: k,
+            field,
+            problem,
+        };
+        let check = |name: &'static str, v: &[[f64; 3]]| -> Result<()> {
+            if v.len() != nv {
+                return Err(field(name, format!("has {} entries, the mesh has {nv} vertices", v.len())));
+            }
+            if let Some(i) = v.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
+                return Err(field(name, format!("is not finite at vertex {i}: {:?}", v[i])));
+            }
+            Ok(())
+        };
+        match &obj.kind {
+            ObjectKind::Capsule { viscosity_ratio } => {
+                if !(*viscosity_ratio >= 0.0 && viscosity_ratio.is_finite()) {
+                    return Err(field(
+                        "viscosity_ratio",
+                        format!("= {viscosity_ratio}; allowed: a finite ratio >= 0"),
+                    ));
+                }
+                check("traction_jump", &obj.traction_jump)?;
+            }
+            ObjectKind::Bubble { flux } => {
+                if !flux.is_finite() {
+                    return Err(field("flux", format!("= {flux}; allowed: finite")));
+                }
+                check("traction_jump", &obj.traction_jump)?;
+                let scale = geometry.areas[k].powf(1.5);
+                if !geometry.closed[k] || !(geometry.volumes[k] > 1e-9 * scale) {
+                    return Err(BimError::BubbleWithoutVolume {
+                        object: k,
+                        flux: *flux,
+                        volume: if geometry.closed[k] { geometry.volumes[k] } else { 0.0 },
+                    });
+                }
+            }
+            ObjectKind::Wall { velocity } => check("velocity", velocity)?,
+        }
+        if !obj.kind.is_wall() && !geometry.closed[k] {
+            return Err(BimError::InvalidMesh {
+                object: k,
+                problem: "capsules and bubbles need a closed surface (every edge shared by two triangles)".into(),
+            });
+        }
+        if geometry.closed[k] && !(geometry.volumes[k] > 0.0) {
+            return Err(BimError::InvalidMesh {
+                object: k,
+                problem: format!(
+                    "the enclosed volume {:.3e} is not positive: triangles must be counter-clockwise seen from outside",
+                    geometry.volumes[k]
+                ),
+            });
+        }
+    }
+    check_overlaps(geometry)
+}
+
+/// Refuse scenes in which a vertex of one object lies inside (or on) a closed other object.
+pub fn check_overlaps(geometry: &Geometry) -> Result<()> {
+    let boxes: Vec<_> = (0..geometry.n_objects()).map(|k| geometry.bounding_box(k)).collect();
+    for a in 0..geometry.n_objects() {
+        for b in 0..geometry.n_objects() {
+            if a == b || !geometry.closed[b] {
+                continue;
+            }
+            let (lo, hi) = boxes[b];
+            for v in geometry.ranges[a].clone() {
+                let p = geometry.positions[v];
+                if (0..3).any(|d| p[d] < lo[d] || p[d] > hi[d]) {
+                    continue;
+                }
+                if geometry.winding_number(b, p) > 0.5 {
+                    return Err(BimError::Overlap {
+                        a,
+                        b,
+                        vertex: v - geometry.ranges[a].start,
+                        position: p,
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The linear system of eq. (3.5) on top of a layer operator: coefficients per object and the
+/// matrix-free application.
+pub struct System<'o, O: LayerOperator> {
+    operator: &'o O,
+    geometry: &'o Geometry,
+    viscosity: f64,
+    lambda_bar: Vec<f64>,
+    wall: Vec<bool>,
+    dl_weight: Vec<f64>,
+    wall_weight: Vec<f64>,
+    known_weight: Vec<f64>,
+    /// Per vertex `sum_{T ∋ v} A_T n_T/3`: the flux of a linear field is `sum_v u_v . flux_weight_v`.
+    flux_weight: Vec<[f64; 3]>,
+}
+
+impl<'o, O: LayerOperator> System<'o, O> {
+    /// The system for objects of the given kinds.
+    pub fn new(operator: &'o O, geometry: &'o Geometry, kinds: &[&ObjectKind], viscosity: f64) -> Self {
+        let lambda_bar: Vec<f64> = kinds.iter().map(|k| k.lambda_bar()).collect();
+        let wall: Vec<bool> = kinds.iter().map(|k| k.is_wall()).collect();
+        let dl_weight = lambda_bar
+            .iter()
+            .zip(&wall)
+            .map(|(l, w)| if *w { 0.0 } else { 1.0 - l })
+            .collect();
+        let wall_weight = wall.iter().map(|w| if *w { 1.0 } else { 0.0 }).collect();
+        let known_weight = wall.iter().map(|w| if *w { 0.0 } else { 1.0 }).collect();
+        let mut flux_weight = vec![[0.0; 3]; geometry.n_vertices()];
+        for faces in &geometry.faces {
+            for f in faces {
+                for &v in &f.vertices {
+                    flux_weight[v] = add_scaled(flux_weight[v], f.area / 3.0, f.normal);
+                }
+            }
+        }
+        Self {
+            operator,
+            geometry,
+            viscosity,
+            lambda_bar,
+            wall,
+            dl_weight,
+            wall_weight,
+            known_weight,
+            flux_weight,
+        }
+    }
+
+    fn any_wall(&self) -> bool {
+        self.wall.iter().any(|w| *w)
+    }
+
+    fn any_double_layer(&self) -> bool {
+        self.dl_weight.iter().any(|w| *w != 0.0)
+    }
+
+    /// Length scale `L_k = sqrt(S_k/(4 pi))` of the wall deflation term, or 0 for open walls.
+    fn wall_deflation(&self, k: usize) -> f64 {
+        if self.geometry.closed[k] {
+            (self.geometry.areas[k] / (4.0 * PI)).sqrt() / self.viscosity
+        } else {
+            0.0
+        }
+    }
+
+    /// `y = A x` for the unknowns `x` (velocity on capsules and bubbles, traction on walls), per vertex.
+    pub fn apply(&self, x: &[[f64; 3]], y: &mut [[f64; 3]], scratch: &mut [[f64; 3]]) {
+        let g = self.geometry;
+        let mu = self.viscosity;
+        // y <- sum_q (1 - lb_q) K_q u ; scratch <- sum_walls N_q f.
+        if self.any_double_layer() {
+            self.operator.double_layer(x, &self.dl_weight, y);
+        } else {
+            y.iter_mut().for_each(|v| *v = [0.0; 3]);
+        }
+        if self.any_wall() {
+            self.operator.single_layer(x, &self.wall_weight, scratch);
+        } else {
+            scratch.iter_mut().for_each(|v| *v = [0.0; 3]);
+        }
+        for k in 0..g.n_objects() {
+            let lb = self.lambda_bar[k];
+            let flux: f64 = g.ranges[k].clone().map(|v| crate::mesh::vec3::dot(x[v], self.flux_weight[v])).sum();
+            if self.wall[k] {
+                let c = self.wall_deflation(k) * flux / g.areas[k];
+                for v in g.ranges[k].clone() {
+                    let mut r = scale(scratch[v], 1.0 / (8.0 * PI * mu));
+                    r = add_scaled(r, -1.0 / (8.0 * PI), y[v]);
+                    y[v] = add_scaled(r, c, g.vertex_normals[v]);
+                }
+            } else {
+                let a = 2.0 / (1.0 + lb);
+                let c = (1.0 - lb) / (1.0 + lb) * flux / g.areas[k];
+                for v in g.ranges[k].clone() {
+                    let inner = sub(scale(y[v], 1.0 / (8.0 * PI)), scale(scratch[v], 1.0 / (8.0 * PI * mu)));
+                    let r = add_scaled(x[v], -a, inner);
+                    y[v] = add_scaled(r, c, g.vertex_normals[v]);
+                }
+            }
+        }
+    }
+
+    /// The right-hand side for given traction jumps (global numbering; wall entries ignored), prescribed wall
+    /// velocities, bubble fluxes and the background velocity at each vertex.
+    pub fn rhs(&self, scene: &Scene<'_>, traction: &[[f64; 3]], background: &[[f64; 3]], b: &mut [[f64; 3]]) {
+        let g = self.geometry;
+        let mu = self.viscosity;
+        self.operator.single_layer(traction, &self.known_weight, b);
+        for (k, obj) in scene.objects.iter().enumerate() {
+            let lb = self.lambda_bar[k];
+            match &obj.kind {
+                ObjectKind::Wall { velocity } => {
+                    for (i, v) in g.ranges[k].clone().enumerate() {
+                        let r = add_scaled(background[v], -1.0 / (8.0 * PI * mu), b[v]);
+                        b[v] = sub(r, velocity[i]);
+                    }
+                }
+                kind => {
+                    let q = if let ObjectKind::Bubble { flux } = kind { *flux } else { 0.0 };
+                    let a = 2.0 / (1.0 + lb);
+                    let c = (1.0 - lb) / (1.0 + lb) * q / g.areas[k];
+                    for v in g.ranges[k].clone() {
+                        let inner = add_scaled(background[v], -1.0 / (8.0 * PI * mu), b[v]);
+                        b[v] = add_scaled(scale(inner, a), c, g.vertex_normals[v]);
+                    }
+                }
+            }
+        }
+    }
+
+    /// A block-diagonal preconditioner `M^{-1}`: identity on second-kind rows; on each wall the inverse of its
+    /// self block `N_kk/(8 pi mu)` plus the deflation term (LU when small enough, else 3x3 vertex blocks).
+    pub fn preconditioner(&self, self_block: impl Fn(usize) -> Option<Vec<f64>>, max_lu: usize) -> Preconditioner {
+        let g = self.geometry;
+        let mut blocks = Vec::new();
+        for k in 0..g.n_objects() {
+            if !self.wall[k] {
+                continue;
+            }
+            let r = g.ranges[k].clone();
+            let m = 3 * r.len();
+            let Some(raw) = self_block(k) else { continue };
+            let defl = self.wall_deflation(k) / g.areas[k];
+            let entry = |i: usize, j: usize| {
+                let (vi, ci) = (r.start + i / 3, i % 3);
+                let (vj, cj) = (r.start + j / 3, j % 3);
+                raw[i * m + j] / (8.0 * PI * self.viscosity)
+                    + defl * g.vertex_normals[vi][ci] * self.flux_weight[vj][cj]
+            };
+            if m <= max_lu {
+                let mat = DMatrix::from_fn(m, m, entry);
+                blocks.push(PreconditionerBlock::Lu {
+                    range: r.clone(),
+                    lu: mat.lu(),
+                });
+            } else {
+                let inv: Vec<nalgebra::Matrix3<f64>> = (0..r.len())
+                    .map(|v| {
+                        let b = nalgebra::Matrix3::from_fn(|i, j| entry(3 * v + i, 3 * v + j));
+                        b.try_inverse().unwrap_or_else(nalgebra::Matrix3::identity)
+                    })
+                    .collect();
+                blocks.push(PreconditionerBlock::Jacobi { range: r.clone(), inv });
+            }
+        }
+        Preconditioner { blocks }
+    }
+}
+
+/// One diagonal block of the preconditioner.
+enum PreconditionerBlock {
+    Lu {
+        range: std::ops::Range<usize>,
+        lu: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    },
+    Jacobi {
+        range: std::ops::Range<usize>,
+        inv: Vec<nalgebra::Matrix3<f64>>,
+    },
+}
+
+/// Block-diagonal preconditioner for the first-kind wall rows (identity elsewhere).
+pub struct Preconditioner {
+    blocks: Vec<PreconditionerBlock>,
+}
+
+impl Preconditioner {
+    /// `out = M^{-1} v` on flattened per-vertex vectors.
+    pub fn apply(&self, v: &[f64], out: &mut [f64]) {
+        out.copy_from_slice(v);
+        for b in &self.blocks {
+            match b {
+                PreconditionerBlock::Lu { range, lu } => {
+                    let s = 3 * range.start..3 * range.end;
+                    let rhs = DVector::from_column_slice(&v[s.clone()]);
+                    if let Some(x) = lu.solve(&rhs) {
+                        out[s].copy_from_slice(x.as_slice());
+                    }
+                }
+                PreconditionerBlock::Jacobi { range, inv } => {
+                    for (i, m) in range.clone().zip(inv) {
+                        let x = m * nalgebra::Vector3::new(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
+                        out[3 * i..3 * i + 3].copy_from_slice(x.as_slice());
+                    }
+                }
+            }
+        }
+    }
+
+    /// Whether it does anything.
+    pub fn is_identity(&self) -> bool {
+        self.blocks.is_empty()
+    }
+}
+
+/// Solve eq. (3.5) for `scene` with layer operator `operator` on `geometry` (already validated).
+/// `self_block(k)` gives the single-layer self block of wall `k` for the preconditioner, if available.
+pub fn solve_with<O: LayerOperator>(
+    scene: &Scene<'_>,
+    geometry: &Geometry,
+    operator: &O,
+    options: &SolverOptions,
+    self_block: impl Fn(usize) -> Option<Vec<f64>>,
+) -> Result<Solution> {
+    let n = geometry.n_vertices();
+    let kinds: Vec<&ObjectKind> = scene.objects.iter().map(|o| &o.kind).collect();
+    let system = System::new(operator, geometry, &kinds, scene.viscosity);
+    let mut traction = vec![[0.0; 3]; n];
+    for (k, obj) in scene.objects.iter().enumerate() {
+        if !obj.kind.is_wall() {
+            traction[geometry.ranges[k].clone()].copy_from_slice(&obj.traction_jump);
+        }
+    }
+    let background: Vec<[f64; 3]> = geometry.positions.iter().map(|&x| scene.background.velocity(x)).collect();
+    let any_wall = system.any_wall();
+    let bubbles = kinds.iter().any(|k| matches!(k, ObjectKind::Bubble { .. }));
+    let explicit = !any_wall && !bubbles && !system.any_double_layer();
+    let split = |x: &[[f64; 3]]| -> (Vec<Vec<[f64; 3]>>, Vec<Vec<[f64; 3]>>) {
+        let mut vel = Vec::new();
+        let mut tr = Vec::new();
+        for (k, obj) in scene.objects.iter().enumerate() {
+            let r = geometry.ranges[k].clone();
+            match &obj.kind {
+                ObjectKind::Wall { velocity } => {
+                    vel.push(velocity.clone());
+                    tr.push(x[r].to_vec());
+                }
+                _ => {
+                    vel.push(x[r].to_vec());
+                    tr.push(obj.traction_jump.clone());
+                }
+            }
+        }
+        (vel, tr)
+    };
+    if explicit {
+        tracing::info!("bim: all lambda = 1, no walls, no bubbles: explicit velocity, no solve");
+        let mut u = vec![[0.0; 3]; n];
+        operator.single_layer(&traction, &vec![1.0; geometry.n_objects()], &mut u);
+        for (ui, bi) in u.iter_mut().zip(&background) {
+            *ui = plus(*bi, scale(*ui, -1.0 / (8.0 * PI * scene.viscosity)));
+        }
+        let (velocity, traction_jump) = split(&u);
+        return Ok(Solution {
+            velocity,
+            traction_jump,
+            path: SolvePath::Explicit,
+            gmres: None,
+        });
+    }
+    tracing::info!(
+        first_kind = any_wall,
+        flux_terms = bubbles,
+        "bim: GMRES on eq. (3.5){}{}",
+        if any_wall { " with a first-kind wall block" } else { ", no first-kind block" },
+        if bubbles { " with bubble flux terms" } else { ", no flux terms" }
+    );
+    let mut b = vec![[0.0; 3]; n];
+    system.rhs(scene, &traction, &background, &mut b);
+    let precond = system.preconditioner(self_block, options.max_lu_block);
+    // Initial guess: the right-hand side on second-kind rows, zero traction on walls.
+    let mut x = b.clone();
+    for (k, w) in system.wall.iter().enumerate() {
+        if *w {
+            x[geometry.ranges[k].clone()].iter_mut().for_each(|v| *v = [0.0; 3]);
+        }
+    }
+    let mut scratch = vec![[0.0; 3]; n];
+    let gopts = GmresOptions {
+        tolerance: options.tolerance,
+        restart: options.restart,
+        max_iterations: options.max_iterations,
+    };
+    let flat_b: Vec<f64> = b.as_flattened().to_vec();
+    let mut y: Vec<f64> = x.as_flattened().to_vec();
+    let report = gmres(
+        |v, out| {
+            let vin: &[[f64; 3]] = as_vec3(v);
+            let vout: &mut [[f64; 3]] = as_vec3_mut(out);
+            system.apply(vin, vout, &mut scratch);
+        },
+        |v, out| precond.apply(v, out),
+        &flat_b,
+        &mut y,
+        &gopts,
+    )?;
+    // GMRES updates the unknowns themselves (x += M^{-1} V y), so `y` holds the solution.
+    x.as_flattened_mut().copy_from_slice(&y);
+    tracing::info!(
+        iterations = report.iterations,
+        residual = report.residual,
+        "bim: GMRES converged"
+    );
+    let (velocity, traction_jump) = split(&x);
+    Ok(Solution {
+        velocity,
+        traction_jump,
+        path: SolvePath::Gmres {
+            first_kind: any_wall,
+            flux_terms: bubbles,
+        },
+        gmres: Some(report),
+    })
+}
+
+fn as_vec3(v: &[f64]) -> &[[f64; 3]] {
+    let (chunks, rest) = v.as_chunks::<3>();
+    debug_assert!(rest.is_empty());
+    chunks
+}
+
+fn as_vec3_mut(v: &mut [f64]) -> &mut [[f64; 3]] {
+    let (chunks, rest) = v.as_chunks_mut::<3>();
+    debug_assert!(rest.is_empty());
+    chunks
+}
