@@ -155,13 +155,17 @@ fn assemble_row<G: GreensFunction>(
             let vertex = if q == k { face.vertices.iter().position(|&v| v == t) } else { None };
             // Shift the triangle to the image nearest the target (identity in free space).
             let c = face.corners;
-            let d = sub(c[0], x0);
-            let shift = sub(green.wrap(d), d);
-            let corners = [add(c[0], shift), add(c[1], shift), add(c[2], shift)];
+            let (corners, centroid) = if green.is_free_space() {
+                (c, face.centroid)
+            } else {
+                let d = sub(face.centroid, x0);
+                let shift = sub(green.wrap(d), d);
+                ([add(c[0], shift), add(c[1], shift), add(c[2], shift)], add(face.centroid, shift))
+            };
             let mut sl = [[[0.0; 3]; 3]; 3];
             let mut dl = [[[0.0; 3]; 3]; 3];
             let n = face.normal;
-            if vertex.is_some() || near.is_near(&corners, x0) {
+            if vertex.is_some() || near.is_near_centroid(centroid, face.radius, x0) {
                 near.visit(&corners, face.area, x0, vertex, &mut |x, phi, w| {
                     let r = sub(x, x0);
                     let s = stokeslet_free(r);
@@ -187,6 +191,8 @@ fn assemble_row<G: GreensFunction>(
                         }
                     });
                 }
+            } else if green.is_free_space() {
+                far_free_space(near, &corners, face.area, x0, n, want_dl, &mut sl, &mut dl);
             } else {
                 near.visit_regular(&corners, face.area, &mut |x, phi, w| {
                     let r = sub(x, x0);
@@ -221,5 +227,57 @@ fn assemble_row<G: GreensFunction>(
             dj[j] += c;
         }
         scatter(drow, cols, t, &diag);
+    }
+}
+
+/// The regular rule on a far triangle with the free-space kernels, accumulating the symmetric blocks with
+/// the six independent entries only.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn far_free_space(
+    near: &NearField,
+    corners: &[[f64; 3]; 3],
+    area: f64,
+    x0: [f64; 3],
+    n: [f64; 3],
+    want_dl: bool,
+    sl: &mut [Mat3; 3],
+    dl: &mut [Mat3; 3],
+) {
+    // acc[a] = [xx, yy, zz, xy, xz, yz, diag-part 1/r] for the Stokeslet; the stresslet's r r (r.n)/r^5 alike.
+    let mut s_acc = [[0.0f64; 7]; 3];
+    let mut t_acc = [[0.0f64; 6]; 3];
+    near.visit_regular(corners, area, &mut |x, phi, w| {
+        let r = sub(x, x0);
+        let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+        let ri = 1.0 / r2.sqrt();
+        let ri3 = ri / r2;
+        let rr = [r[0] * r[0], r[1] * r[1], r[2] * r[2], r[0] * r[1], r[0] * r[2], r[1] * r[2]];
+        let tc = -6.0 * (r[0] * n[0] + r[1] * n[1] + r[2] * n[2]) * ri3 / r2;
+        for a in 0..3 {
+            let wa = w * phi[a];
+            let ws = wa * ri3;
+            for m in 0..6 {
+                s_acc[a][m] += ws * rr[m];
+            }
+            s_acc[a][6] += wa * ri;
+            if want_dl {
+                let wt = wa * tc;
+                for m in 0..6 {
+                    t_acc[a][m] += wt * rr[m];
+                }
+            }
+        }
+    });
+    let sym = |v: &[f64]| -> Mat3 { [[v[0], v[3], v[4]], [v[3], v[1], v[5]], [v[4], v[5], v[2]]] };
+    for a in 0..3 {
+        let mut m = sym(&s_acc[a]);
+        for (i, mi) in m.iter_mut().enumerate() {
+            mi[i] += s_acc[a][6];
+        }
+        axpy(&mut sl[a], 1.0, &m);
+        if want_dl {
+            axpy(&mut dl[a], 1.0, &sym(&t_acc[a]));
+        }
     }
 }

@@ -18,6 +18,10 @@ pub struct Face {
     pub normal: [f64; 3],
     /// Area.
     pub area: f64,
+    /// Centroid.
+    pub centroid: [f64; 3],
+    /// Largest centroid-vertex distance.
+    pub radius: f64,
 }
 
 /// The surfaces of all objects in one global vertex numbering.
@@ -91,6 +95,7 @@ impl Geometry {
                     let (i, j) = (tri[a], tri[(a + 1) % 3]);
                     *edges.entry((i.min(j), i.max(j))).or_insert(0) += 1;
                 }
+                let (cc, rr) = super::quadrature::centroid_radius(&c);
                 area += 0.5 * a2;
                 volume += dot(c[0], cross(c[1], c[2])) / 6.0;
                 list.push(Face {
@@ -98,6 +103,8 @@ impl Geometry {
                     vertices: [tri[0] + offset, tri[1] + offset, tri[2] + offset],
                     normal: n,
                     area: 0.5 * a2,
+                    centroid: cc,
+                    radius: rr,
                 });
             }
             if let Some(v) = used.iter().position(|u| !u) {

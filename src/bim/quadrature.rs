@@ -67,6 +67,12 @@ impl NearField {
         dist(x0, c) < self.eta * r
     }
 
+    /// Whether a target at `x0` is near a triangle with the given centroid and centroid-vertex radius.
+    #[inline]
+    pub fn is_near_centroid(&self, centroid: [f64; 3], radius: f64, x0: [f64; 3]) -> bool {
+        dist(x0, centroid) < self.eta * radius
+    }
+
     /// Visit the quadrature points `(x, phi, w)` for `int_T k(x, x0) phi_a(x) dS`: position, the three linear
     /// shape functions (barycentric coordinates) and the weight including the area. `vertex` is `Some(a)` when
     /// the target is vertex `a` of the triangle (singular rule), `None` otherwise (regular or adaptive).
