@@ -1,6 +1,6 @@
 //! Bad input to the boundary integral solver gets a clear error naming what is wrong and where.
 
-use hemobim::bim::{BackgroundFlow, BimError, Geometry, Object, ObjectKind, Scene, SolverOptions, solve_dense, velocity_at_points, FreeSpace};
+use hemobim::bim::{Domain, BackgroundFlow, BimError, Geometry, Object, ObjectKind, Scene, SolverOptions, solve_dense, velocity_at_points, FreeSpace};
 use hemobim::mesh::{TriMesh, icosphere};
 
 fn capsule(mesh: &TriMesh, lambda: f64) -> Object<'_> {
@@ -18,6 +18,7 @@ fn scene(objects: Vec<Object<'_>>) -> Scene<'_> {
         objects,
         viscosity: 1.0,
         background: BackgroundFlow::None,
+        domain: Domain::FreeSpace,
     }
 }
 

@@ -4,7 +4,7 @@
 //! O(h^2) in the integrated quantities (drag, mean velocity), with h ~ 2^-level. The quadrature is requested at
 //! a tolerance far below that, so the measured errors are the discretisation's.
 
-use hemobim::bim::{
+use hemobim::bim::{Domain, 
     BackgroundFlow, DenseSolver, FreeSpace, Geometry, NearField, Object, ObjectKind, Scene, SolvePath, SolverOptions,
     double_layer_identity, solve_dense, velocity_at_points,
 };
@@ -36,6 +36,7 @@ fn sphere_drag(level: u32) -> (f64, usize) {
         }],
         viscosity: mu,
         background: BackgroundFlow::None,
+        domain: Domain::FreeSpace,
     };
     let sol = solve_dense(&scene, &opts(1e-6)).unwrap();
     let g = Geometry::new(&[&mesh]).unwrap();
@@ -91,6 +92,7 @@ fn drop_translates_at_hadamard_rybczynski_speed() {
         }],
         viscosity: mu,
         background: BackgroundFlow::None,
+        domain: Domain::FreeSpace,
     };
     let o = opts(1e-5);
     let solver = DenseSolver::new(&scene_for(0.1), &o).unwrap();
@@ -228,6 +230,7 @@ fn bubble_with_prescribed_flux_is_a_point_source() {
         }],
         viscosity: 1.0,
         background: BackgroundFlow::None,
+        domain: Domain::FreeSpace,
     };
     let o = opts(1e-6);
     let sol = solve_dense(&scene, &o).unwrap();

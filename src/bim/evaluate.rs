@@ -129,8 +129,9 @@ pub fn layers_at<G: GreensFunction>(
     (sl, dl)
 }
 
-/// The velocity at points in the ambient fluid for a solved scene (free space), to the quadrature tolerance.
-/// Points inside a closed object, or on a surface, are refused.
+/// The velocity at points in the ambient fluid for a solved scene, to the quadrature tolerance. `green`
+/// must be the kernel of the scene's domain ([`super::green::FreeSpace`] or [`super::periodic::Periodic`]).
+/// Points inside a closed object (in a periodic box: inside an image), or on a surface, are refused.
 pub fn velocity_at_points<G: GreensFunction>(
     scene: &Scene<'_>,
     geometry: &Geometry,
@@ -146,7 +147,10 @@ pub fn velocity_at_points<G: GreensFunction>(
         }
         for k in 0..geometry.n_objects() {
             if geometry.closed[k] {
-                let w = geometry.winding_number(k, *p);
+                let (lo, hi) = geometry.bounding_box(k);
+                let mid = crate::mesh::vec3::scale(add(lo, hi), 0.5);
+                let q = add(mid, green.wrap(sub(*p, mid)));
+                let w = geometry.winding_number(k, q);
                 if w > 1e-6 {
                     return Err(BimError::invalid(
                         "points",
@@ -158,10 +162,30 @@ pub fn velocity_at_points<G: GreensFunction>(
         }
     }
     let mu = scene.viscosity;
+    // Periodic zero-mode term -(1/V) sum_q (1 - lb_q) oint x (u . n) dS (module docs of `periodic`).
+    let mut zero_mode = [0.0; 3];
+    if let Some(v) = scene.box_volume() {
+        for (k, obj) in scene.objects.iter().enumerate() {
+            let w = if obj.kind.is_wall() { 0.0 } else { 1.0 - obj.kind.lambda_bar() };
+            if w == 0.0 {
+                continue;
+            }
+            let off = geometry.ranges[k].start;
+            for f in &geometry.faces[k] {
+                let un: [f64; 3] = f.vertices.map(|i| crate::mesh::vec3::dot(solution.velocity[k][i - off], f.normal));
+                let sx = add(add(f.corners[0], f.corners[1]), f.corners[2]);
+                let mut acc = crate::mesh::vec3::scale(sx, un[0] + un[1] + un[2]);
+                for a in 0..3 {
+                    acc = add_scaled(acc, un[a], f.corners[a]);
+                }
+                zero_mode = add_scaled(zero_mode, -w * f.area / (12.0 * v), acc);
+            }
+        }
+    }
     Ok(points
         .par_iter()
         .map(|&x0| {
-            let mut u = scene.background.velocity(x0);
+            let mut u = add(scene.imposed_velocity(geometry, x0), zero_mode);
             for (k, obj) in scene.objects.iter().enumerate() {
                 let lb = obj.kind.lambda_bar();
                 let w_dl = if obj.kind.is_wall() { 0.0 } else { 1.0 - lb };

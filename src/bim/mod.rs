@@ -21,10 +21,11 @@
 //!   [`gmres`]: restarted GMRES; [`reference`]: the dense reference solver.
 //! - [`evaluate`]: the velocity at points in the fluid; [`flow`]: background flows.
 //!
-//! Not implemented yet (refused, never faked): the triply periodic box and the `Fast` backend.
+//! Not implemented yet: the `Fast` backend (matrix-free through hemobim-fmm's `EwaldPlan`).
+//! - [`periodic`]: the periodic kernels for the dense backend and the derivation of the `k = 0` terms.
 //!
 //! ```
-//! use hemobim::bim::{Object, ObjectKind, Scene, SolverOptions, BackgroundFlow, solve_dense};
+//! use hemobim::bim::{BackgroundFlow, Domain, Object, ObjectKind, Scene, SolverOptions, solve_dense};
 //! use hemobim::mesh::icosphere;
 //! // A rigid sphere of radius 1 translating at U = (1, 0, 0): the drag is 6 pi mu a U.
 //! let mesh = icosphere(2, 1.0).unwrap();
@@ -36,6 +37,7 @@
 //!     }],
 //!     viscosity: 1.0,
 //!     background: BackgroundFlow::None,
+//!     domain: Domain::FreeSpace,
 //! };
 //! let opts = SolverOptions { tolerance: 1e-4, ..Default::default() };
 //! let sol = solve_dense(&scene, &opts).unwrap();
@@ -50,6 +52,7 @@ pub mod geometry;
 pub mod gmres;
 pub mod green;
 pub mod operator;
+pub mod periodic;
 pub mod quadrature;
 pub mod reference;
 pub mod rules;
@@ -65,4 +68,5 @@ pub use green::{FreeSpace, GreensFunction};
 pub use operator::LayerOperator;
 pub use quadrature::NearField;
 pub use reference::{DenseSolver, solve_dense};
-pub use system::{Object, ObjectKind, Scene, Solution, SolvePath, SolverOptions, System};
+pub use periodic::Periodic;
+pub use system::{Domain, Object, ObjectKind, Scene, Solution, SolvePath, SolverOptions, System};

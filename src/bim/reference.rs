@@ -4,6 +4,8 @@ use super::dense::Dense;
 use super::error::Result;
 use super::geometry::Geometry;
 use super::green::FreeSpace;
+use super::periodic::Periodic;
+use super::system::Domain;
 use super::quadrature::NearField;
 use super::system::{Scene, Solution, SolverOptions, solve_with, validate_scene};
 
@@ -17,6 +19,8 @@ pub struct DenseSolver {
     pub near: NearField,
     /// Whether each object's double layer was assembled.
     pub double_layer: Vec<bool>,
+    /// The domain the operators were assembled for.
+    pub domain: Domain,
 }
 
 impl DenseSolver {
@@ -33,17 +37,29 @@ impl DenseSolver {
             .map(|o| !o.kind.is_wall() && o.kind.lambda_bar() != 1.0)
             .collect();
         let t = std::time::Instant::now();
-        let dense = Dense::assemble(&geometry, &FreeSpace, &near, &double_layer)?;
+        let dense = match &scene.domain {
+            Domain::FreeSpace => {
+                tracing::info!("bim: free space, free-space kernels");
+                Dense::assemble(&geometry, &FreeSpace, &near, &double_layer)?
+            }
+            Domain::Periodic { bx, .. } => {
+                let margin = geometry.faces.iter().flatten().map(|f| f.radius).fold(0.0, f64::max);
+                let kernel = Periodic::new(*bx, options.tolerance, 2.0 * margin, double_layer.iter().any(|d| *d))?;
+                tracing::info!(box_lengths = ?bx.lengths, "bim: periodic box, tabulated periodic kernels");
+                Dense::assemble(&geometry, &kernel, &near, &double_layer)?
+            }
+        };
         tracing::info!(
             vertices = geometry.n_vertices(),
             seconds = t.elapsed().as_secs_f64(),
-            "bim: dense free-space assembly"
+            "bim: dense assembly"
         );
         Ok(Self {
             geometry,
             dense,
             near,
             double_layer,
+            domain: scene.domain.clone(),
         })
     }
 
@@ -53,6 +69,16 @@ impl DenseSolver {
         options.validate()?;
         validate_scene(scene, &self.geometry)?;
         let g = &self.geometry;
+        let same = match (&scene.domain, &self.domain) {
+            (Domain::FreeSpace, Domain::FreeSpace) => true,
+            (Domain::Periodic { bx: a, .. }, Domain::Periodic { bx: b, .. }) => a == b,
+            _ => false,
+        };
+        if !same {
+            return Err(super::error::BimError::Unsupported(
+                "the scene's domain differs from the one the dense operators were assembled for".into(),
+            ));
+        }
         for (k, o) in scene.objects.iter().enumerate() {
             if !o.kind.is_wall() && o.kind.lambda_bar() != 1.0 && !self.double_layer[k] {
                 return Err(super::error::BimError::Unsupported(format!(

@@ -88,6 +88,21 @@ pub struct Object<'a> {
     pub traction_jump: Vec<[f64; 3]>,
 }
 
+/// Where the objects live.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Domain {
+    /// Unbounded fluid at rest at infinity (plus the scene's background flow).
+    FreeSpace,
+    /// Triply periodic box; `mean_velocity` is the imposed box average `<u>` of the velocity of fluid and
+    /// objects together (see [`super::periodic`] for the `k = 0` convention).
+    Periodic {
+        /// The box.
+        bx: hemobim_fmm::PeriodicBox,
+        /// Imposed mean velocity `<u>`.
+        mean_velocity: [f64; 3],
+    },
+}
+
 /// A scene for the boundary integral solver.
 #[derive(Clone, Debug)]
 pub struct Scene<'a> {
@@ -95,8 +110,37 @@ pub struct Scene<'a> {
     pub objects: Vec<Object<'a>>,
     /// Viscosity `mu` of the ambient fluid.
     pub viscosity: f64,
-    /// Imposed background flow (free space).
+    /// Imposed background flow (free space only; must be `None` in a periodic box).
     pub background: BackgroundFlow,
+    /// Free space or periodic box.
+    pub domain: Domain,
+}
+
+impl Scene<'_> {
+    /// The box volume in a periodic domain.
+    pub fn box_volume(&self) -> Option<f64> {
+        match &self.domain {
+            Domain::FreeSpace => None,
+            Domain::Periodic { bx, .. } => Some(bx.volume()),
+        }
+    }
+
+    /// The velocity that the known terms contribute at `x`: `u_inf(x)` in free space, and
+    /// `<u> + (1/V) sum_bubbles Q_q chi(B_q)` in a periodic box (eq. (3.4)).
+    pub fn imposed_velocity(&self, geometry: &Geometry, x: [f64; 3]) -> [f64; 3] {
+        match &self.domain {
+            Domain::FreeSpace => self.background.velocity(x),
+            Domain::Periodic { bx, mean_velocity } => {
+                let mut u = *mean_velocity;
+                for (k, o) in self.objects.iter().enumerate() {
+                    if let ObjectKind::Bubble { flux } = o.kind {
+                        u = add_scaled(u, flux / bx.volume(), geometry.centroid(k));
+                    }
+                }
+                u
+            }
+        }
+    }
 }
 
 /// Which path the solver took.
@@ -173,6 +217,18 @@ pub fn validate_scene(scene: &Scene<'_>, geometry: &Geometry) -> Result<()> {
         return Err(BimError::invalid("viscosity", scene.viscosity, "a positive finite viscosity"));
     }
     scene.background.validate()?;
+    if let Domain::Periodic { bx, mean_velocity } = &scene.domain {
+        bx.validate().map_err(|e| BimError::invalid("box", format!("{:?}", bx.lengths), e.to_string()))?;
+        if mean_velocity.iter().any(|c| !c.is_finite()) {
+            return Err(BimError::invalid("mean_velocity", format!("{mean_velocity:?}"), "finite components"));
+        }
+        if !scene.background.is_none() {
+            return Err(BimError::Unsupported(
+                "a background flow in a periodic box: impose the mean velocity <u> (Domain::Periodic) instead".into(),
+            ));
+        }
+        check_box(geometry, bx)?;
+    }
     if scene.objects.is_empty() {
         return Err(BimError::invalid("objects", 0, "at least one object"));
     }
@@ -234,11 +290,83 @@ pub fn validate_scene(scene: &Scene<'_>, geometry: &Geometry) -> Result<()> {
             });
         }
     }
-    check_overlaps(geometry)
+    let bx = match &scene.domain {
+        Domain::Periodic { bx, .. } => Some(bx),
+        Domain::FreeSpace => None,
+    };
+    check_overlaps(geometry, bx)
 }
 
-/// Refuse scenes in which a vertex of one object lies inside (or on) a closed other object.
-pub fn check_overlaps(geometry: &Geometry) -> Result<()> {
+/// In a periodic box: every object fits in the box (no overlap with its own images), triangles are small
+/// against the box, and an open wall closes up under the lattice (each boundary vertex has a partner one
+/// period away).
+pub fn check_box(geometry: &Geometry, bx: &hemobim_fmm::PeriodicBox) -> Result<()> {
+    let l = bx.lengths;
+    for k in 0..geometry.n_objects() {
+        let (lo, hi) = geometry.bounding_box(k);
+        let max_r = geometry.faces[k].iter().map(|f| f.radius).fold(0.0, f64::max);
+        if max_r >= 0.25 * bx.min_length() {
+            return Err(BimError::InvalidMesh {
+                object: k,
+                problem: format!("triangles of radius {max_r:.3e} are too large for the box {l:?} (at most a quarter side)"),
+            });
+        }
+        if geometry.closed[k] {
+            if let Some(d) = (0..3).find(|&d| hi[d] - lo[d] >= l[d]) {
+                return Err(BimError::InvalidMesh {
+                    object: k,
+                    problem: format!(
+                        "extent {:.4} along axis {d} does not fit in the box side {}: it overlaps its own periodic image",
+                        hi[d] - lo[d],
+                        l[d]
+                    ),
+                });
+            }
+            continue;
+        }
+        // Open wall: boundary vertices (on edges with one triangle) must pair up by a lattice shift.
+        let mut count: std::collections::HashMap<(usize, usize), usize> = std::collections::HashMap::new();
+        for f in &geometry.faces[k] {
+            for a in 0..3 {
+                let (i, j) = (f.vertices[a], f.vertices[(a + 1) % 3]);
+                *count.entry((i.min(j), i.max(j))).or_insert(0) += 1;
+            }
+        }
+        let mut boundary: Vec<usize> = count
+            .iter()
+            .filter(|(_, c)| **c == 1)
+            .flat_map(|((i, j), _)| [*i, *j])
+            .collect();
+        boundary.sort_unstable();
+        boundary.dedup();
+        let tol = 1e-8 * bx.min_length();
+        for &v in &boundary {
+            let p = geometry.positions[v];
+            let matched = boundary.iter().any(|&w| {
+                if w == v {
+                    return false;
+                }
+                let d = sub(geometry.positions[w], p);
+                let m = bx.min_image(d);
+                crate::mesh::vec3::norm(m) < tol && crate::mesh::vec3::norm(d) > 0.5 * bx.min_length()
+            });
+            if !matched {
+                return Err(BimError::InvalidMesh {
+                    object: k,
+                    problem: format!(
+                        "wall boundary vertex {} at {p:?} has no partner one box period {l:?} away: the wall does not match the box period",
+                        v - geometry.ranges[k].start
+                    ),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Refuse scenes in which a vertex of one object lies inside (or on) a closed other object (or, in a
+/// periodic box, one of its images).
+pub fn check_overlaps(geometry: &Geometry, bx: Option<&hemobim_fmm::PeriodicBox>) -> Result<()> {
     let boxes: Vec<_> = (0..geometry.n_objects()).map(|k| geometry.bounding_box(k)).collect();
     for a in 0..geometry.n_objects() {
         for b in 0..geometry.n_objects() {
@@ -246,8 +374,12 @@ pub fn check_overlaps(geometry: &Geometry) -> Result<()> {
                 continue;
             }
             let (lo, hi) = boxes[b];
+            let mid = crate::mesh::vec3::scale(crate::mesh::vec3::add(lo, hi), 0.5);
             for v in geometry.ranges[a].clone() {
-                let p = geometry.positions[v];
+                let mut p = geometry.positions[v];
+                if let Some(bx) = bx {
+                    p = crate::mesh::vec3::add(mid, bx.min_image(sub(p, mid)));
+                }
                 if (0..3).any(|d| p[d] < lo[d] || p[d] > hi[d]) {
                     continue;
                 }
@@ -278,11 +410,19 @@ pub struct System<'o, O: LayerOperator> {
     known_weight: Vec<f64>,
     /// Per vertex `sum_{T ∋ v} A_T n_T/3`: the flux of a linear field is `sum_v u_v . flux_weight_v`.
     flux_weight: Vec<[f64; 3]>,
+    /// Box volume in a periodic domain (enables the zero-mode term of [`super::periodic`]).
+    box_volume: Option<f64>,
 }
 
 impl<'o, O: LayerOperator> System<'o, O> {
     /// The system for objects of the given kinds.
-    pub fn new(operator: &'o O, geometry: &'o Geometry, kinds: &[&ObjectKind], viscosity: f64) -> Self {
+    pub fn new(
+        operator: &'o O,
+        geometry: &'o Geometry,
+        kinds: &[&ObjectKind],
+        viscosity: f64,
+        box_volume: Option<f64>,
+    ) -> Self {
         let lambda_bar: Vec<f64> = kinds.iter().map(|k| k.lambda_bar()).collect();
         let wall: Vec<bool> = kinds.iter().map(|k| k.is_wall()).collect();
         let dl_weight = lambda_bar
@@ -310,7 +450,32 @@ impl<'o, O: LayerOperator> System<'o, O> {
             wall_weight,
             known_weight,
             flux_weight,
+            box_volume,
         }
+    }
+
+    /// The periodic zero-mode term `(1/V) sum_q (1 - lb_q) oint_q x (u . n) dS` (exact for linear elements:
+    /// `int_T x (u . n) dS = (A/12) [sum_a x_a (u_a . n) + (sum_a x_a)(sum_b u_b . n)]`), or 0 in free space.
+    fn zero_mode(&self, x: &[[f64; 3]]) -> [f64; 3] {
+        let Some(v) = self.box_volume else { return [0.0; 3] };
+        let mut m = [0.0; 3];
+        for (q, faces) in self.geometry.faces.iter().enumerate() {
+            let w = self.dl_weight[q];
+            if w == 0.0 {
+                continue;
+            }
+            for f in faces {
+                let un: [f64; 3] = f.vertices.map(|i| crate::mesh::vec3::dot(x[i], f.normal));
+                let sx = crate::mesh::vec3::add(crate::mesh::vec3::add(f.corners[0], f.corners[1]), f.corners[2]);
+                let su = un[0] + un[1] + un[2];
+                let mut acc = scale(sx, su);
+                for a in 0..3 {
+                    acc = add_scaled(acc, un[a], f.corners[a]);
+                }
+                m = add_scaled(m, w * f.area / 12.0, acc);
+            }
+        }
+        scale(m, 1.0 / v)
     }
 
     fn any_wall(&self) -> bool {
@@ -345,6 +510,7 @@ impl<'o, O: LayerOperator> System<'o, O> {
         } else {
             scratch.iter_mut().for_each(|v| *v = [0.0; 3]);
         }
+        let zm = self.zero_mode(x);
         for k in 0..g.n_objects() {
             let lb = self.lambda_bar[k];
             let flux: f64 = g.ranges[k].clone().map(|v| crate::mesh::vec3::dot(x[v], self.flux_weight[v])).sum();
@@ -353,6 +519,7 @@ impl<'o, O: LayerOperator> System<'o, O> {
                 for v in g.ranges[k].clone() {
                     let mut r = scale(scratch[v], 1.0 / (8.0 * PI * mu));
                     r = add_scaled(r, -1.0 / (8.0 * PI), y[v]);
+                    r = crate::mesh::vec3::add(r, zm);
                     y[v] = add_scaled(r, c, g.vertex_normals[v]);
                 }
             } else {
@@ -360,6 +527,7 @@ impl<'o, O: LayerOperator> System<'o, O> {
                 let c = (1.0 - lb) / (1.0 + lb) * flux / g.areas[k];
                 for v in g.ranges[k].clone() {
                     let inner = sub(scale(y[v], 1.0 / (8.0 * PI)), scale(scratch[v], 1.0 / (8.0 * PI * mu)));
+                    let inner = sub(inner, zm);
                     let r = add_scaled(x[v], -a, inner);
                     y[v] = add_scaled(r, c, g.vertex_normals[v]);
                 }
@@ -368,7 +536,7 @@ impl<'o, O: LayerOperator> System<'o, O> {
     }
 
     /// The right-hand side for given traction jumps (global numbering; wall entries ignored), prescribed wall
-    /// velocities, bubble fluxes and the background velocity at each vertex.
+    /// velocities, bubble fluxes and the imposed velocity at each vertex ([`Scene::imposed_velocity`]).
     pub fn rhs(&self, scene: &Scene<'_>, traction: &[[f64; 3]], background: &[[f64; 3]], b: &mut [[f64; 3]]) {
         let g = self.geometry;
         let mu = self.viscosity;
@@ -491,14 +659,14 @@ pub fn solve_with<O: LayerOperator>(
 ) -> Result<Solution> {
     let n = geometry.n_vertices();
     let kinds: Vec<&ObjectKind> = scene.objects.iter().map(|o| &o.kind).collect();
-    let system = System::new(operator, geometry, &kinds, scene.viscosity);
+    let system = System::new(operator, geometry, &kinds, scene.viscosity, scene.box_volume());
     let mut traction = vec![[0.0; 3]; n];
     for (k, obj) in scene.objects.iter().enumerate() {
         if !obj.kind.is_wall() {
             traction[geometry.ranges[k].clone()].copy_from_slice(&obj.traction_jump);
         }
     }
-    let background: Vec<[f64; 3]> = geometry.positions.iter().map(|&x| scene.background.velocity(x)).collect();
+    let background: Vec<[f64; 3]> = geometry.positions.iter().map(|&x| scene.imposed_velocity(geometry, x)).collect();
     let any_wall = system.any_wall();
     let bubbles = kinds.iter().any(|k| matches!(k, ObjectKind::Bubble { .. }));
     let explicit = !any_wall && !bubbles && !system.any_double_layer();

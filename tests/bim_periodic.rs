@@ -1,0 +1,96 @@
+//! The dense solver in a triply periodic box against exact identities and published series.
+
+use hemobim::bim::{
+    BackgroundFlow, Domain, Geometry, NearField, Object, ObjectKind, Periodic, Scene, SolverOptions,
+    double_layer_identity, solve_dense,
+};
+use hemobim::mesh::icosphere;
+use hemobim::mesh::vec3::norm;
+use hemobim_fmm::PeriodicBox;
+use std::f64::consts::PI;
+
+#[test]
+fn periodic_double_layer_identity_has_the_zero_mode_volume_term() {
+    // With the k = 0 mode dropped, div_x T^per = -8 pi (delta - 1/V) I, so for a closed surface enclosing V_S
+    // (divergence theorem, exact for the polyhedron): int T^per n dS = -8 pi (1 - V_S/V) inside and
+    // +8 pi V_S/V outside. The quadrature and the tabulated remainder are held to 1e-4 (the table's
+    // tolerance, relative to the kernel's size at |r| ~ L/2, times the surface area ~ 8 pi).
+    let tol = 1e-4;
+    let bx = PeriodicBox::new([3.0, 3.3, 3.6]).unwrap();
+    let mesh = icosphere(2, 1.0).unwrap();
+    let g = Geometry::new(&[&mesh]).unwrap();
+    let vs = g.volumes[0];
+    let v = bx.volume();
+    let near = NearField::from_tolerance(tol).unwrap();
+    let margin = g.faces[0].iter().map(|f| f.radius).fold(0.0, f64::max);
+    let kernel = Periodic::new(bx, tol, 2.0 * margin, true).unwrap();
+    let cases = [
+        ([0.1, -0.2, 0.15], -8.0 * PI * (1.0 - vs / v)),
+        ([1.4, 0.2, -0.1], 8.0 * PI * vs / v),
+        ([-1.2, 1.5, 1.7], 8.0 * PI * vs / v),
+        // The image of an inside point is inside too.
+        ([0.1 + 3.0, -0.2, 0.15 - 3.6], -8.0 * PI * (1.0 - vs / v)),
+    ];
+    for (x0, expect) in cases {
+        let m = double_layer_identity(&g, &kernel, &near, 0, x0);
+        for i in 0..3 {
+            for j in 0..3 {
+                let e = if i == j { expect } else { 0.0 };
+                assert!((m[i][j] - e).abs() < 10.0 * tol * 8.0 * PI, "x0 {x0:?}: {m:?} vs {expect}");
+            }
+        }
+    }
+}
+
+/// 1/K of Hasimoto (1959) and Sangani and Acrivos (1982) for a simple cubic array, c = phi^(1/3).
+fn inverse_k(phi: f64) -> f64 {
+    let c = phi.cbrt();
+    1.0 - 1.7601 * c + c.powi(3) - 1.5593 * c.powi(6) + 3.9799 * c.powi(8) - 3.0734 * c.powi(10)
+}
+
+#[test]
+fn simple_cubic_array_drag_matches_the_dilute_series() {
+    // A rigid sphere (prescribed velocity U, unknown traction) in a cube of side L, phi = (4/3) pi a^3/L^3,
+    // with <u> = 0: the frame in which the box average of the velocity of fluid and spheres is zero.
+    // Drag F = 6 pi mu a K U. Level 3 (642 vertices) has a free-space drag error of 0.14 % (second order,
+    // see bim_free_space); the series is accurate to ~1e-4 for phi <= 0.1 (Sangani and Acrivos 1982,
+    // tabulated values); together well inside the 1 % acceptance.
+    let a = 1.0;
+    let mu = 1.0;
+    let u = [0.0, 0.0, 1.0];
+    let mesh = icosphere(3, a).unwrap();
+    for phi in [0.001, 0.02, 0.1] {
+        let l = (4.0 * PI / (3.0 * phi)).cbrt() * a;
+        let scene = Scene {
+            objects: vec![Object {
+                mesh: &mesh,
+                kind: ObjectKind::Wall {
+                    velocity: vec![u; mesh.vertices.len()],
+                },
+                traction_jump: vec![],
+            }],
+            viscosity: mu,
+            background: BackgroundFlow::None,
+            domain: Domain::Periodic {
+                bx: PeriodicBox::cube(l).unwrap(),
+                mean_velocity: [0.0; 3],
+            },
+        };
+        let o = SolverOptions {
+            tolerance: 1e-4,
+            ..Default::default()
+        };
+        let sol = solve_dense(&scene, &o).unwrap();
+        let g = Geometry::new(&[&mesh]).unwrap();
+        let f = g.integral(0, &sol.traction_jump[0]);
+        let k = -f[2] / (6.0 * PI * mu * a * u[2]);
+        let expect = 1.0 / inverse_k(phi);
+        let err = (k - expect).abs() / expect;
+        eprintln!(
+            "phi {phi}: K = {k:.5} vs series {expect:.5}, relative error {err:.2e}, lateral {:.1e}, {} iterations",
+            norm([f[0], f[1], 0.0]),
+            sol.gmres.as_ref().map_or(0, |r| r.iterations)
+        );
+        assert!(err < 0.01, "phi {phi}: K {k} vs {expect}");
+    }
+}
