@@ -1,6 +1,12 @@
 //! Bad input to the boundary integral solver gets a clear error naming what is wrong and where.
 
-use hemobim::bim::{Domain, BackgroundFlow, BimError, Geometry, Object, ObjectKind, Scene, SolverOptions, solve_dense, velocity_at_points, FreeSpace};
+// Tensor components are indexed as in the formulas.
+#![allow(clippy::needless_range_loop)]
+
+use hemobim::bim::{
+    BackgroundFlow, BimError, Domain, FreeSpace, Geometry, Object, ObjectKind, Scene,
+    SolverOptions, solve_dense, velocity_at_points,
+};
 use hemobim::mesh::{TriMesh, icosphere};
 
 fn capsule(mesh: &TriMesh, lambda: f64) -> Object<'_> {
@@ -72,7 +78,10 @@ fn bubble_without_volume_is_refused() {
         traction_jump: vec![[0.0; 3]; cap.vertices.len()],
     };
     let err = solve_dense(&scene(vec![obj]), &opts()).unwrap_err();
-    assert!(matches!(err, BimError::BubbleWithoutVolume { object: 0, .. }), "{err}");
+    assert!(
+        matches!(err, BimError::BubbleWithoutVolume { object: 0, .. }),
+        "{err}"
+    );
 }
 
 #[test]
@@ -84,7 +93,10 @@ fn gmres_not_converging_is_reported() {
         ..Default::default()
     };
     let err = solve_dense(&scene(vec![capsule(&a, 20.0)]), &o).unwrap_err();
-    assert!(matches!(err, BimError::NotConverged { iterations: 1, .. }), "{err}");
+    assert!(
+        matches!(err, BimError::NotConverged { iterations: 1, .. }),
+        "{err}"
+    );
     assert!(err.to_string().contains("GMRES did not converge"), "{err}");
 }
 
@@ -103,18 +115,33 @@ fn bad_fields_and_parameters_are_named() {
     assert!(err.to_string().contains("viscosity_ratio"), "{err}");
     let mut s = scene(vec![capsule(&a, 1.0)]);
     s.viscosity = 0.0;
-    assert!(solve_dense(&s, &opts()).unwrap_err().to_string().contains("viscosity"));
+    assert!(
+        solve_dense(&s, &opts())
+            .unwrap_err()
+            .to_string()
+            .contains("viscosity")
+    );
     let s = scene(vec![capsule(&a, 1.0)]);
     let bad = SolverOptions {
         tolerance: 0.5,
         ..Default::default()
     };
-    assert!(solve_dense(&s, &bad).unwrap_err().to_string().contains("tolerance"));
+    assert!(
+        solve_dense(&s, &bad)
+            .unwrap_err()
+            .to_string()
+            .contains("tolerance")
+    );
     let mut s = scene(vec![capsule(&a, 1.0)]);
     s.background = BackgroundFlow::Linear {
         gradient: [[1.0, 0.0, 0.0], [0.0; 3], [0.0; 3]],
     };
-    assert!(solve_dense(&s, &opts()).unwrap_err().to_string().contains("traceless"));
+    assert!(
+        solve_dense(&s, &opts())
+            .unwrap_err()
+            .to_string()
+            .contains("traceless")
+    );
     // Inverted orientation (clockwise triangles) is refused by its negative volume.
     let mut inv = a.clone();
     for f in &mut inv.faces {
@@ -130,6 +157,14 @@ fn velocity_points_inside_objects_are_refused() {
     let s = scene(vec![capsule(&a, 1.0)]);
     let sol = solve_dense(&s, &opts()).unwrap();
     let g = Geometry::new(&[&a]).unwrap();
-    let err = velocity_at_points(&s, &g, &FreeSpace, &sol, &[[3.0, 0.0, 0.0], [0.1, 0.0, 0.0]], 1e-4).unwrap_err();
+    let err = velocity_at_points(
+        &s,
+        &g,
+        &FreeSpace,
+        &sol,
+        &[[3.0, 0.0, 0.0], [0.1, 0.0, 0.0]],
+        1e-4,
+    )
+    .unwrap_err();
     assert!(err.to_string().contains("point 1"), "{err}");
 }

@@ -4,9 +4,12 @@
 //! O(h^2) in the integrated quantities (drag, mean velocity), with h ~ 2^-level. The quadrature is requested at
 //! a tolerance far below that, so the measured errors are the discretisation's.
 
-use hemobim::bim::{Domain, 
-    BackgroundFlow, DenseSolver, FreeSpace, Geometry, NearField, Object, ObjectKind, Scene, SolvePath, SolverOptions,
-    double_layer_identity, solve_dense, velocity_at_points,
+// Tensor components are indexed as in the formulas.
+#![allow(clippy::needless_range_loop)]
+
+use hemobim::bim::{
+    BackgroundFlow, DenseSolver, Domain, FreeSpace, Geometry, NearField, Object, ObjectKind, Scene,
+    SolvePath, SolverOptions, double_layer_identity, solve_dense, velocity_at_points,
 };
 use hemobim::mesh::icosphere;
 use hemobim::mesh::vec3::{dot, norm, scale};
@@ -108,7 +111,14 @@ fn drop_translates_at_hadamard_rybczynski_speed() {
         let mut uc = [0.0; 3];
         for f in &g.faces[0] {
             let [i, j, k] = f.vertices;
-            let um = scale([u[i][0] + u[j][0] + u[k][0], u[i][1] + u[j][1] + u[k][1], u[i][2] + u[j][2] + u[k][2]], 1.0 / 3.0);
+            let um = scale(
+                [
+                    u[i][0] + u[j][0] + u[k][0],
+                    u[i][1] + u[j][1] + u[k][1],
+                    u[i][2] + u[j][2] + u[k][2],
+                ],
+                1.0 / 3.0,
+            );
             let un = dot(um, f.normal) * f.area;
             for d in 0..3 {
                 uc[d] += un * f.centroid[d];
@@ -117,7 +127,11 @@ fn drop_translates_at_hadamard_rybczynski_speed() {
         let uc = scale(uc, 1.0 / g.volumes[0]);
         let exact = (1.0 + lambda) / (2.0 * PI * mu * a * (2.0 + 3.0 * lambda));
         let err = (uc[2] - exact).abs() / exact;
-        eprintln!("lambda {lambda}: U = {:.6} vs {exact:.6}, relative error {err:.2e}, {:?}", uc[2], sol.gmres.map(|r| r.iterations));
+        eprintln!(
+            "lambda {lambda}: U = {:.6} vs {exact:.6}, relative error {err:.2e}, {:?}",
+            uc[2],
+            sol.gmres.map(|r| r.iterations)
+        );
         assert!(err < 0.01, "lambda {lambda}: error {err}");
         assert!(uc[0].abs() < 1e-3 * exact && uc[1].abs() < 1e-3 * exact);
     }
@@ -140,15 +154,24 @@ fn double_layer_identity_holds_off_and_on_the_surface() {
             for j in 0..3 {
                 let e = if i == j { expect } else { 0.0 };
                 // Per-triangle relative tolerance times the sum of |contributions| (~ 8 pi): 10 tol 8 pi.
-                assert!((m[i][j] - e).abs() < 10.0 * tol * 8.0 * PI, "x0 {x0:?}: {m:?}");
+                assert!(
+                    (m[i][j] - e).abs() < 10.0 * tol * 8.0 * PI,
+                    "x0 {x0:?}: {m:?}"
+                );
             }
         }
     };
     check(off, -8.0 * PI);
     // Points near a face centre (inside and outside), 1 % of the radius away.
     let f = &g.faces[0][7];
-    check(scale(f.centroid, 0.99 / norm(f.centroid) * norm(f.centroid)), -8.0 * PI);
-    check(hemobim::mesh::vec3::add_scaled(f.centroid, 0.01, f.normal), 0.0);
+    check(
+        scale(f.centroid, 0.99 / norm(f.centroid) * norm(f.centroid)),
+        -8.0 * PI,
+    );
+    check(
+        hemobim::mesh::vec3::add_scaled(f.centroid, 0.01, f.normal),
+        0.0,
+    );
     check([2.0, 0.5, -0.3], 0.0);
     // On the surface: -4 pi + O(h^2), measured over levels.
     let mut errs = Vec::new();
@@ -200,11 +223,18 @@ fn rigid_motions_are_eigenfunctions_of_the_double_layer() {
     }
     assert!(err < 1e-12 * 4.0 * PI, "max deviation {err}");
     let f = vec![[0.0; 3]; u.len()];
-    for (x0, factor) in [([0.1, 0.05, -0.2], -8.0 * PI), ([0.0, 0.0, 0.81], 0.0), ([1.5, 0.2, 0.0], 0.0)] {
+    for (x0, factor) in [
+        ([0.1, 0.05, -0.2], -8.0 * PI),
+        ([0.0, 0.0, 0.81], 0.0),
+        ([1.5, 0.2, 0.0], 0.0),
+    ] {
         let (_, dl) = hemobim::bim::layers_at(&g, &FreeSpace, &near, 0, &f, Some(&u), x0);
         let ex = scale(rigid(x0), factor);
         for d in 0..3 {
-            assert!((dl[d] - ex[d]).abs() < 10.0 * tol * 8.0 * PI * norm(rigid(x0)).max(1.0), "x0 {x0:?}: {dl:?} vs {ex:?}");
+            assert!(
+                (dl[d] - ex[d]).abs() < 10.0 * tol * 8.0 * PI * norm(rigid(x0)).max(1.0),
+                "x0 {x0:?}: {dl:?} vs {ex:?}"
+            );
         }
     }
 }
@@ -241,15 +271,26 @@ fn bubble_with_prescribed_flux_is_a_point_source() {
     eprintln!("bubble flux {flux} vs {q}");
     assert!((flux - q).abs() < 0.015 * q, "flux {flux} vs {q}");
     // The vertex values of u . n are far more accurate: second order with a small constant (6e-4 at level 3).
-    let mean_un: f64 = sol.velocity[0].iter().zip(&mesh.vertices).map(|(u, x)| dot(*u, *x) / norm(*x)).sum::<f64>()
+    let mean_un: f64 = sol.velocity[0]
+        .iter()
+        .zip(&mesh.vertices)
+        .map(|(u, x)| dot(*u, *x) / norm(*x))
+        .sum::<f64>()
         / mesh.vertices.len() as f64;
-    assert!((mean_un - un).abs() < 2e-3 * un, "mean u.n {mean_un} vs {un}");
+    assert!(
+        (mean_un - un).abs() < 2e-3 * un,
+        "mean u.n {mean_un} vs {un}"
+    );
     for (x, u) in mesh.vertices.iter().zip(&sol.velocity[0]) {
         let n = scale(*x, 1.0 / norm(*x));
         let e = norm([u[0] - un * n[0], u[1] - un * n[1], u[2] - un * n[2]]);
         assert!(e < 0.01 * un, "vertex {x:?}: {u:?}");
     }
-    let pts = [[2.0 * r, 0.0, 0.0], [0.0, -3.0 * r, 0.0], [1.1 * r, 1.1 * r, 1.1 * r]];
+    let pts = [
+        [2.0 * r, 0.0, 0.0],
+        [0.0, -3.0 * r, 0.0],
+        [1.1 * r, 1.1 * r, 1.1 * r],
+    ];
     let v = velocity_at_points(&scene, &g, &FreeSpace, &sol, &pts, 1e-6).unwrap();
     for (p, u) in pts.iter().zip(&v) {
         let d = norm(*p);

@@ -1,8 +1,11 @@
 //! The dense solver in a triply periodic box against exact identities and published series.
 
+// Tensor components are indexed as in the formulas.
+#![allow(clippy::needless_range_loop)]
+
 use hemobim::bim::{
-    BackgroundFlow, Domain, Geometry, NearField, Object, ObjectKind, Periodic, Scene, SolverOptions,
-    double_layer_identity, solve_dense,
+    BackgroundFlow, Domain, Geometry, NearField, Object, ObjectKind, Periodic, Scene,
+    SolverOptions, double_layer_identity, solve_dense,
 };
 use hemobim::mesh::icosphere;
 use hemobim::mesh::vec3::norm;
@@ -36,7 +39,10 @@ fn periodic_double_layer_identity_has_the_zero_mode_volume_term() {
         for i in 0..3 {
             for j in 0..3 {
                 let e = if i == j { expect } else { 0.0 };
-                assert!((m[i][j] - e).abs() < 10.0 * tol * 8.0 * PI, "x0 {x0:?}: {m:?} vs {expect}");
+                assert!(
+                    (m[i][j] - e).abs() < 10.0 * tol * 8.0 * PI,
+                    "x0 {x0:?}: {m:?} vs {expect}"
+                );
             }
         }
     }
@@ -93,4 +99,63 @@ fn simple_cubic_array_drag_matches_the_dilute_series() {
         );
         assert!(err < 0.01, "phi {phi}: K {k} vs {expect}");
     }
+}
+
+#[test]
+fn bubble_pair_fluxes_are_the_prescribed_ones() {
+    // Two bubbles with Q and -Q in a periodic box (fluxes summing to zero, seed section 3.2). Taking the flux
+    // of the bubble rows of eq. (3.5) gives Phi_k + 2 phi_k (Phi_1 + Phi_2) = Q_k, hence Phi_k = Q_k exactly
+    // in the continuum. The discrete flux functional sees the polyhedron (3.8 % low at level 2 for an
+    // isolated bubble, second order, bim_free_space), so 5 % bounds it; the fluxes of the two bubbles cancel
+    // (Phi_1 + Phi_2 = 0 follows from summing the two relations) to the GMRES tolerance. A single bubble
+    // with net flux is refused.
+    let r = 0.6;
+    let q = 0.25;
+    let a = icosphere(2, r).unwrap();
+    let mut b = icosphere(2, r).unwrap();
+    for v in &mut b.vertices {
+        v[0] += 1.5;
+        v[1] += 0.3;
+    }
+    let zero = vec![[0.0; 3]; a.vertices.len()];
+    let bx = PeriodicBox::new([3.0, 2.6, 2.8]).unwrap();
+    let mut scene = Scene {
+        objects: vec![
+            Object {
+                mesh: &a,
+                kind: ObjectKind::Bubble { flux: q },
+                traction_jump: zero.clone(),
+            },
+            Object {
+                mesh: &b,
+                kind: ObjectKind::Bubble { flux: -q },
+                traction_jump: zero.clone(),
+            },
+        ],
+        viscosity: 1.0,
+        background: BackgroundFlow::None,
+        domain: Domain::Periodic {
+            bx,
+            mean_velocity: [0.0; 3],
+        },
+    };
+    let o = SolverOptions {
+        tolerance: 1e-4,
+        ..Default::default()
+    };
+    let sol = solve_dense(&scene, &o).unwrap();
+    let g = Geometry::new(&[&a, &b]).unwrap();
+    let mut all = sol.velocity[0].clone();
+    all.extend_from_slice(&sol.velocity[1]);
+    let (f0, f1) = (g.flux(0, &all), g.flux(1, &all));
+    eprintln!("fluxes {f0} {f1} vs {q} {}", -q);
+    assert!(
+        (f0 - q).abs() < 0.05 * q && (f1 + q).abs() < 0.05 * q,
+        "{f0} {f1}"
+    );
+    assert!((f0 + f1).abs() < 10.0 * o.tolerance * q, "{f0} {f1}");
+    // Net flux in a box: refused with the reason.
+    scene.objects.pop();
+    let err = solve_dense(&scene, &o).unwrap_err();
+    assert!(err.to_string().contains("summing to"), "{err}");
 }

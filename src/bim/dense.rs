@@ -152,7 +152,11 @@ fn assemble_row<G: GreensFunction>(
     for (q, faces) in geometry.faces.iter().enumerate() {
         let want_dl = double_layer[q];
         for face in faces {
-            let vertex = if q == k { face.vertices.iter().position(|&v| v == t) } else { None };
+            let vertex = if q == k {
+                face.vertices.iter().position(|&v| v == t)
+            } else {
+                None
+            };
             // Shift the triangle to the image nearest the target (identity in free space).
             let c = face.corners;
             let (corners, centroid) = if green.is_free_space() {
@@ -160,7 +164,10 @@ fn assemble_row<G: GreensFunction>(
             } else {
                 let d = sub(face.centroid, x0);
                 let shift = sub(green.wrap(d), d);
-                ([add(c[0], shift), add(c[1], shift), add(c[2], shift)], add(face.centroid, shift))
+                (
+                    [add(c[0], shift), add(c[1], shift), add(c[2], shift)],
+                    add(face.centroid, shift),
+                )
             };
             let mut sl = [[[0.0; 3]; 3]; 3];
             let mut dl = [[[0.0; 3]; 3]; 3];
@@ -252,7 +259,14 @@ fn far_free_space(
         let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
         let ri = 1.0 / r2.sqrt();
         let ri3 = ri / r2;
-        let rr = [r[0] * r[0], r[1] * r[1], r[2] * r[2], r[0] * r[1], r[0] * r[2], r[1] * r[2]];
+        let rr = [
+            r[0] * r[0],
+            r[1] * r[1],
+            r[2] * r[2],
+            r[0] * r[1],
+            r[0] * r[2],
+            r[1] * r[2],
+        ];
         let tc = -6.0 * (r[0] * n[0] + r[1] * n[1] + r[2] * n[2]) * ri3 / r2;
         for a in 0..3 {
             let wa = w * phi[a];

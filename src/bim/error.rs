@@ -48,7 +48,9 @@ pub enum BimError {
         position: [f64; 3],
     },
     /// A bubble with a prescribed volume flux but (numerically) no enclosed volume.
-    #[error("object {object}: bubble with flux Q = {flux} encloses volume {volume}; a bubble needs a positive volume")]
+    #[error(
+        "object {object}: bubble with flux Q = {flux} encloses volume {volume}; a bubble needs a positive volume"
+    )]
     BubbleWithoutVolume {
         /// Index of the bubble.
         object: usize,
@@ -93,7 +95,11 @@ pub type Result<T> = std::result::Result<T, BimError>;
 
 impl BimError {
     /// Shorthand for [`BimError::InvalidParameter`].
-    pub fn invalid(name: &'static str, value: impl std::fmt::Display, allowed: impl Into<String>) -> Self {
+    pub fn invalid(
+        name: &'static str,
+        value: impl std::fmt::Display,
+        allowed: impl Into<String>,
+    ) -> Self {
         Self::InvalidParameter {
             name,
             value: value.to_string(),

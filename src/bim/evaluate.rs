@@ -17,7 +17,10 @@ use std::f64::consts::PI;
 /// Visit the quadrature points of every triangle of object `k` for target `x0`, with the kernel split of
 /// [`super::dense`]: `f(x - x0, phi, w, face, singular_part)`; in a periodic box near triangles are visited
 /// twice, once for the free-space part and once for the smooth remainder.
-fn visit_object<G: GreensFunction, F: FnMut(&super::geometry::Face, [f64; 3], [f64; 3], f64, Part)>(
+fn visit_object<
+    G: GreensFunction,
+    F: FnMut(&super::geometry::Face, [f64; 3], [f64; 3], f64, Part),
+>(
     geometry: &Geometry,
     green: &G,
     near: &NearField,
@@ -41,7 +44,9 @@ fn visit_object<G: GreensFunction, F: FnMut(&super::geometry::Face, [f64; 3], [f
                 });
             }
         } else {
-            near.visit_regular(&corners, face.area, &mut |x, phi, w| f(face, sub(x, x0), phi, w, Part::Full));
+            near.visit_regular(&corners, face.area, &mut |x, phi, w| {
+                f(face, sub(x, x0), phi, w, Part::Full)
+            });
         }
     }
 }
@@ -65,24 +70,31 @@ pub fn double_layer_identity<G: GreensFunction>(
     x0: [f64; 3],
 ) -> Mat3 {
     let mut acc = [[0.0; 3]; 3];
-    visit_object(geometry, green, near, k, x0, &mut |face, r, _phi, w, part| {
-        if crate::mesh::vec3::norm(r) == 0.0 {
-            return;
-        }
-        let t = match part {
-            Part::FreeSpace => stresslet_n_free(r, face.normal),
-            Part::Full => green.stresslet_n(r, face.normal),
-            Part::Remainder => match green.remainder(r, face.normal) {
-                Some((_, t)) => t,
-                None => return,
-            },
-        };
-        for i in 0..3 {
-            for j in 0..3 {
-                acc[i][j] += w * t[i][j];
+    visit_object(
+        geometry,
+        green,
+        near,
+        k,
+        x0,
+        &mut |face, r, _phi, w, part| {
+            if crate::mesh::vec3::norm(r) == 0.0 {
+                return;
             }
-        }
-    });
+            let t = match part {
+                Part::FreeSpace => stresslet_n_free(r, face.normal),
+                Part::Full => green.stresslet_n(r, face.normal),
+                Part::Remainder => match green.remainder(r, face.normal) {
+                    Some((_, t)) => t,
+                    None => return,
+                },
+            };
+            for i in 0..3 {
+                for j in 0..3 {
+                    acc[i][j] += w * t[i][j];
+                }
+            }
+        },
+    );
     acc
 }
 
@@ -99,33 +111,46 @@ pub fn layers_at<G: GreensFunction>(
     let mut sl = [0.0; 3];
     let mut dl = [0.0; 3];
     let off = geometry.ranges[k].start;
-    visit_object(geometry, green, near, k, x0, &mut |face, r, phi, w, part| {
-        let (s, t) = match part {
-            Part::FreeSpace => (stokeslet_free(r), u.map(|_| stresslet_n_free(r, face.normal))),
-            Part::Full => (green.stokeslet(r), u.map(|_| green.stresslet_n(r, face.normal))),
-            Part::Remainder => match green.remainder(r, face.normal) {
-                Some((s, t)) => (s, u.map(|_| t)),
-                None => return,
-            },
-        };
-        let mut fx = [0.0; 3];
-        let mut ux = [0.0; 3];
-        for a in 0..3 {
-            let v = face.vertices[a] - off;
-            fx = add_scaled(fx, phi[a], f[v]);
-            if let Some(u) = u {
-                ux = add_scaled(ux, phi[a], u[v]);
-            }
-        }
-        for j in 0..3 {
-            for i in 0..3 {
-                sl[j] += w * s[j][i] * fx[i];
-                if let Some(t) = &t {
-                    dl[j] += w * t[i][j] * ux[i];
+    visit_object(
+        geometry,
+        green,
+        near,
+        k,
+        x0,
+        &mut |face, r, phi, w, part| {
+            let (s, t) = match part {
+                Part::FreeSpace => (
+                    stokeslet_free(r),
+                    u.map(|_| stresslet_n_free(r, face.normal)),
+                ),
+                Part::Full => (
+                    green.stokeslet(r),
+                    u.map(|_| green.stresslet_n(r, face.normal)),
+                ),
+                Part::Remainder => match green.remainder(r, face.normal) {
+                    Some((s, t)) => (s, u.map(|_| t)),
+                    None => return,
+                },
+            };
+            let mut fx = [0.0; 3];
+            let mut ux = [0.0; 3];
+            for a in 0..3 {
+                let v = face.vertices[a] - off;
+                fx = add_scaled(fx, phi[a], f[v]);
+                if let Some(u) = u {
+                    ux = add_scaled(ux, phi[a], u[v]);
                 }
             }
-        }
-    });
+            for j in 0..3 {
+                for i in 0..3 {
+                    sl[j] += w * s[j][i] * fx[i];
+                    if let Some(t) = &t {
+                        dl[j] += w * t[i][j] * ux[i];
+                    }
+                }
+            }
+        },
+    );
     (sl, dl)
 }
 
@@ -143,7 +168,11 @@ pub fn velocity_at_points<G: GreensFunction>(
     let near = NearField::from_tolerance(tolerance)?;
     for (i, p) in points.iter().enumerate() {
         if p.iter().any(|c| !c.is_finite()) {
-            return Err(BimError::invalid("points", format!("point {i} = {p:?}"), "finite coordinates"));
+            return Err(BimError::invalid(
+                "points",
+                format!("point {i} = {p:?}"),
+                "finite coordinates",
+            ));
         }
         for k in 0..geometry.n_objects() {
             if geometry.closed[k] {
@@ -166,13 +195,19 @@ pub fn velocity_at_points<G: GreensFunction>(
     let mut zero_mode = [0.0; 3];
     if let Some(v) = scene.box_volume() {
         for (k, obj) in scene.objects.iter().enumerate() {
-            let w = if obj.kind.is_wall() { 0.0 } else { 1.0 - obj.kind.lambda_bar() };
+            let w = if obj.kind.is_wall() {
+                0.0
+            } else {
+                1.0 - obj.kind.lambda_bar()
+            };
             if w == 0.0 {
                 continue;
             }
             let off = geometry.ranges[k].start;
             for f in &geometry.faces[k] {
-                let un: [f64; 3] = f.vertices.map(|i| crate::mesh::vec3::dot(solution.velocity[k][i - off], f.normal));
+                let un: [f64; 3] = f
+                    .vertices
+                    .map(|i| crate::mesh::vec3::dot(solution.velocity[k][i - off], f.normal));
                 let sx = add(add(f.corners[0], f.corners[1]), f.corners[2]);
                 let mut acc = crate::mesh::vec3::scale(sx, un[0] + un[1] + un[2]);
                 for a in 0..3 {
@@ -190,7 +225,15 @@ pub fn velocity_at_points<G: GreensFunction>(
                 let lb = obj.kind.lambda_bar();
                 let w_dl = if obj.kind.is_wall() { 0.0 } else { 1.0 - lb };
                 let uk = (w_dl != 0.0).then_some(solution.velocity[k].as_slice());
-                let (sl, dl) = layers_at(geometry, green, &near, k, &solution.traction_jump[k], uk, x0);
+                let (sl, dl) = layers_at(
+                    geometry,
+                    green,
+                    &near,
+                    k,
+                    &solution.traction_jump[k],
+                    uk,
+                    x0,
+                );
                 u = add_scaled(u, -1.0 / (8.0 * PI * mu), sl);
                 u = add_scaled(u, w_dl / (8.0 * PI), dl);
             }

@@ -40,7 +40,11 @@ impl BackgroundFlow {
     /// Uniaxial extension `u = rate (x, -y/2, -z/2)`.
     pub fn extensional(rate: f64) -> Self {
         Self::Linear {
-            gradient: [[rate, 0.0, 0.0], [0.0, -0.5 * rate, 0.0], [0.0, 0.0, -0.5 * rate]],
+            gradient: [
+                [rate, 0.0, 0.0],
+                [0.0, -0.5 * rate, 0.0],
+                [0.0, 0.0, -0.5 * rate],
+            ],
         }
     }
 
@@ -54,7 +58,11 @@ impl BackgroundFlow {
                     finite("background.gradient", row)?;
                 }
                 let tr = gradient[0][0] + gradient[1][1] + gradient[2][2];
-                let scale = gradient.iter().flatten().map(|g| g.abs()).fold(0.0, f64::max);
+                let scale = gradient
+                    .iter()
+                    .flatten()
+                    .map(|g| g.abs())
+                    .fold(0.0, f64::max);
                 if tr.abs() > 1e-12 * scale.max(1e-300) {
                     return Err(BimError::invalid(
                         "background.gradient",
@@ -72,14 +80,26 @@ impl BackgroundFlow {
             } => {
                 finite("background.centre", centre)?;
                 finite("background.axis", axis)?;
-                if !(norm(*axis) > 0.0) {
-                    return Err(BimError::invalid("background.axis", format!("{axis:?}"), "a non-zero vector"));
+                if norm(*axis).is_nan() || norm(*axis) <= 0.0 {
+                    return Err(BimError::invalid(
+                        "background.axis",
+                        format!("{axis:?}"),
+                        "a non-zero vector",
+                    ));
                 }
                 if !centreline_velocity.is_finite() {
-                    return Err(BimError::invalid("background.centreline_velocity", centreline_velocity, "finite"));
+                    return Err(BimError::invalid(
+                        "background.centreline_velocity",
+                        centreline_velocity,
+                        "finite",
+                    ));
                 }
                 if !(*radius > 0.0 && radius.is_finite()) {
-                    return Err(BimError::invalid("background.radius", radius, "a positive finite length"));
+                    return Err(BimError::invalid(
+                        "background.radius",
+                        radius,
+                        "a positive finite length",
+                    ));
                 }
                 Ok(())
             }
@@ -118,7 +138,11 @@ fn finite(name: &'static str, v: &[f64; 3]) -> Result<()> {
     if v.iter().all(|c| c.is_finite()) {
         Ok(())
     } else {
-        Err(BimError::invalid(name, format!("{v:?}"), "finite components"))
+        Err(BimError::invalid(
+            name,
+            format!("{v:?}"),
+            "finite components",
+        ))
     }
 }
 

@@ -58,8 +58,15 @@ impl Geometry {
             if mesh.vertices.is_empty() || mesh.faces.is_empty() {
                 return Err(bad("the mesh has no vertices or no triangles".into()));
             }
-            if let Some(v) = mesh.vertices.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
-                return Err(bad(format!("vertex {v} has a non-finite coordinate {:?}", mesh.vertices[v])));
+            if let Some(v) = mesh
+                .vertices
+                .iter()
+                .position(|p| p.iter().any(|c| !c.is_finite()))
+            {
+                return Err(bad(format!(
+                    "vertex {v} has a non-finite coordinate {:?}",
+                    mesh.vertices[v]
+                )));
             }
             let nv = mesh.vertices.len();
             let offset = positions.len();
@@ -69,19 +76,33 @@ impl Geometry {
             let mut edges: HashMap<(usize, usize), usize> = HashMap::new();
             let mut area = 0.0;
             let mut volume = 0.0;
-            let scale_len = mesh.vertices.iter().map(|p| norm(*p)).fold(0.0, f64::max).max(1e-300);
+            let scale_len = mesh
+                .vertices
+                .iter()
+                .map(|p| norm(*p))
+                .fold(0.0, f64::max)
+                .max(1e-300);
             for (f, tri) in mesh.faces.iter().enumerate() {
                 if tri.iter().any(|&v| v >= nv) {
-                    return Err(bad(format!("triangle {f} has vertex index out of range 0..{nv}: {tri:?}")));
+                    return Err(bad(format!(
+                        "triangle {f} has vertex index out of range 0..{nv}: {tri:?}"
+                    )));
                 }
-                let c = [mesh.vertices[tri[0]], mesh.vertices[tri[1]], mesh.vertices[tri[2]]];
+                let c = [
+                    mesh.vertices[tri[0]],
+                    mesh.vertices[tri[1]],
+                    mesh.vertices[tri[2]],
+                ];
                 let e1 = sub(c[1], c[0]);
                 let e2 = sub(c[2], c[0]);
                 let av = cross(e1, e2);
                 let a2 = norm(av);
                 let longest = norm(e1).max(norm(e2)).max(norm(sub(c[2], c[1])));
-                if !(a2 > 1e-12 * longest * longest) || longest < 1e-14 * scale_len {
-                    return Err(bad(format!("triangle {f} {tri:?} is degenerate (area {:.3e})", 0.5 * a2)));
+                if a2.is_nan() || a2 <= 1e-12 * longest * longest || longest < 1e-14 * scale_len {
+                    return Err(bad(format!(
+                        "triangle {f} {tri:?} is degenerate (area {:.3e})",
+                        0.5 * a2
+                    )));
                 }
                 let n = scale(av, 1.0 / a2);
                 // Angle-weighted vertex normals (Thuermer and Wuethrich 1998).
@@ -164,7 +185,10 @@ impl Geometry {
     pub fn integral(&self, k: usize, f: &[[f64; 3]]) -> [f64; 3] {
         let mut acc = [0.0; 3];
         for face in &self.faces[k] {
-            let s = add(add(f[face.vertices[0]], f[face.vertices[1]]), f[face.vertices[2]]);
+            let s = add(
+                add(f[face.vertices[0]], f[face.vertices[1]]),
+                f[face.vertices[2]],
+            );
             acc = add(acc, scale(s, face.area / 3.0));
         }
         acc

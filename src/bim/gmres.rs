@@ -49,7 +49,13 @@ fn norm(a: &[f64]) -> f64 {
 
 /// Solve `A x = b` from the initial guess in `x`. `apply(v, out)` sets `out = A v`; `precond(v, out)` sets
 /// `out = M^{-1} v`. Returns an error naming the residual if the iteration limit is hit.
-pub fn gmres<A, P>(mut apply: A, mut precond: P, b: &[f64], x: &mut [f64], options: &GmresOptions) -> Result<GmresReport>
+pub fn gmres<A, P>(
+    mut apply: A,
+    mut precond: P,
+    b: &[f64],
+    x: &mut [f64],
+    options: &GmresOptions,
+) -> Result<GmresReport>
 where
     A: FnMut(&[f64], &mut [f64]),
     P: FnMut(&[f64], &mut [f64]),
@@ -57,7 +63,11 @@ where
     let n = b.len();
     let o = options;
     if !(o.tolerance > 0.0 && o.tolerance < 1.0) {
-        return Err(BimError::invalid("gmres tolerance", o.tolerance, "a relative residual in (0, 1)"));
+        return Err(BimError::invalid(
+            "gmres tolerance",
+            o.tolerance,
+            "a relative residual in (0, 1)",
+        ));
     }
     if o.restart == 0 || o.max_iterations == 0 {
         return Err(BimError::invalid(
@@ -228,7 +238,11 @@ mod tests {
         )
         .unwrap();
         assert!(rep.residual <= 1e-10);
-        let err = x.iter().zip(&x_true).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let err = x
+            .iter()
+            .zip(&x_true)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         // cond(A) <= (1 + 0.5 sqrt(3)... ) / (1 - ...): a few; 1e-8 leaves a wide margin.
         assert!(err < 1e-8, "error {err}");
     }

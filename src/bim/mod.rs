@@ -44,6 +44,10 @@
 //! assert!(sol.gmres.is_some());
 //! ```
 
+// Tensor components are indexed as in the formulas (i, j, k, shape function a); iterator rewrites of these
+// loops would hide the equations.
+#![allow(clippy::needless_range_loop)]
+
 pub mod dense;
 pub mod error;
 pub mod evaluate;
@@ -66,7 +70,7 @@ pub use geometry::Geometry;
 pub use gmres::{GmresOptions, GmresReport, gmres};
 pub use green::{FreeSpace, GreensFunction};
 pub use operator::LayerOperator;
+pub use periodic::Periodic;
 pub use quadrature::NearField;
 pub use reference::{DenseSolver, solve_dense};
-pub use periodic::Periodic;
 pub use system::{Domain, Object, ObjectKind, Scene, Solution, SolvePath, SolverOptions, System};

@@ -40,6 +40,19 @@
 //! term, which the system adds explicitly ([`super::system`]). On the surface the usual limit multiplies the
 //! left side by `(1 + lb_k)/2`. `<u>` is the imposed mean velocity: in a periodic box the frame is the one in
 //! which the box average of the velocity of fluid and objects together is `<u>`.
+//!
+//! # Bubble fluxes must sum to zero
+//!
+//! Taking the flux of the bubble rows of eq. (3.5), with `oint_{x0 on B} n_j(x0) T^per_ijk(x - x0) dS(x0) =
+//! 8 pi (chi_B(x) - V_B/V) delta_ik` (the divergence identity in `x0`), gives for the surface fluxes
+//! `Phi_k = oint_k u . n`: `Phi_k + 2 phi_k sum_q Phi_q = Q_k` with `phi_k = V_k/V`. With `sum Q = 0` this
+//! yields `Phi_k = Q_k` exactly, as the seed requires (section 3.2: the fluxes sum to zero). A single bubble
+//! would get `Phi = Q/(1 + 2 phi)`, which is no physical state: with a net flux the ambient fluid needs a
+//! compensating sink `-sum Q/V`, i.e. `div u = -s` in the fluid. Redoing the reciprocal theorem with it adds
+//! `s int_Omega P_j(x - x0) dV = 2 s sum_q oint_q Lambda(x - x0) n_j dS` (`P = -2 grad Lambda` the
+//! Stokeslet's pressure, `Lambda` the periodic Laplace Green's function with `lap Lambda = -4 pi (delta - 1/V)`),
+//! after which `Phi = Q (1 - phi)` as mass conservation demands. That term needs the periodic Laplace kernel,
+//! which hemobim-fmm does not provide; scenes with `sum Q != 0` in a box are therefore refused.
 
 use super::error::{BimError, Result};
 use super::green::{GreensFunction, Mat3, stokeslet_free, stresslet_n_free};
@@ -50,7 +63,18 @@ use rayon::prelude::*;
 /// Index of the symmetric 3-tensor component `(i, j, k)` in the 10-component storage.
 const SYM3: [[[usize; 3]; 3]; 3] = {
     let mut t = [[[0; 3]; 3]; 3];
-    let list = [[0, 0, 0], [0, 0, 1], [0, 0, 2], [0, 1, 1], [0, 1, 2], [0, 2, 2], [1, 1, 1], [1, 1, 2], [1, 2, 2], [2, 2, 2]];
+    let list = [
+        [0, 0, 0],
+        [0, 0, 1],
+        [0, 0, 2],
+        [0, 1, 1],
+        [0, 1, 2],
+        [0, 2, 2],
+        [1, 1, 1],
+        [1, 1, 2],
+        [1, 2, 2],
+        [2, 2, 2],
+    ];
     let mut n = 0;
     while n < 10 {
         let [a, b, c] = list[n];
@@ -75,7 +99,12 @@ struct Table<const C: usize> {
 }
 
 impl<const C: usize> Table<C> {
-    fn build(origin: [f64; 3], h: [f64; 3], n: [usize; 3], f: impl Fn([f64; 3]) -> [f64; C] + Sync) -> Self {
+    fn build(
+        origin: [f64; 3],
+        h: [f64; 3],
+        n: [usize; 3],
+        f: impl Fn([f64; 3]) -> [f64; C] + Sync,
+    ) -> Self {
         let values = (0..n[0] * n[1] * n[2])
             .into_par_iter()
             .map(|idx| {
@@ -89,7 +118,12 @@ impl<const C: usize> Table<C> {
                 ])
             })
             .collect();
-        Self { origin, h, n, values }
+        Self {
+            origin,
+            h,
+            n,
+            values,
+        }
     }
 
     #[inline]
@@ -140,9 +174,14 @@ impl Periodic {
     /// `margin` beyond the minimum-image cell (the largest triangle radius). `with_stresslet` also tabulates
     /// the stresslet remainder (needed when a double layer is).
     pub fn new(bx: PeriodicBox, tolerance: f64, margin: f64, with_stresslet: bool) -> Result<Self> {
-        bx.validate().map_err(|e| BimError::invalid("box", format!("{:?}", bx.lengths), e.to_string()))?;
+        bx.validate()
+            .map_err(|e| BimError::invalid("box", format!("{:?}", bx.lengths), e.to_string()))?;
         if !(1e-12..=1e-2).contains(&tolerance) {
-            return Err(BimError::invalid("tolerance", tolerance, "a relative tolerance in [1e-12, 1e-2]"));
+            return Err(BimError::invalid(
+                "tolerance",
+                tolerance,
+                "a relative tolerance in [1e-12, 1e-2]",
+            ));
         }
         let lmin = bx.min_length();
         if !(margin >= 0.0 && margin < 0.25 * lmin) {
@@ -152,7 +191,8 @@ impl Periodic {
                 format!("triangles smaller than a quarter of the shortest box side {lmin}"),
             ));
         }
-        let green = PeriodicGreen::new(&bx).map_err(|e| BimError::invalid("box", format!("{:?}", bx.lengths), e.to_string()))?;
+        let green = PeriodicGreen::new(&bx)
+            .map_err(|e| BimError::invalid("box", format!("{:?}", bx.lengths), e.to_string()))?;
         let mut origin = [0.0; 3];
         let mut h = [0.0; 3];
         let mut n = [0usize; 3];
@@ -166,11 +206,18 @@ impl Periodic {
             origin[d] = -h[d];
             n[d] = cells + 4;
         }
-        tracing::info!(nodes = n[0] * n[1] * n[2], "bim: tabulating the periodic Green's function remainder");
+        tracing::info!(
+            nodes = n[0] * n[1] * n[2],
+            "bim: tabulating the periodic Green's function remainder"
+        );
         let stokeslet_table = Table::build(origin, h, n, |r| {
             let s = green.stokeslet(r);
             let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-            let f = if r2 > 0.0 { stokeslet_free(r) } else { [[0.0; 3]; 3] };
+            let f = if r2 > 0.0 {
+                stokeslet_free(r)
+            } else {
+                [[0.0; 3]; 3]
+            };
             [
                 s[0][0] - f[0][0],
                 s[1][1] - f[1][1],
@@ -185,9 +232,24 @@ impl Periodic {
                 let t = green.stresslet(r);
                 let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
                 let mut out = [0.0; 10];
-                let list = [[0, 0, 0], [0, 0, 1], [0, 0, 2], [0, 1, 1], [0, 1, 2], [0, 2, 2], [1, 1, 1], [1, 1, 2], [1, 2, 2], [2, 2, 2]];
+                let list = [
+                    [0, 0, 0],
+                    [0, 0, 1],
+                    [0, 0, 2],
+                    [0, 1, 1],
+                    [0, 1, 2],
+                    [0, 2, 2],
+                    [1, 1, 1],
+                    [1, 1, 2],
+                    [1, 2, 2],
+                    [2, 2, 2],
+                ];
                 for (o, [i, j, k]) in out.iter_mut().zip(list) {
-                    let free = if r2 > 0.0 { -6.0 * r[i] * r[j] * r[k] / (r2 * r2 * r2.sqrt()) } else { 0.0 };
+                    let free = if r2 > 0.0 {
+                        -6.0 * r[i] * r[j] * r[k] / (r2 * r2 * r2.sqrt())
+                    } else {
+                        0.0
+                    };
                     *o = t[i][j][k] - free;
                 }
                 out
@@ -214,7 +276,11 @@ impl Periodic {
     fn stokeslet_remainder(&self, r: [f64; 3]) -> Mat3 {
         let (a, sg) = octant(r);
         let v = self.stokeslet_table.eval(a);
-        let (xy, xz, yz) = (sg[0] * sg[1] * v[3], sg[0] * sg[2] * v[4], sg[1] * sg[2] * v[5]);
+        let (xy, xz, yz) = (
+            sg[0] * sg[1] * v[3],
+            sg[0] * sg[2] * v[4],
+            sg[1] * sg[2] * v[5],
+        );
         [[v[0], xy, xz], [xy, v[1], yz], [xz, yz, v[2]]]
     }
 
@@ -228,7 +294,9 @@ impl Periodic {
         let mut m = [[0.0; 3]; 3];
         for (i, mi) in m.iter_mut().enumerate() {
             for (j, mij) in mi.iter_mut().enumerate() {
-                *mij = (0..3).map(|k| sg[i] * sg[j] * sg[k] * v[SYM3[i][j][k]] * n[k]).sum();
+                *mij = (0..3)
+                    .map(|k| sg[i] * sg[j] * sg[k] * v[SYM3[i][j][k]] * n[k])
+                    .sum();
             }
         }
         m
@@ -263,7 +331,10 @@ impl GreensFunction for Periodic {
         add3(stresslet_n_free(r, n), self.stresslet_remainder_n(r, n))
     }
     fn remainder(&self, r: [f64; 3], n: [f64; 3]) -> Option<(Mat3, Mat3)> {
-        Some((self.stokeslet_remainder(r), self.stresslet_remainder_n(r, n)))
+        Some((
+            self.stokeslet_remainder(r),
+            self.stresslet_remainder_n(r, n),
+        ))
     }
     fn double_layer_self(&self, enclosed: f64) -> f64 {
         -8.0 * std::f64::consts::PI * (0.5 - enclosed / self.bx.volume())
@@ -291,16 +362,26 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let n = [0.6, -0.48, 0.64];
         for _ in 0..200 {
-            let r: [f64; 3] = std::array::from_fn(|d| rng.gen_range(-0.5..0.5) * bx.lengths[d] * 1.04);
+            let r: [f64; 3] =
+                std::array::from_fn(|d| rng.gen_range(-0.5..0.5) * bx.lengths[d] * 1.04);
             let s = p.stokeslet(r);
             let e = g.stokeslet(r);
             let t = p.stresslet_n(r, n);
             let te = g.stresslet(r);
             for i in 0..3 {
                 for j in 0..3 {
-                    assert!((s[i][j] - e[i][j]).abs() < tol, "S at {r:?}: {} vs {}", s[i][j], e[i][j]);
+                    assert!(
+                        (s[i][j] - e[i][j]).abs() < tol,
+                        "S at {r:?}: {} vs {}",
+                        s[i][j],
+                        e[i][j]
+                    );
                     let tn: f64 = (0..3).map(|k| te[i][j][k] * n[k]).sum();
-                    assert!((t[i][j] - tn).abs() < tol, "T at {r:?}: {} vs {tn}", t[i][j]);
+                    assert!(
+                        (t[i][j] - tn).abs() < tol,
+                        "T at {r:?}: {} vs {tn}",
+                        t[i][j]
+                    );
                 }
             }
         }

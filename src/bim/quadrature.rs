@@ -41,16 +41,23 @@ impl NearField {
     /// The quadrature policy for a relative `tolerance` in `[1e-12, 1e-2]` (see the module docs).
     pub fn from_tolerance(tolerance: f64) -> Result<Self> {
         if !(1e-12..=1e-2).contains(&tolerance) {
-            return Err(BimError::invalid("tolerance", tolerance, "a relative tolerance in [1e-12, 1e-2]"));
+            return Err(BimError::invalid(
+                "tolerance",
+                tolerance,
+                "a relative tolerance in [1e-12, 1e-2]",
+            ));
         }
-        let tiers: Vec<(TriangleRule, f64)> =
-            [TriangleRule::radon7(), TriangleRule::collapsed(5), TriangleRule::collapsed(8)]
-                .into_iter()
-                .map(|rule| {
-                    let eta = (4.0 / tolerance).powf(1.0 / f64::from(rule.degree + 1));
-                    (rule, eta)
-                })
-                .collect();
+        let tiers: Vec<(TriangleRule, f64)> = [
+            TriangleRule::radon7(),
+            TriangleRule::collapsed(5),
+            TriangleRule::collapsed(8),
+        ]
+        .into_iter()
+        .map(|rule| {
+            let eta = (4.0 / tolerance).powf(1.0 / f64::from(rule.degree + 1));
+            (rule, eta)
+        })
+        .collect();
         let n_t = ((1.0 / tolerance).ln() / (2.0 * 2f64.ln())).ceil() as usize;
         Ok(Self {
             tolerance,
@@ -105,7 +112,12 @@ impl NearField {
     }
 
     /// Visit the regular rule's points on the whole triangle (for smooth kernels).
-    pub fn visit_regular<F: FnMut([f64; 3], [f64; 3], f64)>(&self, tri: &[[f64; 3]; 3], area: f64, f: &mut F) {
+    pub fn visit_regular<F: FnMut([f64; 3], [f64; 3], f64)>(
+        &self,
+        tri: &[[f64; 3]; 3],
+        area: f64,
+        f: &mut F,
+    ) {
         let rule = &self.tiers[0].0;
         for (p, &w) in rule.points.iter().zip(&rule.weights) {
             f(point(tri, *p), *p, w * area);
@@ -122,7 +134,11 @@ impl NearField {
         depth: u32,
         f: &mut F,
     ) {
-        let corners = [point(tri, sub_tri[0]), point(tri, sub_tri[1]), point(tri, sub_tri[2])];
+        let corners = [
+            point(tri, sub_tri[0]),
+            point(tri, sub_tri[1]),
+            point(tri, sub_tri[2]),
+        ];
         let (c, r) = centroid_radius(&corners);
         let sub_area = area / f64::from(1u32 << (2 * depth));
         let d = dist(x0, c);
@@ -219,8 +235,17 @@ mod tests {
     use crate::mesh::vec3::norm;
 
     /// Integral of `phi_a / |x - x0|` over the triangle for each `a`.
-    fn integrate(nf: &NearField, tri: &[[f64; 3]; 3], x0: [f64; 3], vertex: Option<usize>) -> [f64; 3] {
-        let area = 0.5 * norm(crate::mesh::vec3::cross(sub(tri[1], tri[0]), sub(tri[2], tri[0])));
+    fn integrate(
+        nf: &NearField,
+        tri: &[[f64; 3]; 3],
+        x0: [f64; 3],
+        vertex: Option<usize>,
+    ) -> [f64; 3] {
+        let area = 0.5
+            * norm(crate::mesh::vec3::cross(
+                sub(tri[1], tri[0]),
+                sub(tri[2], tri[0]),
+            ));
         let mut acc = [0.0; 3];
         nf.visit(tri, area, x0, vertex, &mut |x, phi, w| {
             let r = norm(sub(x, x0));
@@ -241,7 +266,10 @@ mod tests {
             let i = integrate(&nf, &tri, tri[0], Some(0));
             let total: f64 = i.iter().sum();
             let exact = 2f64.sqrt() * 1f64.asinh();
-            assert!((total - exact).abs() < tol * exact, "tol {tol}: {total} vs {exact}");
+            assert!(
+                (total - exact).abs() < tol * exact,
+                "tol {tol}: {total} vs {exact}"
+            );
         }
     }
 
@@ -253,11 +281,20 @@ mod tests {
         let reference = NearField::from_tolerance(1e-12).unwrap();
         for tol in [1e-4, 1e-6, 1e-8] {
             let nf = NearField::from_tolerance(tol).unwrap();
-            for x0 in [[0.4, 0.3, 0.02], [0.4, 0.3, 0.3], [1.3, 0.2, 0.0], [2.0, 2.0, 1.0], [-0.05, -0.05, 0.0]] {
+            for x0 in [
+                [0.4, 0.3, 0.02],
+                [0.4, 0.3, 0.3],
+                [1.3, 0.2, 0.0],
+                [2.0, 2.0, 1.0],
+                [-0.05, -0.05, 0.0],
+            ] {
                 let a = integrate(&nf, &tri, x0, None);
                 let b = integrate(&reference, &tri, x0, None);
                 for k in 0..3 {
-                    assert!((a[k] - b[k]).abs() <= tol * b[k].abs(), "tol {tol} x0 {x0:?}: {a:?} vs {b:?}");
+                    assert!(
+                        (a[k] - b[k]).abs() <= tol * b[k].abs(),
+                        "tol {tol} x0 {x0:?}: {a:?} vs {b:?}"
+                    );
                 }
             }
         }

@@ -5,8 +5,8 @@ use super::error::Result;
 use super::geometry::Geometry;
 use super::green::FreeSpace;
 use super::periodic::Periodic;
-use super::system::Domain;
 use super::quadrature::NearField;
+use super::system::Domain;
 use super::system::{Scene, Solution, SolverOptions, solve_with, validate_scene};
 
 /// Assembled dense operators for a scene's geometry, reusable for many right-hand sides.
@@ -43,8 +43,18 @@ impl DenseSolver {
                 Dense::assemble(&geometry, &FreeSpace, &near, &double_layer)?
             }
             Domain::Periodic { bx, .. } => {
-                let margin = geometry.faces.iter().flatten().map(|f| f.radius).fold(0.0, f64::max);
-                let kernel = Periodic::new(*bx, options.tolerance, 2.0 * margin, double_layer.iter().any(|d| *d))?;
+                let margin = geometry
+                    .faces
+                    .iter()
+                    .flatten()
+                    .map(|f| f.radius)
+                    .fold(0.0, f64::max);
+                let kernel = Periodic::new(
+                    *bx,
+                    options.tolerance,
+                    2.0 * margin,
+                    double_layer.iter().any(|d| *d),
+                )?;
                 tracing::info!(box_lengths = ?bx.lengths, "bim: periodic box, tabulated periodic kernels");
                 Dense::assemble(&geometry, &kernel, &near, &double_layer)?
             }
@@ -76,7 +86,8 @@ impl DenseSolver {
         };
         if !same {
             return Err(super::error::BimError::Unsupported(
-                "the scene's domain differs from the one the dense operators were assembled for".into(),
+                "the scene's domain differs from the one the dense operators were assembled for"
+                    .into(),
             ));
         }
         for (k, o) in scene.objects.iter().enumerate() {
@@ -95,7 +106,8 @@ impl DenseSolver {
             let mut block = vec![0.0; m * m];
             for i in 0..m {
                 let row = 3 * r.start + i;
-                block[i * m..(i + 1) * m].copy_from_slice(&single[row * n3 + 3 * r.start..row * n3 + 3 * r.end]);
+                block[i * m..(i + 1) * m]
+                    .copy_from_slice(&single[row * n3 + 3 * r.start..row * n3 + 3 * r.end]);
             }
             Some(block)
         })

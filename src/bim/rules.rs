@@ -140,7 +140,12 @@ mod tests {
         for n in 1..=20 {
             let g = GaussLegendre::new(n);
             for k in 0..(2 * n) {
-                let q: f64 = g.nodes.iter().zip(&g.weights).map(|(x, w)| w * x.powi(k as i32)).sum();
+                let q: f64 = g
+                    .nodes
+                    .iter()
+                    .zip(&g.weights)
+                    .map(|(x, w)| w * x.powi(k as i32))
+                    .sum();
                 assert!((q - 1.0 / (k as f64 + 1.0)).abs() < 1e-14, "n {n} k {k}");
             }
         }
@@ -148,7 +153,11 @@ mod tests {
 
     #[test]
     fn triangle_rules_are_exact_to_their_degree() {
-        for rule in [TriangleRule::radon7(), TriangleRule::collapsed(3), TriangleRule::collapsed(8)] {
+        for rule in [
+            TriangleRule::radon7(),
+            TriangleRule::collapsed(3),
+            TriangleRule::collapsed(8),
+        ] {
             for a in 0..=rule.degree {
                 for b in 0..=(rule.degree - a) {
                     let q: f64 = rule
@@ -157,7 +166,11 @@ mod tests {
                         .zip(&rule.weights)
                         .map(|(p, w)| w * p[1].powi(a as i32) * p[2].powi(b as i32))
                         .sum();
-                    assert!((q - monomial(a, b)).abs() < 1e-14, "deg {} a {a} b {b}", rule.degree);
+                    assert!(
+                        (q - monomial(a, b)).abs() < 1e-14,
+                        "deg {} a {a} b {b}",
+                        rule.degree
+                    );
                 }
             }
         }

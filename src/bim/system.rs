@@ -199,13 +199,21 @@ impl SolverOptions {
     /// Check the options.
     pub fn validate(&self) -> Result<()> {
         if !(1e-12..=1e-2).contains(&self.tolerance) {
-            return Err(BimError::invalid("tolerance", self.tolerance, "a relative tolerance in [1e-12, 1e-2]"));
+            return Err(BimError::invalid(
+                "tolerance",
+                self.tolerance,
+                "a relative tolerance in [1e-12, 1e-2]",
+            ));
         }
         if self.restart == 0 {
             return Err(BimError::invalid("restart", self.restart, "at least 1"));
         }
         if self.max_iterations == 0 {
-            return Err(BimError::invalid("max_iterations", self.max_iterations, "at least 1"));
+            return Err(BimError::invalid(
+                "max_iterations",
+                self.max_iterations,
+                "at least 1",
+            ));
         }
         Ok(())
     }
@@ -214,13 +222,22 @@ impl SolverOptions {
 /// Validate a scene against its geometry: fields, kinds, closedness, bubble volumes and overlaps.
 pub fn validate_scene(scene: &Scene<'_>, geometry: &Geometry) -> Result<()> {
     if !(scene.viscosity > 0.0 && scene.viscosity.is_finite()) {
-        return Err(BimError::invalid("viscosity", scene.viscosity, "a positive finite viscosity"));
+        return Err(BimError::invalid(
+            "viscosity",
+            scene.viscosity,
+            "a positive finite viscosity",
+        ));
     }
     scene.background.validate()?;
     if let Domain::Periodic { bx, mean_velocity } = &scene.domain {
-        bx.validate().map_err(|e| BimError::invalid("box", format!("{:?}", bx.lengths), e.to_string()))?;
+        bx.validate()
+            .map_err(|e| BimError::invalid("box", format!("{:?}", bx.lengths), e.to_string()))?;
         if mean_velocity.iter().any(|c| !c.is_finite()) {
-            return Err(BimError::invalid("mean_velocity", format!("{mean_velocity:?}"), "finite components"));
+            return Err(BimError::invalid(
+                "mean_velocity",
+                format!("{mean_velocity:?}"),
+                "finite components",
+            ));
         }
         if !scene.background.is_none() {
             return Err(BimError::Unsupported(
@@ -228,6 +245,35 @@ pub fn validate_scene(scene: &Scene<'_>, geometry: &Geometry) -> Result<()> {
             ));
         }
         check_box(geometry, bx)?;
+        let total: f64 = scene
+            .objects
+            .iter()
+            .map(|o| {
+                if let ObjectKind::Bubble { flux } = o.kind {
+                    flux
+                } else {
+                    0.0
+                }
+            })
+            .sum();
+        let scale: f64 = scene
+            .objects
+            .iter()
+            .map(|o| {
+                if let ObjectKind::Bubble { flux } = o.kind {
+                    flux.abs()
+                } else {
+                    0.0
+                }
+            })
+            .sum();
+        if total.abs() > 1e-12 * scale.max(1e-300) {
+            return Err(BimError::Unsupported(format!(
+                "bubble fluxes summing to {total:e} in a periodic box: eq. (3.5) holds for fluxes summing to zero \
+                 (the seed's section 3.2); a net flux needs a compensating sink in the fluid, whose term \
+                 (a periodic Laplace single layer, see the `periodic` module docs) is not implemented"
+            )));
+        }
     }
     if scene.objects.is_empty() {
         return Err(BimError::invalid("objects", 0, "at least one object"));
@@ -241,10 +287,16 @@ pub fn validate_scene(scene: &Scene<'_>, geometry: &Geometry) -> Result<()> {
         };
         let check = |name: &'static str, v: &[[f64; 3]]| -> Result<()> {
             if v.len() != nv {
-                return Err(field(name, format!("has {} entries, the mesh has {nv} vertices", v.len())));
+                return Err(field(
+                    name,
+                    format!("has {} entries, the mesh has {nv} vertices", v.len()),
+                ));
             }
             if let Some(i) = v.iter().position(|p| p.iter().any(|c| !c.is_finite())) {
-                return Err(field(name, format!("is not finite at vertex {i}: {:?}", v[i])));
+                return Err(field(
+                    name,
+                    format!("is not finite at vertex {i}: {:?}", v[i]),
+                ));
             }
             Ok(())
         };
@@ -264,11 +316,18 @@ pub fn validate_scene(scene: &Scene<'_>, geometry: &Geometry) -> Result<()> {
                 }
                 check("traction_jump", &obj.traction_jump)?;
                 let scale = geometry.areas[k].powf(1.5);
-                if !geometry.closed[k] || !(geometry.volumes[k] > 1e-9 * scale) {
+                if !geometry.closed[k]
+                    || geometry.volumes[k].is_nan()
+                    || geometry.volumes[k] <= 1e-9 * scale
+                {
                     return Err(BimError::BubbleWithoutVolume {
                         object: k,
                         flux: *flux,
-                        volume: if geometry.closed[k] { geometry.volumes[k] } else { 0.0 },
+                        volume: if geometry.closed[k] {
+                            geometry.volumes[k]
+                        } else {
+                            0.0
+                        },
                     });
                 }
             }
@@ -280,7 +339,7 @@ pub fn validate_scene(scene: &Scene<'_>, geometry: &Geometry) -> Result<()> {
                 problem: "capsules and bubbles need a closed surface (every edge shared by two triangles)".into(),
             });
         }
-        if geometry.closed[k] && !(geometry.volumes[k] > 0.0) {
+        if geometry.closed[k] && (geometry.volumes[k].is_nan() || geometry.volumes[k] <= 0.0) {
             return Err(BimError::InvalidMesh {
                 object: k,
                 problem: format!(
@@ -304,11 +363,16 @@ pub fn check_box(geometry: &Geometry, bx: &hemobim_fmm::PeriodicBox) -> Result<(
     let l = bx.lengths;
     for k in 0..geometry.n_objects() {
         let (lo, hi) = geometry.bounding_box(k);
-        let max_r = geometry.faces[k].iter().map(|f| f.radius).fold(0.0, f64::max);
+        let max_r = geometry.faces[k]
+            .iter()
+            .map(|f| f.radius)
+            .fold(0.0, f64::max);
         if max_r >= 0.25 * bx.min_length() {
             return Err(BimError::InvalidMesh {
                 object: k,
-                problem: format!("triangles of radius {max_r:.3e} are too large for the box {l:?} (at most a quarter side)"),
+                problem: format!(
+                    "triangles of radius {max_r:.3e} are too large for the box {l:?} (at most a quarter side)"
+                ),
             });
         }
         if geometry.closed[k] {
@@ -325,7 +389,8 @@ pub fn check_box(geometry: &Geometry, bx: &hemobim_fmm::PeriodicBox) -> Result<(
             continue;
         }
         // Open wall: boundary vertices (on edges with one triangle) must pair up by a lattice shift.
-        let mut count: std::collections::HashMap<(usize, usize), usize> = std::collections::HashMap::new();
+        let mut count: std::collections::HashMap<(usize, usize), usize> =
+            std::collections::HashMap::new();
         for f in &geometry.faces[k] {
             for a in 0..3 {
                 let (i, j) = (f.vertices[a], f.vertices[(a + 1) % 3]);
@@ -348,7 +413,8 @@ pub fn check_box(geometry: &Geometry, bx: &hemobim_fmm::PeriodicBox) -> Result<(
                 }
                 let d = sub(geometry.positions[w], p);
                 let m = bx.min_image(d);
-                crate::mesh::vec3::norm(m) < tol && crate::mesh::vec3::norm(d) > 0.5 * bx.min_length()
+                crate::mesh::vec3::norm(m) < tol
+                    && crate::mesh::vec3::norm(d) > 0.5 * bx.min_length()
             });
             if !matched {
                 return Err(BimError::InvalidMesh {
@@ -367,7 +433,9 @@ pub fn check_box(geometry: &Geometry, bx: &hemobim_fmm::PeriodicBox) -> Result<(
 /// Refuse scenes in which a vertex of one object lies inside (or on) a closed other object (or, in a
 /// periodic box, one of its images).
 pub fn check_overlaps(geometry: &Geometry, bx: Option<&hemobim_fmm::PeriodicBox>) -> Result<()> {
-    let boxes: Vec<_> = (0..geometry.n_objects()).map(|k| geometry.bounding_box(k)).collect();
+    let boxes: Vec<_> = (0..geometry.n_objects())
+        .map(|k| geometry.bounding_box(k))
+        .collect();
     for a in 0..geometry.n_objects() {
         for b in 0..geometry.n_objects() {
             if a == b || !geometry.closed[b] {
@@ -457,7 +525,9 @@ impl<'o, O: LayerOperator> System<'o, O> {
     /// The periodic zero-mode term `(1/V) sum_q (1 - lb_q) oint_q x (u . n) dS` (exact for linear elements:
     /// `int_T x (u . n) dS = (A/12) [sum_a x_a (u_a . n) + (sum_a x_a)(sum_b u_b . n)]`), or 0 in free space.
     fn zero_mode(&self, x: &[[f64; 3]]) -> [f64; 3] {
-        let Some(v) = self.box_volume else { return [0.0; 3] };
+        let Some(v) = self.box_volume else {
+            return [0.0; 3];
+        };
         let mut m = [0.0; 3];
         for (q, faces) in self.geometry.faces.iter().enumerate() {
             let w = self.dl_weight[q];
@@ -466,7 +536,10 @@ impl<'o, O: LayerOperator> System<'o, O> {
             }
             for f in faces {
                 let un: [f64; 3] = f.vertices.map(|i| crate::mesh::vec3::dot(x[i], f.normal));
-                let sx = crate::mesh::vec3::add(crate::mesh::vec3::add(f.corners[0], f.corners[1]), f.corners[2]);
+                let sx = crate::mesh::vec3::add(
+                    crate::mesh::vec3::add(f.corners[0], f.corners[1]),
+                    f.corners[2],
+                );
                 let su = un[0] + un[1] + un[2];
                 let mut acc = scale(sx, su);
                 for a in 0..3 {
@@ -513,7 +586,10 @@ impl<'o, O: LayerOperator> System<'o, O> {
         let zm = self.zero_mode(x);
         for k in 0..g.n_objects() {
             let lb = self.lambda_bar[k];
-            let flux: f64 = g.ranges[k].clone().map(|v| crate::mesh::vec3::dot(x[v], self.flux_weight[v])).sum();
+            let flux: f64 = g.ranges[k]
+                .clone()
+                .map(|v| crate::mesh::vec3::dot(x[v], self.flux_weight[v]))
+                .sum();
             if self.wall[k] {
                 let c = self.wall_deflation(k) * flux / g.areas[k];
                 for v in g.ranges[k].clone() {
@@ -526,7 +602,10 @@ impl<'o, O: LayerOperator> System<'o, O> {
                 let a = 2.0 / (1.0 + lb);
                 let c = (1.0 - lb) / (1.0 + lb) * flux / g.areas[k];
                 for v in g.ranges[k].clone() {
-                    let inner = sub(scale(y[v], 1.0 / (8.0 * PI)), scale(scratch[v], 1.0 / (8.0 * PI * mu)));
+                    let inner = sub(
+                        scale(y[v], 1.0 / (8.0 * PI)),
+                        scale(scratch[v], 1.0 / (8.0 * PI * mu)),
+                    );
                     let inner = sub(inner, zm);
                     let r = add_scaled(x[v], -a, inner);
                     y[v] = add_scaled(r, c, g.vertex_normals[v]);
@@ -537,7 +616,13 @@ impl<'o, O: LayerOperator> System<'o, O> {
 
     /// The right-hand side for given traction jumps (global numbering; wall entries ignored), prescribed wall
     /// velocities, bubble fluxes and the imposed velocity at each vertex ([`Scene::imposed_velocity`]).
-    pub fn rhs(&self, scene: &Scene<'_>, traction: &[[f64; 3]], background: &[[f64; 3]], b: &mut [[f64; 3]]) {
+    pub fn rhs(
+        &self,
+        scene: &Scene<'_>,
+        traction: &[[f64; 3]],
+        background: &[[f64; 3]],
+        b: &mut [[f64; 3]],
+    ) {
         let g = self.geometry;
         let mu = self.viscosity;
         self.operator.single_layer(traction, &self.known_weight, b);
@@ -551,7 +636,11 @@ impl<'o, O: LayerOperator> System<'o, O> {
                     }
                 }
                 kind => {
-                    let q = if let ObjectKind::Bubble { flux } = kind { *flux } else { 0.0 };
+                    let q = if let ObjectKind::Bubble { flux } = kind {
+                        *flux
+                    } else {
+                        0.0
+                    };
                     let a = 2.0 / (1.0 + lb);
                     let c = (1.0 - lb) / (1.0 + lb) * q / g.areas[k];
                     for v in g.ranges[k].clone() {
@@ -565,7 +654,11 @@ impl<'o, O: LayerOperator> System<'o, O> {
 
     /// A block-diagonal preconditioner `M^{-1}`: identity on second-kind rows; on each wall the inverse of its
     /// self block `N_kk/(8 pi mu)` plus the deflation term (LU when small enough, else 3x3 vertex blocks).
-    pub fn preconditioner(&self, self_block: impl Fn(usize) -> Option<Vec<f64>>, max_lu: usize) -> Preconditioner {
+    pub fn preconditioner(
+        &self,
+        self_block: impl Fn(usize) -> Option<Vec<f64>>,
+        max_lu: usize,
+    ) -> Preconditioner {
         let g = self.geometry;
         let mut blocks = Vec::new();
         for k in 0..g.n_objects() {
@@ -595,7 +688,10 @@ impl<'o, O: LayerOperator> System<'o, O> {
                         b.try_inverse().unwrap_or_else(nalgebra::Matrix3::identity)
                     })
                     .collect();
-                blocks.push(PreconditionerBlock::Jacobi { range: r.clone(), inv });
+                blocks.push(PreconditionerBlock::Jacobi {
+                    range: r.clone(),
+                    inv,
+                });
             }
         }
         Preconditioner { blocks }
@@ -659,18 +755,29 @@ pub fn solve_with<O: LayerOperator>(
 ) -> Result<Solution> {
     let n = geometry.n_vertices();
     let kinds: Vec<&ObjectKind> = scene.objects.iter().map(|o| &o.kind).collect();
-    let system = System::new(operator, geometry, &kinds, scene.viscosity, scene.box_volume());
+    let system = System::new(
+        operator,
+        geometry,
+        &kinds,
+        scene.viscosity,
+        scene.box_volume(),
+    );
     let mut traction = vec![[0.0; 3]; n];
     for (k, obj) in scene.objects.iter().enumerate() {
         if !obj.kind.is_wall() {
             traction[geometry.ranges[k].clone()].copy_from_slice(&obj.traction_jump);
         }
     }
-    let background: Vec<[f64; 3]> = geometry.positions.iter().map(|&x| scene.imposed_velocity(geometry, x)).collect();
+    let background: Vec<[f64; 3]> = geometry
+        .positions
+        .iter()
+        .map(|&x| scene.imposed_velocity(geometry, x))
+        .collect();
     let any_wall = system.any_wall();
     let bubbles = kinds.iter().any(|k| matches!(k, ObjectKind::Bubble { .. }));
     let explicit = !any_wall && !bubbles && !system.any_double_layer();
-    let split = |x: &[[f64; 3]]| -> (Vec<Vec<[f64; 3]>>, Vec<Vec<[f64; 3]>>) {
+    type PerObject = Vec<Vec<[f64; 3]>>;
+    let split = |x: &[[f64; 3]]| -> (PerObject, PerObject) {
         let mut vel = Vec::new();
         let mut tr = Vec::new();
         for (k, obj) in scene.objects.iter().enumerate() {
@@ -707,8 +814,16 @@ pub fn solve_with<O: LayerOperator>(
         first_kind = any_wall,
         flux_terms = bubbles,
         "bim: GMRES on eq. (3.5){}{}",
-        if any_wall { " with a first-kind wall block" } else { ", no first-kind block" },
-        if bubbles { " with bubble flux terms" } else { ", no flux terms" }
+        if any_wall {
+            " with a first-kind wall block"
+        } else {
+            ", no first-kind block"
+        },
+        if bubbles {
+            " with bubble flux terms"
+        } else {
+            ", no flux terms"
+        }
     );
     let mut b = vec![[0.0; 3]; n];
     system.rhs(scene, &traction, &background, &mut b);
@@ -717,7 +832,9 @@ pub fn solve_with<O: LayerOperator>(
     let mut x = b.clone();
     for (k, w) in system.wall.iter().enumerate() {
         if *w {
-            x[geometry.ranges[k].clone()].iter_mut().for_each(|v| *v = [0.0; 3]);
+            x[geometry.ranges[k].clone()]
+                .iter_mut()
+                .for_each(|v| *v = [0.0; 3]);
         }
     }
     let mut scratch = vec![[0.0; 3]; n];
