@@ -10,7 +10,9 @@
 // Index loops read as the tensor formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod comm;
 pub mod direct;
+pub mod dist;
 pub mod error;
 pub mod ewald;
 pub mod kernels;
