@@ -101,17 +101,34 @@ impl CommError {
     }
 }
 
+/// One line per distinct message, naming the ranks that reported it (identical messages from many ranks,
+/// such as a bad command line, are reported once).
 fn describe_failures(failures: &[RankFailure], size: usize) -> String {
-    let mut s = match failures {
-        [f] => format!("rank {} of {size} failed: {}", f.rank, f.message),
-        _ => format!("{} of {size} ranks failed:", failures.len()),
-    };
-    if failures.len() > 1 {
-        for f in failures {
-            s.push_str(&format!("\n  rank {}: {}", f.rank, f.message));
+    let mut groups: Vec<(&str, Vec<usize>)> = Vec::new();
+    for f in failures {
+        match groups.iter_mut().find(|(m, _)| *m == f.message) {
+            Some((_, ranks)) => ranks.push(f.rank),
+            None => groups.push((&f.message, vec![f.rank])),
         }
     }
-    s
+    let who = |ranks: &[usize]| match ranks {
+        [r] => format!("rank {r} of {size}"),
+        _ if ranks.len() == size => format!("all {size} ranks"),
+        _ => {
+            let list: Vec<String> = ranks.iter().map(|r| r.to_string()).collect();
+            format!("ranks {} of {size}", list.join(", "))
+        }
+    };
+    match groups.as_slice() {
+        [(m, ranks)] => format!("{} failed: {m}", who(ranks)),
+        _ => {
+            let mut s = format!("{} of {size} ranks failed:", failures.len());
+            for (m, ranks) in &groups {
+                s.push_str(&format!("\n  {}: {m}", who(ranks)));
+            }
+            s
+        }
+    }
 }
 
 /// Result alias of the communication layer.

@@ -144,4 +144,17 @@ mod tests {
         assert!(m[1].is_nan(), "a NaN on one rank propagates");
         assert_eq!(displacements(&[3, 0, 2]), vec![0, 3, 3]);
     }
+
+    #[test]
+    fn failures_are_described_once_per_distinct_message() {
+        let f = |rank: usize, m: &str| RankFailure { rank, message: m.into() };
+        let e = |failures| CommError::RanksFailed { failures, size: 4, this_rank: 1 };
+        let one = e(vec![f(2, "bad scene")]);
+        assert_eq!(one.to_string(), "rank 2 of 4 failed: bad scene");
+        assert!(!one.is_reporter(), "only rank 0 prints an agreed failure");
+        let all = e((0..4).map(|r| f(r, "unknown flag")).collect());
+        assert_eq!(all.to_string(), "all 4 ranks failed: unknown flag");
+        let mixed = e(vec![f(0, "NaN"), f(1, "short"), f(3, "NaN")]);
+        assert_eq!(mixed.to_string(), "3 of 4 ranks failed:\n  ranks 0, 3 of 4: NaN\n  rank 1 of 4: short");
+    }
 }
