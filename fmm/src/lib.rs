@@ -11,7 +11,9 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod bench;
+pub mod comm;
 pub mod direct;
+pub mod dist;
 pub mod error;
 pub mod ewald;
 pub mod kernels;
