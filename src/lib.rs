@@ -13,3 +13,4 @@ pub mod config;
 pub mod io;
 pub mod mechanics;
 pub mod mesh;
+pub mod scene;

@@ -1,0 +1,138 @@
+//! Stability limits of explicit time steps for the membrane force laws.
+//!
+//! # Mode analysis
+//!
+//! Take a flat membrane between fluid of viscosity `mu` outside and `lambda mu` inside, and a normal
+//! undulation `zeta e^{i k x}`. The linearized traction jump is `Delta f = (kappa_B k^4 + gamma k^2) zeta`
+//! (Helfrich energy `2 kappa_B int H^2 dA` with `H = (1/2) Lap zeta`, and tension `gamma`). A normal force
+//! density `F e^{i k x}` on the interface moves it at `u = F / (2 mu (1 + lambda) k)`: the two-dimensional
+//! Fourier transform of the Stokeslet on the plane is `(1/(4 mu k)) [zz]` and `(2 delta - k^ k^)/(4 mu k)`
+//! in-plane for `lambda = 1`, and the two half-spaces act in parallel. So the mode relaxes at the rate
+//!
+//! ```text
+//! omega(k) = (kappa_B k^3 + gamma k) / (2 mu (1 + lambda)).
+//! ```
+//!
+//! In-plane (shear and dilatation) modes of a membrane with shear modulus `G_s` and area modulus `K_s` relax
+//! at `2 G_s k/(2 mu (1 + lambda))` (transverse: restoring force `G_s k^2 xi`, mobility twice the normal one)
+//! and `(K_s + G_s) k/(2 mu (1 + lambda))` (longitudinal: force `(K_s + G_s) k^2 xi`, the normal mobility).
+//! The faster is `2 kappa_S k/(2 mu (1 + lambda))` with the effective in-plane modulus
+//! `kappa_S = max(G_s, (K_s + G_s)/2)`; for the Skalak law `K_s = G_s (1 + 2 C)` (Barthes-Biesel et al. 2002).
+//!
+//! The finest mode a mesh of edge length `h` carries has `k = pi/h`. An explicit method with real stability
+//! interval `beta` ([`Method::real_stability_interval`]) is stable while `omega(pi/h) dt <= beta`. This gives
+//! the limits of the three functions here,
+//!
+//! ```text
+//! bending  dt <= c_B mu h^3 / kappa_B,   c_B = s 2 beta (1 + lambda) / pi^3,
+//! shear    dt <= c_S mu h   / kappa_S,   c_S = s   beta (1 + lambda) / pi,
+//! tension  dt <= c_T mu h   / gamma,     c_T = s 2 beta (1 + lambda) / pi,
+//! ```
+//!
+//! with a safety factor `s` ([`StabilityConstants::from_mode_analysis`]). For Euler at `lambda = 1` and
+//! `s = 1`: `c_B = 8/pi^3 = 0.258`, `c_S = 4/pi = 1.27`, `c_T = 8/pi = 2.55`. The flat-membrane analysis
+//! ignores curvature and the irregular valences of a real mesh, whose discrete operators have somewhat larger
+//! eigenvalues than `omega(pi/h)`; use the shortest edge for `h`, keep `s < 1`
+//! ([`DEFAULT_SAFETY`] = 0.5, provisional) and calibrate the constants with the stress test that maps the
+//! stable step against mesh level for each law and integrator (issue 6). Several active laws add their rates;
+//! [`combined_time_step`] combines their limits as `1 / sum (1/dt_law)`.
+//!
+//! Units: any consistent set; with internal units `mu` in `mu0`, lengths in `L0`, `kappa_B` in
+//! `mu0 L0^3/T0`, `kappa_S` and `gamma` in `mu0 L0/T0`, the limits come out in `T0`.
+
+use crate::mesh::TriMesh;
+use crate::scene::error::{Result, SceneError, non_negative, positive};
+use crate::scene::integrate::Method;
+
+/// Provisional safety factor `s` on the mode-analysis limits until the stress test calibrates them.
+pub const DEFAULT_SAFETY: f64 = 0.5;
+
+/// The constants `c_B`, `c_S`, `c_T` of the three limits (module docs), dimensionless.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StabilityConstants {
+    /// `c_B` of the bending limit `c_B mu h^3/kappa_B`.
+    pub bending: f64,
+    /// `c_S` of the in-plane elastic limit `c_S mu h/kappa_S`.
+    pub shear: f64,
+    /// `c_T` of the tension limit `c_T mu h/gamma`.
+    pub tension: f64,
+}
+
+impl StabilityConstants {
+    /// The constants of the flat-membrane mode analysis (module docs) for `method`, viscosity ratio
+    /// `lambda >= 0` (take the smallest of the scene, 0 for a bubble) and safety factor `safety` in (0, 1].
+    pub fn from_mode_analysis(method: Method, lambda: f64, safety: f64) -> Result<Self> {
+        non_negative("lambda (viscosity ratio)", lambda)?;
+        if !(safety > 0.0 && safety <= 1.0) {
+            return Err(SceneError::InvalidParameter {
+                name: "safety",
+                value: safety,
+                allowed: "must be in (0, 1]".into(),
+            });
+        }
+        let pi = std::f64::consts::PI;
+        let sb = safety * method.real_stability_interval() * (1.0 + lambda);
+        Ok(Self {
+            bending: 2.0 * sb / pi.powi(3),
+            shear: sb / pi,
+            tension: 2.0 * sb / pi,
+        })
+    }
+}
+
+/// The bending limit `c_B mu h^3 / kappa_B` (time) for outer viscosity `mu`, edge length `h` and bending
+/// modulus `kappa_B` of the Helfrich energy `2 kappa_B int (H - H0)^2 dA` (module docs).
+pub fn bending_time_step(c_b: f64, mu: f64, h: f64, kappa_b: f64) -> Result<f64> {
+    Ok(positive("c_B", c_b)? * positive("mu (viscosity)", mu)? * positive("h (edge length)", h)?.powi(3)
+        / positive("kappa_B (bending modulus)", kappa_b)?)
+}
+
+/// The in-plane elastic limit `c_S mu h / kappa_S` (time) for the effective in-plane modulus
+/// `kappa_S = max(G_s, (K_s + G_s)/2)` (module docs).
+pub fn shear_time_step(c_s: f64, mu: f64, h: f64, kappa_s: f64) -> Result<f64> {
+    Ok(positive("c_S", c_s)? * positive("mu (viscosity)", mu)? * positive("h (edge length)", h)?
+        / positive("kappa_S (in-plane modulus)", kappa_s)?)
+}
+
+/// The surface-tension limit `c_T mu h / gamma` (time) for a tension `gamma` (drops; bubbles with their
+/// largest shell tension).
+pub fn tension_time_step(c_t: f64, mu: f64, h: f64, gamma: f64) -> Result<f64> {
+    Ok(positive("c_T", c_t)? * positive("mu (viscosity)", mu)? * positive("h (edge length)", h)?
+        / positive("gamma (surface tension)", gamma)?)
+}
+
+/// The limit of several active laws acting together: their relaxation rates add, so
+/// `dt = 1 / sum_l (1/dt_l)`. Infinite for an empty list (no law limits the step). Every entry must be `> 0`
+/// (`+inf` allowed).
+pub fn combined_time_step(limits: &[f64]) -> Result<f64> {
+    let mut rate = 0.0;
+    for &dt in limits {
+        if !(dt > 0.0) {
+            return Err(SceneError::InvalidParameter {
+                name: "stability limit",
+                value: dt,
+                allowed: "every limit must be > 0 (infinite allowed)".into(),
+            });
+        }
+        rate += 1.0 / dt;
+    }
+    Ok(if rate > 0.0 { 1.0 / rate } else { f64::INFINITY })
+}
+
+/// The shortest edge of a mesh, the `h` of the limits. Errors on a mesh without edges or with a zero-length
+/// edge.
+pub fn shortest_edge(mesh: &TriMesh) -> Result<f64> {
+    let h = mesh
+        .edge_lengths()
+        .into_iter()
+        .fold(f64::INFINITY, f64::min);
+    if h.is_finite() && h > 0.0 {
+        Ok(h)
+    } else {
+        Err(SceneError::InvalidParameter {
+            name: "shortest edge length",
+            value: h,
+            allowed: "the mesh needs edges of positive length".into(),
+        })
+    }
+}
