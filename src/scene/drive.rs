@@ -77,7 +77,7 @@ impl PulseWindow {
     /// A window, validated: `t_on` finite, `t_off > t_on`, a smooth ramp in `(0, (t_off - t_on)/2]`.
     pub fn new(t_on: f64, t_off: f64, edge: PulseEdge) -> Result<Self> {
         finite("t_on", t_on)?;
-        if !(t_off > t_on) {
+        if t_off.is_nan() || t_off <= t_on {
             return Err(SceneError::InvalidParameter {
                 name: "t_off",
                 value: t_off,
@@ -86,7 +86,7 @@ impl PulseWindow {
         }
         if let PulseEdge::Smooth { ramp } = edge {
             positive("ramp", ramp)?;
-            if !(ramp <= 0.5 * (t_off - t_on)) {
+            if ramp > 0.5 * (t_off - t_on) {
                 return Err(SceneError::InvalidParameter {
                     name: "ramp",
                     value: ramp,

@@ -575,7 +575,7 @@ impl AdaptiveSettings {
         if !(self.dt_min.is_finite() && self.dt_min > 0.0) {
             return bad("dt_min", self.dt_min, "must be finite and > 0");
         }
-        if !(self.dt_max >= self.dt_min) {
+        if self.dt_max.is_nan() || self.dt_max < self.dt_min {
             return bad("dt_max", self.dt_max, "must be >= dt_min");
         }
         Ok(())
@@ -655,14 +655,14 @@ where
     let q = method.embedded_order().ok_or(IntegrateError::NotEmbedded {
         method: method.name(),
     })?;
-    if !(dt_stable > 0.0) {
+    if dt_stable.is_nan() || dt_stable <= 0.0 {
         return Err(IntegrateError::InvalidParameter {
             name: "dt_stable",
             value: dt_stable,
             allowed: "the stability limit must be > 0 (infinite when no force law limits the step)",
         });
     }
-    if !(t_end > t) || !t.is_finite() {
+    if t_end.is_nan() || t_end <= t || !t.is_finite() {
         return Err(IntegrateError::InvalidParameter {
             name: "t_end",
             value: t_end,

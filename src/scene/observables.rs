@@ -207,10 +207,10 @@ pub fn centroid_velocity(mesh: &TriMesh, velocity: &[[f64; 3]]) -> Result<[f64; 
         let an = scale(cross(sub(p[1], p[0]), sub(p[2], p[0])), 0.5);
         let un = face.map(|v| dot(velocity[v], an));
         // int_T phi_a phi_b = A (1 + delta_ab)/12, with A folded into `an`.
-        for a in 0..3 {
-            for b in 0..3 {
+        for (a, &pa) in p.iter().enumerate() {
+            for (b, &unb) in un.iter().enumerate() {
                 let w = if a == b { 2.0 } else { 1.0 } / 12.0;
-                sum = add(sum, scale(p[a], w * un[b]));
+                sum = add(sum, scale(pa, w * unb));
             }
         }
     }

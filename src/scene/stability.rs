@@ -107,7 +107,7 @@ pub fn tension_time_step(c_t: f64, mu: f64, h: f64, gamma: f64) -> Result<f64> {
 pub fn combined_time_step(limits: &[f64]) -> Result<f64> {
     let mut rate = 0.0;
     for &dt in limits {
-        if !(dt > 0.0) {
+        if dt.is_nan() || dt <= 0.0 {
             return Err(SceneError::InvalidParameter {
                 name: "stability limit",
                 value: dt,

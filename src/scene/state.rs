@@ -99,7 +99,7 @@ fn points_error(
         for axis in 0..3 {
             let s = scaled(ei[axis], ai[axis], bi[axis], atol, rtol);
             // `!(s <= best)` also catches NaN, which must win.
-            if !(s <= best.0) {
+            if s.is_nan() || s > best.0 {
                 *best = (
                     s,
                     Some(Component::Vertex {
@@ -123,7 +123,7 @@ fn scalars_error(
 ) {
     for (index, ((ei, ai), bi)) in e.iter().zip(y0).zip(y1).enumerate() {
         let s = scaled(*ei, *ai, *bi, atol, rtol);
-        if !(s <= best.0) {
+        if s.is_nan() || s > best.0 {
             *best = (s, Some(Component::Scalar { index }));
         }
     }
