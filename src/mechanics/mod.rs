@@ -5,13 +5,51 @@
 //! fluid at vertex `i` (for an energy `W`, `F_i = -dW/dx_i`), and the traction jump is
 //! `Delta f_i = -F_i / A_i` with `A_i` the Meyer mixed area of vertex `i`.
 //!
-//! Units: the laws work in any consistent unit system. Lengths are those of the mesh, moduli and tensions are
-//! force per length, bending moduli are energy; a nodal force then has the unit modulus x length, an energy
-//! modulus x length^2 and a traction jump modulus / length. Inside hemobim everything is dimensionless
-//! (DESIGN.md section 3); with SI input (m, N/m, J) the output is SI (N, J, Pa).
+//! Units: the laws work in any consistent unit system and do no conversion themselves. Inside hemobim they
+//! get the internal units of `crate::config::units` (DESIGN.md section 3): lengths in `L0`, moduli and
+//! tensions (kappa_S, G_s, C kappa_S, k_A, chi, sigma) in `mu0 L0/T0`, the volume-penalty modulus in
+//! `mu0/T0` (a pressure), energies (and the contact strength) in `mu0 L0^3/T0`, the shell viscosity kappa_s
+//! in `mu0 L0`. A nodal force then comes out in `mu0 L0^2/T0` and a traction jump in `mu0/T0`. With SI input
+//! (m, N/m, J, kg/s) the output is SI (N, J, Pa).
+//!
+//! # Example
+//!
+//! A Skalak capsule stretched by 10 % along x, with a volume penalty, and its traction jump:
+//!
+//! ```
+//! use hemobim::mechanics::constraints::VolumePenalty;
+//! use hemobim::mechanics::elastic::ElasticMembrane;
+//! use hemobim::mechanics::{ForceLaw, traction_jump};
+//! use hemobim::mesh::{TriMesh, icosphere};
+//!
+//! let reference = icosphere(3, 3.91).unwrap();
+//! let membrane = ElasticMembrane::skalak(&reference, 5.0, 100.0).unwrap();
+//! let volume = VolumePenalty::from_mesh(1e3, &reference).unwrap();
+//! let deformed = TriMesh::new(
+//!     reference.vertices.iter().map(|x| [1.1 * x[0], x[1], x[2]]).collect(),
+//!     reference.faces.clone(),
+//! );
+//! let mut force = membrane.forces(&deformed).unwrap();
+//! force.add(&volume.forces(&deformed).unwrap()).unwrap();
+//! let delta_f = traction_jump(&force.nodal, &deformed.mixed_areas()).unwrap();
+//! assert_eq!(delta_f.len(), deformed.vertices.len());
+//! assert!(force.energy.unwrap() > 0.0);
+//! ```
+//!
+//! Modules: [`elastic`] (Skalak, neo-Hookean), [`constraints`] (area and volume penalties, volume-drift
+//! correction), [`contact`] (short-range repulsion), [`intersection`] (surface-intersection check),
+//! [`shell`] (Young-Laplace with constant tension or the Marmottant lipid shell), [`discrete`] (exact area
+//! and volume gradients) and [`spatial`] (periodic box, spatial hash, closest point on a triangle).
 
 pub mod bending;
+pub mod constraints;
+pub mod contact;
+pub mod discrete;
+pub mod elastic;
 pub mod error;
+pub mod intersection;
+pub mod shell;
+pub mod spatial;
 
 pub use error::{MechanicsError, Result};
 
