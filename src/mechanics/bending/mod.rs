@@ -23,6 +23,25 @@
 //! `F_i = f_m(x_i) A_i`, and for every method [`CurvatureFields::force_density`] is `F_i / A_i`, so that the
 //! traction jump of [`crate::mechanics::traction_jump`] is `Delta f_i = -F_i / A_i = -f_m(x_i)`.
 //!
+//! # Example
+//!
+//! The production method C on a sphere of radius 1 with `H0 = 0.5`, whose exact force density is
+//! `f_n = 4 kappa_B H0 (1 - H0 R) / R^2 = 1`, and the traction jump `Delta f = -f_m` for the flow solver:
+//!
+//! ```
+//! use hemobim::mechanics::bending::{BendingMethod, HelfrichParams};
+//! use hemobim::mesh::icosphere;
+//!
+//! let mesh = icosphere(3, 1.0).unwrap();
+//! let params = HelfrichParams::new(1.0, 0.5).unwrap();
+//! let result = BendingMethod::CotangentStrongC.law(params).evaluate(&mesh).unwrap();
+//! let delta_f = result.force.traction_jump(&result.fields.vertex_areas).unwrap();
+//! for (x, df) in mesh.vertices.iter().zip(&delta_f) {
+//!     let f_n = -(df[0] * x[0] + df[1] * x[1] + df[2] * x[2]); // x is the unit normal here
+//!     assert!((f_n - 1.0).abs() < 0.05);
+//! }
+//! ```
+//!
 //! Units: lengths are those of the mesh, `kappa_B` is an energy and `H0` an inverse length; nodal forces are
 //! energy/length, force densities energy/length^3 and energies energy.
 
