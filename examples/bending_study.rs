@@ -118,6 +118,8 @@ struct Row {
     absolute: [bool; 3],
     seconds: f64,
     min_angle: f64,
+    /// Discrete energy of methods A and B.
+    energy: Option<f64>,
 }
 
 /// Max and RMS error, relative to max |exact| and RMS(exact); absolute in units of `scale` when the exact
@@ -197,6 +199,7 @@ fn measure(
             absolute: [ah, al, af],
             seconds,
             min_angle,
+            energy: res.force.energy,
         });
         eprintln!(
             "{:9} {:8} L{level} {}: H {:.2e}/{:.2e}  LapH {:.2e}/{:.2e}  f {:.2e}/{:.2e}  ({seconds:.2} s)",
@@ -463,6 +466,41 @@ fn main() -> Result<()> {
         )?;
     }
     md.push_str(README_VERDICTS);
+    // Energies of A and B.
+    md.push_str(
+        "\n## Energies of the energy methods A and B\n\nThe discrete energies on the regular meshes against the \
+         Helfrich energy `2 kappa_B int H^2 dA` of the exact surface (`AxisymmetricShape::helfrich_energy`). \
+         The dihedral energy of method A contains, besides `2 kappa_B H^2`, the Gaussian term \
+         `-(2 kappa_B/3) K` of its lattice limit (see `mechanics::bending::dihedral`), which integrates to \
+         `-8 pi kappa_B/3` on a closed genus-0 surface; the table shows `E_A + 8 pi kappa_B/3`.\n\n\
+         | shape | level | exact | E_B | rel. error | E_A + 8 pi/3 | rel. error |\n|---|---|---|---|---|---|---|\n",
+    );
+    let params = HelfrichParams::new(1.0, 0.0)?;
+    for shape in shapes() {
+        let exact = shape.exact.helfrich_energy(&params, 4000);
+        for &level in &LEVELS {
+            let pick = |m: BendingMethod| {
+                rows.iter()
+                    .find(|r| {
+                        r.shape == shape.name
+                            && r.mesh == "regular"
+                            && r.level == level
+                            && r.method == m
+                    })
+                    .and_then(|r| r.energy)
+                    .unwrap_or(f64::NAN)
+            };
+            let eb = pick(BendingMethod::CotangentEnergyB);
+            let ea = pick(BendingMethod::DihedralA) + 8.0 * std::f64::consts::PI / 3.0;
+            writeln!(
+                md,
+                "| {} | {level} | {exact:.5} | {eb:.5} | {:.2e} | {ea:.5} | {:.2e} |",
+                shape.name,
+                (eb - exact) / exact,
+                (ea - exact) / exact
+            )?;
+        }
+    }
     // Tables.
     md.push_str("\n## Error tables\n\n");
     md.push_str(
@@ -594,6 +632,13 @@ Reading of the orders, tables and plots (hand-written summary of this run; the d
   and discocytes and 1.2-1.4 on their jittered versions, with H at order 2 everywhere, jittered meshes
   included. On the sphere with H0 = 0, where the exact force vanishes, its absolute error falls slowly
   (order 0.55, about 0.1 kappa_B/R^3 at level 5) and stagnates on the jittered sphere.
+
+- **Energies** (table below): the cotangent energy E_B converges to the Helfrich energy at second order
+  (relative error 1e-4 to 4e-4 at level 6), so B's trouble is its force, not its energy. The dihedral
+  energy E_A (with its Gaussian offset added back) keeps a bias that does not vanish under refinement and
+  depends on the shape and the mesh: about +2.5 % on the sphere, -16 % and -11 % on the oblate and prolate
+  spheroids, +18 % and +52 % on the two discocyte meshes. Its calibration `4 kappa_B/sqrt 3` is exact only
+  for lattices of equilateral triangles; stretched triangles change the effective modulus.
 
 No method converges in the max norm of f_n on every case, in line with the seed's finding that "no algorithm
 provides proper convergence"; only the fitting method E converges in the RMS norm on general shapes.

@@ -287,6 +287,27 @@ impl AxisymmetricShape {
         self.point(t, phi)
     }
 
+    /// The Helfrich energy `2 kappa_B int (H - H0)^2 dA` of the whole surface (energy):
+    /// `int_0^pi 2 kappa_B (H - H0)^2 2 pi rho s' dtheta` by the midpoint rule with `n` and `2n` points and
+    /// one Richardson step `(4 E_2n - E_n)/3` (error `O(n^-4)`; below 1e-12 relative for `n = 2000`).
+    pub fn helfrich_energy(&self, params: &super::HelfrichParams, n: usize) -> f64 {
+        let midpoint = |n: usize| -> f64 {
+            let dt = PI / n as f64;
+            (0..n)
+                .map(|k| {
+                    let t = (k as f64 + 0.5) * dt;
+                    let (rho, z) = self.meridian(t);
+                    let (r1, z1) = (rho.deriv().0[0], z.deriv().0[0]);
+                    let sp = (r1 * r1 + z1 * z1).sqrt();
+                    let h = self.exact(self.point(t, 0.0)).mean_curvature;
+                    2.0 * params.kappa_b * (h - params.h0).powi(2) * 2.0 * PI * rho.0[0] * sp * dt
+                })
+                .sum()
+        };
+        let n = n.max(1);
+        (4.0 * midpoint(2 * n) - midpoint(n)) / 3.0
+    }
+
     /// Distance-like residual of `x` from the surface: `|point(theta_of(x), phi) - x|` (length).
     pub fn residual(&self, x: [f64; 3]) -> f64 {
         let q = self.point(self.theta_of(x), x[1].atan2(x[0]));
@@ -377,6 +398,7 @@ impl AxisymmetricShape {
 #[cfg(test)]
 mod tests {
     use super::AxisymmetricShape;
+    use std::f64::consts::PI;
 
     /// A sphere: H = 1/R, K = 1/R^2, Lap_S H = 0, n = x/R.
     #[test]
@@ -447,6 +469,16 @@ mod tests {
             "{} vs {fd}",
             e.laplacian_mean_curvature
         );
+    }
+
+    /// The Helfrich energy of a sphere is `8 pi kappa_B (1 - H0 R)^2` for every radius.
+    #[test]
+    fn sphere_energy_is_exact() {
+        let s = AxisymmetricShape::sphere(1.7).unwrap();
+        let p = super::super::HelfrichParams::new(0.9, 0.3).unwrap();
+        let e = s.helfrich_energy(&p, 2000);
+        let exact = 8.0 * PI * 0.9 * (1.0 - 0.3 * 1.7_f64).powi(2);
+        assert!((e - exact).abs() < 1e-10 * exact, "{e} vs {exact}");
     }
 
     /// The discocyte meridian reproduces z(rho) of formulas.md and theta_of inverts point.
