@@ -278,7 +278,7 @@ impl<F: Fn(f64) -> f64> TensionLaw for F {
 }
 
 /// The inertialess gas-pressure law of a spherical bubble (module docs).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone)]
 pub struct GasPressureBubble<T> {
     rest_radius: f64,
     ambient_pressure: f64,
@@ -289,6 +289,21 @@ pub struct GasPressureBubble<T> {
     acoustic_amplitude: f64,
     acoustic: Option<SinusoidalPhase>,
     gas_pressure_at_rest: f64,
+}
+
+impl<T> std::fmt::Debug for GasPressureBubble<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GasPressureBubble")
+            .field("rest_radius", &self.rest_radius)
+            .field("ambient_pressure", &self.ambient_pressure)
+            .field("polytropic_exponent", &self.polytropic_exponent)
+            .field("viscosity", &self.viscosity)
+            .field("shell_viscosity", &self.shell_viscosity)
+            .field("acoustic_amplitude", &self.acoustic_amplitude)
+            .field("acoustic", &self.acoustic)
+            .field("gas_pressure_at_rest", &self.gas_pressure_at_rest)
+            .finish_non_exhaustive()
+    }
 }
 
 impl<T: TensionLaw> GasPressureBubble<T> {
