@@ -78,14 +78,26 @@ fn collapsed_faces_and_non_finite_values_are_reported() {
     let err = guard
         .check_step(0.5, &before, &before, Some(&velocity))
         .unwrap_err();
-    assert!(matches!(err, SceneError::NonFinite { what: "velocity", .. }), "{err}");
+    assert!(
+        matches!(
+            err,
+            SceneError::NonFinite {
+                what: "velocity",
+                ..
+            }
+        ),
+        "{err}"
+    );
     // Collapse a face: put one vertex of face 0 onto another.
     let sphere = icosphere(2, 1.0).unwrap();
     let f = sphere.faces[0];
     let mut after = before.clone();
     after.objects[0][f[1]] = after.objects[0][f[0]];
     let err = guard.check_step(0.5, &before, &after, None).unwrap_err();
-    assert!(matches!(err, SceneError::CollapsedFace { object: 0, .. }), "{err}");
+    assert!(
+        matches!(err, SceneError::CollapsedFace { object: 0, .. }),
+        "{err}"
+    );
 }
 
 /// A rigid rotation by 120 degrees in one step turns some faces by more than 90 degrees (caught against the
@@ -117,7 +129,9 @@ fn reference_check_is_optional() {
         state = next;
     }
     guard.min_cos_reference = Some(0.0);
-    let err = guard.check_step(1.0, &state, &rotate(&state, 0.01), None).unwrap_err();
+    let err = guard
+        .check_step(1.0, &state, &rotate(&state, 0.01), None)
+        .unwrap_err();
     assert!(err.to_string().contains("reference"), "{err}");
 }
 

@@ -29,7 +29,12 @@ fn flux_is_the_exact_derivative_of_the_volume() {
     for form in [DriveForm::Volume, DriveForm::Radius] {
         for edge in [PulseEdge::Sharp, PulseEdge::Smooth { ramp: 0.8 }] {
             let d = drive(form, edge);
-            let rate = omega + if let PulseEdge::Smooth { ramp } = edge { PI / ramp } else { 0.0 };
+            let rate = omega
+                + if let PulseEdge::Smooth { ramp } = edge {
+                    PI / ramp
+                } else {
+                    0.0
+                };
             let h = 0.01 / rate;
             let scale = d.rest_volume * d.amplitude * rate;
             let mut checked = 0;
@@ -88,7 +93,10 @@ fn bad_drives_get_clear_errors() {
     // A sharp window must hold whole cycles.
     let w = PulseWindow::new(0.0, 1.3, PulseEdge::Sharp).unwrap();
     let e = SinusoidalPhase::new(2.0, w).unwrap_err();
-    assert!(e.to_string().contains("t_off") && e.to_string().contains("whole number"), "{e}");
+    assert!(
+        e.to_string().contains("t_off") && e.to_string().contains("whole number"),
+        "{e}"
+    );
     let w = PulseWindow::new(0.0, 1.5, PulseEdge::Sharp).unwrap();
     assert!(SinusoidalPhase::new(2.0, w).is_ok());
     // A period shorter than the time step.
@@ -146,7 +154,8 @@ fn gas_law_equilibrium_and_response() {
     let phase = SinusoidalPhase::new(1.0, window).unwrap();
     let plain =
         GasPressureBubble::new(1.0, 1.0, 1.4, 1.0, 0.0, |_r: f64| sigma, 0.3, Some(phase)).unwrap();
-    let at_rest = GasPressureBubble::new(1.0, 1.0, 1.4, 1.0, 0.0, |_r: f64| sigma, 0.0, None).unwrap();
+    let at_rest =
+        GasPressureBubble::new(1.0, 1.0, 1.4, 1.0, 0.0, |_r: f64| sigma, 0.0, None).unwrap();
     assert!(at_rest.radius_rate(0.3, 1.0).unwrap().abs() < 1e-15);
     assert!((plain.gas_pressure(1.0) - (1.0 + 2.0 * sigma)).abs() < 1e-15);
     // sin(2 pi 0.25) = 1: p_inf = p0 + 0.3, compression; at t = 0.75 expansion.
@@ -162,7 +171,8 @@ fn gas_law_equilibrium_and_response() {
     // Bad radius and parameters.
     let e = plain.radius_rate(0.0, -1.0).unwrap_err();
     assert!(e.to_string().contains("radius"), "{e}");
-    let e = GasPressureBubble::new(1.0, 1.0, 0.0, 1.0, 0.0, |_r: f64| sigma, 0.0, None).unwrap_err();
+    let e =
+        GasPressureBubble::new(1.0, 1.0, 0.0, 1.0, 0.0, |_r: f64| sigma, 0.0, None).unwrap_err();
     assert!(e.to_string().contains("polytropic"), "{e}");
     let e = plain.validate_time_step(1.5).unwrap_err();
     assert!(matches!(e, SceneError::PeriodShorterThanStep { .. }));

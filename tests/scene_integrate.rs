@@ -33,7 +33,13 @@ fn elliptic_exact(t: f64, y0: &[[f64; 3]]) -> Vec<[f64; 3]> {
     let w = (A * B).sqrt();
     let (s, c) = (w * t).sin_cos();
     y0.iter()
-        .map(|p| [p[0] * c + A / w * p[1] * s, p[1] * c - B / w * p[0] * s, p[2]])
+        .map(|p| {
+            [
+                p[0] * c + A / w * p[1] * s,
+                p[1] * c - B / w * p[0] * s,
+                p[2],
+            ]
+        })
         .collect()
 }
 
@@ -134,7 +140,10 @@ fn embedded_estimates_scale_with_the_embedded_order() {
         let l1 = local(0.02, &mut f);
         let l2 = local(0.01, &mut f);
         let p = method.order() as f64;
-        assert!(((l1 / l2).log2() - (p + 1.0)).abs() < 0.15, "{method}: local order");
+        assert!(
+            ((l1 / l2).log2() - (p + 1.0)).abs() < 0.15,
+            "{method}: local order"
+        );
     }
 }
 
@@ -181,7 +190,11 @@ fn adaptive_steps_never_exceed_the_stability_limit() {
                 &mut f,
             )
             .unwrap();
-            assert!(s.dt <= bound, "{method}: dt {} > stability limit {bound}", s.dt);
+            assert!(
+                s.dt <= bound,
+                "{method}: dt {} > stability limit {bound}",
+                s.dt
+            );
             if s.limited_by == StepLimit::Stability {
                 limited += 1;
             }
@@ -191,7 +204,10 @@ fn adaptive_steps_never_exceed_the_stability_limit() {
             k1 = s.velocity_end;
         }
         assert_eq!(t, t_end);
-        assert!(limited > steps / 2, "{method}: the limit was active in only {limited} of {steps} steps");
+        assert!(
+            limited > steps / 2,
+            "{method}: the limit was active in only {limited} of {steps} steps"
+        );
         // Stable and accurate: within the local tolerance times the number of steps (a crude global bound).
         let err = max_error(&y, &rotating_exact(t_end, &points()));
         assert!(err < 1e-3 * steps as f64, "{method}: global error {err}");
@@ -223,7 +239,10 @@ fn adaptive_error_follows_the_tolerance() {
             )
             .unwrap();
             assert_eq!(t, 4.0);
-            (max_error(&y, &elliptic_exact(4.0, &points())), ctrl.accepted)
+            (
+                max_error(&y, &elliptic_exact(4.0, &points())),
+                ctrl.accepted,
+            )
         };
         let (e1, n1) = run(1e-4);
         let (e2, n2) = run(1e-5);

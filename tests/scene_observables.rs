@@ -63,7 +63,10 @@ fn ellipsoid_rotated_in_the_shear_plane_has_exact_deformation_and_inclination() 
             );
         }
         // The discretization factor itself converges to 1 at second order (volume and moment both O(h^2)).
-        assert!((s - 1.0).abs() < if level == 2 { 0.05 } else { 0.005 }, "s = {s}");
+        assert!(
+            (s - 1.0).abs() < if level == 2 { 0.05 } else { 0.005 },
+            "s = {s}"
+        );
     }
 }
 
@@ -75,7 +78,11 @@ fn deformation_in_a_general_shear_plane() {
     let mesh = rotated_ellipsoid(3, [1.5, 0.6, 1.0], [0.0, 1.0, 0.0], 0.4);
     let d = deformation(&mesh, &plane).unwrap();
     // In-plane axes: 1.5 (along x rotated) and 1.0 (along z rotated); 0.6 is along the vorticity.
-    assert!((d.taylor_plane - 0.5 / 2.5).abs() < 1e-12, "{}", d.taylor_plane);
+    assert!(
+        (d.taylor_plane - 0.5 / 2.5).abs() < 1e-12,
+        "{}",
+        d.taylor_plane
+    );
     assert!((d.inclination + 0.4).abs() < 1e-12, "{}", d.inclination);
     assert!(ShearPlane::new([1.0, 0.0, 0.0], [1.0, 1.0, 0.0]).is_err());
 }
@@ -118,7 +125,11 @@ fn uniform_tension_stresslet_is_isotropic_on_a_sphere_and_exact_on_an_ellipsoid(
     let mu = 1.7;
     for (name, mesh, isotropic) in [
         ("sphere", icosphere(3, 1.3).unwrap(), true),
-        ("ellipsoid", rotated_ellipsoid(3, [1.4, 0.9, 0.6], [1.0, 2.0, 0.5], 0.9), false),
+        (
+            "ellipsoid",
+            rotated_ellipsoid(3, [1.4, 0.9, 0.6], [1.0, 2.0, 0.5], 0.9),
+            false,
+        ),
     ] {
         let w = mesh.mixed_areas();
         let dfw: Vec<[f64; 3]> = area_gradient(&mesh)
@@ -138,7 +149,10 @@ fn uniform_tension_stresslet_is_isotropic_on_a_sphere_and_exact_on_an_ellipsoid(
         let scale_s = 2.0 * gamma * mesh.area();
         for i in 0..3 {
             for j in 0..3 {
-                assert!((s[i][j] - want[i][j]).abs() < 1e-13 * scale_s, "{name}: S[{i}][{j}]");
+                assert!(
+                    (s[i][j] - want[i][j]).abs() < 1e-13 * scale_s,
+                    "{name}: S[{i}][{j}]"
+                );
             }
         }
         let trace = s[0][0] + s[1][1] + s[2][2];
@@ -146,9 +160,15 @@ fn uniform_tension_stresslet_is_isotropic_on_a_sphere_and_exact_on_an_ellipsoid(
         let dev = deviatoric(&s);
         let dev_max = dev.iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
         if isotropic {
-            assert!(dev_max < 1e-13 * scale_s, "{name}: deviatoric part {dev_max}");
+            assert!(
+                dev_max < 1e-13 * scale_s,
+                "{name}: deviatoric part {dev_max}"
+            );
         } else {
-            assert!(dev_max > 1e-2 * scale_s, "{name}: an ellipsoid is not isotropic");
+            assert!(
+                dev_max > 1e-2 * scale_s,
+                "{name}: an ellipsoid is not isotropic"
+            );
         }
     }
     // The literal Young-Laplace traction jump 2 gamma H n with H = 1/R and the exact normal x/R on the
@@ -196,7 +216,11 @@ fn viscosity_ratio_term_is_exact_for_linear_velocity() {
     for i in 0..3 {
         for j in 0..3 {
             let want = (lambda - 1.0) * mu * v * (g[i][j] + g[j][i]);
-            assert!((s[i][j] - want).abs() < 1e-12, "S[{i}][{j}] = {}, expected {want}", s[i][j]);
+            assert!(
+                (s[i][j] - want).abs() < 1e-12,
+                "S[{i}][{j}] = {}, expected {want}",
+                s[i][j]
+            );
         }
     }
     let e = particle_stresslet(&mesh, &zero, &w, None, lambda, mu).unwrap_err();
@@ -244,7 +268,13 @@ fn centroid_velocity_is_the_derivative_of_the_discrete_centroid() {
     }
     let mut rng = ChaCha8Rng::seed_from_u64(6);
     let u: Vec<[f64; 3]> = (0..mesh.n_vertices())
-        .map(|_| [rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)])
+        .map(|_| {
+            [
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+            ]
+        })
         .collect();
     let eps = 1e-5;
     let moved = |s: f64| {

@@ -14,7 +14,9 @@ use hemobim::scene::stability::{
 /// same tableau code that advances a scene.
 fn stability_function(method: Method, z: f64) -> f64 {
     let mut f = |_t: f64, y: &Vec<f64>| Ok::<_, Infallible>(vec![z * y[0]]);
-    rk_step(method, 0.0, &vec![1.0], 1.0, None, &mut f).unwrap().y[0]
+    rk_step(method, 0.0, &vec![1.0], 1.0, None, &mut f)
+        .unwrap()
+        .y[0]
 }
 
 /// `|R(z)| <= 1` on `[-beta, 0]` (sampled finely) and `|R| > 1` just beyond: the stated intervals are the

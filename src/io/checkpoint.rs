@@ -187,7 +187,12 @@ impl Checkpoint {
             next: 0,
             consumed: 0,
         };
-        let first = p.lines.first().copied().unwrap_or("").trim_end_matches('\n');
+        let first = p
+            .lines
+            .first()
+            .copied()
+            .unwrap_or("")
+            .trim_end_matches('\n');
         let mut head = first.split(' ');
         if head.next() != Some(MAGIC) {
             return Err(CheckpointError::NotACheckpoint {
@@ -338,7 +343,9 @@ impl Parser<'_> {
         let l = self.line()?;
         let f: Vec<String> = l.split(' ').map(str::to_string).collect();
         if f.len() < n + 1 || f[0] != key {
-            return Err(self.malformed(format!("expected `{key}` and {n} or more fields, found {l:?}")));
+            return Err(self.malformed(format!(
+                "expected `{key}` and {n} or more fields, found {l:?}"
+            )));
         }
         Ok(f[1..].to_vec())
     }

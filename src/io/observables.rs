@@ -251,12 +251,7 @@ impl ObservablesWriter {
                 expected: self.names.len(),
             });
         }
-        if let Some((name, &value)) = self
-            .names
-            .iter()
-            .zip(values)
-            .find(|(_, v)| !v.is_finite())
-        {
+        if let Some((name, &value)) = self.names.iter().zip(values).find(|(_, v)| !v.is_finite()) {
             return Err(ObservablesError::NonFinite {
                 path: self.path.clone(),
                 column: name.clone(),

@@ -330,7 +330,10 @@ impl<T: TensionLaw> GasPressureBubble<T> {
         finite("acoustic_amplitude (p_a)", acoustic_amplitude)?;
         let sigma0 = finite("tension sigma(R0)", tension.tension(rest_radius))?;
         let gas_pressure_at_rest = ambient_pressure + 2.0 * sigma0 / rest_radius;
-        positive("rest gas pressure p0 + 2 sigma(R0)/R0", gas_pressure_at_rest)?;
+        positive(
+            "rest gas pressure p0 + 2 sigma(R0)/R0",
+            gas_pressure_at_rest,
+        )?;
         Ok(Self {
             rest_radius,
             ambient_pressure,

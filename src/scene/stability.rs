@@ -83,22 +83,28 @@ impl StabilityConstants {
 /// The bending limit `c_B mu h^3 / kappa_B` (time) for outer viscosity `mu`, edge length `h` and bending
 /// modulus `kappa_B` of the Helfrich energy `2 kappa_B int (H - H0)^2 dA` (module docs).
 pub fn bending_time_step(c_b: f64, mu: f64, h: f64, kappa_b: f64) -> Result<f64> {
-    Ok(positive("c_B", c_b)? * positive("mu (viscosity)", mu)? * positive("h (edge length)", h)?.powi(3)
+    Ok(positive("c_B", c_b)?
+        * positive("mu (viscosity)", mu)?
+        * positive("h (edge length)", h)?.powi(3)
         / positive("kappa_B (bending modulus)", kappa_b)?)
 }
 
 /// The in-plane elastic limit `c_S mu h / kappa_S` (time) for the effective in-plane modulus
 /// `kappa_S = max(G_s, (K_s + G_s)/2)` (module docs).
 pub fn shear_time_step(c_s: f64, mu: f64, h: f64, kappa_s: f64) -> Result<f64> {
-    Ok(positive("c_S", c_s)? * positive("mu (viscosity)", mu)? * positive("h (edge length)", h)?
-        / positive("kappa_S (in-plane modulus)", kappa_s)?)
+    Ok(
+        positive("c_S", c_s)? * positive("mu (viscosity)", mu)? * positive("h (edge length)", h)?
+            / positive("kappa_S (in-plane modulus)", kappa_s)?,
+    )
 }
 
 /// The surface-tension limit `c_T mu h / gamma` (time) for a tension `gamma` (drops; bubbles with their
 /// largest shell tension).
 pub fn tension_time_step(c_t: f64, mu: f64, h: f64, gamma: f64) -> Result<f64> {
-    Ok(positive("c_T", c_t)? * positive("mu (viscosity)", mu)? * positive("h (edge length)", h)?
-        / positive("gamma (surface tension)", gamma)?)
+    Ok(
+        positive("c_T", c_t)? * positive("mu (viscosity)", mu)? * positive("h (edge length)", h)?
+            / positive("gamma (surface tension)", gamma)?,
+    )
 }
 
 /// The limit of several active laws acting together: their relaxation rates add, so
@@ -116,7 +122,11 @@ pub fn combined_time_step(limits: &[f64]) -> Result<f64> {
         }
         rate += 1.0 / dt;
     }
-    Ok(if rate > 0.0 { 1.0 / rate } else { f64::INFINITY })
+    Ok(if rate > 0.0 {
+        1.0 / rate
+    } else {
+        f64::INFINITY
+    })
 }
 
 /// The shortest edge of a mesh, the `h` of the limits. Errors on a mesh without edges or with a zero-length

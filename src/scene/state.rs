@@ -175,11 +175,7 @@ impl OdeVector for Vec<[f64; 3]> {
 
 fn objects_description(objects: &[Vec<[f64; 3]>]) -> String {
     let counts: Vec<String> = objects.iter().map(|o| o.len().to_string()).collect();
-    format!(
-        "{} objects [{} vertices]",
-        objects.len(),
-        counts.join(", ")
-    )
+    format!("{} objects [{} vertices]", objects.len(), counts.join(", "))
 }
 
 impl OdeVector for Vec<Vec<[f64; 3]>> {
@@ -242,8 +238,17 @@ impl OdeVector for SceneState {
             .or_else(|| self.scalars.first_non_finite())
     }
     fn error_norm(&self, y0: &Self, y1: &Self, atol: f64, rtol: f64) -> (f64, Option<Component>) {
-        let mut best = self.objects.error_norm(&y0.objects, &y1.objects, atol, rtol);
-        scalars_error(&self.scalars, &y0.scalars, &y1.scalars, atol, rtol, &mut best);
+        let mut best = self
+            .objects
+            .error_norm(&y0.objects, &y1.objects, atol, rtol);
+        scalars_error(
+            &self.scalars,
+            &y0.scalars,
+            &y1.scalars,
+            atol,
+            rtol,
+            &mut best,
+        );
         best
     }
 }

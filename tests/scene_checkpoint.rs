@@ -1,0 +1,325 @@
+//! Checkpoints and the observables CSV: bitwise round trips, version and damage detection, atomic writes,
+//! and a restarted adaptive run that is bit-identical to an uninterrupted one.
+
+use std::convert::Infallible;
+use std::path::PathBuf;
+
+use hemobim::io::checkpoint::{
+    CHECKPOINT_VERSION, Checkpoint, CheckpointError, ControllerRecord, read_checkpoint,
+    write_checkpoint,
+};
+use hemobim::io::observables::{Column, ObservablesError, ObservablesWriter};
+use hemobim::scene::SceneState;
+use hemobim::scene::integrate::{AdaptiveSettings, ControllerState, Method, adaptive_step};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A file in a directory of its own (tests run in parallel and look for leftover temporary files).
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir()
+        .join(format!("hemobim-scene-tests-{}", std::process::id()))
+        .join(name.replace('.', "_"));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn sample() -> Checkpoint {
+    let mut rng = ChaCha8Rng::seed_from_u64(42);
+    let mut objects: Vec<Vec<[f64; 3]>> = (0..3)
+        .map(|k| {
+            (0..(5 + 7 * k))
+                .map(|_| {
+                    [
+                        rng.r#gen::<f64>() - 0.5,
+                        rng.r#gen::<f64>() * 1e-300,
+                        rng.r#gen::<f64>() * 1e300,
+                    ]
+                })
+                .collect()
+        })
+        .collect();
+    // Values a decimal format would mangle: signed zero, subnormal, NaN with a payload, infinity.
+    objects[0][0] = [
+        -0.0,
+        f64::from_bits(1),
+        f64::from_bits(0x7ff8_0000_dead_beef),
+    ];
+    objects[1][2] = [f64::INFINITY, f64::MIN_POSITIVE, 0.1 + 0.2];
+    objects.push(Vec::new());
+    Checkpoint {
+        time: 12.345678901234567,
+        step: 987_654_321,
+        dt: 1.0 / 3.0,
+        controller: ControllerRecord {
+            dt: 0.3456,
+            accepted: 987_654_321,
+            rejected: 17,
+            last_error_norm: 0.71,
+        },
+        objects,
+        scalars: vec![1.0e-7, -2.5, std::f64::consts::PI],
+        rng: vec![0, u64::MAX, 0x0123_4567_89ab_cdef],
+    }
+}
+
+fn bits(c: &Checkpoint) -> Vec<u64> {
+    let mut b = vec![
+        c.time.to_bits(),
+        c.step,
+        c.dt.to_bits(),
+        c.controller.dt.to_bits(),
+        c.controller.accepted,
+        c.controller.rejected,
+        c.controller.last_error_norm.to_bits(),
+        c.objects.len() as u64,
+    ];
+    for o in &c.objects {
+        b.push(o.len() as u64);
+        b.extend(o.iter().flatten().map(|x| x.to_bits()));
+    }
+    b.push(c.scalars.len() as u64);
+    b.extend(c.scalars.iter().map(|x| x.to_bits()));
+    b.push(c.rng.len() as u64);
+    b.extend(&c.rng);
+    b
+}
+
+#[test]
+fn checkpoint_round_trip_is_bitwise_identical() {
+    let c = sample();
+    let path = scratch("round_trip.ckpt");
+    write_checkpoint(&path, &c).unwrap();
+    let back = read_checkpoint(&path).unwrap();
+    assert_eq!(bits(&back), bits(&c));
+    // Overwriting goes through a temporary file that does not stay behind.
+    write_checkpoint(&path, &back).unwrap();
+    let dir = path.parent().unwrap();
+    let leftovers: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    assert!(
+        std::fs::read_to_string(&path)
+            .unwrap()
+            .starts_with(&format!("hemobim-checkpoint {CHECKPOINT_VERSION}\n"))
+    );
+}
+
+#[test]
+fn damaged_old_and_foreign_files_are_refused() {
+    let text = sample().to_text();
+    let p = std::path::Path::new("test.ckpt");
+    // Another version.
+    let other = text.replacen("hemobim-checkpoint 1\n", "hemobim-checkpoint 2\n", 1);
+    let e = Checkpoint::from_text(&other, p).unwrap_err();
+    assert!(
+        matches!(e, CheckpointError::UnsupportedVersion { .. }),
+        "{e}"
+    );
+    assert!(
+        e.to_string().contains("version 2") && e.to_string().contains("version 1"),
+        "{e}"
+    );
+    // Not a checkpoint.
+    let e = Checkpoint::from_text("solid cube\n", p).unwrap_err();
+    assert!(matches!(e, CheckpointError::NotACheckpoint { .. }), "{e}");
+    // Truncated.
+    let cut = &text[..text.len() / 2];
+    let e = Checkpoint::from_text(cut, p).unwrap_err();
+    assert!(matches!(e, CheckpointError::Malformed { .. }), "{e}");
+    // One hexadecimal digit changed in a position: still well-formed, caught by the checksum.
+    let line_start = text.find("\nobject 1 ").unwrap() + 1;
+    let digit = line_start + text[line_start..].find('\n').unwrap() + 3;
+    let mut damaged = text.clone().into_bytes();
+    damaged[digit] = if damaged[digit] == b'0' { b'1' } else { b'0' };
+    let e = Checkpoint::from_text(&String::from_utf8(damaged).unwrap(), p).unwrap_err();
+    assert!(matches!(e, CheckpointError::Checksum { .. }), "{e}");
+    // A wrong count names the line.
+    let bad = text.replacen("scalars 3\n", "scalars x\n", 1);
+    let e = Checkpoint::from_text(&bad, p).unwrap_err();
+    assert!(e.to_string().contains("integer"), "{e}");
+}
+
+/// Elliptic linear flow (as in tests/scene_integrate.rs), a stand-in for the solver's velocity: restart
+/// needs only determinism.
+fn velocity(_t: f64, y: &SceneState) -> Result<SceneState, Infallible> {
+    let mut v = y.clone();
+    for o in &mut v.objects {
+        for p in o.iter_mut() {
+            *p = [2.0 * p[1], -0.5 * p[0], 0.1 * p[2]];
+        }
+    }
+    for r in &mut v.scalars {
+        *r = -0.3 * *r;
+    }
+    Ok(v)
+}
+
+fn start() -> SceneState {
+    SceneState {
+        objects: vec![
+            vec![[1.0, 0.0, 0.3], [0.2, -0.7, 1.1]],
+            vec![[-1.3, 0.45, -0.2]],
+        ],
+        scalars: vec![1.7],
+    }
+}
+
+/// Runs adaptive steps from `(t, y, ctrl)` until `t_end` or until `stop_after` steps; returns the state.
+fn run(
+    mut t: f64,
+    mut y: SceneState,
+    mut ctrl: ControllerState,
+    t_end: f64,
+    stop_after: Option<u64>,
+) -> (f64, SceneState, ControllerState, f64) {
+    let settings = AdaptiveSettings::new::<Infallible>(1e-7, 1e-7, 1e-9, 0.5).unwrap();
+    let dt_stable = |t: f64| 0.02 * (1.2 + t.cos());
+    let mut k1 = None;
+    let mut f = velocity;
+    let mut last_dt = 0.0;
+    while t < t_end && stop_after.is_none_or(|n| ctrl.accepted < n) {
+        let s = adaptive_step(
+            Method::BogackiShampine32,
+            &settings,
+            &mut ctrl,
+            t,
+            &y,
+            t_end,
+            dt_stable(t),
+            k1.as_ref(),
+            &mut f,
+        )
+        .unwrap();
+        t = s.t;
+        y = s.y;
+        k1 = s.velocity_end;
+        last_dt = s.dt;
+    }
+    (t, y, ctrl, last_dt)
+}
+
+/// The restart acceptance at the level of the building blocks: stop after 57 steps, checkpoint, read back,
+/// continue; the final positions equal an uninterrupted run's bit for bit.
+#[test]
+fn restarted_adaptive_run_is_bit_identical() {
+    let t_end = 5.0;
+    let (_, straight, straight_ctrl, _) =
+        run(0.0, start(), ControllerState::new(1e-3), t_end, None);
+    let (t, y, ctrl, dt) = run(0.0, start(), ControllerState::new(1e-3), t_end, Some(57));
+    assert!(t < t_end);
+    let path = scratch("restart.ckpt");
+    write_checkpoint(
+        &path,
+        &Checkpoint {
+            time: t,
+            step: ctrl.accepted,
+            dt,
+            controller: ControllerRecord {
+                dt: ctrl.dt,
+                accepted: ctrl.accepted,
+                rejected: ctrl.rejected,
+                last_error_norm: ctrl.last_error_norm,
+            },
+            objects: y.objects,
+            scalars: y.scalars,
+            rng: vec![],
+        },
+    )
+    .unwrap();
+    let c = read_checkpoint(&path).unwrap();
+    let resumed_ctrl = ControllerState {
+        dt: c.controller.dt,
+        accepted: c.controller.accepted,
+        rejected: c.controller.rejected,
+        last_error_norm: c.controller.last_error_norm,
+    };
+    let state = SceneState {
+        objects: c.objects,
+        scalars: c.scalars,
+    };
+    let (t2, resumed, resumed_ctrl, _) = run(c.time, state, resumed_ctrl, t_end, None);
+    assert_eq!(t2, t_end);
+    let flat = |s: &SceneState| -> Vec<u64> {
+        s.objects
+            .iter()
+            .flatten()
+            .flatten()
+            .chain(&s.scalars)
+            .map(|x| x.to_bits())
+            .collect()
+    };
+    assert_eq!(flat(&resumed), flat(&straight));
+    assert_eq!(resumed_ctrl, straight_ctrl);
+}
+
+fn columns() -> Vec<Column> {
+    vec![
+        Column::new("time", "s"),
+        Column::new("obj0_centroid_x", "um"),
+        Column::new("obj0_taylor_d", "1"),
+    ]
+}
+
+#[test]
+fn observables_csv_states_units_and_round_trips() {
+    let path = scratch("observables.csv");
+    let mut w =
+        ObservablesWriter::create(&path, &columns(), &["two cells in shear", "units: SI"]).unwrap();
+    let rows = [
+        [0.0, 0.1 + 0.2, 1e-300],
+        [0.5, -3.25, 0.0123456789],
+        [1.0, 2.0, 0.3],
+    ];
+    for r in &rows {
+        w.write_row(r).unwrap();
+    }
+    w.flush().unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], "# two cells in shear");
+    assert_eq!(lines[2], "time [s],obj0_centroid_x [um],obj0_taylor_d [1]");
+    for (line, r) in lines[3..].iter().zip(&rows) {
+        let back: Vec<f64> = line.split(',').map(|s| s.parse().unwrap()).collect();
+        assert_eq!(
+            back.iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+            r.map(f64::to_bits).to_vec()
+        );
+    }
+    let e = w.write_row(&[1.0, f64::NAN, 0.0]).unwrap_err();
+    assert!(e.to_string().contains("obj0_centroid_x"), "{e}");
+    let e = w.write_row(&[1.0]).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ObservablesError::RowLength {
+                got: 1,
+                expected: 3,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    let e =
+        ObservablesWriter::create(scratch("bad.csv"), &[Column::new("a,b", "m")], &[]).unwrap_err();
+    assert!(matches!(e, ObservablesError::BadColumn { .. }), "{e}");
+    drop(w);
+
+    // Resume at t = 0.5: the row at t = 1 (written after the checkpoint) is dropped, then writing continues.
+    let mut r = ObservablesWriter::resume(&path, &columns(), 0.5).unwrap();
+    r.write_row(&[0.75, 1.0, 2.0]).unwrap();
+    r.flush().unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let times: Vec<&str> = text
+        .lines()
+        .skip(3)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(times, ["0e0", "5e-1", "7.5e-1"]);
+    let mut other = columns();
+    other[2].unit = "rad".into();
+    let e = ObservablesWriter::resume(&path, &other, 0.5).unwrap_err();
+    assert!(matches!(e, ObservablesError::HeaderMismatch { .. }), "{e}");
+}
