@@ -1,6 +1,9 @@
 //! Time integrators against exact solutions of linear flows: convergence orders, embedded error estimates,
 //! the adaptive controller's bounds and the failure modes.
 
+// The velocity callbacks take `&S` with the state type `S = Vec<[f64; 3]>`, as the integrator requires.
+#![allow(clippy::ptr_arg)]
+
 use std::convert::Infallible;
 
 use hemobim::scene::integrate::{
