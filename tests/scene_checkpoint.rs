@@ -152,7 +152,7 @@ fn velocity(_t: f64, y: &SceneState) -> Result<SceneState, Infallible> {
         }
     }
     for r in &mut v.scalars {
-        *r = -0.3 * *r;
+        *r *= -0.3;
     }
     Ok(v)
 }
