@@ -11,6 +11,7 @@ use hemobim::io::checkpoint::{
 use hemobim::io::observables::{Column, ObservablesError, ObservablesWriter};
 use hemobim::scene::SceneState;
 use hemobim::scene::integrate::{AdaptiveSettings, ControllerState, Method, adaptive_step};
+use hemobim::scene::restart::{CheckpointCadence, RunState};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -211,36 +212,21 @@ fn restarted_adaptive_run_is_bit_identical() {
     let (t, y, ctrl, dt) = run(0.0, start(), ControllerState::new(1e-3), t_end, Some(57));
     assert!(t < t_end);
     let path = scratch("restart.ckpt");
-    write_checkpoint(
-        &path,
-        &Checkpoint {
-            time: t,
-            step: ctrl.accepted,
-            dt,
-            controller: ControllerRecord {
-                dt: ctrl.dt,
-                accepted: ctrl.accepted,
-                rejected: ctrl.rejected,
-                last_error_norm: ctrl.last_error_norm,
-            },
-            objects: y.objects,
-            scalars: y.scalars,
-            rng: vec![],
-        },
-    )
-    .unwrap();
-    let c = read_checkpoint(&path).unwrap();
-    let resumed_ctrl = ControllerState {
-        dt: c.controller.dt,
-        accepted: c.controller.accepted,
-        rejected: c.controller.rejected,
-        last_error_norm: c.controller.last_error_norm,
+    let saved = RunState {
+        time: t,
+        step: ctrl.accepted,
+        dt,
+        controller: ctrl,
+        state: y,
+        rng: vec![],
     };
-    let state = SceneState {
-        objects: c.objects,
-        scalars: c.scalars,
-    };
-    let (t2, resumed, resumed_ctrl, _) = run(c.time, state, resumed_ctrl, t_end, None);
+    write_checkpoint(&path, &saved.to_checkpoint()).unwrap();
+    let back = RunState::from_checkpoint(read_checkpoint(&path).unwrap(), &[2, 1], 1).unwrap();
+    assert_eq!(back, saved);
+    // Resuming into a scene of another shape is refused.
+    let e = RunState::from_checkpoint(read_checkpoint(&path).unwrap(), &[2, 2], 1).unwrap_err();
+    assert!(e.to_string().contains("vertex count"), "{e}");
+    let (t2, resumed, resumed_ctrl, _) = run(back.time, back.state, back.controller, t_end, None);
     assert_eq!(t2, t_end);
     let flat = |s: &SceneState| -> Vec<u64> {
         s.objects
@@ -322,4 +308,18 @@ fn observables_csv_states_units_and_round_trips() {
     other[2].unit = "rad".into();
     let e = ObservablesWriter::resume(&path, &other, 0.5).unwrap_err();
     assert!(matches!(e, ObservablesError::HeaderMismatch { .. }), "{e}");
+}
+
+#[test]
+fn checkpoint_cadence_by_steps_and_wall_time() {
+    use std::time::{Duration, Instant};
+    let t0 = Instant::now();
+    let mut c = CheckpointCadence::new(Some(10), None, 5).unwrap();
+    let due: Vec<u64> = (6..=40).filter(|&s| c.due(s, t0)).collect();
+    assert_eq!(due, [15, 25, 35]);
+    let mut w = CheckpointCadence::new(None, Some(Duration::from_secs(60)), 0).unwrap();
+    assert!(!w.due(1, t0));
+    assert!(w.due(2, t0 + Duration::from_secs(61)));
+    assert!(!w.due(3, t0 + Duration::from_secs(62)));
+    assert!(CheckpointCadence::new(Some(0), None, 0).is_err());
 }

@@ -6,8 +6,8 @@ use std::f64::consts::PI;
 use hemobim::mesh::vec3::{cross, dot, norm, scale, sub};
 use hemobim::mesh::{TriMesh, ellipsoid, icosphere, rotation_from_axis_angle};
 use hemobim::scene::observables::{
-    ObjectObservables, ReferenceMeasures, ShearPlane, centroid_velocity, deformation, deviatoric,
-    equivalent_radius, mean_surface_velocity, particle_stress, particle_stresslet,
+    ObjectObservables, ReferenceMeasures, ShearPlane, UnitNames, centroid_velocity, deformation,
+    deviatoric, equivalent_radius, mean_surface_velocity, particle_stress, particle_stresslet,
     relative_viscosity,
 };
 use rand::{Rng, SeedableRng};
@@ -302,6 +302,14 @@ fn object_row_has_matching_columns_and_drifts() {
     grown.scale(1.01);
     let o = ObjectObservables::compute(&grown, &refm, None, &ShearPlane::default()).unwrap();
     assert_eq!(ObjectObservables::columns("obj0_").len(), o.values().len());
+    let units = UnitNames {
+        length: "um",
+        time: "s",
+    };
+    let cols = ObjectObservables::csv_columns("obj0_", &units);
+    assert_eq!(cols[3].name, "obj0_velocity_x");
+    assert_eq!(cols[3].unit, "um/s");
+    assert_eq!(cols[10].unit, "um^3");
     assert!((o.area_drift - (1.01f64.powi(2) - 1.0)).abs() < 1e-12);
     assert!((o.volume_drift - (1.01f64.powi(3) - 1.0)).abs() < 1e-12);
     let bad = particle_stresslet(&grown, &[[0.0; 3]; 3], &[1.0; 3], None, 1.0, 1.0).unwrap_err();

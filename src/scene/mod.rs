@@ -10,6 +10,7 @@
 //! - [`observables`]: centroid, velocity, Taylor deformation and inclination, drifts, equivalent radius,
 //!   particle stresslet and effective viscosity.
 //! - [`drive`]: bubble volume drives (prescribed sinusoid in a pulse window, inertialess gas-pressure law).
+//! - [`restart`]: what a checkpoint holds and when one is written.
 //!
 //! Checkpoints and the observables CSV are in [`crate::io::checkpoint`] and [`crate::io::observables`].
 
@@ -18,6 +19,7 @@ pub mod drive;
 pub mod error;
 pub mod integrate;
 pub mod observables;
+pub mod restart;
 pub mod stability;
 pub mod state;
 

@@ -465,3 +465,38 @@ impl ObjectObservables {
         ]
     }
 }
+
+/// The unit names of a run's output, for the CSV header (e.g. `"um"` and `"s"` for physical output, `"L0"`
+/// and `"T0"` for internal units).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct UnitNames<'a> {
+    /// Length unit.
+    pub length: &'a str,
+    /// Time unit.
+    pub time: &'a str,
+}
+
+impl UnitNames<'_> {
+    /// The unit of a dimension as [`ObjectObservables::columns`] spells it (`"L"`, `"L/T"`, `"L^2"`,
+    /// `"L^3"`, `"rad"`, `"1"`).
+    pub fn of(&self, dimension: &str) -> String {
+        match dimension {
+            "L" => self.length.to_string(),
+            "L/T" => format!("{}/{}", self.length, self.time),
+            "L^2" => format!("{}^2", self.length),
+            "L^3" => format!("{}^3", self.length),
+            "T" => self.time.to_string(),
+            other => other.to_string(),
+        }
+    }
+}
+
+impl ObjectObservables {
+    /// The CSV columns of [`ObjectObservables::columns`] with their units spelled in `units`.
+    pub fn csv_columns(prefix: &str, units: &UnitNames<'_>) -> Vec<crate::io::observables::Column> {
+        Self::columns(prefix)
+            .into_iter()
+            .map(|(name, dim)| crate::io::observables::Column::new(name, units.of(dim)))
+            .collect()
+    }
+}
