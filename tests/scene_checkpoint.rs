@@ -176,7 +176,7 @@ fn run(
     t_end: f64,
     stop_after: Option<u64>,
 ) -> (f64, SceneState, ControllerState, f64) {
-    let settings = AdaptiveSettings::new::<Infallible>(1e-7, 1e-7, 1e-9, 0.5).unwrap();
+    let settings = AdaptiveSettings::new(1e-7, 1e-7, 1e-9, 0.5).unwrap();
     let dt_stable = |t: f64| 0.02 * (1.2 + t.cos());
     let mut k1 = None;
     let mut f = velocity;

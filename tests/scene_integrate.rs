@@ -170,7 +170,7 @@ fn first_same_as_last_saves_one_evaluation_per_step() {
 fn adaptive_steps_never_exceed_the_stability_limit() {
     let dt_stable = |t: f64| 0.01 * (1.5 + t.sin());
     for method in [Method::HeunEuler21, Method::BogackiShampine32] {
-        let settings = AdaptiveSettings::new::<Infallible>(1e-3, 1e-3, 1e-9, 1.0).unwrap();
+        let settings = AdaptiveSettings::new(1e-3, 1e-3, 1e-9, 1.0).unwrap();
         let mut ctrl = ControllerState::new(0.1);
         let mut t = 0.0;
         let mut y = points();
@@ -226,7 +226,7 @@ fn adaptive_steps_never_exceed_the_stability_limit() {
 fn adaptive_error_follows_the_tolerance() {
     for method in [Method::HeunEuler21, Method::BogackiShampine32] {
         let run = |tol: f64| {
-            let settings = AdaptiveSettings::new::<Infallible>(tol, tol, 1e-12, 1.0).unwrap();
+            let settings = AdaptiveSettings::new(tol, tol, 1e-12, 1.0).unwrap();
             let mut ctrl = ControllerState::new(1e-3);
             let mut f = elliptic_velocity;
             let (t, y) = integrate_adaptive(
@@ -257,7 +257,7 @@ fn adaptive_error_follows_the_tolerance() {
 
 #[test]
 fn a_stability_limit_below_the_minimum_step_fails_with_a_diagnostic() {
-    let settings = AdaptiveSettings::new::<Infallible>(1e-6, 1e-6, 1e-4, 1.0).unwrap();
+    let settings = AdaptiveSettings::new(1e-6, 1e-6, 1e-4, 1.0).unwrap();
     let mut ctrl = ControllerState::new(0.1);
     let mut f = elliptic_velocity;
     let err = adaptive_step(
@@ -291,7 +291,7 @@ fn a_stability_limit_below_the_minimum_step_fails_with_a_diagnostic() {
 /// minimum, and says the error estimate forced it there.
 #[test]
 fn a_blow_up_ends_below_the_minimum_step() {
-    let settings = AdaptiveSettings::new::<Infallible>(1e-8, 1e-8, 1e-7, 1.0).unwrap();
+    let settings = AdaptiveSettings::new(1e-8, 1e-8, 1e-7, 1.0).unwrap();
     let mut ctrl = ControllerState::new(1e-3);
     let mut f = |_t: f64, y: &Vec<f64>| Ok::<_, Infallible>(vec![y[0] * y[0]]);
     let err = integrate_adaptive(
@@ -370,13 +370,13 @@ fn non_finite_and_misshapen_velocities_are_typed_errors() {
 
 #[test]
 fn bad_settings_name_the_field() {
-    let e = AdaptiveSettings::new::<Infallible>(1e-3, 1e-3, 0.0, 1.0).unwrap_err();
+    let e = AdaptiveSettings::new(1e-3, 1e-3, 0.0, 1.0).unwrap_err();
     assert!(e.to_string().contains("dt_min"), "{e}");
-    let e = AdaptiveSettings::new::<Infallible>(-1.0, 1e-3, 1e-6, 1.0).unwrap_err();
+    let e = AdaptiveSettings::new(-1.0, 1e-3, 1e-6, 1.0).unwrap_err();
     assert!(e.to_string().contains("rtol"), "{e}");
-    let e = AdaptiveSettings::new::<Infallible>(1e-3, 1e-3, 1e-3, 1e-4).unwrap_err();
+    let e = AdaptiveSettings::new(1e-3, 1e-3, 1e-3, 1e-4).unwrap_err();
     assert!(e.to_string().contains("dt_max"), "{e}");
-    let settings = AdaptiveSettings::new::<Infallible>(1e-3, 1e-3, 1e-6, 1.0).unwrap();
+    let settings = AdaptiveSettings::new(1e-3, 1e-3, 1e-6, 1.0).unwrap();
     let mut ctrl = ControllerState::new(0.1);
     let mut f = elliptic_velocity;
     let e = adaptive_step(

@@ -526,12 +526,7 @@ pub struct AdaptiveSettings {
 impl AdaptiveSettings {
     /// Settings with the given tolerances and step bounds and the usual safety 0.9, factors 0.2 and 5
     /// (Hairer et al. 1993, section II.4); validated as [`AdaptiveSettings::validate`].
-    pub fn new<E: std::error::Error + 'static>(
-        rtol: f64,
-        atol: f64,
-        dt_min: f64,
-        dt_max: f64,
-    ) -> Result<Self, E> {
+    pub fn new(rtol: f64, atol: f64, dt_min: f64, dt_max: f64) -> crate::scene::Result<Self> {
         let s = Self {
             rtol,
             atol,
@@ -546,39 +541,44 @@ impl AdaptiveSettings {
     }
 
     /// Checks every field's range; the error names the field, its value and what is allowed.
-    pub fn validate<E: std::error::Error + 'static>(&self) -> Result<(), E> {
-        let bad = |name, value, allowed| {
-            Err(IntegrateError::InvalidParameter {
+    pub fn validate(&self) -> crate::scene::Result<()> {
+        match self.first_bad_field() {
+            None => Ok(()),
+            Some((name, value, allowed)) => Err(crate::scene::SceneError::InvalidParameter {
                 name,
                 value,
-                allowed,
-            })
-        };
+                allowed: allowed.into(),
+            }),
+        }
+    }
+
+    /// The first field out of range: its name, value and what is allowed.
+    fn first_bad_field(&self) -> Option<(&'static str, f64, &'static str)> {
         if !(self.rtol.is_finite() && self.rtol >= 0.0) {
-            return bad("rtol", self.rtol, "must be finite and >= 0");
+            return Some(("rtol", self.rtol, "must be finite and >= 0"));
         }
         if !(self.atol.is_finite() && self.atol >= 0.0) {
-            return bad("atol", self.atol, "must be finite and >= 0");
+            return Some(("atol", self.atol, "must be finite and >= 0"));
         }
         if self.rtol + self.atol <= 0.0 {
-            return bad("atol", self.atol, "atol + rtol must be > 0");
+            return Some(("atol", self.atol, "atol + rtol must be > 0"));
         }
         if !(self.safety > 0.0 && self.safety <= 1.0) {
-            return bad("safety", self.safety, "must be in (0, 1]");
+            return Some(("safety", self.safety, "must be in (0, 1]"));
         }
         if !(self.min_factor > 0.0 && self.min_factor < 1.0) {
-            return bad("min_factor", self.min_factor, "must be in (0, 1)");
+            return Some(("min_factor", self.min_factor, "must be in (0, 1)"));
         }
         if !(self.max_factor > 1.0 && self.max_factor.is_finite()) {
-            return bad("max_factor", self.max_factor, "must be finite and > 1");
+            return Some(("max_factor", self.max_factor, "must be finite and > 1"));
         }
         if !(self.dt_min.is_finite() && self.dt_min > 0.0) {
-            return bad("dt_min", self.dt_min, "must be finite and > 0");
+            return Some(("dt_min", self.dt_min, "must be finite and > 0"));
         }
         if self.dt_max.is_nan() || self.dt_max < self.dt_min {
-            return bad("dt_max", self.dt_max, "must be >= dt_min");
+            return Some(("dt_max", self.dt_max, "must be >= dt_min"));
         }
-        Ok(())
+        None
     }
 }
 
@@ -651,7 +651,13 @@ where
     E: std::error::Error + 'static,
     F: FnMut(f64, &S) -> std::result::Result<S, E>,
 {
-    settings.validate()?;
+    if let Some((name, value, allowed)) = settings.first_bad_field() {
+        return Err(IntegrateError::InvalidParameter {
+            name,
+            value,
+            allowed,
+        });
+    }
     let q = method.embedded_order().ok_or(IntegrateError::NotEmbedded {
         method: method.name(),
     })?;
