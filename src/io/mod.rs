@@ -1,5 +1,4 @@
 //! Output formats: VTK PolyData (.vtp) and PVD time series, CSV.
-pub mod vtk;
-
 pub mod checkpoint;
 pub mod observables;
+pub mod vtk;
