@@ -1,4 +1,5 @@
 //! Output formats: VTK PolyData (.vtp) and PVD time series, CSV.
+pub mod vtk;
+
 pub mod checkpoint;
 pub mod observables;
-pub mod vtk;
