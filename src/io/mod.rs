@@ -1,5 +1,7 @@
-//! Output formats: VTK PolyData (.vtp) and PVD time series, CSV.
+//! Output formats: VTK PolyData (.vtp) and PVD time series, CSV tables and observables, checkpoints.
 pub mod vtk;
 
 pub mod checkpoint;
+pub mod csv;
 pub mod observables;
+pub mod pvd;
