@@ -162,3 +162,31 @@ fn the_intersection_hook_stops_the_step() {
     let e = StepGuard::new(vec![vec![[0, 1, 5]]], vec![vec![[0.0; 3]; 3]]).unwrap_err();
     assert!(e.to_string().contains("reference positions"), "{e}");
 }
+
+/// The mechanics module's intersection search through the hook: two spheres of radii 1 and 0.8 at distance
+/// 3 are apart; moved to distance 1.5 (< 1.8) their surfaces cross.
+#[test]
+fn mesh_intersection_check_finds_overlapping_spheres() {
+    use hemobim::mechanics::intersection::IntersectionOptions;
+    use hemobim::scene::checks::MeshIntersectionCheck;
+    let (guard, state) = two_spheres();
+    let faces = vec![
+        icosphere(2, 1.0).unwrap().faces,
+        icosphere(2, 0.8).unwrap().faces,
+    ];
+    let check = MeshIntersectionCheck::new(faces, vec![], IntersectionOptions::default());
+    let mut guard = guard.with_intersection_check(Box::new(check));
+    guard.check_step(0.1, &state, &state, None).unwrap();
+    let mut close = state.clone();
+    for p in &mut close.objects[1] {
+        p[0] -= 1.5;
+    }
+    let err = guard.check_step(0.2, &state, &close, None).unwrap_err();
+    match err {
+        SceneError::Intersection { time, message } => {
+            assert_eq!(time, 0.2);
+            assert!(message.contains("object"), "{message}");
+        }
+        other => panic!("unexpected {other}"),
+    }
+}

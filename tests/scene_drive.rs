@@ -177,3 +177,23 @@ fn gas_law_equilibrium_and_response() {
     let e = plain.validate_time_step(1.5).unwrap_err();
     assert!(matches!(e, SceneError::PeriodShorterThanStep { .. }));
 }
+
+/// The mechanics module's Marmottant shell as the tension law: at rest at R0 in the elastic regime, and the
+/// tension of the law enters the rest gas pressure `p0 + 2 sigma(R0)/R0`.
+#[test]
+fn gas_law_with_a_marmottant_shell() {
+    use hemobim::mechanics::shell::{MarmottantShell, TensionLaw};
+    let shell = MarmottantShell::new(0.95, 0.5, 0.072).unwrap();
+    let r0 = 1.0;
+    let sigma0 = 0.5 * (r0 * r0 / (0.95f64 * 0.95) - 1.0);
+    for law in [TensionLaw::Marmottant(shell), TensionLaw::Constant(sigma0)] {
+        let b = GasPressureBubble::new(r0, 1.0, 1.07, 1.0, 0.0, law, 0.0, None).unwrap();
+        assert!(b.radius_rate(0.0, r0).unwrap().abs() < 1e-15);
+        assert!((b.gas_pressure(r0) - (1.0 + 2.0 * sigma0 / r0)).abs() < 1e-15);
+    }
+    // Buckled below R_b: zero tension, so only the gas and the ambient pressure act.
+    let b = GasPressureBubble::new(r0, 1.0, 1.0, 1.0, 0.0, shell, 0.0, None).unwrap();
+    let r = 0.9;
+    let want = (b.gas_pressure(r) - 1.0) / (4.0 / r);
+    assert!((b.radius_rate(0.0, r).unwrap() - want).abs() < 1e-15);
+}

@@ -1,7 +1,9 @@
 //! Failure checks run after every accepted time step (DESIGN.md section 7): non-finite positions or
 //! velocities, inverted triangles, and surface intersections (through a hook that the mechanics module's
 //! intersection test fills). A failure is a typed [`SceneError`] naming the object, vertex or face and the
-//! time, so that the run stops with a diagnostic and a last checkpoint instead of a garbage frame. Steps
+//! time, so that the run stops with a diagnostic and a last checkpoint instead of a garbage frame.
+//! [`MeshIntersectionCheck`] plugs the mechanics module's triangle-triangle intersection search into the
+//! hook. Steps
 //! below the minimum step are refused by the integrator itself
 //! ([`crate::scene::integrate::IntegrateError::StepBelowMinimum`]).
 //!
@@ -14,6 +16,8 @@
 //! tumble or tank-tread far from their reference orientation (walls, rigid-like particles at small angles),
 //! so it is off by default. A face whose area vanishes is reported as collapsed.
 
+use crate::mechanics::intersection::{IntersectionOptions, check_no_intersection};
+use crate::mesh::TriMesh;
 use crate::mesh::vec3::{cross, dot, norm, scale, sub};
 use crate::scene::error::{Result, SceneError};
 use crate::scene::state::{OdeVector, SceneState};
@@ -28,6 +32,58 @@ pub trait IntersectionCheck {
         t: f64,
         objects: &[Vec<[f64; 3]>],
     ) -> std::result::Result<(), Box<dyn std::error::Error + Send + Sync>>;
+}
+
+/// The intersection check of the mechanics module ([`find_intersections`](crate::mechanics::intersection::find_intersections)):
+/// triangles of different objects, and of objects with walls, that cross or touch (optionally also an
+/// object with itself), in free space or a periodic box.
+#[derive(Clone, Debug)]
+pub struct MeshIntersectionCheck {
+    faces: Vec<Vec<[usize; 3]>>,
+    walls: Vec<TriMesh>,
+    options: IntersectionOptions,
+}
+
+impl MeshIntersectionCheck {
+    /// The check for objects with the given faces (per object, in the order of the state), fixed walls and
+    /// the mechanics module's options (self-intersections, periodic box).
+    pub fn new(
+        faces: Vec<Vec<[usize; 3]>>,
+        walls: Vec<TriMesh>,
+        options: IntersectionOptions,
+    ) -> Self {
+        Self {
+            faces,
+            walls,
+            options,
+        }
+    }
+}
+
+impl IntersectionCheck for MeshIntersectionCheck {
+    fn check(
+        &mut self,
+        _t: f64,
+        objects: &[Vec<[f64; 3]>],
+    ) -> std::result::Result<(), Box<dyn std::error::Error + Send + Sync>> {
+        if objects.len() != self.faces.len() {
+            return Err(format!(
+                "the state has {} objects, the intersection check knows {}",
+                objects.len(),
+                self.faces.len()
+            )
+            .into());
+        }
+        let meshes: Vec<TriMesh> = objects
+            .iter()
+            .zip(&self.faces)
+            .map(|(p, f)| TriMesh::new(p.clone(), f.clone()))
+            .collect();
+        let object_refs: Vec<&TriMesh> = meshes.iter().collect();
+        let wall_refs: Vec<&TriMesh> = self.walls.iter().collect();
+        check_no_intersection(&object_refs, &wall_refs, &self.options)?;
+        Ok(())
+    }
 }
 
 /// Unit normal of the triangle `(a, b, c)` with counter-clockwise (outward) order, or `None` when its area

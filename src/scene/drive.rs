@@ -48,6 +48,7 @@
 
 use std::f64::consts::PI;
 
+use crate::mechanics::shell::{MarmottantShell, TensionLaw};
 use crate::scene::error::{Result, SceneError, finite, non_negative, positive};
 
 /// How the pulse window switches on and off.
@@ -264,16 +265,31 @@ impl PrescribedDrive {
 }
 
 /// A surface-tension law `sigma(R)` of a spherical bubble (tension, `mu0 L0/T0`), for the gas-pressure law.
-/// Closures `Fn(f64) -> f64` are tension laws; the Marmottant shell of the mechanics module fits as
-/// `|r| shell.tension(r)`.
-pub trait TensionLaw {
+/// Closures `Fn(f64) -> f64`, the mechanics module's [`MarmottantShell`] and its bubble
+/// [`TensionLaw`] (constant or Marmottant) are radius-tension laws.
+pub trait RadiusTension {
     /// The tension at radius `r`.
     fn tension(&self, r: f64) -> f64;
 }
 
-impl<F: Fn(f64) -> f64> TensionLaw for F {
+impl<F: Fn(f64) -> f64> RadiusTension for F {
     fn tension(&self, r: f64) -> f64 {
         self(r)
+    }
+}
+
+impl RadiusTension for MarmottantShell {
+    fn tension(&self, r: f64) -> f64 {
+        MarmottantShell::tension(self, r)
+    }
+}
+
+impl RadiusTension for TensionLaw {
+    fn tension(&self, r: f64) -> f64 {
+        match self {
+            TensionLaw::Constant(sigma) => *sigma,
+            TensionLaw::Marmottant(shell) => shell.tension(r),
+        }
     }
 }
 
@@ -306,7 +322,7 @@ impl<T> std::fmt::Debug for GasPressureBubble<T> {
     }
 }
 
-impl<T: TensionLaw> GasPressureBubble<T> {
+impl<T: RadiusTension> GasPressureBubble<T> {
     /// A bubble of rest radius `R0 > 0` (length) at ambient pressure `p0 > 0`, polytropic exponent
     /// `kappa > 0`, liquid viscosity `mu > 0`, shell viscosity `kappa_s >= 0` and tension law `sigma(R)`;
     /// optionally driven by an acoustic pressure `p_a s(t)` (amplitude `p_a`, any sign). The rest gas
