@@ -1,6 +1,9 @@
 //! Time integrators against exact solutions of linear flows: convergence orders, embedded error estimates,
 //! the adaptive controller's bounds and the failure modes.
 
+// The velocity callbacks take `&S` with the state type `S = Vec<[f64; 3]>`, as the integrator requires.
+#![allow(clippy::ptr_arg)]
+
 use std::convert::Infallible;
 
 use hemobim::scene::integrate::{
@@ -33,7 +36,13 @@ fn elliptic_exact(t: f64, y0: &[[f64; 3]]) -> Vec<[f64; 3]> {
     let w = (A * B).sqrt();
     let (s, c) = (w * t).sin_cos();
     y0.iter()
-        .map(|p| [p[0] * c + A / w * p[1] * s, p[1] * c - B / w * p[0] * s, p[2]])
+        .map(|p| {
+            [
+                p[0] * c + A / w * p[1] * s,
+                p[1] * c - B / w * p[0] * s,
+                p[2],
+            ]
+        })
         .collect()
 }
 
@@ -134,7 +143,10 @@ fn embedded_estimates_scale_with_the_embedded_order() {
         let l1 = local(0.02, &mut f);
         let l2 = local(0.01, &mut f);
         let p = method.order() as f64;
-        assert!(((l1 / l2).log2() - (p + 1.0)).abs() < 0.15, "{method}: local order");
+        assert!(
+            ((l1 / l2).log2() - (p + 1.0)).abs() < 0.15,
+            "{method}: local order"
+        );
     }
 }
 
@@ -158,7 +170,7 @@ fn first_same_as_last_saves_one_evaluation_per_step() {
 fn adaptive_steps_never_exceed_the_stability_limit() {
     let dt_stable = |t: f64| 0.01 * (1.5 + t.sin());
     for method in [Method::HeunEuler21, Method::BogackiShampine32] {
-        let settings = AdaptiveSettings::new::<Infallible>(1e-3, 1e-3, 1e-9, 1.0).unwrap();
+        let settings = AdaptiveSettings::new(1e-3, 1e-3, 1e-9, 1.0).unwrap();
         let mut ctrl = ControllerState::new(0.1);
         let mut t = 0.0;
         let mut y = points();
@@ -181,7 +193,11 @@ fn adaptive_steps_never_exceed_the_stability_limit() {
                 &mut f,
             )
             .unwrap();
-            assert!(s.dt <= bound, "{method}: dt {} > stability limit {bound}", s.dt);
+            assert!(
+                s.dt <= bound,
+                "{method}: dt {} > stability limit {bound}",
+                s.dt
+            );
             if s.limited_by == StepLimit::Stability {
                 limited += 1;
             }
@@ -191,7 +207,10 @@ fn adaptive_steps_never_exceed_the_stability_limit() {
             k1 = s.velocity_end;
         }
         assert_eq!(t, t_end);
-        assert!(limited > steps / 2, "{method}: the limit was active in only {limited} of {steps} steps");
+        assert!(
+            limited > steps / 2,
+            "{method}: the limit was active in only {limited} of {steps} steps"
+        );
         // Stable and accurate: within the local tolerance times the number of steps (a crude global bound).
         let err = max_error(&y, &rotating_exact(t_end, &points()));
         assert!(err < 1e-3 * steps as f64, "{method}: global error {err}");
@@ -207,7 +226,7 @@ fn adaptive_steps_never_exceed_the_stability_limit() {
 fn adaptive_error_follows_the_tolerance() {
     for method in [Method::HeunEuler21, Method::BogackiShampine32] {
         let run = |tol: f64| {
-            let settings = AdaptiveSettings::new::<Infallible>(tol, tol, 1e-12, 1.0).unwrap();
+            let settings = AdaptiveSettings::new(tol, tol, 1e-12, 1.0).unwrap();
             let mut ctrl = ControllerState::new(1e-3);
             let mut f = elliptic_velocity;
             let (t, y) = integrate_adaptive(
@@ -223,7 +242,10 @@ fn adaptive_error_follows_the_tolerance() {
             )
             .unwrap();
             assert_eq!(t, 4.0);
-            (max_error(&y, &elliptic_exact(4.0, &points())), ctrl.accepted)
+            (
+                max_error(&y, &elliptic_exact(4.0, &points())),
+                ctrl.accepted,
+            )
         };
         let (e1, n1) = run(1e-4);
         let (e2, n2) = run(1e-5);
@@ -235,7 +257,7 @@ fn adaptive_error_follows_the_tolerance() {
 
 #[test]
 fn a_stability_limit_below_the_minimum_step_fails_with_a_diagnostic() {
-    let settings = AdaptiveSettings::new::<Infallible>(1e-6, 1e-6, 1e-4, 1.0).unwrap();
+    let settings = AdaptiveSettings::new(1e-6, 1e-6, 1e-4, 1.0).unwrap();
     let mut ctrl = ControllerState::new(0.1);
     let mut f = elliptic_velocity;
     let err = adaptive_step(
@@ -269,7 +291,7 @@ fn a_stability_limit_below_the_minimum_step_fails_with_a_diagnostic() {
 /// minimum, and says the error estimate forced it there.
 #[test]
 fn a_blow_up_ends_below_the_minimum_step() {
-    let settings = AdaptiveSettings::new::<Infallible>(1e-8, 1e-8, 1e-7, 1.0).unwrap();
+    let settings = AdaptiveSettings::new(1e-8, 1e-8, 1e-7, 1.0).unwrap();
     let mut ctrl = ControllerState::new(1e-3);
     let mut f = |_t: f64, y: &Vec<f64>| Ok::<_, Infallible>(vec![y[0] * y[0]]);
     let err = integrate_adaptive(
@@ -348,13 +370,13 @@ fn non_finite_and_misshapen_velocities_are_typed_errors() {
 
 #[test]
 fn bad_settings_name_the_field() {
-    let e = AdaptiveSettings::new::<Infallible>(1e-3, 1e-3, 0.0, 1.0).unwrap_err();
+    let e = AdaptiveSettings::new(1e-3, 1e-3, 0.0, 1.0).unwrap_err();
     assert!(e.to_string().contains("dt_min"), "{e}");
-    let e = AdaptiveSettings::new::<Infallible>(-1.0, 1e-3, 1e-6, 1.0).unwrap_err();
+    let e = AdaptiveSettings::new(-1.0, 1e-3, 1e-6, 1.0).unwrap_err();
     assert!(e.to_string().contains("rtol"), "{e}");
-    let e = AdaptiveSettings::new::<Infallible>(1e-3, 1e-3, 1e-3, 1e-4).unwrap_err();
+    let e = AdaptiveSettings::new(1e-3, 1e-3, 1e-3, 1e-4).unwrap_err();
     assert!(e.to_string().contains("dt_max"), "{e}");
-    let settings = AdaptiveSettings::new::<Infallible>(1e-3, 1e-3, 1e-6, 1.0).unwrap();
+    let settings = AdaptiveSettings::new(1e-3, 1e-3, 1e-6, 1.0).unwrap();
     let mut ctrl = ControllerState::new(0.1);
     let mut f = elliptic_velocity;
     let e = adaptive_step(

@@ -48,6 +48,7 @@
 
 use std::f64::consts::PI;
 
+use crate::mechanics::shell::{MarmottantShell, TensionLaw};
 use crate::scene::error::{Result, SceneError, finite, non_negative, positive};
 
 /// How the pulse window switches on and off.
@@ -264,21 +265,36 @@ impl PrescribedDrive {
 }
 
 /// A surface-tension law `sigma(R)` of a spherical bubble (tension, `mu0 L0/T0`), for the gas-pressure law.
-/// Closures `Fn(f64) -> f64` are tension laws; the Marmottant shell of the mechanics module fits as
-/// `|r| shell.tension(r)`.
-pub trait TensionLaw {
+/// Closures `Fn(f64) -> f64`, the mechanics module's [`MarmottantShell`] and its bubble
+/// [`TensionLaw`] (constant or Marmottant) are radius-tension laws.
+pub trait RadiusTension {
     /// The tension at radius `r`.
     fn tension(&self, r: f64) -> f64;
 }
 
-impl<F: Fn(f64) -> f64> TensionLaw for F {
+impl<F: Fn(f64) -> f64> RadiusTension for F {
     fn tension(&self, r: f64) -> f64 {
         self(r)
     }
 }
 
+impl RadiusTension for MarmottantShell {
+    fn tension(&self, r: f64) -> f64 {
+        MarmottantShell::tension(self, r)
+    }
+}
+
+impl RadiusTension for TensionLaw {
+    fn tension(&self, r: f64) -> f64 {
+        match self {
+            TensionLaw::Constant(sigma) => *sigma,
+            TensionLaw::Marmottant(shell) => shell.tension(r),
+        }
+    }
+}
+
 /// The inertialess gas-pressure law of a spherical bubble (module docs).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone)]
 pub struct GasPressureBubble<T> {
     rest_radius: f64,
     ambient_pressure: f64,
@@ -291,7 +307,22 @@ pub struct GasPressureBubble<T> {
     gas_pressure_at_rest: f64,
 }
 
-impl<T: TensionLaw> GasPressureBubble<T> {
+impl<T> std::fmt::Debug for GasPressureBubble<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("GasPressureBubble")
+            .field("rest_radius", &self.rest_radius)
+            .field("ambient_pressure", &self.ambient_pressure)
+            .field("polytropic_exponent", &self.polytropic_exponent)
+            .field("viscosity", &self.viscosity)
+            .field("shell_viscosity", &self.shell_viscosity)
+            .field("acoustic_amplitude", &self.acoustic_amplitude)
+            .field("acoustic", &self.acoustic)
+            .field("gas_pressure_at_rest", &self.gas_pressure_at_rest)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<T: RadiusTension> GasPressureBubble<T> {
     /// A bubble of rest radius `R0 > 0` (length) at ambient pressure `p0 > 0`, polytropic exponent
     /// `kappa > 0`, liquid viscosity `mu > 0`, shell viscosity `kappa_s >= 0` and tension law `sigma(R)`;
     /// optionally driven by an acoustic pressure `p_a s(t)` (amplitude `p_a`, any sign). The rest gas
@@ -315,7 +346,10 @@ impl<T: TensionLaw> GasPressureBubble<T> {
         finite("acoustic_amplitude (p_a)", acoustic_amplitude)?;
         let sigma0 = finite("tension sigma(R0)", tension.tension(rest_radius))?;
         let gas_pressure_at_rest = ambient_pressure + 2.0 * sigma0 / rest_radius;
-        positive("rest gas pressure p0 + 2 sigma(R0)/R0", gas_pressure_at_rest)?;
+        positive(
+            "rest gas pressure p0 + 2 sigma(R0)/R0",
+            gas_pressure_at_rest,
+        )?;
         Ok(Self {
             rest_radius,
             ambient_pressure,
