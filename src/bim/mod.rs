@@ -16,12 +16,12 @@
 //! - [`rules`]: Gauss-Legendre and triangle rules; [`quadrature`]: singular, near-singular and regular
 //!   integration per target and triangle, with the near-field threshold from the tolerance.
 //! - [`green`]: the kernels; [`geometry`]: the surfaces in one vertex numbering.
-//! - [`operator`]: the [`LayerOperator`] trait; [`dense`]: the assembled `Dense` backend.
+//! - [`operator`]: the [`LayerOperator`] trait; [`dense`]: the assembled `Dense` backend; [`fast`]: the
+//!   matrix-free `Fast` backend (spectral Ewald far field, near-field corrections; periodic box).
 //! - [`system`]: eq. (3.5), its right-hand side, the block preconditioner, the solve and its skip paths;
 //!   [`gmres`]: restarted GMRES; [`reference`]: the dense reference solver.
 //! - [`evaluate`]: the velocity at points in the fluid; [`flow`]: background flows.
 //!
-//! Not implemented yet: the `Fast` backend (matrix-free through hemobim-fmm's `EwaldPlan`).
 //! - [`periodic`]: the periodic kernels for the dense backend and the derivation of the `k = 0` terms.
 //!
 //! ```
@@ -51,6 +51,7 @@
 pub mod dense;
 pub mod error;
 pub mod evaluate;
+pub mod fast;
 pub mod flow;
 pub mod geometry;
 pub mod gmres;
@@ -65,12 +66,13 @@ pub mod system;
 pub use dense::Dense;
 pub use error::{BimError, Result};
 pub use evaluate::{double_layer_identity, layers_at, velocity_at_points};
+pub use fast::Fast;
 pub use flow::BackgroundFlow;
 pub use geometry::Geometry;
 pub use gmres::{GmresOptions, GmresReport, gmres};
 pub use green::{FreeSpace, GreensFunction};
 pub use operator::LayerOperator;
-pub use periodic::Periodic;
+pub use periodic::{Periodic, PointwisePeriodic};
 pub use quadrature::NearField;
-pub use reference::{DenseSolver, solve_dense};
+pub use reference::{DenseSolver, FastSolver, solve_dense};
 pub use system::{Domain, Object, ObjectKind, Scene, Solution, SolvePath, SolverOptions, System};

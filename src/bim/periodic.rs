@@ -387,3 +387,63 @@ mod tests {
         }
     }
 }
+
+/// Periodic Green's functions evaluated pointwise by hemobim-fmm's converged lattice sums (~1e-13), without
+/// a table: exact but slow (hundreds of kernel terms per call). For references on small meshes.
+#[derive(Clone, Debug)]
+pub struct PointwisePeriodic {
+    green: PeriodicGreen,
+}
+
+impl PointwisePeriodic {
+    /// The pointwise kernels of box `bx`.
+    pub fn new(bx: PeriodicBox) -> Result<Self> {
+        let green = PeriodicGreen::new(&bx)
+            .map_err(|e| BimError::invalid("box", format!("{:?}", bx.lengths), e.to_string()))?;
+        Ok(Self { green })
+    }
+
+    fn remainders(&self, r: [f64; 3], n: [f64; 3]) -> (Mat3, Mat3) {
+        let s = self.green.stokeslet(r);
+        let t = self.green.stresslet(r);
+        let f = stokeslet_free(r);
+        let tf = stresslet_n_free(r, n);
+        let mut rs = [[0.0; 3]; 3];
+        let mut rt = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                rs[i][j] = s[i][j] - f[i][j];
+                rt[i][j] = (0..3).map(|k| t[i][j][k] * n[k]).sum::<f64>() - tf[i][j];
+            }
+        }
+        (rs, rt)
+    }
+}
+
+impl GreensFunction for PointwisePeriodic {
+    fn wrap(&self, r: [f64; 3]) -> [f64; 3] {
+        self.green.periodic_box().min_image(r)
+    }
+    fn stokeslet(&self, r: [f64; 3]) -> Mat3 {
+        self.green.stokeslet(r)
+    }
+    fn stresslet_n(&self, r: [f64; 3], n: [f64; 3]) -> Mat3 {
+        let t = self.green.stresslet(r);
+        let mut m = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] = (0..3).map(|k| t[i][j][k] * n[k]).sum();
+            }
+        }
+        m
+    }
+    fn remainder(&self, r: [f64; 3], n: [f64; 3]) -> Option<(Mat3, Mat3)> {
+        Some(self.remainders(r, n))
+    }
+    fn double_layer_self(&self, enclosed: f64) -> f64 {
+        -8.0 * std::f64::consts::PI * (0.5 - enclosed / self.green.periodic_box().volume())
+    }
+    fn is_free_space(&self) -> bool {
+        false
+    }
+}

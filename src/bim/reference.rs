@@ -118,3 +118,75 @@ impl DenseSolver {
 pub fn solve_dense(scene: &Scene<'_>, options: &SolverOptions) -> Result<Solution> {
     DenseSolver::new(scene, options)?.solve(scene, options)
 }
+
+/// The fast solver (periodic box only): [`super::fast::Fast`] operators, reusable for many right-hand sides.
+pub struct FastSolver {
+    /// The scene's surfaces.
+    pub geometry: Geometry,
+    /// The fast operators.
+    pub fast: super::fast::Fast,
+    /// Whether each object's double layer was planned.
+    pub double_layer: Vec<bool>,
+    /// The box.
+    pub bx: hemobim_fmm::PeriodicBox,
+}
+
+impl FastSolver {
+    /// Validate `scene` (which must be in a periodic box) and plan the fast operators to `options.tolerance`.
+    pub fn new(scene: &Scene<'_>, options: &SolverOptions) -> Result<Self> {
+        options.validate()?;
+        let Domain::Periodic { bx, .. } = &scene.domain else {
+            return Err(super::error::BimError::Unsupported(
+                "the Fast backend needs a periodic box (its far field is spectral Ewald); use DenseSolver in free space"
+                    .into(),
+            ));
+        };
+        let meshes: Vec<_> = scene.objects.iter().map(|o| o.mesh).collect();
+        let geometry = Geometry::new(&meshes)?;
+        validate_scene(scene, &geometry)?;
+        let near = NearField::from_tolerance(options.tolerance)?;
+        let double_layer: Vec<bool> = scene
+            .objects
+            .iter()
+            .map(|o| !o.kind.is_wall() && o.kind.lambda_bar() != 1.0)
+            .collect();
+        let t = std::time::Instant::now();
+        let fast = super::fast::Fast::new(&geometry, *bx, &near, options.tolerance, &double_layer)?;
+        tracing::info!(
+            vertices = geometry.n_vertices(),
+            sources = fast.n_sources(),
+            seconds = t.elapsed().as_secs_f64(),
+            "bim: fast operators planned"
+        );
+        Ok(Self {
+            geometry,
+            fast,
+            double_layer,
+            bx: *bx,
+        })
+    }
+
+    /// Solve eq. (3.5) for `scene` (same meshes and box as at planning).
+    pub fn solve(&self, scene: &Scene<'_>, options: &SolverOptions) -> Result<Solution> {
+        options.validate()?;
+        let Domain::Periodic { bx, .. } = &scene.domain else {
+            return Err(super::error::BimError::Unsupported(
+                "the Fast backend needs a periodic box".into(),
+            ));
+        };
+        if *bx != self.bx {
+            return Err(super::error::BimError::Unsupported(
+                "the scene's box differs from the one the fast operators were planned for".into(),
+            ));
+        }
+        validate_scene(scene, &self.geometry)?;
+        for (k, o) in scene.objects.iter().enumerate() {
+            if !o.kind.is_wall() && o.kind.lambda_bar() != 1.0 && !self.double_layer[k] {
+                return Err(super::error::BimError::Unsupported(format!(
+                    "object {k} now needs its double layer, which was not planned; build a new FastSolver"
+                )));
+            }
+        }
+        solve_with(scene, &self.geometry, &self.fast, options, |_| None)
+    }
+}
