@@ -39,6 +39,9 @@ struct QPoint {
     normal: [f64; 3],
 }
 
+/// Sparse correction row of one target: `(source vertex, 3x3 block)`.
+type CorrectionRow = Vec<(usize, Mat3)>;
+
 /// Scratch buffers reused by every apply.
 #[derive(Debug, Default)]
 struct Scratch {
@@ -57,8 +60,8 @@ pub struct Fast {
     q: Vec<QPoint>,
     sl_plan: Mutex<EwaldPlan>,
     dl_plan: Option<Mutex<EwaldPlan>>,
-    sl_corr: Vec<Vec<(usize, Mat3)>>,
-    dl_corr: Vec<Vec<(usize, Mat3)>>,
+    sl_corr: Vec<CorrectionRow>,
+    dl_corr: Vec<CorrectionRow>,
     dl_diag: Vec<Mat3>,
     scratch: Mutex<Scratch>,
 }
@@ -106,7 +109,7 @@ impl Fast {
         let n = geometry.n_vertices();
         let object_of: Vec<usize> = (0..n).map(|v| geometry.object_of(v)).collect();
         let bins = FaceBins::new(geometry, &bx, near);
-        let corr: Vec<(Vec<(usize, Mat3)>, Vec<(usize, Mat3)>)> = (0..n)
+        let corr: Vec<(CorrectionRow, CorrectionRow)> = (0..n)
             .into_par_iter()
             .map(|t| corrections(geometry, &bx, near, &rule, &bins, double_layer, t))
             .collect();
@@ -377,7 +380,7 @@ fn corrections(
     bins: &FaceBins,
     double_layer: &[bool],
     t: usize,
-) -> (Vec<(usize, Mat3)>, Vec<(usize, Mat3)>) {
+) -> (CorrectionRow, CorrectionRow) {
     let x0 = geometry.positions[t];
     let k = geometry.object_of(t);
     let mut sl: Vec<(usize, Mat3)> = Vec::new();
