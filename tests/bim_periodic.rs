@@ -159,3 +159,84 @@ fn bubble_pair_fluxes_are_the_prescribed_ones() {
     let err = solve_dense(&scene, &o).unwrap_err();
     assert!(err.to_string().contains("summing to"), "{err}");
 }
+
+/// Pressure-driven flow in the rectangle |y| < a, |z| < b (series solution, e.g. White, Viscous Fluid Flow,
+/// eq. 3-48), up to the factor 16 a^2 G/(mu pi^3): sum over odd n.
+fn duct_profile(a: f64, b: f64, y: f64, z: f64) -> f64 {
+    let mut s = 0.0;
+    for i in 0..200 {
+        let n = (2 * i + 1) as f64;
+        let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+        let k = n * PI / (2.0 * a);
+        // cosh(k z)/cosh(k b) without overflow.
+        let ratio =
+            ((k * (z.abs() - b)).exp() + (-k * (z.abs() + b)).exp()) / (1.0 + (-2.0 * k * b).exp());
+        s += sign * (1.0 - ratio) * (k * y).cos() / n.powi(3);
+    }
+    s
+}
+
+#[test]
+fn empty_periodic_channel_has_the_duct_profile() {
+    // A duct of width 1 and height 0.8 along x, periodic with the box in x, driven by a mean flow. The walls
+    // (no-slip, unknown traction) separate the inside from the fluid outside the duct, which the same
+    // mean pressure gradient also drives; the inside profile is the duct series times a constant, so the
+    // test compares u(y, z)/u(0, 0) with the series at interior points. Error budget: linear elements with
+    // h = 1/12 (O(h^2) ~ 7e-3 on the traction, far less on the velocity away from the wall, where the
+    // single layer smooths it) and quadrature 1e-4: within the 1 % acceptance. Velocities at points 0.02
+    // from the wall must vanish to the same relative accuracy as the no-slip condition is imposed.
+    use hemobim::mesh::channel;
+    let (w, h) = (1.0, 0.8);
+    let mesh = channel(1.0, w, h, [0.0, 0.0], 1.0 / 12.0).unwrap();
+    let bx = PeriodicBox::new([1.0, 2.0, 1.8]).unwrap();
+    let scene = Scene {
+        objects: vec![Object {
+            mesh: &mesh,
+            kind: ObjectKind::Wall {
+                velocity: vec![[0.0; 3]; mesh.vertices.len()],
+            },
+            traction_jump: vec![],
+        }],
+        viscosity: 1.0,
+        background: BackgroundFlow::None,
+        domain: Domain::Periodic {
+            bx,
+            mean_velocity: [1.0, 0.0, 0.0],
+        },
+    };
+    let tol = 1e-4;
+    let o = SolverOptions {
+        tolerance: tol,
+        ..Default::default()
+    };
+    let sol = solve_dense(&scene, &o).unwrap();
+    let g = Geometry::new(&[&mesh]).unwrap();
+    let margin = g.faces[0].iter().map(|f| f.radius).fold(0.0, f64::max);
+    let kernel = Periodic::new(bx, tol, 2.0 * margin, false).unwrap();
+    let pts = [
+        [0.5, 0.0, 0.0],
+        [0.3, 0.25, 0.1],
+        [0.7, -0.3, -0.2],
+        [0.1, 0.4, 0.3],
+        [0.5, -0.1, 0.35],
+        [0.5, 0.48, 0.0],
+        [0.5, 0.0, -0.38],
+    ];
+    let u = hemobim::bim::velocity_at_points(&scene, &g, &kernel, &sol, &pts, tol).unwrap();
+    let c = u[0][0];
+    let p0 = duct_profile(0.5 * w, 0.5 * h, 0.0, 0.0);
+    for (p, v) in pts.iter().zip(&u) {
+        let expect = duct_profile(0.5 * w, 0.5 * h, p[1], p[2]) / p0;
+        let got = v[0] / c;
+        eprintln!(
+            "point {p:?}: u/u0 = {got:.5} vs {expect:.5}; transverse {:.1e} {:.1e}",
+            v[1] / c,
+            v[2] / c
+        );
+        assert!(
+            (got - expect).abs() < 0.01,
+            "point {p:?}: {got} vs {expect}"
+        );
+        assert!(v[1].abs() < 0.01 * c && v[2].abs() < 0.01 * c);
+    }
+}
