@@ -21,6 +21,7 @@
 //! - [`system`]: eq. (3.5), its right-hand side, the block preconditioner, the solve and its skip paths;
 //!   [`gmres`]: restarted GMRES; [`reference`]: the dense reference solver.
 //! - [`evaluate`]: the velocity at points in the fluid; [`flow`]: background flows.
+//! - [`bench`]: the `hemobim bench bim` rows (RBC lattices, Fast against Dense).
 //!
 //! - [`periodic`]: the periodic kernels for the dense backend and the derivation of the `k = 0` terms.
 //!
@@ -48,6 +49,7 @@
 // loops would hide the equations.
 #![allow(clippy::needless_range_loop)]
 
+pub mod bench;
 pub mod dense;
 pub mod error;
 pub mod evaluate;

@@ -1,0 +1,251 @@
+//! The `bim` benchmark as a library function (for `hemobim bench bim` and `benches/bim.rs`): red blood cells
+//! (Evans-Fung discocytes) on a lattice in a periodic box, timed per operator apply and per solve, Fast
+//! against Dense where the dense matrices fit.
+//!
+//! Timings are wall-clock on the current rayon pool; on a shared machine they are noisy.
+
+use super::error::{BimError, Result};
+use super::geometry::Geometry;
+use super::operator::LayerOperator;
+use super::reference::{DenseSolver, FastSolver};
+use super::system::{Domain, Object, ObjectKind, Scene, SolverOptions};
+use crate::mesh::TriMesh;
+use crate::mesh::discocyte;
+use std::time::Instant;
+
+/// What to benchmark.
+#[derive(Clone, Debug)]
+pub struct BenchConfig {
+    /// Numbers of cells, one row each.
+    pub cells: Vec<usize>,
+    /// Icosphere level of each discocyte (3: 642 vertices).
+    pub level: u32,
+    /// Volume fraction of the cells (hematocrit), in (0, 0.3].
+    pub hematocrit: f64,
+    /// Viscosity ratio of the cells.
+    pub viscosity_ratio: f64,
+    /// Requested tolerance.
+    pub tolerance: f64,
+    /// Largest scene (vertices) also solved with the Dense backend for the error column.
+    pub dense_max_vertices: usize,
+}
+
+impl Default for BenchConfig {
+    fn default() -> Self {
+        Self {
+            cells: vec![2, 10],
+            level: 3,
+            hematocrit: 0.15,
+            viscosity_ratio: 5.0,
+            tolerance: 1e-6,
+            dense_max_vertices: 1400,
+        }
+    }
+}
+
+/// One row of the benchmark.
+#[derive(Clone, Debug)]
+pub struct BenchRow {
+    /// Number of cells.
+    pub cells: usize,
+    /// Total vertices.
+    pub vertices: usize,
+    /// Fast backend: planning and near-field corrections, seconds.
+    pub fast_setup_s: f64,
+    /// Fast backend: one single-layer plus one double-layer apply, seconds.
+    pub fast_apply_s: f64,
+    /// Fast backend: one solve, seconds.
+    pub fast_solve_s: f64,
+    /// GMRES iterations of the Fast solve.
+    pub iterations: usize,
+    /// Dense assembly seconds (if run).
+    pub dense_assembly_s: Option<f64>,
+    /// Dense solve seconds (if run).
+    pub dense_solve_s: Option<f64>,
+    /// RMS relative difference of the Fast solution against the Dense one (if run).
+    pub error_vs_dense: Option<f64>,
+    /// Peak resident memory of the process so far (VmHWM), MiB, where the OS reports it.
+    pub peak_memory_mib: Option<f64>,
+}
+
+/// Discocytes of rim radius 1 on a lattice in a cube sized for the hematocrit, lying flat (axes along z).
+pub fn rbc_lattice(
+    n: usize,
+    level: u32,
+    hematocrit: f64,
+) -> Result<(Vec<TriMesh>, hemobim_fmm::PeriodicBox)> {
+    if n == 0 {
+        return Err(BimError::invalid("cells", n, "at least 1"));
+    }
+    if !(hematocrit > 0.0 && hematocrit <= 0.3) {
+        return Err(BimError::invalid(
+            "hematocrit",
+            hematocrit,
+            "a volume fraction in (0, 0.3]",
+        ));
+    }
+    let cell =
+        discocyte(level, 1.0).map_err(|e| BimError::invalid("level", level, e.to_string()))?;
+    let vcell = Geometry::new(&[&cell])?.volumes[0];
+    let l = (n as f64 * vcell / hematocrit).cbrt();
+    // Cells lie flat (axis z): at least the diameter 2 plus a gap apart in x and y, and the largest
+    // thickness (about 0.7 for the Evans-Fung shape) plus a gap apart in z.
+    let m = ((l / 2.1).floor() as usize).max(1);
+    let mz = n.div_ceil(m * m);
+    let (sx, sz) = (l / m as f64, l / mz as f64);
+    if sz <= 0.85 {
+        return Err(BimError::invalid(
+            "hematocrit",
+            hematocrit,
+            format!(
+                "room for {n} flat cells in the box (layer spacing {sz:.3} is below 0.85); lower it"
+            ),
+        ));
+    }
+    let bx = hemobim_fmm::PeriodicBox::cube(l)
+        .map_err(|e| BimError::invalid("box", l, e.to_string()))?;
+    let meshes = (0..n)
+        .map(|c| {
+            let (i, j, k) = (c % m, (c / m) % m, c / (m * m));
+            let mut mesh = cell.clone();
+            let off = [
+                (i as f64 + 0.5) * sx,
+                (j as f64 + 0.5) * sx,
+                (k as f64 + 0.5) * sz,
+            ];
+            for v in &mut mesh.vertices {
+                for d in 0..3 {
+                    v[d] += off[d];
+                }
+            }
+            mesh
+        })
+        .collect();
+    Ok((meshes, bx))
+}
+
+/// Run the benchmark rows. Each cell carries a sedimentation-like traction jump `Delta f = (z - z_c) n` (a
+/// load for timing, not a physical state).
+pub fn run(config: &BenchConfig) -> Result<Vec<BenchRow>> {
+    let mut rows = Vec::new();
+    let opts = SolverOptions {
+        tolerance: config.tolerance,
+        ..Default::default()
+    };
+    for &n in &config.cells {
+        let (meshes, bx) = rbc_lattice(n, config.level, config.hematocrit)?;
+        let objects: Vec<Object<'_>> = meshes
+            .iter()
+            .map(|m| {
+                let zc = m.vertices.iter().map(|v| v[2]).sum::<f64>() / m.vertices.len() as f64;
+                let g = Geometry::new(&[m]).expect("generated mesh is valid");
+                let df = m
+                    .vertices
+                    .iter()
+                    .zip(&g.vertex_normals)
+                    .map(|(v, nv)| nv.map(|c| c * (v[2] - zc)))
+                    .collect();
+                Object {
+                    mesh: m,
+                    kind: ObjectKind::Capsule {
+                        viscosity_ratio: config.viscosity_ratio,
+                    },
+                    traction_jump: df,
+                }
+            })
+            .collect();
+        let scene = Scene {
+            objects,
+            viscosity: 1.0,
+            background: super::flow::BackgroundFlow::None,
+            domain: Domain::Periodic {
+                bx,
+                mean_velocity: [0.0; 3],
+            },
+        };
+        let t = Instant::now();
+        let fast = FastSolver::new(&scene, &opts)?;
+        let fast_setup_s = t.elapsed().as_secs_f64();
+        let nv = fast.geometry.n_vertices();
+        let x: Vec<[f64; 3]> = (0..nv).map(|i| [1.0, 0.5 * (i % 7) as f64, -0.3]).collect();
+        let mut out = vec![[0.0; 3]; nv];
+        let w = vec![1.0; scene.objects.len()];
+        let t = Instant::now();
+        fast.fast.single_layer(&x, &w, &mut out);
+        fast.fast.double_layer(&x, &w, &mut out);
+        let fast_apply_s = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let sol = fast.solve(&scene, &opts)?;
+        let fast_solve_s = t.elapsed().as_secs_f64();
+        let iterations = sol.gmres.as_ref().map_or(0, |r| r.iterations);
+        let (mut dense_assembly_s, mut dense_solve_s, mut error_vs_dense) = (None, None, None);
+        if nv <= config.dense_max_vertices {
+            let t = Instant::now();
+            let dense = DenseSolver::new(&scene, &opts)?;
+            dense_assembly_s = Some(t.elapsed().as_secs_f64());
+            let t = Instant::now();
+            let d = dense.solve(&scene, &opts)?;
+            dense_solve_s = Some(t.elapsed().as_secs_f64());
+            let (mut num, mut den) = (0.0, 0.0);
+            for (a, b) in sol
+                .velocity
+                .iter()
+                .flatten()
+                .zip(d.velocity.iter().flatten())
+            {
+                for c in 0..3 {
+                    num += (a[c] - b[c]).powi(2);
+                    den += b[c] * b[c];
+                }
+            }
+            error_vs_dense = Some((num / den).sqrt());
+        }
+        let row = BenchRow {
+            cells: n,
+            vertices: nv,
+            fast_setup_s,
+            fast_apply_s,
+            fast_solve_s,
+            iterations,
+            dense_assembly_s,
+            dense_solve_s,
+            error_vs_dense,
+            peak_memory_mib: peak_memory_mib(),
+        };
+        tracing::info!(?row, "bim bench row");
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+/// Format rows as a table.
+pub fn format_rows(rows: &[BenchRow]) -> String {
+    let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$e}"));
+    let mut s = String::from(
+        "cells vertices fast_setup_s fast_apply_s fast_solve_s iterations dense_assembly_s dense_solve_s error_vs_dense peak_MiB\n",
+    );
+    for r in rows {
+        s += &format!(
+            "{} {} {:.3} {:.3} {:.3} {} {} {} {} {}\n",
+            r.cells,
+            r.vertices,
+            r.fast_setup_s,
+            r.fast_apply_s,
+            r.fast_solve_s,
+            r.iterations,
+            opt(r.dense_assembly_s, 3),
+            opt(r.dense_solve_s, 3),
+            opt(r.error_vs_dense, 2),
+            r.peak_memory_mib.map_or("-".into(), |m| format!("{m:.0}")),
+        );
+    }
+    s
+}
+
+/// Peak resident set size (VmHWM) from `/proc/self/status`, MiB; `None` where unavailable.
+pub fn peak_memory_mib() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
