@@ -168,3 +168,30 @@ fn velocity_points_inside_objects_are_refused() {
     .unwrap_err();
     assert!(err.to_string().contains("point 1"), "{err}");
 }
+
+#[test]
+fn wall_not_matching_the_box_period_is_refused() {
+    // A duct of length 1 is periodic only in a box of side 1 along its axis.
+    use hemobim::mesh::channel;
+    let mesh = channel(1.0, 1.0, 0.8, [0.0, 0.0], 0.25).unwrap();
+    let scene = Scene {
+        objects: vec![Object {
+            mesh: &mesh,
+            kind: ObjectKind::Wall {
+                velocity: vec![[0.0; 3]; mesh.vertices.len()],
+            },
+            traction_jump: vec![],
+        }],
+        viscosity: 1.0,
+        background: BackgroundFlow::None,
+        domain: Domain::Periodic {
+            bx: hemobim_fmm::PeriodicBox::new([1.2, 2.0, 2.0]).unwrap(),
+            mean_velocity: [1.0, 0.0, 0.0],
+        },
+    };
+    let err = solve_dense(&scene, &opts()).unwrap_err();
+    assert!(
+        err.to_string().contains("does not match the box period"),
+        "{err}"
+    );
+}
