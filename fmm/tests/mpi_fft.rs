@@ -3,8 +3,8 @@
 //! a failing or panicking rank stops every rank with one message and no hang.
 //!
 //! Needs Open MPI (`apt-get install -y libopenmpi-dev openmpi-bin libclang-dev`) and feature `mpi`:
-//! `cargo test -p hemobim-fmm --release --features mpi --test mpi_fft`. The example is built on demand
-//! with the same profile if `cargo test` has not built it already.
+//! `cargo test -p hemobim-fmm --release --features mpi --test mpi_fft`. The test runs `cargo build` for
+//! the example first (same profile), so it never runs a stale binary.
 
 use std::io::Read;
 use std::path::PathBuf;
@@ -15,14 +15,15 @@ use std::time::{Duration, Instant};
 /// Generous bound on one mpirun: a run takes about a second here; a hang is what this guards against.
 const TIMEOUT: Duration = Duration::from_secs(120);
 
-/// The example binary, next to this test's `deps/` directory, built once if missing.
+/// The example binary, next to this test's `deps/` directory, (re)built once per test run by cargo with
+/// the same profile (a no-op when it is up to date, and never a stale binary).
 fn example() -> &'static PathBuf {
     static BIN: OnceLock<PathBuf> = OnceLock::new();
     BIN.get_or_init(|| {
         let exe = std::env::current_exe().expect("test executable path");
         let profile_dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>/deps/<test>");
         let bin = profile_dir.join("examples").join("mpi_fft_check");
-        if !bin.exists() {
+        {
             let release = profile_dir.file_name().is_some_and(|n| n == "release");
             let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
             let mut cmd = Command::new(cargo);

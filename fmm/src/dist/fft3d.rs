@@ -31,6 +31,7 @@
 use std::cell::RefCell;
 use std::ops::Range;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSlice, ParallelSliceMut};
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
@@ -68,7 +69,8 @@ const X_LINES: usize = 16;
 /// Plans, decomposition and work buffers of the distributed FFT of one grid size on one communicator.
 ///
 /// Plan once ([`DistFft3d::new`], a collective), then call [`DistFft3d::forward`] and
-/// [`DistFft3d::inverse`] (collectives) as often as needed; they allocate nothing.
+/// [`DistFft3d::inverse`] (collectives) as often as needed; they allocate nothing of the grid's size (the
+/// communicator may allocate a few counts per call).
 pub struct DistFft3d {
     m: [usize; 3],
     mzc: usize,
@@ -92,6 +94,17 @@ pub struct DistFft3d {
     to_counts: Vec<usize>,
     /// Entries this rank receives from each rank in the forward transform (sent in the inverse).
     from_counts: Vec<usize>,
+    timings: FftTimings,
+}
+
+/// Wall-clock split of this rank's last transform: local work (line transforms, packing, checks) and
+/// the all-to-all exchange (including the wait for the slowest rank).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FftTimings {
+    /// Line transforms, packing and unpacking, and the input checks, on this rank.
+    pub local: Duration,
+    /// The all-to-all exchange and the agreement on the input checks, including waiting for other ranks.
+    pub exchange: Duration,
 }
 
 impl std::fmt::Debug for DistFft3d {
@@ -131,11 +144,18 @@ impl DistFft3d {
             fx: cp.plan_fft_forward(m[0]),
             ix: cp.plan_fft_inverse(m[0]),
             a: vec![Complex64::default(); nxl * m[1] * mzc],
-            s: vec![Complex64::default(); m[1] * mzc * nxl],
-            r: vec![Complex64::default(); nyl * mzc * m[0]],
+            // The exchange buffers are not needed on one rank.
+            s: vec![Complex64::default(); if size > 1 { m[1] * mzc * nxl } else { 0 }],
+            r: vec![Complex64::default(); if size > 1 { nyl * mzc * m[0] } else { 0 }],
             to_counts,
             from_counts,
+            timings: FftTimings::default(),
         })
+    }
+
+    /// The time split of this rank's last [`DistFft3d::forward`] or [`DistFft3d::inverse`].
+    pub fn last_timings(&self) -> FftTimings {
+        self.timings
     }
 
     /// The grid size `[M1, M2, M3]`.
@@ -196,8 +216,11 @@ impl DistFft3d {
     /// the z transforms use it as scratch) into this rank's spectrum slab `spectrum` (`[y_local][kz][x]`).
     /// Wrong lengths or a non-finite entry on any rank return the same error on every rank.
     pub fn forward<C: Comm + ?Sized>(&mut self, comm: &C, real: &mut [f64], spectrum: &mut [Complex64]) -> Result<()> {
+        let t0 = Instant::now();
         let local = self.check_forward(real, spectrum);
+        let t1 = Instant::now();
         comm.agree(local.map_err(|e| e.to_string()))?;
+        let t2 = Instant::now();
         let [_, m2, m3] = self.m;
         let mzc = self.mzc;
         let nxl = self.xs.len(self.rank);
@@ -226,19 +249,33 @@ impl DistFft3d {
                     }
                 });
             });
-            // Pack [x_local][y][kz] into [y][kz][x_local]: rank s's block (rows Y_s) is contiguous.
+            // Pack [x_local][y][kz] into [y][kz][x_local]: rank s's block (rows Y_s) is contiguous. On
+            // one rank this is already the spectrum's layout, and there is nothing to exchange.
             let a = &self.a;
-            self.s.par_chunks_mut(mzc * nxl).enumerate().for_each(|(y, sc)| {
-                for xl in 0..nxl {
-                    let row = &a[(xl * m2 + y) * mzc..(xl * m2 + y + 1) * mzc];
-                    for (kz, v) in row.iter().enumerate() {
-                        sc[kz * nxl + xl] = *v;
+            let pack = |dst: &mut [Complex64]| {
+                dst.par_chunks_mut(mzc * nxl).enumerate().for_each(|(y, sc)| {
+                    for xl in 0..nxl {
+                        let row = &a[(xl * m2 + y) * mzc..(xl * m2 + y + 1) * mzc];
+                        for (kz, v) in row.iter().enumerate() {
+                            sc[kz * nxl + xl] = *v;
+                        }
                     }
-                }
-            });
+                });
+            };
+            if self.size == 1 {
+                pack(spectrum);
+            } else {
+                pack(&mut self.s);
+            }
         }
-        comm.all_to_all_v_c64(&self.s, &self.to_counts, &mut self.r, &self.from_counts)?;
-        self.unpack_forward(spectrum);
+        let t3 = Instant::now();
+        if self.size > 1 {
+            comm.all_to_all_v_c64(&self.s, &self.to_counts, &mut self.r, &self.from_counts)?;
+        }
+        let t4 = Instant::now();
+        if self.size > 1 {
+            self.unpack_forward(spectrum);
+        }
         let fs = self.fx.get_inplace_scratch_len();
         let fx = &self.fx;
         if !spectrum.is_empty() {
@@ -246,6 +283,10 @@ impl DistFft3d {
                 with_scratch(0, fs, |_, scr| fx.process_with_scratch(c, scr));
             });
         }
+        self.timings = FftTimings {
+            local: (t1 - t0) + (t3 - t2) + t4.elapsed(),
+            exchange: (t2 - t1) + (t4 - t3),
+        };
         Ok(())
     }
 
@@ -254,8 +295,11 @@ impl DistFft3d {
     /// `kz = 0` and (even `M3`) Nyquist entries are ignored, as a real result requires. Wrong lengths or a
     /// non-finite entry on any rank return the same error on every rank.
     pub fn inverse<C: Comm + ?Sized>(&mut self, comm: &C, spectrum: &mut [Complex64], real: &mut [f64]) -> Result<()> {
+        let t0 = Instant::now();
         let local = self.check_inverse(spectrum, real);
+        let t1 = Instant::now();
         comm.agree(local.map_err(|e| e.to_string()))?;
+        let t2 = Instant::now();
         let [m1, m2, m3] = self.m;
         let mzc = self.mzc;
         if !spectrum.is_empty() {
@@ -265,13 +309,24 @@ impl DistFft3d {
                 with_scratch(0, fs, |_, scr| ix.process_with_scratch(c, scr));
             });
         }
-        self.pack_inverse(spectrum);
-        comm.all_to_all_v_c64(&self.r, &self.from_counts, &mut self.s, &self.to_counts)?;
+        if self.size > 1 {
+            self.pack_inverse(spectrum);
+        }
+        let t3 = Instant::now();
+        if self.size > 1 {
+            comm.all_to_all_v_c64(&self.r, &self.from_counts, &mut self.s, &self.to_counts)?;
+        }
+        let t4 = Instant::now();
+        let exchange = (t2 - t1) + (t4 - t3);
+        let before = (t1 - t0) + (t3 - t2);
         let nxl = self.xs.len(self.rank);
         if nxl == 0 {
+            self.timings = FftTimings { local: before, exchange };
             return Ok(());
         }
-        let (c2r, iy, s) = (&self.c2r, &self.iy, &self.s);
+        // On one rank the spectrum is already in the [y][kz][x_local] layout of the receive buffer.
+        let s: &[Complex64] = if self.size == 1 { spectrum } else { &self.s };
+        let (c2r, iy) = (&self.c2r, &self.iy);
         real.par_chunks_mut(m2 * m3).enumerate().for_each(|(xl, rp)| {
             let rs = c2r.get_scratch_len();
             let fs = iy.get_inplace_scratch_len();
@@ -299,6 +354,7 @@ impl DistFft3d {
                 });
             });
         });
+        self.timings = FftTimings { local: before + t4.elapsed(), exchange };
         Ok(())
     }
 

@@ -8,7 +8,7 @@
 mod fft3d;
 mod slabs;
 
-pub use fft3d::DistFft3d;
+pub use fft3d::{DistFft3d, FftTimings};
 pub use slabs::SlabPartition;
 
 use thiserror::Error;
