@@ -48,7 +48,8 @@ fn bench_grid(comm: &MpiComm, n: usize) -> Result<(), DistError> {
     };
     let mut real = vec![0.0; fft.real_len()];
     let mut spec = vec![Complex64::default(); fft.spectrum_len()];
-    let (mut tf, mut ti, mut lf, mut xf, mut li, mut xi) = (vec![], vec![], vec![], vec![], vec![], vec![]);
+    let (mut tf, mut ti, mut lf, mut xf, mut li, mut xi) =
+        (vec![], vec![], vec![], vec![], vec![], vec![]);
     for rep in 0..=reps {
         fill(&mut real);
         comm.barrier();
@@ -56,13 +57,19 @@ fn bench_grid(comm: &MpiComm, n: usize) -> Result<(), DistError> {
         fft.forward(comm, &mut real, &mut spec)?;
         let f = slowest(comm, secs(t.elapsed()));
         let ft = fft.last_timings();
-        let (fl, fx) = (slowest(comm, secs(ft.local)), slowest(comm, secs(ft.exchange)));
+        let (fl, fx) = (
+            slowest(comm, secs(ft.local)),
+            slowest(comm, secs(ft.exchange)),
+        );
         comm.barrier();
         let t = Instant::now();
         fft.inverse(comm, &mut spec, &mut real)?;
         let i = slowest(comm, secs(t.elapsed()));
         let it = fft.last_timings();
-        let (il, ix) = (slowest(comm, secs(it.local)), slowest(comm, secs(it.exchange)));
+        let (il, ix) = (
+            slowest(comm, secs(it.local)),
+            slowest(comm, secs(it.exchange)),
+        );
         if rep > 0 {
             tf.push(f);
             ti.push(i);
@@ -74,10 +81,16 @@ fn bench_grid(comm: &MpiComm, n: usize) -> Result<(), DistError> {
     }
     let mut sent = [fft.bytes_sent() as f64];
     comm.all_reduce_max(&mut sent);
-    let serial = if comm.size() == 1 { Some(time_single_node(m, reps)) } else { None };
+    let serial = if comm.size() == 1 {
+        Some(time_single_node(m, reps))
+    } else {
+        None
+    };
     if comm.rank() == 0 {
         let ms = |v: &mut Vec<f64>| 1e3 * median(v);
-        let s = serial.map_or("-".to_string(), |(f, i)| format!("{:.1}/{:.1}", 1e3 * f, 1e3 * i));
+        let s = serial.map_or("-".to_string(), |(f, i)| {
+            format!("{:.1}/{:.1}", 1e3 * f, 1e3 * i)
+        });
         println!(
             "{:>6} {:>5} {:>7} {:>9} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>12.3} {:>12.3} {:>13}",
             format!("{n}^3"),
@@ -128,15 +141,34 @@ fn run(comm: &MpiComm) -> Result<(), DistError> {
         Ok(vec![64, 96, 128, 192, 256])
     } else {
         args.iter()
-            .map(|a| a.parse::<usize>().ok().filter(|&n| n >= 1).ok_or_else(|| format!("grid edge `{a}`: expected an integer >= 1")))
+            .map(|a| {
+                a.parse::<usize>()
+                    .ok()
+                    .filter(|&n| n >= 1)
+                    .ok_or_else(|| format!("grid edge `{a}`: expected an integer >= 1"))
+            })
             .collect()
     };
     comm.agree(grids.as_ref().map(|_| ()).map_err(Clone::clone))?;
     if comm.rank() == 0 {
-        println!("distributed r2c FFT: times in ms (slowest rank, median), bytes per transform in MB");
+        println!(
+            "distributed r2c FFT: times in ms (slowest rank, median), bytes per transform in MB"
+        );
         println!(
             "{:>6} {:>5} {:>7} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>12} {:>12} {:>13}",
-            "grid", "ranks", "threads", "reps", "fwd", "fwd loc", "fwd xchg", "inv", "inv loc", "inv xchg", "moved MB", "sent/rank MB", "1-node f/i"
+            "grid",
+            "ranks",
+            "threads",
+            "reps",
+            "fwd",
+            "fwd loc",
+            "fwd xchg",
+            "inv",
+            "inv loc",
+            "inv xchg",
+            "moved MB",
+            "sent/rank MB",
+            "1-node f/i"
         );
     }
     for n in grids.unwrap_or_default() {

@@ -19,7 +19,15 @@ use rustfft::num_complex::Complex64;
 
 /// Grids of awkward sizes: odd and even M3, M1 and M2 not divisible by 2 or 4, and grids with fewer
 /// planes than ranks (ranks that own nothing).
-const GRIDS: [[usize; 3]; 7] = [[6, 10, 9], [5, 7, 8], [3, 4, 5], [16, 12, 10], [1, 1, 1], [2, 3, 1], [9, 11, 13]];
+const GRIDS: [[usize; 3]; 7] = [
+    [6, 10, 9],
+    [5, 7, 8],
+    [3, 4, 5],
+    [16, 12, 10],
+    [1, 1, 1],
+    [2, 3, 1],
+    [9, 11, 13],
+];
 
 /// Relative tolerance against the single-node FFT. Both run the same rustfft/realfft plans on the same
 /// lines (only data moves differ), so they agree to round-off of one transform, O(eps log2 N) ~ 1e-15
@@ -41,17 +49,26 @@ fn parse_args() -> Result<Injection, String> {
             "--inject-error" => &mut inj.error,
             "--inject-nan" => &mut inj.nan,
             "--inject-panic" => &mut inj.panic,
-            _ => return Err(format!("unknown argument `{a}`; allowed: --inject-error R, --inject-nan R, --inject-panic R")),
+            _ => {
+                return Err(format!(
+                    "unknown argument `{a}`; allowed: --inject-error R, --inject-nan R, --inject-panic R"
+                ));
+            }
         };
         let v = args.next().ok_or_else(|| format!("`{a}` needs a rank"))?;
-        *slot = Some(v.parse().map_err(|_| format!("`{a}` = `{v}`: expected a rank number"))?);
+        *slot = Some(
+            v.parse()
+                .map_err(|_| format!("`{a}` = `{v}`: expected a rank number"))?,
+        );
     }
     Ok(inj)
 }
 
 fn random_grid(m: [usize; 3], seed: u64) -> Vec<f64> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    (0..m[0] * m[1] * m[2]).map(|_| rng.gen_range(-1.0..1.0)).collect()
+    (0..m[0] * m[1] * m[2])
+        .map(|_| rng.gen_range(-1.0..1.0))
+        .collect()
 }
 
 /// Padded-grid index of grid point `(x, y, z)` in the single-node layout.
@@ -67,7 +84,12 @@ struct GridErrors {
     identical: bool,
 }
 
-fn check_grid(comm: &MpiComm, m: [usize; 3], seed: u64, inj: &Injection) -> Result<GridErrors, DistError> {
+fn check_grid(
+    comm: &MpiComm,
+    m: [usize; 3],
+    seed: u64,
+    inj: &Injection,
+) -> Result<GridErrors, DistError> {
     let rank = comm.rank();
     let g = random_grid(m, seed);
     // Single-node reference on the whole grid (every rank computes it).
@@ -109,8 +131,16 @@ fn check_grid(comm: &MpiComm, m: [usize; 3], seed: u64, inj: &Injection) -> Resu
     let yr = fft.local_y();
     let want = &b_ref[yr.start * line..yr.end * line];
     let scale = b_ref.iter().map(|v| v.norm()).fold(0.0, f64::max);
-    let mut identical = spec.iter().zip(want).all(|(u, v)| u.re.to_bits() == v.re.to_bits() && u.im.to_bits() == v.im.to_bits());
-    let forward = spec.iter().zip(want).map(|(u, v)| (u - v).norm()).fold(0.0, f64::max) / scale;
+    let mut identical = spec
+        .iter()
+        .zip(want)
+        .all(|(u, v)| u.re.to_bits() == v.re.to_bits() && u.im.to_bits() == v.im.to_bits());
+    let forward = spec
+        .iter()
+        .zip(want)
+        .map(|(u, v)| (u - v).norm())
+        .fold(0.0, f64::max)
+        / scale;
 
     fft.inverse(comm, &mut spec, &mut real)?;
     let mut inverse: f64 = 0.0;
@@ -118,13 +148,20 @@ fn check_grid(comm: &MpiComm, m: [usize; 3], seed: u64, inj: &Injection) -> Resu
     for (xl, x) in xr.enumerate() {
         for y in 0..m[1] {
             for z in 0..m[2] {
-                let (u, v) = (real[(xl * m[1] + y) * m[2] + z], padded[padded_index(&geo, x, y, z)]);
+                let (u, v) = (
+                    real[(xl * m[1] + y) * m[2] + z],
+                    padded[padded_index(&geo, x, y, z)],
+                );
                 identical &= u.to_bits() == v.to_bits();
                 inverse = inverse.max((u - v).abs() / rscale);
             }
         }
     }
-    Ok(GridErrors { forward, inverse, identical })
+    Ok(GridErrors {
+        forward,
+        inverse,
+        identical,
+    })
 }
 
 /// Checks of the collectives with exactly known answers. Returns the number of failed checks on this
@@ -140,7 +177,13 @@ fn check_comm(comm: &MpiComm) -> Result<usize, DistError> {
     };
     // Sum in rank order: rank r contributes (r + 1, 1e16 (-1)^r, 0.1 r). Reference: the same additions
     // done locally in rank order, which the contract says the collective performs bit for bit.
-    let contrib = |r: usize| [(r + 1) as f64, if r % 2 == 0 { 1e16 } else { -1e16 }, 0.1 * r as f64];
+    let contrib = |r: usize| {
+        [
+            (r + 1) as f64,
+            if r % 2 == 0 { 1e16 } else { -1e16 },
+            0.1 * r as f64,
+        ]
+    };
     let mut v = contrib(rank);
     comm.all_reduce_sum(&mut v);
     let mut want = contrib(0);
@@ -149,25 +192,52 @@ fn check_comm(comm: &MpiComm) -> Result<usize, DistError> {
             *w += c;
         }
     }
-    expect(v.map(f64::to_bits) == want.map(f64::to_bits), "all_reduce_sum in rank order");
-    expect(v[0] == (size * (size + 1) / 2) as f64, "all_reduce_sum of 1..=size");
-    let mut mx = [rank as f64, -(rank as f64), if rank == size - 1 { f64::NAN } else { 0.0 }];
+    expect(
+        v.map(f64::to_bits) == want.map(f64::to_bits),
+        "all_reduce_sum in rank order",
+    );
+    expect(
+        v[0] == (size * (size + 1) / 2) as f64,
+        "all_reduce_sum of 1..=size",
+    );
+    let mut mx = [
+        rank as f64,
+        -(rank as f64),
+        if rank == size - 1 { f64::NAN } else { 0.0 },
+    ];
     comm.all_reduce_max(&mut mx);
-    expect(mx[0] == (size - 1) as f64 && mx[1] == 0.0 && mx[2].is_nan(), "all_reduce_max (NaN propagates)");
+    expect(
+        mx[0] == (size - 1) as f64 && mx[1] == 0.0 && mx[2].is_nan(),
+        "all_reduce_max (NaN propagates)",
+    );
     // All-to-all-v: rank r sends s + 1 entries to rank s, all equal to 1000 r + s.
-    let send: Vec<f64> = (0..size).flat_map(|s| std::iter::repeat_n((1000 * rank + s) as f64, s + 1)).collect();
+    let send: Vec<f64> = (0..size)
+        .flat_map(|s| std::iter::repeat_n((1000 * rank + s) as f64, s + 1))
+        .collect();
     let sc: Vec<usize> = (0..size).map(|s| s + 1).collect();
     let rc = vec![rank + 1; size];
     let mut recv = vec![0.0; size * (rank + 1)];
     comm.all_to_all_v_f64(&send, &sc, &mut recv, &rc)?;
-    let ok = (0..size).all(|r| recv[r * (rank + 1)..(r + 1) * (rank + 1)].iter().all(|&x| x == (1000 * r + rank) as f64));
+    let ok = (0..size).all(|r| {
+        recv[r * (rank + 1)..(r + 1) * (rank + 1)]
+            .iter()
+            .all(|&x| x == (1000 * r + rank) as f64)
+    });
     expect(ok, "all_to_all_v_f64 blocks");
     // Broadcasts from the last rank.
     let root = size - 1;
-    let mut bytes = if rank == root { b"scene file text".to_vec() } else { Vec::new() };
+    let mut bytes = if rank == root {
+        b"scene file text".to_vec()
+    } else {
+        Vec::new()
+    };
     comm.broadcast_bytes(root, &mut bytes)?;
     expect(bytes == b"scene file text", "broadcast_bytes");
-    let mut f = if rank == root { [1.25, -2.5] } else { [0.0, 0.0] };
+    let mut f = if rank == root {
+        [1.25, -2.5]
+    } else {
+        [0.0, 0.0]
+    };
     comm.broadcast_f64(root, &mut f)?;
     expect(f == [1.25, -2.5], "broadcast_f64");
     // Gather of rank-dependent lengths to rank 0.
@@ -175,7 +245,9 @@ fn check_comm(comm: &MpiComm) -> Result<usize, DistError> {
     let gathered = comm.gather_f64(&local)?;
     match (rank, gathered) {
         (0, Some(all)) => {
-            let ok = all.len() == size && (0..size).all(|r| all[r] == (0..r).map(|i| (r * 10 + i) as f64).collect::<Vec<_>>());
+            let ok = all.len() == size
+                && (0..size)
+                    .all(|r| all[r] == (0..r).map(|i| (r * 10 + i) as f64).collect::<Vec<_>>());
             expect(ok, "gather_f64 to rank 0");
         }
         (0, None) => expect(false, "gather_f64 returned nothing on rank 0"),
@@ -192,8 +264,14 @@ fn run(comm: &MpiComm, inj: &Injection) -> Result<bool, DistError> {
     comm.all_reduce_sum(&mut fails);
     if rank == 0 {
         println!("mpi_fft_check: {size} ranks, {threads} threads per rank");
-        println!("collectives: {}", if fails[0] == 0.0 { "ok" } else { "FAILED" });
-        println!("{:>14} {:>12} {:>12} {:>10} {:>14}", "grid", "fwd rel err", "inv rel err", "bitwise", "bytes moved");
+        println!(
+            "collectives: {}",
+            if fails[0] == 0.0 { "ok" } else { "FAILED" }
+        );
+        println!(
+            "{:>14} {:>12} {:>12} {:>10} {:>14}",
+            "grid", "fwd rel err", "inv rel err", "bitwise", "bytes moved"
+        );
     }
     let mut ok = fails[0] == 0.0;
     for (i, &m) in GRIDS.iter().enumerate() {
@@ -205,8 +283,17 @@ fn run(comm: &MpiComm, inj: &Injection) -> Result<bool, DistError> {
         ok &= pass;
         if rank == 0 {
             let grid = format!("{}x{}x{}", m[0], m[1], m[2]);
-            let bits = if errs[2] == 0.0 { "identical" } else { "differ" };
-            println!("{grid:>14} {:>12.2e} {:>12.2e} {bits:>10} {bytes:>14}{}", errs[0], errs[1], if pass { "" } else { "  FAILED" });
+            let bits = if errs[2] == 0.0 {
+                "identical"
+            } else {
+                "differ"
+            };
+            println!(
+                "{grid:>14} {:>12.2e} {:>12.2e} {bits:>10} {bytes:>14}{}",
+                errs[0],
+                errs[1],
+                if pass { "" } else { "  FAILED" }
+            );
         }
     }
     if rank == 0 {

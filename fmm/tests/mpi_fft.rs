@@ -21,13 +21,24 @@ fn example() -> &'static PathBuf {
     static BIN: OnceLock<PathBuf> = OnceLock::new();
     BIN.get_or_init(|| {
         let exe = std::env::current_exe().expect("test executable path");
-        let profile_dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>/deps/<test>");
+        let profile_dir = exe
+            .parent()
+            .and_then(|d| d.parent())
+            .expect("target/<profile>/deps/<test>");
         let bin = profile_dir.join("examples").join("mpi_fft_check");
         {
             let release = profile_dir.file_name().is_some_and(|n| n == "release");
             let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
             let mut cmd = Command::new(cargo);
-            cmd.args(["build", "-p", "hemobim-fmm", "--features", "mpi", "--example", "mpi_fft_check"]);
+            cmd.args([
+                "build",
+                "-p",
+                "hemobim-fmm",
+                "--features",
+                "mpi",
+                "--example",
+                "mpi_fft_check",
+            ]);
             if release {
                 cmd.arg("--release");
             }
@@ -79,7 +90,9 @@ fn mpirun(np: usize, args: &[&str]) -> Run {
         }
         if start.elapsed() > TIMEOUT {
             // SIGTERM lets mpirun take its ranks down; SIGKILL if it does not.
-            let _ = Command::new("kill").args(["-TERM", &child.id().to_string()]).status();
+            let _ = Command::new("kill")
+                .args(["-TERM", &child.id().to_string()])
+                .status();
             std::thread::sleep(Duration::from_secs(5));
             let _ = child.kill();
             let _ = child.wait();
@@ -98,7 +111,13 @@ fn mpirun(np: usize, args: &[&str]) -> Run {
 fn distributed_fft_matches_single_node_on_1_2_4_ranks() {
     for np in [1, 2, 4] {
         let r = mpirun(np, &[]);
-        assert_eq!(r.code, Some(0), "np {np}\nstdout:\n{}\nstderr:\n{}", r.stdout, r.stderr);
+        assert_eq!(
+            r.code,
+            Some(0),
+            "np {np}\nstdout:\n{}\nstderr:\n{}",
+            r.stdout,
+            r.stderr
+        );
         assert!(r.stdout.contains(&format!("{np} ranks")), "{}", r.stdout);
         assert!(r.stdout.contains("collectives: ok"), "{}", r.stdout);
         assert!(r.stdout.contains("all checks passed"), "{}", r.stdout);
@@ -107,7 +126,10 @@ fn distributed_fft_matches_single_node_on_1_2_4_ranks() {
 
 /// The one line our program prints for an agreed failure; mpirun's own banner follows it.
 fn our_error_lines(stderr: &str) -> Vec<&str> {
-    stderr.lines().filter(|l| l.starts_with("error: ")).collect()
+    stderr
+        .lines()
+        .filter(|l| l.starts_with("error: "))
+        .collect()
 }
 
 #[test]
@@ -116,7 +138,9 @@ fn an_error_on_one_rank_stops_all_ranks_with_one_message() {
     assert_eq!(r.code, Some(2), "stderr:\n{}", r.stderr);
     assert_eq!(
         our_error_lines(&r.stderr),
-        ["error: rank 2 of 4 failed: length mismatch: `real` has 89 entries, this rank's part needs 90"],
+        [
+            "error: rank 2 of 4 failed: length mismatch: `real` has 89 entries, this rank's part needs 90"
+        ],
         "stderr:\n{}",
         r.stderr
     );
@@ -129,14 +153,32 @@ fn a_nan_on_one_rank_stops_all_ranks_with_one_message() {
     assert_eq!(r.code, Some(2), "stderr:\n{}", r.stderr);
     let lines = our_error_lines(&r.stderr);
     assert_eq!(lines.len(), 1, "stderr:\n{}", r.stderr);
-    assert!(lines[0].starts_with("error: rank 1 of 2 failed: `real` is not finite at global grid index"), "{}", lines[0]);
+    assert!(
+        lines[0]
+            .starts_with("error: rank 1 of 2 failed: `real` is not finite at global grid index"),
+        "{}",
+        lines[0]
+    );
 }
 
 #[test]
 fn a_panic_on_one_rank_aborts_all_ranks() {
     let r = mpirun(4, &["--inject-panic", "3"]);
     assert_ne!(r.code, Some(0), "stderr:\n{}", r.stderr);
-    assert_eq!(r.stderr.matches("panicked; aborting all ranks").count(), 1, "stderr:\n{}", r.stderr);
-    assert!(r.stderr.contains("rank 3 of 4 panicked"), "stderr:\n{}", r.stderr);
-    assert!(r.stderr.contains("injected panic on rank 3"), "stderr:\n{}", r.stderr);
+    assert_eq!(
+        r.stderr.matches("panicked; aborting all ranks").count(),
+        1,
+        "stderr:\n{}",
+        r.stderr
+    );
+    assert!(
+        r.stderr.contains("rank 3 of 4 panicked"),
+        "stderr:\n{}",
+        r.stderr
+    );
+    assert!(
+        r.stderr.contains("injected panic on rank 3"),
+        "stderr:\n{}",
+        r.stderr
+    );
 }

@@ -209,11 +209,20 @@ pub fn displacements(counts: &[usize]) -> Vec<usize> {
 }
 
 /// Checks that `counts` has one entry per rank and that they sum to `len`.
-pub(crate) fn check_counts(op: &'static str, which: &str, counts: &[usize], size: usize, len: usize) -> Result<()> {
+pub(crate) fn check_counts(
+    op: &'static str,
+    which: &str,
+    counts: &[usize],
+    size: usize,
+    len: usize,
+) -> Result<()> {
     if counts.len() != size {
         return Err(CommError::CountMismatch {
             op,
-            what: format!("{which} has {} entries, the communicator has {size} ranks", counts.len()),
+            what: format!(
+                "{which} has {} entries, the communicator has {size} ranks",
+                counts.len()
+            ),
         });
     }
     let total: usize = counts.iter().sum();

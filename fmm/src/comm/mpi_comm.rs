@@ -10,7 +10,10 @@ use mpi::topology::{Communicator, SimpleCommunicator};
 use mpi::traits::{CommunicatorCollectives, Equivalence, Root};
 use rustfft::num_complex::Complex64;
 
-use super::{Comm, CommError, RankFailure, Result, check_counts, check_root, max_in_rank_order, sum_in_rank_order};
+use super::{
+    Comm, CommError, RankFailure, Result, check_counts, check_root, max_in_rank_order,
+    sum_in_rank_order,
+};
 
 /// Exit code of a rank stopped by `MPI_Abort` after a panic or a collective programming error.
 pub const ABORT_CODE: i32 = 3;
@@ -64,7 +67,10 @@ impl MpiComm {
     /// Stops every rank with `MPI_Abort` after printing `msg` on this rank; used when a collective is
     /// called with arguments that cannot be exchanged, since returning would leave the others waiting.
     fn abort_on(&self, e: CommError) -> ! {
-        eprintln!("rank {} of {}: {e}; aborting all ranks", self.rank, self.size);
+        eprintln!(
+            "rank {} of {}: {e}; aborting all ranks",
+            self.rank, self.size
+        );
         self.world.abort(ABORT_CODE)
     }
 
@@ -75,7 +81,10 @@ impl MpiComm {
                 Count::try_from(c).unwrap_or_else(|_| {
                     self.abort_on(CommError::CountMismatch {
                         op,
-                        what: format!("a block of {c} entries exceeds MPI's count limit {}", Count::MAX),
+                        what: format!(
+                            "a block of {c} entries exceeds MPI's count limit {}",
+                            Count::MAX
+                        ),
                     })
                 })
             })
@@ -127,7 +136,8 @@ impl MpiComm {
         let counts = self.counts("agree", &lens);
         let displs = self.displs("agree", &lens);
         let mut rp = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
-        self.world.all_gather_varcount_into(&local[..n as usize], &mut rp);
+        self.world
+            .all_gather_varcount_into(&local[..n as usize], &mut rp);
         let mut out = Vec::with_capacity(self.size);
         let mut at = 0;
         for l in lens {
@@ -161,7 +171,13 @@ impl Comm for MpiComm {
         max_in_rank_order(&all, buf);
     }
 
-    fn all_to_all_v_f64(&self, send: &[f64], sc: &[usize], recv: &mut [f64], rc: &[usize]) -> Result<()> {
+    fn all_to_all_v_f64(
+        &self,
+        send: &[f64],
+        sc: &[usize],
+        recv: &mut [f64],
+        rc: &[usize],
+    ) -> Result<()> {
         self.all_to_all_v("all_to_all_v_f64", send, sc, recv, rc)
     }
 

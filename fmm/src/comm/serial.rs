@@ -15,13 +15,22 @@ impl SerialComm {
     }
 }
 
-fn copy_blocks<T: Copy>(op: &'static str, send: &[T], sc: &[usize], recv: &mut [T], rc: &[usize]) -> Result<()> {
+fn copy_blocks<T: Copy>(
+    op: &'static str,
+    send: &[T],
+    sc: &[usize],
+    recv: &mut [T],
+    rc: &[usize],
+) -> Result<()> {
     check_counts(op, "send_counts", sc, 1, send.len())?;
     check_counts(op, "recv_counts", rc, 1, recv.len())?;
     if sc[0] != rc[0] {
         return Err(CommError::CountMismatch {
             op,
-            what: format!("rank 0 sends {} entries to itself but expects {}", sc[0], rc[0]),
+            what: format!(
+                "rank 0 sends {} entries to itself but expects {}",
+                sc[0], rc[0]
+            ),
         });
     }
     recv.copy_from_slice(send);
@@ -43,7 +52,13 @@ impl Comm for SerialComm {
 
     fn all_reduce_max(&self, _buf: &mut [f64]) {}
 
-    fn all_to_all_v_f64(&self, send: &[f64], sc: &[usize], recv: &mut [f64], rc: &[usize]) -> Result<()> {
+    fn all_to_all_v_f64(
+        &self,
+        send: &[f64],
+        sc: &[usize],
+        recv: &mut [f64],
+        rc: &[usize],
+    ) -> Result<()> {
         copy_blocks("all_to_all_v_f64", send, sc, recv, rc)
     }
 
@@ -100,7 +115,10 @@ mod tests {
         let mut bytes = b"scene".to_vec();
         c.broadcast_bytes(0, &mut bytes).unwrap();
         assert_eq!(bytes, b"scene");
-        assert_eq!(c.gather_f64(&[1.0, 2.0]).unwrap(), Some(vec![vec![1.0, 2.0]]));
+        assert_eq!(
+            c.gather_f64(&[1.0, 2.0]).unwrap(),
+            Some(vec![vec![1.0, 2.0]])
+        );
     }
 
     #[test]
@@ -111,14 +129,35 @@ mod tests {
         c.all_to_all_v_c64(&send, &[2], &mut recv, &[2]).unwrap();
         assert_eq!(recv, send);
         let mut r3 = [0.0; 3];
-        let e = c.all_to_all_v_f64(&[1.0, 2.0], &[2], &mut r3, &[3]).unwrap_err();
-        assert!(e.to_string().contains("rank 0 sends 2 entries to itself but expects 3"), "{e}");
-        let e = c.all_to_all_v_f64(&[1.0, 2.0], &[1, 1], &mut r3, &[3]).unwrap_err();
-        assert!(e.to_string().contains("send_counts has 2 entries, the communicator has 1 ranks"), "{e}");
-        let e = c.all_to_all_v_f64(&[1.0, 2.0], &[1], &mut r3, &[3]).unwrap_err();
-        assert!(e.to_string().contains("send_counts sum to 1, but the buffer holds 2"), "{e}");
+        let e = c
+            .all_to_all_v_f64(&[1.0, 2.0], &[2], &mut r3, &[3])
+            .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("rank 0 sends 2 entries to itself but expects 3"),
+            "{e}"
+        );
+        let e = c
+            .all_to_all_v_f64(&[1.0, 2.0], &[1, 1], &mut r3, &[3])
+            .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("send_counts has 2 entries, the communicator has 1 ranks"),
+            "{e}"
+        );
+        let e = c
+            .all_to_all_v_f64(&[1.0, 2.0], &[1], &mut r3, &[3])
+            .unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("send_counts sum to 1, but the buffer holds 2"),
+            "{e}"
+        );
         let e = c.broadcast_f64(1, &mut r3).unwrap_err();
-        assert_eq!(e.to_string(), "collective `broadcast_f64`: root rank 1 is outside 0..1");
+        assert_eq!(
+            e.to_string(),
+            "collective `broadcast_f64`: root rank 1 is outside 0..1"
+        );
     }
 
     #[test]
@@ -147,14 +186,24 @@ mod tests {
 
     #[test]
     fn failures_are_described_once_per_distinct_message() {
-        let f = |rank: usize, m: &str| RankFailure { rank, message: m.into() };
-        let e = |failures| CommError::RanksFailed { failures, size: 4, this_rank: 1 };
+        let f = |rank: usize, m: &str| RankFailure {
+            rank,
+            message: m.into(),
+        };
+        let e = |failures| CommError::RanksFailed {
+            failures,
+            size: 4,
+            this_rank: 1,
+        };
         let one = e(vec![f(2, "bad scene")]);
         assert_eq!(one.to_string(), "rank 2 of 4 failed: bad scene");
         assert!(!one.is_reporter(), "only rank 0 prints an agreed failure");
         let all = e((0..4).map(|r| f(r, "unknown flag")).collect());
         assert_eq!(all.to_string(), "all 4 ranks failed: unknown flag");
         let mixed = e(vec![f(0, "NaN"), f(1, "short"), f(3, "NaN")]);
-        assert_eq!(mixed.to_string(), "3 of 4 ranks failed:\n  ranks 0, 3 of 4: NaN\n  rank 1 of 4: short");
+        assert_eq!(
+            mixed.to_string(),
+            "3 of 4 ranks failed:\n  ranks 0, 3 of 4: NaN\n  rank 1 of 4: short"
+        );
     }
 }

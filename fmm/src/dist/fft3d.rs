@@ -46,7 +46,11 @@ thread_local! {
 }
 
 /// Runs `f` with two per-thread scratch buffers of the given lengths (grown on first use only).
-fn with_scratch<R>(n1: usize, n2: usize, f: impl FnOnce(&mut [Complex64], &mut [Complex64]) -> R) -> R {
+fn with_scratch<R>(
+    n1: usize,
+    n2: usize,
+    f: impl FnOnce(&mut [Complex64], &mut [Complex64]) -> R,
+) -> R {
     SCRATCH.with(|s| {
         let mut s = s.borrow_mut();
         let (a, b) = &mut *s;
@@ -109,7 +113,11 @@ pub struct FftTimings {
 
 impl std::fmt::Debug for DistFft3d {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "DistFft3d({:?}, rank {} of {})", self.m, self.rank, self.size)
+        write!(
+            f,
+            "DistFft3d({:?}, rank {} of {})",
+            self.m, self.rank, self.size
+        )
     }
 }
 
@@ -118,8 +126,15 @@ impl DistFft3d {
     /// (a collective: every rank calls it with the same `m`). Any `M >= 1` works, and any rank count:
     /// ranks beyond `M1` (or `M2`) simply own no x-plane (or spectrum row).
     pub fn new<C: Comm + ?Sized>(comm: &C, m: [usize; 3]) -> Result<Self> {
-        let ok = m.iter().all(|&v| v >= 1) && m.iter().try_fold(1usize, |a, &v| a.checked_mul(v)).is_some_and(|n| n <= MAX_POINTS);
-        let local: Result<()> = if ok { Ok(()) } else { Err(DistError::InvalidGrid { m, max: MAX_POINTS }) };
+        let ok = m.iter().all(|&v| v >= 1)
+            && m.iter()
+                .try_fold(1usize, |a, &v| a.checked_mul(v))
+                .is_some_and(|n| n <= MAX_POINTS);
+        let local: Result<()> = if ok {
+            Ok(())
+        } else {
+            Err(DistError::InvalidGrid { m, max: MAX_POINTS })
+        };
         comm.agree(local.map_err(|e| e.to_string()))?;
         let (rank, size) = (comm.rank(), comm.size());
         let mzc = m[2] / 2 + 1;
@@ -208,14 +223,21 @@ impl DistFft3d {
     /// Bytes moved between ranks by all ranks together in one transform,
     /// `16 (M3/2 + 1) (M1 M2 - sum_r |X_r| |Y_r|)`.
     pub fn bytes_moved(&self) -> usize {
-        let own: usize = (0..self.size).map(|r| self.xs.len(r) * self.ys.len(r)).sum();
+        let own: usize = (0..self.size)
+            .map(|r| self.xs.len(r) * self.ys.len(r))
+            .sum();
         16 * self.mzc * (self.m[0] * self.m[1] - own)
     }
 
     /// Forward transform (a collective) of this rank's real slab `real` (`[x_local][y][z]`, destroyed:
     /// the z transforms use it as scratch) into this rank's spectrum slab `spectrum` (`[y_local][kz][x]`).
     /// Wrong lengths or a non-finite entry on any rank return the same error on every rank.
-    pub fn forward<C: Comm + ?Sized>(&mut self, comm: &C, real: &mut [f64], spectrum: &mut [Complex64]) -> Result<()> {
+    pub fn forward<C: Comm + ?Sized>(
+        &mut self,
+        comm: &C,
+        real: &mut [f64],
+        spectrum: &mut [Complex64],
+    ) -> Result<()> {
         let t0 = Instant::now();
         let local = self.check_forward(real, spectrum);
         let t1 = Instant::now();
@@ -226,41 +248,45 @@ impl DistFft3d {
         let nxl = self.xs.len(self.rank);
         if nxl > 0 {
             let (r2c, fy) = (&self.r2c, &self.fy);
-            real.par_chunks_mut(m2 * m3).zip(self.a.par_chunks_mut(m2 * mzc)).for_each(|(rp, ap)| {
-                let rs = r2c.get_scratch_len();
-                let fs = fy.get_inplace_scratch_len();
-                with_scratch(m2 * mzc, rs.max(fs), |tmp, scr| {
-                    for y in 0..m2 {
-                        let input = &mut rp[y * m3..(y + 1) * m3];
-                        let out = &mut ap[y * mzc..(y + 1) * mzc];
-                        // Lengths come from the plan's sizes, so realfft cannot refuse them.
-                        let _ = r2c.process_with_scratch(input, out, &mut scr[..rs]);
-                    }
-                    for y in 0..m2 {
-                        for kz in 0..mzc {
-                            tmp[kz * m2 + y] = ap[y * mzc + kz];
+            real.par_chunks_mut(m2 * m3)
+                .zip(self.a.par_chunks_mut(m2 * mzc))
+                .for_each(|(rp, ap)| {
+                    let rs = r2c.get_scratch_len();
+                    let fs = fy.get_inplace_scratch_len();
+                    with_scratch(m2 * mzc, rs.max(fs), |tmp, scr| {
+                        for y in 0..m2 {
+                            let input = &mut rp[y * m3..(y + 1) * m3];
+                            let out = &mut ap[y * mzc..(y + 1) * mzc];
+                            // Lengths come from the plan's sizes, so realfft cannot refuse them.
+                            let _ = r2c.process_with_scratch(input, out, &mut scr[..rs]);
                         }
-                    }
-                    fy.process_with_scratch(tmp, &mut scr[..fs]);
-                    for y in 0..m2 {
-                        for kz in 0..mzc {
-                            ap[y * mzc + kz] = tmp[kz * m2 + y];
+                        for y in 0..m2 {
+                            for kz in 0..mzc {
+                                tmp[kz * m2 + y] = ap[y * mzc + kz];
+                            }
                         }
-                    }
+                        fy.process_with_scratch(tmp, &mut scr[..fs]);
+                        for y in 0..m2 {
+                            for kz in 0..mzc {
+                                ap[y * mzc + kz] = tmp[kz * m2 + y];
+                            }
+                        }
+                    });
                 });
-            });
             // Pack [x_local][y][kz] into [y][kz][x_local]: rank s's block (rows Y_s) is contiguous. On
             // one rank this is already the spectrum's layout, and there is nothing to exchange.
             let a = &self.a;
             let pack = |dst: &mut [Complex64]| {
-                dst.par_chunks_mut(mzc * nxl).enumerate().for_each(|(y, sc)| {
-                    for xl in 0..nxl {
-                        let row = &a[(xl * m2 + y) * mzc..(xl * m2 + y + 1) * mzc];
-                        for (kz, v) in row.iter().enumerate() {
-                            sc[kz * nxl + xl] = *v;
+                dst.par_chunks_mut(mzc * nxl)
+                    .enumerate()
+                    .for_each(|(y, sc)| {
+                        for xl in 0..nxl {
+                            let row = &a[(xl * m2 + y) * mzc..(xl * m2 + y + 1) * mzc];
+                            for (kz, v) in row.iter().enumerate() {
+                                sc[kz * nxl + xl] = *v;
+                            }
                         }
-                    }
-                });
+                    });
             };
             if self.size == 1 {
                 pack(spectrum);
@@ -294,7 +320,12 @@ impl DistFft3d {
     /// destroyed) into this rank's real slab `real` (`[x_local][y][z]`). The imaginary parts of the
     /// `kz = 0` and (even `M3`) Nyquist entries are ignored, as a real result requires. Wrong lengths or a
     /// non-finite entry on any rank return the same error on every rank.
-    pub fn inverse<C: Comm + ?Sized>(&mut self, comm: &C, spectrum: &mut [Complex64], real: &mut [f64]) -> Result<()> {
+    pub fn inverse<C: Comm + ?Sized>(
+        &mut self,
+        comm: &C,
+        spectrum: &mut [Complex64],
+        real: &mut [f64],
+    ) -> Result<()> {
         let t0 = Instant::now();
         let local = self.check_inverse(spectrum, real);
         let t1 = Instant::now();
@@ -321,40 +352,48 @@ impl DistFft3d {
         let before = (t1 - t0) + (t3 - t2);
         let nxl = self.xs.len(self.rank);
         if nxl == 0 {
-            self.timings = FftTimings { local: before, exchange };
+            self.timings = FftTimings {
+                local: before,
+                exchange,
+            };
             return Ok(());
         }
         // On one rank the spectrum is already in the [y][kz][x_local] layout of the receive buffer.
         let s: &[Complex64] = if self.size == 1 { spectrum } else { &self.s };
         let (c2r, iy) = (&self.c2r, &self.iy);
-        real.par_chunks_mut(m2 * m3).enumerate().for_each(|(xl, rp)| {
-            let rs = c2r.get_scratch_len();
-            let fs = iy.get_inplace_scratch_len();
-            with_scratch(m2 * mzc, rs.max(fs), |tmp, scr| {
-                for y in 0..m2 {
-                    for kz in 0..mzc {
-                        tmp[kz * m2 + y] = s[(y * mzc + kz) * nxl + xl];
-                    }
-                }
-                iy.process_with_scratch(tmp, &mut scr[..fs]);
-                with_scratch_line(mzc, |line| {
+        real.par_chunks_mut(m2 * m3)
+            .enumerate()
+            .for_each(|(xl, rp)| {
+                let rs = c2r.get_scratch_len();
+                let fs = iy.get_inplace_scratch_len();
+                with_scratch(m2 * mzc, rs.max(fs), |tmp, scr| {
                     for y in 0..m2 {
                         for kz in 0..mzc {
-                            line[kz] = tmp[kz * m2 + y];
+                            tmp[kz * m2 + y] = s[(y * mzc + kz) * nxl + xl];
                         }
-                        line[0].im = 0.0;
-                        if m3 % 2 == 0 {
-                            line[mzc - 1].im = 0.0;
-                        }
-                        let out = &mut rp[y * m3..(y + 1) * m3];
-                        // Lengths come from the plan's sizes and the imaginary parts that realfft
-                        // checks were just zeroed, so it cannot refuse them.
-                        let _ = c2r.process_with_scratch(line, out, &mut scr[..rs]);
                     }
+                    iy.process_with_scratch(tmp, &mut scr[..fs]);
+                    with_scratch_line(mzc, |line| {
+                        for y in 0..m2 {
+                            for kz in 0..mzc {
+                                line[kz] = tmp[kz * m2 + y];
+                            }
+                            line[0].im = 0.0;
+                            if m3 % 2 == 0 {
+                                line[mzc - 1].im = 0.0;
+                            }
+                            let out = &mut rp[y * m3..(y + 1) * m3];
+                            // Lengths come from the plan's sizes and the imaginary parts that realfft
+                            // checks were just zeroed, so it cannot refuse them.
+                            let _ = c2r.process_with_scratch(line, out, &mut scr[..rs]);
+                        }
+                    });
                 });
             });
-        });
-        self.timings = FftTimings { local: before + t4.elapsed(), exchange };
+        self.timings = FftTimings {
+            local: before + t4.elapsed(),
+            exchange,
+        };
         Ok(())
     }
 
@@ -366,14 +405,17 @@ impl DistFft3d {
             return;
         }
         let (r, xs) = (&self.r, &self.xs);
-        spectrum.par_chunks_mut(m1).enumerate().for_each(|(line, out)| {
-            for src in 0..self.size {
-                let xr = xs.range(src);
-                let n = xr.len();
-                let base = lines * xr.start + line * n;
-                out[xr].copy_from_slice(&r[base..base + n]);
-            }
-        });
+        spectrum
+            .par_chunks_mut(m1)
+            .enumerate()
+            .for_each(|(line, out)| {
+                for src in 0..self.size {
+                    let xr = xs.range(src);
+                    let n = xr.len();
+                    let base = lines * xr.start + line * n;
+                    out[xr].copy_from_slice(&r[base..base + n]);
+                }
+            });
     }
 
     /// The spectrum `[y_local][kz][x]` into `r` blocks (by destination rank) of `[y_local][kz][x in X_r]`.
@@ -395,9 +437,11 @@ impl DistFft3d {
             if n == 0 {
                 return;
             }
-            b.par_chunks_mut(n).zip(spectrum.par_chunks(m1)).for_each(|(o, line)| {
-                o.copy_from_slice(&line[xr.clone()]);
-            });
+            b.par_chunks_mut(n)
+                .zip(spectrum.par_chunks(m1))
+                .for_each(|(o, line)| {
+                    o.copy_from_slice(&line[xr.clone()]);
+                });
         });
     }
 
@@ -422,7 +466,9 @@ impl DistFft3d {
         check_len("real", real.len(), self.real_len())?;
         let (m1, mzc) = (self.m[0], self.mzc);
         let y0 = self.ys.start(self.rank);
-        if let Some(i) = first_non_finite(spectrum, |v: &Complex64| v.re.is_finite() && v.im.is_finite()) {
+        if let Some(i) = first_non_finite(spectrum, |v: &Complex64| {
+            v.re.is_finite() && v.im.is_finite()
+        }) {
             let (y, kz, x) = (i / (mzc * m1), (i / m1) % mzc, i % m1);
             return Err(DistError::NonFinite {
                 name: "spectrum",
@@ -449,7 +495,15 @@ fn with_scratch_line<R>(n: usize, f: impl FnOnce(&mut [Complex64]) -> R) -> R {
 }
 
 fn check_len(name: &'static str, got: usize, expected: usize) -> Result<()> {
-    if got == expected { Ok(()) } else { Err(DistError::LengthMismatch { name, got, expected }) }
+    if got == expected {
+        Ok(())
+    } else {
+        Err(DistError::LengthMismatch {
+            name,
+            got,
+            expected,
+        })
+    }
 }
 
 /// The first index (in storage order) whose entry fails `finite`, searched in parallel.
@@ -478,7 +532,9 @@ mod tests {
 
     fn random_grid(m: [usize; 3], seed: u64) -> Vec<f64> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        (0..m[0] * m[1] * m[2]).map(|_| rng.gen_range(-1.0..1.0)).collect()
+        (0..m[0] * m[1] * m[2])
+            .map(|_| rng.gen_range(-1.0..1.0))
+            .collect()
     }
 
     /// The naive DFT `G(kx, ky, kz) = sum_m g_m e^{-2 pi i (kx x/M1 + ky y/M2 + kz z/M3)}` in the
@@ -486,7 +542,9 @@ mod tests {
     fn naive_dft(m: [usize; 3], g: &[f64]) -> Vec<Complex64> {
         let mzc = m[2] / 2 + 1;
         let tw = |d: usize| -> Vec<Complex64> {
-            (0..m[d]).map(|j| Complex64::from_polar(1.0, -2.0 * PI * j as f64 / m[d] as f64)).collect()
+            (0..m[d])
+                .map(|j| Complex64::from_polar(1.0, -2.0 * PI * j as f64 / m[d] as f64))
+                .collect()
         };
         let (t1, t2, t3) = (tw(0), tw(1), tw(2));
         let mut out = vec![Complex64::default(); m[1] * mzc * m[0]];
@@ -510,13 +568,21 @@ mod tests {
     }
 
     fn max_abs_diff(a: &[Complex64], b: &[Complex64]) -> f64 {
-        a.iter().zip(b).map(|(x, y)| (x - y).norm()).fold(0.0, f64::max)
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).norm())
+            .fold(0.0, f64::max)
     }
 
     #[test]
     fn forward_matches_naive_dft_on_awkward_grids() {
         let comm = SerialComm::new();
-        for (m, seed) in [([6, 10, 9], 1), ([5, 7, 8], 2), ([1, 3, 2], 3), ([4, 1, 1], 4)] {
+        for (m, seed) in [
+            ([6, 10, 9], 1),
+            ([5, 7, 8], 2),
+            ([1, 3, 2], 3),
+            ([4, 1, 1], 4),
+        ] {
             let g = random_grid(m, seed);
             let mut fft = DistFft3d::new(&comm, m).unwrap();
             let mut real = g.clone();
@@ -544,7 +610,11 @@ mod tests {
             fft.inverse(&comm, &mut spec, &mut real).unwrap();
             // Round trip of an FFT: O(eps log2 N) relative error per entry, with |g| <= 1 and
             // log2 N < 10 this is ~1e-15; 1e-13 leaves a wide margin for the 1/N rescaling.
-            let err = real.iter().zip(&g).map(|(r, g)| (r / n - g).abs()).fold(0.0, f64::max);
+            let err = real
+                .iter()
+                .zip(&g)
+                .map(|(r, g)| (r / n - g).abs())
+                .fold(0.0, f64::max);
             assert!(err < 1e-13, "grid {m:?}: round-trip error {err:e}");
         }
     }
@@ -580,7 +650,11 @@ mod tests {
         fft.inverse(&comm, &mut spec, &mut r1).unwrap();
         fft.inverse(&comm, &mut pert, &mut r2).unwrap();
         // Both inverses are the same real field up to the round-off of an FFT of O(N) values.
-        let err = r1.iter().zip(&r2).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let err = r1
+            .iter()
+            .zip(&r2)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         assert!(err < 1e-11, "error {err:e}");
     }
 
@@ -631,7 +705,10 @@ mod tests {
     fn bad_input_is_refused_with_a_clear_error() {
         let comm = SerialComm::new();
         let e = DistFft3d::new(&comm, [4, 0, 4]).unwrap_err();
-        assert!(e.to_string().contains("invalid grid size `m` = [4, 0, 4]"), "{e}");
+        assert!(
+            e.to_string().contains("invalid grid size `m` = [4, 0, 4]"),
+            "{e}"
+        );
         let m = [3, 4, 5];
         let mut fft = DistFft3d::new(&comm, m).unwrap();
         let mut spec = vec![Complex64::default(); fft.spectrum_len()];
@@ -644,11 +721,18 @@ mod tests {
         let mut real = vec![0.0; 60];
         real[(2 * 4 + 1) * 5 + 3] = f64::NAN;
         let e = fft.forward(&comm, &mut real, &mut spec).unwrap_err();
-        assert_eq!(e.to_string(), "rank 0 of 1 failed: `real` is not finite at global grid index [2, 1, 3]: NaN");
+        assert_eq!(
+            e.to_string(),
+            "rank 0 of 1 failed: `real` is not finite at global grid index [2, 1, 3]: NaN"
+        );
         spec[7] = Complex64::new(f64::INFINITY, 0.0);
         let e = fft.inverse(&comm, &mut spec, &mut real).unwrap_err();
         // entry 7 of [y][kz][x] with M1 = 3, 3 kz values: y 0, kz 2, x 1
-        assert!(e.to_string().contains("`spectrum` is not finite at global grid index [1, 0, 2]"), "{e}");
+        assert!(
+            e.to_string()
+                .contains("`spectrum` is not finite at global grid index [1, 0, 2]"),
+            "{e}"
+        );
         assert!(matches!(e, DistError::Comm(_)));
     }
 

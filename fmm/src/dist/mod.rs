@@ -19,7 +19,9 @@ use crate::comm::CommError;
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum DistError {
     /// A grid size is not allowed.
-    #[error("invalid grid size `m` = {m:?}: every dimension must be at least 1 and the grid at most {max} points")]
+    #[error(
+        "invalid grid size `m` = {m:?}: every dimension must be at least 1 and the grid at most {max} points"
+    )]
     InvalidGrid {
         /// The grid size given.
         m: [usize; 3],

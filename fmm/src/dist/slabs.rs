@@ -14,7 +14,10 @@ pub struct SlabPartition {
 impl SlabPartition {
     /// The partition of `n` planes over `parts >= 1` ranks (`parts = 0` is treated as 1).
     pub fn new(n: usize, parts: usize) -> Self {
-        SlabPartition { n, parts: parts.max(1) }
+        SlabPartition {
+            n,
+            parts: parts.max(1),
+        }
     }
 
     /// The number of planes.
@@ -52,7 +55,11 @@ impl SlabPartition {
     pub fn owner(&self, i: usize) -> usize {
         let (q, rem) = (self.n / self.parts, self.n % self.parts);
         let big = rem * (q + 1);
-        if i < big { i / (q + 1) } else { rem + (i - big) / q }
+        if i < big {
+            i / (q + 1)
+        } else {
+            rem + (i - big) / q
+        }
     }
 }
 
@@ -72,11 +79,17 @@ mod tests {
                 let (lo, hi) = (*lens.iter().min().unwrap(), *lens.iter().max().unwrap());
                 assert!(hi - lo <= 1, "n {n}, parts {parts}: {lens:?}");
                 for i in 0..n {
-                    assert!(p.range(p.owner(i)).contains(&i), "n {n}, parts {parts}, plane {i}");
+                    assert!(
+                        p.range(p.owner(i)).contains(&i),
+                        "n {n}, parts {parts}, plane {i}"
+                    );
                 }
             }
         }
         let p = SlabPartition::new(10, 4);
-        assert_eq!((0..4).map(|r| p.range(r)).collect::<Vec<_>>(), vec![0..3, 3..6, 6..8, 8..10]);
+        assert_eq!(
+            (0..4).map(|r| p.range(r)).collect::<Vec<_>>(),
+            vec![0..3, 3..6, 6..8, 8..10]
+        );
     }
 }
