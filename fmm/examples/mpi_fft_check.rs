@@ -180,7 +180,7 @@ fn check_comm(comm: &MpiComm) -> Result<usize, DistError> {
     let contrib = |r: usize| {
         [
             (r + 1) as f64,
-            if r % 2 == 0 { 1e16 } else { -1e16 },
+            if r.is_multiple_of(2) { 1e16 } else { -1e16 },
             0.1 * r as f64,
         ]
     };

@@ -379,7 +379,7 @@ impl DistFft3d {
                                 line[kz] = tmp[kz * m2 + y];
                             }
                             line[0].im = 0.0;
-                            if m3 % 2 == 0 {
+                            if m3.is_multiple_of(2) {
                                 line[mzc - 1].im = 0.0;
                             }
                             let out = &mut rp[y * m3..(y + 1) * m3];
