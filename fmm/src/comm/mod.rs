@@ -10,7 +10,7 @@
 //! forever. So a fallible *local* step (reading a file, checking inputs for NaN, a failed solve) is
 //! followed by [`Comm::agree`] before the next collective: every rank hands in its own outcome and every
 //! rank gets back the same answer, an error naming each failed rank and its message if any rank failed.
-//! All ranks then stop together, and rank 0 prints the one message ([`RankFailure::is_reporter`]).
+//! All ranks then stop together, and rank 0 prints the one message ([`CommError::is_reporter`]).
 //! A panic on any rank aborts all ranks (`MpiComm` installs a panic hook that calls `MPI_Abort`), because
 //! a panicking rank can no longer take part in collectives.
 //!
