@@ -3,8 +3,8 @@
 //! a failing or panicking rank stops every rank with one message and no hang.
 //!
 //! Needs Open MPI (`apt-get install -y libopenmpi-dev openmpi-bin libclang-dev`) and feature `mpi`:
-//! `cargo test -p hemobim-fmm --release --features mpi --test mpi_fft`. The example is built on demand
-//! with the same profile if `cargo test` has not built it already.
+//! `cargo test -p hemobim-fmm --release --features mpi --test mpi_fft`. The test runs `cargo build` for
+//! the example first (same profile), so it never runs a stale binary.
 
 use std::io::Read;
 use std::path::PathBuf;
@@ -15,18 +15,30 @@ use std::time::{Duration, Instant};
 /// Generous bound on one mpirun: a run takes about a second here; a hang is what this guards against.
 const TIMEOUT: Duration = Duration::from_secs(120);
 
-/// The example binary, next to this test's `deps/` directory, built once if missing.
+/// The example binary, next to this test's `deps/` directory, (re)built once per test run by cargo with
+/// the same profile (a no-op when it is up to date, and never a stale binary).
 fn example() -> &'static PathBuf {
     static BIN: OnceLock<PathBuf> = OnceLock::new();
     BIN.get_or_init(|| {
         let exe = std::env::current_exe().expect("test executable path");
-        let profile_dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>/deps/<test>");
+        let profile_dir = exe
+            .parent()
+            .and_then(|d| d.parent())
+            .expect("target/<profile>/deps/<test>");
         let bin = profile_dir.join("examples").join("mpi_fft_check");
-        if !bin.exists() {
+        {
             let release = profile_dir.file_name().is_some_and(|n| n == "release");
             let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
             let mut cmd = Command::new(cargo);
-            cmd.args(["build", "-p", "hemobim-fmm", "--features", "mpi", "--example", "mpi_fft_check"]);
+            cmd.args([
+                "build",
+                "-p",
+                "hemobim-fmm",
+                "--features",
+                "mpi",
+                "--example",
+                "mpi_fft_check",
+            ]);
             if release {
                 cmd.arg("--release");
             }
@@ -78,7 +90,9 @@ fn mpirun(np: usize, args: &[&str]) -> Run {
         }
         if start.elapsed() > TIMEOUT {
             // SIGTERM lets mpirun take its ranks down; SIGKILL if it does not.
-            let _ = Command::new("kill").args(["-TERM", &child.id().to_string()]).status();
+            let _ = Command::new("kill")
+                .args(["-TERM", &child.id().to_string()])
+                .status();
             std::thread::sleep(Duration::from_secs(5));
             let _ = child.kill();
             let _ = child.wait();
@@ -97,7 +111,13 @@ fn mpirun(np: usize, args: &[&str]) -> Run {
 fn distributed_fft_matches_single_node_on_1_2_4_ranks() {
     for np in [1, 2, 4] {
         let r = mpirun(np, &[]);
-        assert_eq!(r.code, Some(0), "np {np}\nstdout:\n{}\nstderr:\n{}", r.stdout, r.stderr);
+        assert_eq!(
+            r.code,
+            Some(0),
+            "np {np}\nstdout:\n{}\nstderr:\n{}",
+            r.stdout,
+            r.stderr
+        );
         assert!(r.stdout.contains(&format!("{np} ranks")), "{}", r.stdout);
         assert!(r.stdout.contains("collectives: ok"), "{}", r.stdout);
         assert!(r.stdout.contains("all checks passed"), "{}", r.stdout);
@@ -106,7 +126,10 @@ fn distributed_fft_matches_single_node_on_1_2_4_ranks() {
 
 /// The one line our program prints for an agreed failure; mpirun's own banner follows it.
 fn our_error_lines(stderr: &str) -> Vec<&str> {
-    stderr.lines().filter(|l| l.starts_with("error: ")).collect()
+    stderr
+        .lines()
+        .filter(|l| l.starts_with("error: "))
+        .collect()
 }
 
 #[test]
@@ -115,7 +138,9 @@ fn an_error_on_one_rank_stops_all_ranks_with_one_message() {
     assert_eq!(r.code, Some(2), "stderr:\n{}", r.stderr);
     assert_eq!(
         our_error_lines(&r.stderr),
-        ["error: rank 2 of 4 failed: length mismatch: `real` has 89 entries, this rank's part needs 90"],
+        [
+            "error: rank 2 of 4 failed: length mismatch: `real` has 89 entries, this rank's part needs 90"
+        ],
         "stderr:\n{}",
         r.stderr
     );
@@ -128,14 +153,32 @@ fn a_nan_on_one_rank_stops_all_ranks_with_one_message() {
     assert_eq!(r.code, Some(2), "stderr:\n{}", r.stderr);
     let lines = our_error_lines(&r.stderr);
     assert_eq!(lines.len(), 1, "stderr:\n{}", r.stderr);
-    assert!(lines[0].starts_with("error: rank 1 of 2 failed: `real` is not finite at global grid index"), "{}", lines[0]);
+    assert!(
+        lines[0]
+            .starts_with("error: rank 1 of 2 failed: `real` is not finite at global grid index"),
+        "{}",
+        lines[0]
+    );
 }
 
 #[test]
 fn a_panic_on_one_rank_aborts_all_ranks() {
     let r = mpirun(4, &["--inject-panic", "3"]);
     assert_ne!(r.code, Some(0), "stderr:\n{}", r.stderr);
-    assert_eq!(r.stderr.matches("panicked; aborting all ranks").count(), 1, "stderr:\n{}", r.stderr);
-    assert!(r.stderr.contains("rank 3 of 4 panicked"), "stderr:\n{}", r.stderr);
-    assert!(r.stderr.contains("injected panic on rank 3"), "stderr:\n{}", r.stderr);
+    assert_eq!(
+        r.stderr.matches("panicked; aborting all ranks").count(),
+        1,
+        "stderr:\n{}",
+        r.stderr
+    );
+    assert!(
+        r.stderr.contains("rank 3 of 4 panicked"),
+        "stderr:\n{}",
+        r.stderr
+    );
+    assert!(
+        r.stderr.contains("injected panic on rank 3"),
+        "stderr:\n{}",
+        r.stderr
+    );
 }

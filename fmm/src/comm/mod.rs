@@ -10,7 +10,7 @@
 //! forever. So a fallible *local* step (reading a file, checking inputs for NaN, a failed solve) is
 //! followed by [`Comm::agree`] before the next collective: every rank hands in its own outcome and every
 //! rank gets back the same answer, an error naming each failed rank and its message if any rank failed.
-//! All ranks then stop together, and rank 0 prints the one message ([`RankFailure::is_reporter`]).
+//! All ranks then stop together, and rank 0 prints the one message ([`CommError::is_reporter`]).
 //! A panic on any rank aborts all ranks (`MpiComm` installs a panic hook that calls `MPI_Abort`), because
 //! a panicking rank can no longer take part in collectives.
 //!
@@ -209,11 +209,20 @@ pub fn displacements(counts: &[usize]) -> Vec<usize> {
 }
 
 /// Checks that `counts` has one entry per rank and that they sum to `len`.
-pub(crate) fn check_counts(op: &'static str, which: &str, counts: &[usize], size: usize, len: usize) -> Result<()> {
+pub(crate) fn check_counts(
+    op: &'static str,
+    which: &str,
+    counts: &[usize],
+    size: usize,
+    len: usize,
+) -> Result<()> {
     if counts.len() != size {
         return Err(CommError::CountMismatch {
             op,
-            what: format!("{which} has {} entries, the communicator has {size} ranks", counts.len()),
+            what: format!(
+                "{which} has {} entries, the communicator has {size} ranks",
+                counts.len()
+            ),
         });
     }
     let total: usize = counts.iter().sum();

@@ -8,7 +8,7 @@
 mod fft3d;
 mod slabs;
 
-pub use fft3d::DistFft3d;
+pub use fft3d::{DistFft3d, FftTimings};
 pub use slabs::SlabPartition;
 
 use thiserror::Error;
@@ -19,7 +19,9 @@ use crate::comm::CommError;
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum DistError {
     /// A grid size is not allowed.
-    #[error("invalid grid size `m` = {m:?}: every dimension must be at least 1 and the grid at most {max} points")]
+    #[error(
+        "invalid grid size `m` = {m:?}: every dimension must be at least 1 and the grid at most {max} points"
+    )]
     InvalidGrid {
         /// The grid size given.
         m: [usize; 3],
