@@ -19,7 +19,9 @@ fn apply(c: &mut Criterion) {
             g.bench_function(format!("{kind}/n{n}/tol1e-6"), |b| {
                 b.iter(|| match kind {
                     KernelKind::Stokeslet => plan.apply_stokeslet(&x, &f, None, &mut out).unwrap(),
-                    KernelKind::Stresslet => plan.apply_stresslet(&x, &f, &nr, None, &mut out).unwrap(),
+                    KernelKind::Stresslet => {
+                        plan.apply_stresslet(&x, &f, &nr, None, &mut out).unwrap()
+                    }
                 })
             });
         }

@@ -18,13 +18,25 @@ fn main() {
     if let Some(v) = list(a.get(2), |s| s.parse().unwrap()) {
         cfg.tolerances = v;
     }
-    if let Some(v) = list(a.get(3), |s| if s == "stresslet" { KernelKind::Stresslet } else { KernelKind::Stokeslet }) {
+    if let Some(v) = list(a.get(3), |s| {
+        if s == "stresslet" {
+            KernelKind::Stresslet
+        } else {
+            KernelKind::Stokeslet
+        }
+    }) {
         cfg.kernels = v;
     }
     if let Some(v) = list(a.get(4), |s| s.parse().unwrap()) {
         cfg.threads = v;
     }
-    if let Some(v) = list(a.get(5), |s| if s == "spheres" { PointSet::Spheres { vertices: 642 } } else { PointSet::Uniform }) {
+    if let Some(v) = list(a.get(5), |s| {
+        if s == "spheres" {
+            PointSet::Spheres { vertices: 642 }
+        } else {
+            PointSet::Uniform
+        }
+    }) {
         cfg.point_sets = v;
     }
     let csv = a.get(6).cloned();
@@ -39,8 +51,24 @@ fn main() {
     }
     println!(
         "{:<10} {:<10} {:>8} {:>6} {:>3} {:>14} {:>2} {:>8} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>9} {:>9} {:>8} {:>8}",
-        "kernel", "points", "N", "tol", "thr", "grid", "P", "plan", "apply", "real", "spread", "fft", "gather",
-        "weights", "achieved", "peakMiB", "direct", "fmm3d"
+        "kernel",
+        "points",
+        "N",
+        "tol",
+        "thr",
+        "grid",
+        "P",
+        "plan",
+        "apply",
+        "real",
+        "spread",
+        "fft",
+        "gather",
+        "weights",
+        "achieved",
+        "peakMiB",
+        "direct",
+        "fmm3d"
     );
     let mut lines = vec![BenchRow::CSV_HEADER.to_string()];
     run(&cfg, |r| {

@@ -86,7 +86,10 @@ impl Default for BenchConfig {
             check_targets: 20,
             check_max_n: 100_000,
             direct_max_n: 100_000,
-            fmm3d_script: Some(PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/benches/fmm3d_compare.py"))),
+            fmm3d_script: Some(PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/benches/fmm3d_compare.py"
+            ))),
             fmm3d_max_n: 1_000_000,
             seed: 1,
         }
@@ -184,8 +187,11 @@ achieved_error,direct_s,fmm3d_s";
     }
 }
 
+/// Positions, forces and normals of a benchmark point set.
+pub type Points = (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<[f64; 3]>);
+
 /// Points, forces and normals of a point set in the unit cube.
-pub fn point_set(set: PointSet, n: usize, seed: u64) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<[f64; 3]>) {
+pub fn point_set(set: PointSet, n: usize, seed: u64) -> Points {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut x = Vec::with_capacity(n);
     let mut nr = Vec::with_capacity(n);
@@ -207,8 +213,9 @@ pub fn point_set(set: PointSet, n: usize, seed: u64) -> (Vec<[f64; 3]>, Vec<[f64
             let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
             'outer: for s in 0..count {
                 let c = [s % side, (s / side) % side, s / (side * side)];
-                let centre: [f64; 3] =
-                    std::array::from_fn(|d| (c[d] as f64 + 0.5) * cell + rng.gen_range(-jitter..=jitter));
+                let centre: [f64; 3] = std::array::from_fn(|d| {
+                    (c[d] as f64 + 0.5) * cell + rng.gen_range(-jitter..=jitter)
+                });
                 for i in 0..vertices {
                     if x.len() == n {
                         break 'outer;
@@ -217,13 +224,17 @@ pub fn point_set(set: PointSet, n: usize, seed: u64) -> (Vec<[f64; 3]>, Vec<[f64
                     let r = (1.0 - z * z).sqrt();
                     let ph = golden * i as f64;
                     let u = [r * ph.cos(), r * ph.sin(), z];
-                    x.push(std::array::from_fn(|d| (centre[d] + radius * u[d]).rem_euclid(1.0)));
+                    x.push(std::array::from_fn(|d| {
+                        (centre[d] + radius * u[d]).rem_euclid(1.0)
+                    }));
                     nr.push(u);
                 }
             }
         }
     }
-    let f = (0..n).map(|_| std::array::from_fn(|_| rng.gen_range(-1.0..1.0))).collect();
+    let f = (0..n)
+        .map(|_| std::array::from_fn(|_| rng.gen_range(-1.0..1.0)))
+        .collect();
     (x, f, nr)
 }
 
@@ -250,7 +261,9 @@ pub fn run(cfg: &BenchConfig, mut progress: impl FnMut(&BenchRow)) -> Result<Vec
                         let pool = rayon::ThreadPoolBuilder::new()
                             .num_threads(threads)
                             .build()
-                            .map_err(|e| FmmError::Unsupported(format!("thread pool of {threads}: {e}")))?;
+                            .map_err(|e| {
+                                FmmError::Unsupported(format!("thread pool of {threads}: {e}"))
+                            })?;
                         let row = pool.install(|| -> Result<BenchRow> {
                             let t = Instant::now();
                             let mut plan = EwaldPlan::new(&bx, kind, EwaldOptions::new(tol, n))?;
@@ -259,8 +272,12 @@ pub fn run(cfg: &BenchConfig, mut progress: impl FnMut(&BenchRow)) -> Result<Vec
                             let mut best: Option<crate::ewald::PhaseTimings> = None;
                             for _ in 0..cfg.repeats.max(1) {
                                 match kind {
-                                    KernelKind::Stokeslet => plan.apply_stokeslet(&x, &f, None, &mut out)?,
-                                    KernelKind::Stresslet => plan.apply_stresslet(&x, &f, &nr, None, &mut out)?,
+                                    KernelKind::Stokeslet => {
+                                        plan.apply_stokeslet(&x, &f, None, &mut out)?
+                                    }
+                                    KernelKind::Stresslet => {
+                                        plan.apply_stresslet(&x, &f, &nr, None, &mut out)?
+                                    }
                                 }
                                 let tm = plan.timings();
                                 if best.is_none_or(|b| tm.total < b.total) {
@@ -273,15 +290,23 @@ pub fn run(cfg: &BenchConfig, mut progress: impl FnMut(&BenchRow)) -> Result<Vec
                                 if check.is_none() {
                                     let tg = &x[..nt];
                                     check = Some(match kind {
-                                        KernelKind::Stokeslet => direct::ewald_stokeslet(&bx, &x, &f, tg)?,
-                                        KernelKind::Stresslet => direct::ewald_stresslet(&bx, &x, &f, &nr, tg)?,
+                                        KernelKind::Stokeslet => {
+                                            direct::ewald_stokeslet(&bx, &x, &f, tg)?
+                                        }
+                                        KernelKind::Stresslet => {
+                                            direct::ewald_stresslet(&bx, &x, &f, &nr, tg)?
+                                        }
                                     });
                                 }
-                                check.as_ref().map(|r| direct::rms_relative_error(&out[..nt], r))
+                                check
+                                    .as_ref()
+                                    .map(|r| direct::rms_relative_error(&out[..nt], r))
                             } else {
                                 None
                             };
-                            let direct_s = if n <= cfg.direct_max_n && (threads == 1 || direct_done.is_none()) {
+                            let direct_s = if n <= cfg.direct_max_n
+                                && (threads == 1 || direct_done.is_none())
+                            {
                                 let nt = n.min(20_000);
                                 let t = Instant::now();
                                 match kind {
@@ -325,10 +350,11 @@ pub fn run(cfg: &BenchConfig, mut progress: impl FnMut(&BenchRow)) -> Result<Vec
                         })?;
                         direct_done = direct_done.or(row.direct_s);
                         let mut row = row;
-                        if set == PointSet::Uniform && n <= cfg.fmm3d_max_n {
-                            if let Some(script) = &cfg.fmm3d_script {
-                                row.fmm3d_s = fmm3d_time(script, kind, n, tol, threads, cfg.seed);
-                            }
+                        if set == PointSet::Uniform
+                            && n <= cfg.fmm3d_max_n
+                            && let Some(script) = &cfg.fmm3d_script
+                        {
+                            row.fmm3d_s = fmm3d_time(script, kind, n, tol, threads, cfg.seed);
                         }
                         progress(&row);
                         rows.push(row);
@@ -352,14 +378,22 @@ pub fn fmm3d_time(
 ) -> Option<f64> {
     let out = Command::new("python3")
         .arg(script)
-        .args(["--kernel", &kind.to_string(), "--n", &n.to_string(), "--eps", &format!("{tol:e}")])
+        .args([
+            "--kernel",
+            &kind.to_string(),
+            "--n",
+            &n.to_string(),
+            "--eps",
+            &format!("{tol:e}"),
+        ])
         .args(["--seed", &seed.to_string()])
         .env("OMP_NUM_THREADS", threads.to_string())
         .output();
     match out {
         Ok(o) if o.status.success() => {
             let s = String::from_utf8_lossy(&o.stdout);
-            s.lines().find_map(|l| l.strip_prefix("time ").and_then(|v| v.trim().parse().ok()))
+            s.lines()
+                .find_map(|l| l.strip_prefix("time ").and_then(|v| v.trim().parse().ok()))
         }
         Ok(o) => {
             tracing::warn!(stderr = %String::from_utf8_lossy(&o.stderr), "fmm3d comparison failed");

@@ -2,6 +2,7 @@
 //! error at requested tolerances, the k-space part against the direct k-space sum over the same modes,
 //! independence of xi and of the thread count, targets apart from sources, the zero-mode option and
 //! input errors.
+#![allow(clippy::needless_range_loop)] // index loops read as the formulas
 
 use hemobim_fmm::direct::{self, ClassicalParams, EwaldPart};
 use hemobim_fmm::{EwaldOptions, EwaldPlan, FmmError, KernelKind, PeriodicBox, StressletZeroMode};
@@ -18,8 +19,12 @@ struct Case {
 fn case(l: [f64; 3], n: usize, seed: u64) -> Case {
     let bx = PeriodicBox::new(l).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let src = (0..n).map(|_| std::array::from_fn(|d| rng.gen_range(0.0..l[d]))).collect();
-    let f = (0..n).map(|_| std::array::from_fn(|_| rng.gen_range(-1.0..1.0))).collect();
+    let src = (0..n)
+        .map(|_| std::array::from_fn(|d| rng.gen_range(0.0..l[d])))
+        .collect();
+    let f = (0..n)
+        .map(|_| std::array::from_fn(|_| rng.gen_range(-1.0..1.0)))
+        .collect();
     let nn = (0..n)
         .map(|_| {
             let v: [f64; 3] = std::array::from_fn(|_| rng.gen_range(-1.0..1.0));
@@ -30,13 +35,19 @@ fn case(l: [f64; 3], n: usize, seed: u64) -> Case {
     Case { bx, src, f, n: nn }
 }
 
-fn apply(plan: &mut EwaldPlan, c: &Case, part: EwaldPart, targets: Option<&[[f64; 3]]>) -> Vec<[f64; 3]> {
+fn apply(
+    plan: &mut EwaldPlan,
+    c: &Case,
+    part: EwaldPart,
+    targets: Option<&[[f64; 3]]>,
+) -> Vec<[f64; 3]> {
     let mut out = vec![[0.0; 3]; targets.map_or(c.src.len(), |t| t.len())];
     let normals = match plan.kernel() {
         KernelKind::Stokeslet => None,
         KernelKind::Stresslet => Some(&c.n[..]),
     };
-    plan.apply_part(part, &c.src, &c.f, normals, targets, &mut out).unwrap();
+    plan.apply_part(part, &c.src, &c.f, normals, targets, &mut out)
+        .unwrap();
     out
 }
 
@@ -58,8 +69,14 @@ fn accuracy(l: [f64; 3], kind: KernelKind) {
         let mut plan = EwaldPlan::new(&c.bx, kind, EwaldOptions::new(tol, c.src.len())).unwrap();
         let u = apply(&mut plan, &c, EwaldPart::Total, None);
         let e = direct::rms_relative_error(&u[..nt], &r);
-        println!("{kind} {l:?} tol {tol:e}: achieved {e:.3e}, predicted {:.3e}", plan.params().predicted.total);
-        assert!(e <= tol && e >= tol / 100.0, "{kind} {l:?} tol {tol:e}: achieved {e:e}");
+        println!(
+            "{kind} {l:?} tol {tol:e}: achieved {e:.3e}, predicted {:.3e}",
+            plan.params().predicted.total
+        );
+        assert!(
+            e <= tol && e >= tol / 100.0,
+            "{kind} {l:?} tol {tol:e}: achieved {e:e}"
+        );
     }
 }
 
@@ -88,11 +105,18 @@ fn accuracy_stresslet_box_1x2x3() {
 /// 3e-14 of the total (its window estimate, asserted first), so the two agree to 1e-12.
 #[test]
 fn kspace_part_equals_direct_mode_sum() {
-    for (l, kind) in [([1.0, 1.0, 1.0], KernelKind::Stokeslet), ([1.0, 2.0, 3.0], KernelKind::Stresslet)] {
+    for (l, kind) in [
+        ([1.0, 1.0, 1.0], KernelKind::Stokeslet),
+        ([1.0, 2.0, 3.0], KernelKind::Stresslet),
+    ] {
         let c = case(l, 500, 12);
         let opts = EwaldOptions::new(1e-13, c.src.len());
         let mut plan = EwaldPlan::new(&c.bx, kind, opts).unwrap();
-        assert!(plan.params().predicted.window < 3e-14, "{:?}", plan.params());
+        assert!(
+            plan.params().predicted.window < 3e-14,
+            "{:?}",
+            plan.params()
+        );
         let g = plan.params().grid;
         let p = ClassicalParams {
             xi: plan.xi(),
@@ -104,10 +128,12 @@ fn kspace_part_equals_direct_mode_sum() {
         let tg = &c.src[..100];
         let r = match kind {
             KernelKind::Stokeslet => {
-                direct::ewald_stokeslet_with(&c.bx, &p, EwaldPart::Fourier, &c.src, &c.f, tg).unwrap()
+                direct::ewald_stokeslet_with(&c.bx, &p, EwaldPart::Fourier, &c.src, &c.f, tg)
+                    .unwrap()
             }
             KernelKind::Stresslet => {
-                direct::ewald_stresslet_with(&c.bx, &p, EwaldPart::Fourier, &c.src, &c.f, &c.n, tg).unwrap()
+                direct::ewald_stresslet_with(&c.bx, &p, EwaldPart::Fourier, &c.src, &c.f, &c.n, tg)
+                    .unwrap()
             }
         };
         let e = direct::rms_relative_error(&u[..100], &r);
@@ -143,8 +169,9 @@ fn total_is_independent_of_xi() {
 fn separate_targets_and_threads() {
     let c = case([1.0, 2.0, 1.5], 2000, 14);
     let mut rng = ChaCha8Rng::seed_from_u64(15);
-    let mut tg: Vec<[f64; 3]> =
-        (0..60).map(|_| std::array::from_fn(|d| rng.gen_range(0.0..c.bx.lengths[d]))).collect();
+    let mut tg: Vec<[f64; 3]> = (0..60)
+        .map(|_| std::array::from_fn(|d| rng.gen_range(0.0..c.bx.lengths[d])))
+        .collect();
     tg.push(c.src[3]);
     tg.push([c.src[5][0] + 1.0, c.src[5][1] - 2.0, c.src[5][2] + 3.0]);
     tg.push([-0.3, 5.1, 0.2]);
@@ -154,11 +181,16 @@ fn separate_targets_and_threads() {
         let u = apply(&mut plan, &c, EwaldPart::Total, Some(&tg));
         let r = match kind {
             KernelKind::Stokeslet => direct::ewald_stokeslet(&c.bx, &c.src, &c.f, &tg).unwrap(),
-            KernelKind::Stresslet => direct::ewald_stresslet(&c.bx, &c.src, &c.f, &c.n, &tg).unwrap(),
+            KernelKind::Stresslet => {
+                direct::ewald_stresslet(&c.bx, &c.src, &c.f, &c.n, &tg).unwrap()
+            }
         };
         let e = direct::rms_relative_error(&u, &r);
         assert!(e <= tol, "{kind}: {e:e}");
-        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
         let u1 = one.install(|| apply(&mut plan, &c, EwaldPart::Total, Some(&tg)));
         let e = direct::rms_relative_error(&u1, &u);
         assert!(e < 1e-14, "{kind}: threads {e:e}");
@@ -169,7 +201,8 @@ fn separate_targets_and_threads() {
 #[test]
 fn stresslet_zero_mode_option() {
     let c = case([1.0, 1.0, 2.0], 300, 16);
-    let mut plan = EwaldPlan::new(&c.bx, KernelKind::Stresslet, EwaldOptions::new(1e-6, 300)).unwrap();
+    let mut plan =
+        EwaldPlan::new(&c.bx, KernelKind::Stresslet, EwaldOptions::new(1e-6, 300)).unwrap();
     let a = apply(&mut plan, &c, EwaldPart::Total, None);
     let mut o = EwaldOptions::new(1e-6, 300);
     o.zero_mode = StressletZeroMode::MeanDipole;
@@ -193,27 +226,49 @@ fn stresslet_zero_mode_option() {
 #[test]
 fn apply_reuses_buffers() {
     let c = case([1.0, 1.0, 1.0], 1000, 17);
-    let mut plan = EwaldPlan::new(&c.bx, KernelKind::Stokeslet, EwaldOptions::new(1e-6, 1000)).unwrap();
+    let mut plan =
+        EwaldPlan::new(&c.bx, KernelKind::Stokeslet, EwaldOptions::new(1e-6, 1000)).unwrap();
     let a = apply(&mut plan, &c, EwaldPart::Total, None);
     let m = plan.memory_bytes();
     let b = apply(&mut plan, &c, EwaldPart::Total, None);
     assert_eq!(m, plan.memory_bytes());
     assert_eq!(a, b);
     let t = plan.timings();
-    assert!(t.total > 0.0 && t.real_space > 0.0 && t.fft > 0.0 && t.spreading > 0.0 && t.gathering > 0.0);
+    assert!(
+        t.total > 0.0
+            && t.real_space > 0.0
+            && t.fft > 0.0
+            && t.spreading > 0.0
+            && t.gathering > 0.0
+    );
 }
 
 #[test]
 fn bad_input_is_refused() {
     let bx = PeriodicBox::cube(1.0).unwrap();
-    assert!(matches!(PeriodicBox::new([1.0, 0.0, 1.0]), Err(FmmError::InvalidParameter { name: "box.L2", .. })));
+    assert!(matches!(
+        PeriodicBox::new([1.0, 0.0, 1.0]),
+        Err(FmmError::InvalidParameter { name: "box.L2", .. })
+    ));
     let e = EwaldPlan::new(&bx, KernelKind::Stokeslet, EwaldOptions::new(0.0, 10)).unwrap_err();
-    assert!(matches!(e, FmmError::InvalidParameter { name: "tolerance", .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            FmmError::InvalidParameter {
+                name: "tolerance",
+                ..
+            }
+        ),
+        "{e}"
+    );
     let mut o = EwaldOptions::new(1e-6, 10);
     o.support = Some(40);
     assert!(matches!(
         EwaldPlan::new(&bx, KernelKind::Stokeslet, o),
-        Err(FmmError::InvalidParameter { name: "support", .. })
+        Err(FmmError::InvalidParameter {
+            name: "support",
+            ..
+        })
     ));
     let mut plan = EwaldPlan::new(&bx, KernelKind::Stokeslet, EwaldOptions::new(1e-6, 10)).unwrap();
     let x = vec![[0.5; 3]; 10];
@@ -226,7 +281,14 @@ fn bad_input_is_refused() {
     bad[4][1] = f64::NAN;
     assert!(matches!(
         plan.apply_stokeslet(&bad, &x, None, &mut out),
-        Err(FmmError::NonFinite { name: "sources", index: 4, .. })
+        Err(FmmError::NonFinite {
+            name: "sources",
+            index: 4,
+            ..
+        })
     ));
-    assert!(plan.apply_part(EwaldPart::Total, &x, &x, Some(&x), None, &mut out).is_err());
+    assert!(
+        plan.apply_part(EwaldPart::Total, &x, &x, Some(&x), None, &mut out)
+            .is_err()
+    );
 }

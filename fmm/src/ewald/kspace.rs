@@ -40,7 +40,7 @@ impl KSpace {
                 let kd = 2.0 * std::f64::consts::PI * n as f64 / bx.lengths[d];
                 let f = win.transform(kd * h);
                 k[d].push(kd);
-                let nyq = m[d] % 2 == 0 && i == m[d] / 2;
+                let nyq = m[d].is_multiple_of(2) && i == m[d] / 2;
                 e[d].push(if nyq {
                     0.0
                 } else {

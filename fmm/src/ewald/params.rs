@@ -105,6 +105,16 @@ pub struct EwaldParams {
     pub cost: f64,
 }
 
+/// Largest memory of the grids of a plan (1.5 GiB), so that a plan at N = 1e6 stays below 2 GiB.
+const MAX_GRID_BYTES: usize = 3 << 29;
+
+/// Bytes of the grids of a plan: the padded real grid and `1 + ncomp` complex spectra.
+pub fn grid_memory(grid: [usize; 3], support: usize, ncomp: usize) -> usize {
+    let real: usize = grid.iter().map(|m| m + support + 2).product::<usize>() * 8;
+    let complex = grid[0] * grid[1] * (grid[2] / 2 + 1) * 16;
+    real + (1 + ncomp) * complex
+}
+
 /// Candidate window shapes `beta/P`.
 const BETA_PER_P: [f64; 7] = [1.5, 1.7, 1.9, 2.1, 2.3, 2.5, 2.7];
 /// Safety factor on the tolerance: the parts are each held to `SAFETY * tol/sqrt(3)`.
@@ -114,7 +124,7 @@ const SAFETY: f64 = 0.5;
 /// ratios): a real-space pair within the cutoff, a candidate pair in the visited cells, one grid update of
 /// spreading or gathering per component, one FFT point per log2 and per transform, the window weights of
 /// one point.
-const COST_PAIR: f64 = 25.0;
+const COST_PAIR: f64 = 20.0;
 const COST_CANDIDATE: f64 = 1.5;
 const COST_GRID_UPDATE: f64 = 0.5;
 const COST_FFT: f64 = 0.3;
@@ -141,30 +151,31 @@ pub fn validate(opts: &EwaldOptions) -> Result<()> {
     if opts.n_sources_hint == 0 {
         return Err(invalid("n_sources_hint", 0, "at least 1"));
     }
-    if let Some(xi) = opts.xi {
-        if !(xi.is_finite() && xi > 0.0) {
-            return Err(invalid("xi", xi, "a finite value > 0 (1/length)"));
-        }
+    if let Some(xi) = opts.xi
+        && !(xi.is_finite() && xi > 0.0)
+    {
+        return Err(invalid("xi", xi, "a finite value > 0 (1/length)"));
     }
-    if let Some(rc) = opts.r_c {
-        if !(rc.is_finite() && rc > 0.0) {
-            return Err(invalid("r_c", rc, "a finite length > 0"));
-        }
+    if let Some(rc) = opts.r_c
+        && !(rc.is_finite() && rc > 0.0)
+    {
+        return Err(invalid("r_c", rc, "a finite length > 0"));
     }
-    if let Some(g) = opts.grid {
-        if g.iter().any(|&m| m < 8 || m % 2 != 0 || m > 4096) {
-            return Err(invalid("grid", format!("{g:?}"), "even sizes in [8, 4096]"));
-        }
+    if let Some(g) = opts.grid
+        && g.iter()
+            .any(|&m| !(8..=4096).contains(&m) || !m.is_multiple_of(2))
+    {
+        return Err(invalid("grid", format!("{g:?}"), "even sizes in [8, 4096]"));
     }
-    if let Some(p) = opts.support {
-        if !(3..=16).contains(&p) {
-            return Err(invalid("support", p, "an integer in [3, 16]"));
-        }
+    if let Some(p) = opts.support
+        && !(3..=16).contains(&p)
+    {
+        return Err(invalid("support", p, "an integer in [3, 16]"));
     }
-    if let Some(b) = opts.beta {
-        if !(b.is_finite() && b > 0.0) {
-            return Err(invalid("beta", b, "a finite value > 0"));
-        }
+    if let Some(b) = opts.beta
+        && !(b.is_finite() && b > 0.0)
+    {
+        return Err(invalid("beta", b, "a finite value > 0"));
     }
     Ok(())
 }
@@ -173,10 +184,10 @@ pub fn validate(opts: &EwaldOptions) -> Result<()> {
 pub fn fast_size(m: usize) -> usize {
     let mut n = m.max(2);
     loop {
-        if n % 2 == 0 {
+        if n.is_multiple_of(2) {
             let mut r = n;
             for p in [2, 3, 5] {
-                while r % p == 0 {
+                while r.is_multiple_of(p) {
                     r /= p;
                 }
             }
@@ -440,6 +451,9 @@ pub fn select(bx: &PeriodicBox, kind: KernelKind, opts: &EwaldOptions) -> Result
             let Some((p, beta, ew)) = window else {
                 continue;
             };
+            if grid_memory(grid, p, ncomp_in as usize) > MAX_GRID_BYTES {
+                continue;
+            }
             let er = model.real_space(xi, rc);
             let ef = model.fourier(xi, kres);
             let mtot = (grid[0] * grid[1] * grid[2]) as f64;

@@ -76,8 +76,7 @@ pub struct PointWeights {
     pub(crate) order: Vec<u32>,
     /// `slab_start[s]..slab_start[s + 1]` are the sorted points of slab `s`.
     pub(crate) slab_start: Vec<usize>,
-    slab_of: Vec<u32>,
-    next: Vec<usize>,
+    keys: Vec<(u64, u32)>,
 }
 
 impl PointWeights {
@@ -92,7 +91,6 @@ impl PointWeights {
         let n = points.len();
         let p = g.p;
         let ns = g.slabs();
-        self.slab_of.resize(n, 0);
         let lo = |x: f64, d: usize| -> (i64, f64) {
             let mut t = x.rem_euclid(bx.lengths[d]) / g.h[d];
             if t >= g.m[d] as f64 {
@@ -100,30 +98,31 @@ impl PointWeights {
             }
             ((t - 0.5 * p as f64).ceil() as i64, t)
         };
-        self.slab_of
-            .par_chunks_mut(4096)
-            .enumerate()
-            .for_each(|(c, ch)| {
-                for (k, s) in ch.iter_mut().enumerate() {
-                    let (i0, _) = lo(points[c * 4096 + k][0], 0);
-                    *s = ((i0 + g.off as i64) as usize / g.slab) as u32;
-                }
-            });
+        // sort by (slab, y, z) of the first support point: consecutive points then share grid rows
+        self.keys.resize(n, (0, 0));
+        self.keys.par_chunks_mut(4096).enumerate().for_each(|(c, ch)| {
+            for (k, key) in ch.iter_mut().enumerate() {
+                let i = c * 4096 + k;
+                let x = points[i];
+                let ix = (lo(x[0], 0).0 + g.off as i64) as u64;
+                let iy = (lo(x[1], 1).0 + g.off as i64) as u64;
+                let iz = (lo(x[2], 2).0 + g.off as i64) as u64;
+                let slab = ix / g.slab as u64;
+                *key = ((slab << 42) | (iy << 21) | iz, i as u32);
+            }
+        });
+        self.keys.par_sort_unstable();
         self.slab_start.clear();
         self.slab_start.resize(ns + 1, 0);
-        for &s in &self.slab_of {
-            self.slab_start[s as usize + 1] += 1;
+        for &(key, _) in &self.keys {
+            self.slab_start[(key >> 42) as usize + 1] += 1;
         }
         for s in 0..ns {
             self.slab_start[s + 1] += self.slab_start[s];
         }
         self.order.resize(n, 0);
-        // counting sort, stable
-        self.next.clear();
-        self.next.extend_from_slice(&self.slab_start[..ns]);
-        for (i, &s) in self.slab_of.iter().enumerate() {
-            self.order[self.next[s as usize]] = i as u32;
-            self.next[s as usize] += 1;
+        for (o, &(_, i)) in self.order.iter_mut().zip(&self.keys) {
+            *o = i;
         }
         self.base.resize(n, [0; 3]);
         self.w.resize(n * 3 * p, 0.0);
