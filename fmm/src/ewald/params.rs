@@ -124,7 +124,7 @@ const SAFETY: f64 = 0.5;
 /// ratios): a real-space pair within the cutoff, a candidate pair in the visited cells, one grid update of
 /// spreading or gathering per component, one FFT point per log2 and per transform, the window weights of
 /// one point.
-const COST_PAIR: f64 = 20.0;
+const COST_PAIR: f64 = 45.0;
 const COST_CANDIDATE: f64 = 1.5;
 const COST_GRID_UPDATE: f64 = 0.5;
 const COST_FFT: f64 = 0.3;

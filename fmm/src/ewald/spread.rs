@@ -100,17 +100,20 @@ impl PointWeights {
         };
         // sort by (slab, y, z) of the first support point: consecutive points then share grid rows
         self.keys.resize(n, (0, 0));
-        self.keys.par_chunks_mut(4096).enumerate().for_each(|(c, ch)| {
-            for (k, key) in ch.iter_mut().enumerate() {
-                let i = c * 4096 + k;
-                let x = points[i];
-                let ix = (lo(x[0], 0).0 + g.off as i64) as u64;
-                let iy = (lo(x[1], 1).0 + g.off as i64) as u64;
-                let iz = (lo(x[2], 2).0 + g.off as i64) as u64;
-                let slab = ix / g.slab as u64;
-                *key = ((slab << 42) | (iy << 21) | iz, i as u32);
-            }
-        });
+        self.keys
+            .par_chunks_mut(4096)
+            .enumerate()
+            .for_each(|(c, ch)| {
+                for (k, key) in ch.iter_mut().enumerate() {
+                    let i = c * 4096 + k;
+                    let x = points[i];
+                    let ix = (lo(x[0], 0).0 + g.off as i64) as u64;
+                    let iy = (lo(x[1], 1).0 + g.off as i64) as u64;
+                    let iz = (lo(x[2], 2).0 + g.off as i64) as u64;
+                    let slab = ix / g.slab as u64;
+                    *key = ((slab << 42) | (iy << 21) | iz, i as u32);
+                }
+            });
         self.keys.par_sort_unstable();
         self.slab_start.clear();
         self.slab_start.resize(ns + 1, 0);
