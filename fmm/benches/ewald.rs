@@ -2,6 +2,7 @@
 //! tolerance 1e-6, uniform points. The full table (sizes to 1e6, threads, point sets, FMM3D) is
 //! `hemobim_fmm::bench::run`, printed by `hemobim bench ewald` or `cargo run --release -p hemobim-fmm
 //! --example bench_table`.
+#![allow(missing_docs)] // criterion_group! generates an undocumented function
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use hemobim_fmm::bench::{PointSet, point_set};
