@@ -46,6 +46,9 @@ fn main() {
     if let Ok(v) = std::env::var("CHECK_MAX_N") {
         cfg.check_max_n = v.parse().unwrap();
     }
+    if let Ok(v) = std::env::var("REPEATS") {
+        cfg.repeats = v.parse().unwrap();
+    }
     if std::env::var("NO_FMM3D").is_ok() {
         cfg.fmm3d_script = None;
     }
