@@ -74,6 +74,26 @@ fn quickstart_mesh_writes_vtp_and_pvd() {
 }
 
 #[test]
+fn binary_vtp_is_written_on_request() {
+    let out_dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("channel_binary");
+    let out = Command::new(env!("CARGO_BIN_EXE_hemobim"))
+        .args(["-q", "mesh", "--binary"])
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/channel_rbc.toml"))
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let vtp = std::fs::read_to_string(out_dir.join("duct.vtp")).unwrap();
+    assert!(vtp.contains("format=\"binary\"") && !vtp.contains("format=\"ascii\""));
+}
+
+#[test]
 fn mesh_to_an_unwritable_folder_is_an_internal_failure() {
     // A regular file where the output folder should be: exit code 1, not 2 (the scene is fine).
     let blocker = Path::new(env!("CARGO_TARGET_TMPDIR")).join("not_a_folder");

@@ -8,7 +8,7 @@ use super::check::{describe_shape, describe_wall};
 use super::{CliError, MeshArgs, Result};
 use crate::config::{SceneConfig, load_scene};
 use crate::io::pvd::{PvdDataSet, write_pvd_parts};
-use crate::io::vtk::{Field, write_vtp};
+use crate::io::vtk::{Field, VtpEncoding, write_vtp_encoded};
 use crate::mesh::TriMesh;
 
 /// Name of the collection file written into the output folder.
@@ -18,7 +18,12 @@ pub const COLLECTION_FILE: &str = "scene.pvd";
 /// quality table.
 pub fn run(args: &MeshArgs) -> Result<()> {
     let scene = load_scene(&args.scene)?;
-    let report = write_meshes(&scene, &args.out)?;
+    let encoding = if args.binary {
+        VtpEncoding::Base64
+    } else {
+        VtpEncoding::Ascii
+    };
+    let report = write_meshes(&scene, &args.out, encoding)?;
     print!("{report}");
     Ok(())
 }
@@ -32,7 +37,12 @@ fn output_error(path: &Path) -> impl Fn(std::io::Error) -> CliError + '_ {
 
 /// The mesh in micrometres, with its vertex normals (unit, outward for objects and into the fluid for
 /// walls) and Meyer mixed areas (um^2) as point data.
-fn write_part(scene: &SceneConfig, mesh: &TriMesh, path: &Path) -> Result<()> {
+fn write_part(
+    scene: &SceneConfig,
+    mesh: &TriMesh,
+    path: &Path,
+    encoding: VtpEncoding,
+) -> Result<()> {
     let l0 = scene.units.length_to_um(1.0);
     let mut physical = mesh.clone();
     for v in &mut physical.vertices {
@@ -40,19 +50,21 @@ fn write_part(scene: &SceneConfig, mesh: &TriMesh, path: &Path) -> Result<()> {
     }
     let normals = physical.vertex_normals();
     let areas = physical.mixed_areas();
-    write_vtp(
+    write_vtp_encoded(
         path,
         &physical,
         &[
             ("normal", Field::Vector(&normals)),
             ("mixed_area_um2", Field::Scalar(&areas)),
         ],
+        &[],
+        encoding,
     )
     .map_err(output_error(path))
 }
 
-/// Writes every part and the collection into `out`; returns the printed report.
-pub fn write_meshes(scene: &SceneConfig, out: &Path) -> Result<String> {
+/// Writes every part (in `encoding`) and the collection into `out`; returns the printed report.
+pub fn write_meshes(scene: &SceneConfig, out: &Path, encoding: VtpEncoding) -> Result<String> {
     std::fs::create_dir_all(out).map_err(output_error(out))?;
     let mut datasets = Vec::new();
     let mut report = String::new();
@@ -80,7 +92,7 @@ pub fn write_meshes(scene: &SceneConfig, out: &Path) -> Result<String> {
         );
     for (part, (name, mesh, description)) in parts.enumerate() {
         let file = format!("{name}.vtp");
-        write_part(scene, mesh, &out.join(&file))?;
+        write_part(scene, mesh, &out.join(&file), encoding)?;
         let q = mesh.quality();
         let _ = writeln!(
             report,

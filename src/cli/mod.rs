@@ -64,6 +64,9 @@ pub struct MeshArgs {
     /// Output folder (created if missing); receives one .vtp per object and wall and scene.pvd.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// Write the .vtp data arrays as inline base64 binary (exact, about half the size) instead of ASCII.
+    #[arg(long)]
+    pub binary: bool,
 }
 
 /// The `tracing` level for the `-v`/`-q` counts: info by default.
