@@ -3,6 +3,7 @@
 use std::fmt::Write as _;
 
 use super::{Result, SceneArgs};
+use crate::config::error::num;
 use crate::config::{Domain, SceneConfig, Shape, WallGeometry, load_scene};
 
 /// Validates the scene of `args` and prints its summary to standard output.
@@ -12,12 +13,12 @@ pub fn run(args: &SceneArgs) -> Result<()> {
     Ok(())
 }
 
-/// A length in micrometres, compactly.
+/// A length in micrometres to six significant digits, compactly (`3.91`, `1e-6`).
 fn um(scene: &SceneConfig, x: f64) -> String {
-    format!("{:.4}", scene.units.length_to_um(x))
-        .trim_end_matches('0')
-        .trim_end_matches('.')
-        .to_string()
+    let rounded: f64 = format!("{:.5e}", scene.units.length_to_um(x))
+        .parse()
+        .unwrap_or(f64::NAN);
+    num(rounded)
 }
 
 fn um3(scene: &SceneConfig, v: [f64; 3]) -> String {

@@ -89,6 +89,17 @@ fn location_suffix(origin: &str, location: &Option<(usize, usize)>) -> String {
     }
 }
 
+/// A number as written in messages: Rust's shortest form (`-3`, `3.91`), or scientific notation when
+/// that is long (`1e200`, `1.5e-9`).
+pub fn num(x: f64) -> String {
+    let plain = x.to_string();
+    if plain.len() > 12 {
+        format!("{x:e}")
+    } else {
+        plain
+    }
+}
+
 impl ConfigError {
     /// Shorthand for [`ConfigError::Invalid`].
     pub fn invalid(

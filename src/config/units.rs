@@ -21,7 +21,7 @@
 //! equations carry no dimensionless group of their own, so the choice of scales changes only the numbers,
 //! never the physics.
 
-use super::error::{ConfigError, Result};
+use super::error::{ConfigError, Result, num};
 
 /// Micrometres per metre.
 const UM_PER_M: f64 = 1e6;
@@ -62,10 +62,17 @@ impl Units {
             if !(value.is_finite() && value > 0.0) {
                 return Err(ConfigError::invalid(
                     field,
-                    value,
+                    num(value),
                     format!("a reference scale must be a finite number > 0 ({unit})"),
                 ));
             }
+        }
+        if !(1e-6..=1e6).contains(&length_um) {
+            return Err(ConfigError::invalid(
+                "units.length_um",
+                num(length_um),
+                "the reference length must lie in [1e-6, 1e6] micrometres",
+            ));
         }
         Ok(Units {
             length_m: length_um / UM_PER_M,

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use nalgebra::{Rotation3, Unit, Vector3};
 
-use super::error::{ConfigError, Result};
+use super::error::{ConfigError, Result, num};
 use super::placement::check_placement;
 use super::scene::{
     Domain, ObjectConfig, SceneConfig, Shape, SignedAxis, WallConfig, WallGeometry, transverse_axes,
@@ -123,29 +123,56 @@ fn units(spec: Option<&UnitsSpec>) -> Result<Units> {
     }
 }
 
-/// A finite number > 0, or an error naming `field` with the unit.
+/// The range of magnitudes allowed for lengths in micrometres and for scale factors: from 1 pm to 1 m,
+/// so that areas and volumes of meshes (up to the cube of a length) stay far from overflow and underflow.
+pub const MAGNITUDE_RANGE: (f64, f64) = (1e-6, 1e6);
+
+/// A finite number in [`MAGNITUDE_RANGE`], or an error naming `field` with the unit.
 fn positive(field: &str, value: f64, unit: &str) -> Result<f64> {
-    if value.is_finite() && value > 0.0 {
-        Ok(value)
-    } else {
+    let (lo, hi) = MAGNITUDE_RANGE;
+    if !(value.is_finite() && value > 0.0) {
         Err(ConfigError::invalid(
             field,
-            value,
+            num(value),
             format!("must be a finite number > 0 ({unit})"),
         ))
+    } else if !(lo..=hi).contains(&value) {
+        Err(ConfigError::invalid(
+            field,
+            num(value),
+            format!(
+                "must lie in [{lo:e}, {hi:e}] ({unit}); lengths from 1 pm to 1 m are supported"
+            ),
+        ))
+    } else {
+        Ok(value)
+    }
+}
+
+/// A finite coordinate of magnitude at most the largest supported length, or an error naming `field`.
+fn coordinate(field: &str, x: f64, unit: &str) -> Result<f64> {
+    let hi = MAGNITUDE_RANGE.1;
+    if !x.is_finite() {
+        Err(ConfigError::invalid(
+            field,
+            num(x),
+            format!("must be a finite number ({unit})"),
+        ))
+    } else if x.abs() > hi {
+        Err(ConfigError::invalid(
+            field,
+            num(x),
+            format!("must lie in [-{hi:e}, {hi:e}] ({unit})"),
+        ))
+    } else {
+        Ok(x)
     }
 }
 
 /// Finite components, or an error naming `field[k]`.
 fn finite3(field: &str, v: [f64; 3], unit: &str) -> Result<[f64; 3]> {
     for (k, x) in v.iter().enumerate() {
-        if !x.is_finite() {
-            return Err(ConfigError::invalid(
-                format!("{field}[{k}]"),
-                x,
-                format!("must be a finite number ({unit})"),
-            ));
-        }
+        coordinate(&format!("{field}[{k}]"), *x, unit)?;
     }
     Ok(v)
 }
@@ -525,14 +552,19 @@ fn wall(i: usize, spec: &WallSpec, units: &Units, domain: &Domain) -> Result<Wal
     let pair = |field: &str, v: [f64; 2]| -> Result<[f64; 2]> {
         let mut out = [0.0; 2];
         for k in 0..2 {
-            if !v[k].is_finite() {
-                return Err(ConfigError::invalid(
-                    format!("{path}.{field}[{k}]"),
-                    v[k],
-                    "must be a finite length in micrometres",
-                ));
-            }
+            coordinate(&format!("{path}.{field}[{k}]"), v[k], "micrometres")?;
             out[k] = units.length_from_um(v[k]);
+        }
+        Ok(out)
+    };
+    let sizes = |v: [f64; 2]| -> Result<[f64; 2]> {
+        let mut out = [0.0; 2];
+        for k in 0..2 {
+            out[k] = units.length_from_um(positive(
+                &format!("{path}.size[{k}]"),
+                v[k],
+                "a length in micrometres",
+            )?);
         }
         Ok(out)
     };
@@ -563,16 +595,7 @@ fn wall(i: usize, spec: &WallSpec, units: &Units, domain: &Domain) -> Result<Wal
                      along the two axes other than `axis`, in the order x, y, z",
                 ));
             };
-            let size = pair("size", size)?;
-            for (k, s) in size.iter().enumerate() {
-                if *s <= 0.0 {
-                    return Err(ConfigError::invalid(
-                        format!("{path}.size[{k}]"),
-                        spec.size.map(|s| s[k]).unwrap_or_default(),
-                        "must be a finite number > 0 (micrometres)",
-                    ));
-                }
-            }
+            let size = sizes(size)?;
             let axes = transverse_axes(axis);
             let centre = match spec.centre {
                 Some(c) => pair("centre", c)?,
@@ -602,27 +625,12 @@ fn wall(i: usize, spec: &WallSpec, units: &Units, domain: &Domain) -> Result<Wal
                     "required for kind = \"plane\": the plane's coordinate along `normal` in micrometres",
                 ));
             };
-            if !offset.is_finite() {
-                return Err(ConfigError::invalid(
-                    format!("{path}.offset"),
-                    offset,
-                    "must be a finite coordinate in micrometres",
-                ));
-            }
+            coordinate(&format!("{path}.offset"), offset, "micrometres")?;
             let offset = units.length_from_um(offset);
             let axes = transverse_axes(normal.axis);
             let (size, spans_period) = match (spec.size, lengths) {
                 (Some(s), _) => {
-                    let s = pair("size", s)?;
-                    for (k, v) in s.iter().enumerate() {
-                        if *v <= 0.0 {
-                            return Err(ConfigError::invalid(
-                                format!("{path}.size[{k}]"),
-                                units.length_to_um(*v),
-                                "must be a finite number > 0 (micrometres)",
-                            ));
-                        }
-                    }
+                    let s = sizes(s)?;
                     let spans = lengths.is_some_and(|l| {
                         (0..2).all(|k| (s[k] - l[axes[k]]).abs() <= 1e-12 * l[axes[k]])
                     });
