@@ -255,3 +255,48 @@ fn bad_input_files_are_refused_with_exit_code_2() {
         assert!(stderr.contains(fragment), "{flags:?}: {stderr}");
     }
 }
+
+#[test]
+fn bench_ewald_prints_a_row_per_configuration_and_writes_csv() {
+    // One small configuration: the row's achieved error (against the classical sum, inside the benchmark)
+    // is at most the tolerance; the CSV has the header and one row.
+    let csv_path = tmp("bench.csv");
+    let o = hemobim(&[
+        "bench",
+        "ewald",
+        "--sizes",
+        "300",
+        "--tols",
+        "1e-3",
+        "--kernels",
+        "stokeslet",
+        "--thread-counts",
+        "1",
+        "--point-sets",
+        "uniform",
+        "--repeats",
+        "1",
+        "--direct-max-n",
+        "0",
+        "--no-fmm3d",
+        "--csv",
+        csv_path.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let row = stdout
+        .lines()
+        .find(|l| l.starts_with("stokeslet"))
+        .expect("a table row");
+    let achieved: f64 = row.split_whitespace().nth(13).unwrap().parse().unwrap();
+    assert!(achieved <= 1e-3, "{row}");
+    let csv = std::fs::read_to_string(&csv_path).unwrap();
+    assert_eq!(csv.lines().count(), 2, "{csv}");
+    let o = hemobim(&["bench", "ewald", "--thread-counts", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+}

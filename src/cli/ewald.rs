@@ -148,7 +148,7 @@ fn check_in_box(path: &Path, table: &Table, bx: &PeriodicBox) -> Result<()> {
 }
 
 /// The fast layer's errors: a refused parameter is bad input (exit 2), anything else an internal failure.
-fn fmm_error(e: FmmError) -> CliError {
+pub(crate) fn fmm_error(e: FmmError) -> CliError {
     match e {
         FmmError::InvalidParameter { .. } | FmmError::Unsupported(_) => CliError::BadArgument(
             format!("{e} (from --tol, --box, --xi, --r-c, --grid or --support)"),

@@ -1,9 +1,11 @@
-//! The command-line interface: `hemobim check`, `hemobim mesh`, `hemobim ewald` and the global flags.
+//! The command-line interface: `hemobim check`, `hemobim mesh`, `hemobim ewald`, `hemobim bench ewald`
+//! and the global flags.
 //!
 //! Exit codes: 0 success, 2 bad input (an invalid scene, input file or flag; also clap's usage errors),
 //! 1 an internal failure (including an output that cannot be written). Results go to standard output,
 //! logs (`tracing`, level set by `-v`/`-q` or `RUST_LOG`) to standard error.
 
+pub mod bench;
 pub mod check;
 pub mod error;
 pub mod ewald;
@@ -47,6 +49,12 @@ pub enum Command {
     /// Evaluate a periodic Stokeslet or stresslet sum for points from a CSV file by spectral Ewald, to a
     /// tolerance (CSV out: x,y,z,ux,uy,uz; no 1/(8 pi mu) prefactor; r = x_target - x_source).
     Ewald(ewald::EwaldArgs),
+    /// Benchmarks: `hemobim bench ewald` times the fast layer and prints a table (and CSV with --csv).
+    Bench {
+        /// What to benchmark.
+        #[command(subcommand)]
+        what: bench::BenchCommand,
+    },
 }
 
 /// Arguments of `check`.
@@ -122,6 +130,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Check(args) => check::run(&args),
         Command::Mesh(args) => mesh_cmd::run(&args),
         Command::Ewald(args) => ewald::run(&args),
+        Command::Bench { what } => bench::run_bench(&what),
     }
 }
 

@@ -1,0 +1,188 @@
+//! `hemobim bench ewald`: the fast layer's benchmark ([`hemobim_fmm::bench`]) as a table on standard
+//! output and, with `--csv`, one CSV row per configuration. Times are wall-clock seconds of the fastest
+//! of `--repeats` applies, split into phases; memory is the plan's bytes and the process's peak resident
+//! set. The benchmark itself (point sets, the classical-sum check, the free-space direct sum, FMM3D) is
+//! documented in `hemobim_fmm::bench`. No plot is written yet.
+
+use std::path::PathBuf;
+
+use clap::{Args, Subcommand, ValueEnum};
+use hemobim_fmm::KernelKind;
+use hemobim_fmm::bench::{BenchConfig, BenchRow, PointSet, run};
+
+use super::ewald::{KernelArg, fmm_error};
+use super::{CliError, Result};
+
+/// What to benchmark.
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// The spectral Ewald sums of `hemobim-fmm` (defaults: the full benchmark of issue 3; it takes long).
+    Ewald(BenchEwaldArgs),
+}
+
+/// A point set of the benchmark.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PointSetArg {
+    /// Uniform random points in the unit cube.
+    Uniform,
+    /// Points on spheres of 642 points each at 20 % volume fraction (a cell suspension).
+    Spheres,
+}
+
+/// Arguments of `bench ewald`; every list is comma-separated and defaults to the full benchmark.
+#[derive(Debug, Args)]
+pub struct BenchEwaldArgs {
+    /// Numbers of points N (sources = targets).
+    #[arg(long, value_delimiter = ',', value_name = "N,N,..")]
+    pub sizes: Option<Vec<usize>>,
+    /// Requested tolerances.
+    #[arg(long = "tols", value_delimiter = ',', value_name = "EPS,EPS,..")]
+    pub tolerances: Option<Vec<f64>>,
+    /// Kernels.
+    #[arg(long, value_delimiter = ',', value_enum)]
+    pub kernels: Option<Vec<KernelArg>>,
+    /// Thread counts to time (each run inside its own rayon pool).
+    #[arg(long = "thread-counts", value_delimiter = ',', value_name = "T,T,..")]
+    pub thread_counts: Option<Vec<usize>>,
+    /// Point sets.
+    #[arg(long = "point-sets", value_delimiter = ',', value_enum)]
+    pub point_sets: Option<Vec<PointSetArg>>,
+    /// Applies per configuration; the fastest is reported.
+    #[arg(long)]
+    pub repeats: Option<usize>,
+    /// Largest N checked against the classical Ewald sum.
+    #[arg(long)]
+    pub check_max_n: Option<usize>,
+    /// Largest N of the free-space direct sum.
+    #[arg(long)]
+    pub direct_max_n: Option<usize>,
+    /// Skip the FMM3D comparison (which needs `python3` with `fmm3dpy`).
+    #[arg(long)]
+    pub no_fmm3d: bool,
+    /// Write the rows to this CSV file.
+    #[arg(long, value_name = "PATH")]
+    pub csv: Option<PathBuf>,
+}
+
+fn config(args: &BenchEwaldArgs) -> Result<BenchConfig> {
+    let mut cfg = BenchConfig::default();
+    if let Some(v) = &args.sizes {
+        if v.contains(&0) {
+            return Err(CliError::BadArgument(
+                "--sizes: every N must be at least 1".into(),
+            ));
+        }
+        cfg.sizes = v.clone();
+    }
+    if let Some(v) = &args.tolerances {
+        if let Some(t) = v.iter().find(|t| !(t.is_finite() && **t > 0.0)) {
+            return Err(CliError::BadArgument(format!(
+                "--tols: {t} is not a tolerance; give finite numbers in [1e-14, 1e-1]"
+            )));
+        }
+        cfg.tolerances = v.clone();
+    }
+    if let Some(v) = &args.kernels {
+        cfg.kernels = v
+            .iter()
+            .map(|k| match k {
+                KernelArg::Stokeslet => KernelKind::Stokeslet,
+                KernelArg::Stresslet => KernelKind::Stresslet,
+            })
+            .collect();
+    }
+    if let Some(v) = &args.thread_counts {
+        if v.contains(&0) {
+            return Err(CliError::BadArgument(
+                "--thread-counts: every count must be at least 1".into(),
+            ));
+        }
+        cfg.threads = v.clone();
+    }
+    if let Some(v) = &args.point_sets {
+        cfg.point_sets = v
+            .iter()
+            .map(|p| match p {
+                PointSetArg::Uniform => PointSet::Uniform,
+                PointSetArg::Spheres => PointSet::Spheres { vertices: 642 },
+            })
+            .collect();
+    }
+    if let Some(r) = args.repeats {
+        if r == 0 {
+            return Err(CliError::BadArgument("--repeats must be at least 1".into()));
+        }
+        cfg.repeats = r;
+    }
+    if let Some(n) = args.check_max_n {
+        cfg.check_max_n = n;
+    }
+    if let Some(n) = args.direct_max_n {
+        cfg.direct_max_n = n;
+    }
+    if args.no_fmm3d {
+        cfg.fmm3d_script = None;
+    }
+    Ok(cfg)
+}
+
+/// Runs `hemobim bench ...`.
+pub fn run_bench(command: &BenchCommand) -> Result<()> {
+    let BenchCommand::Ewald(args) = command;
+    let cfg = config(args)?;
+    println!(
+        "{:<10} {:<10} {:>8} {:>6} {:>3} {:>14} {:>2} {:>8} {:>8} {:>7} {:>7} {:>7} {:>7} {:>9} {:>8} {:>8} {:>8}",
+        "kernel",
+        "points",
+        "N",
+        "tol",
+        "thr",
+        "grid",
+        "P",
+        "plan_s",
+        "apply_s",
+        "real",
+        "spread",
+        "fft",
+        "gather",
+        "achieved",
+        "peakMiB",
+        "direct_s",
+        "fmm3d_s"
+    );
+    let mut lines = vec![BenchRow::CSV_HEADER.to_string()];
+    run(&cfg, |r| {
+        let o = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
+        println!(
+            "{:<10} {:<10} {:>8} {:>6.0e} {:>3} {:>14} {:>2} {:>8.3} {:>8.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>9} {:>8} {:>8} {:>8}",
+            r.kernel.to_string(),
+            r.points.to_string(),
+            r.n,
+            r.tolerance,
+            r.threads,
+            format!("{}x{}x{}", r.grid[0], r.grid[1], r.grid[2]),
+            r.support,
+            r.plan_s,
+            r.apply_s,
+            r.real_s,
+            r.weights_s + r.spread_s,
+            r.fft_s,
+            r.gather_s,
+            r.achieved_error
+                .map_or("-".into(), |e| format!("{e:.1e}")),
+            r.peak_rss_bytes.map_or("-".into(), |b| format!("{}", b >> 20)),
+            o(r.direct_s, 2),
+            o(r.fmm3d_s, 3),
+        );
+        lines.push(r.csv_line());
+    })
+    .map_err(fmm_error)?;
+    if let Some(path) = &args.csv {
+        std::fs::write(path, lines.join("\n") + "\n").map_err(|source| CliError::Output {
+            path: path.clone(),
+            source,
+        })?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
