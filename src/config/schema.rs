@@ -13,7 +13,10 @@ use serde::Deserialize;
 
 /// A whole scene file.
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a scene: tables [units], [domain], [[objects]], [[walls]]"
+)]
 pub struct SceneFile {
     /// Reference scales of the nondimensionalisation; defaults `L0 = 1 um`, `mu0 = 1 mPa s`, `T0 = 1 ms`.
     pub units: Option<UnitsSpec>,
@@ -39,7 +42,10 @@ pub struct SceneFile {
 
 /// `[units]`: the reference scales `L0`, `mu0`, `T0`.
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a table with length_um, viscosity_mpa_s and time_s"
+)]
 pub struct UnitsSpec {
     /// Reference length `L0` in micrometres (default 1).
     pub length_um: Option<f64>,
@@ -61,7 +67,10 @@ pub enum DomainKind {
 
 /// `[domain]`.
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a table like { kind = \"periodic\", lengths = [L1, L2, L3] }"
+)]
 pub struct DomainSpec {
     /// `"periodic"` or `"free_space"`.
     pub kind: DomainKind,
@@ -72,7 +81,10 @@ pub struct DomainSpec {
 
 /// One `[[objects]]` entry: a closed surface with shape, mesh, placement and (later) physics.
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "an object table with shape, mesh, position (and optionally name, orientation, scale)"
+)]
 pub struct ObjectSpec {
     /// A name for outputs (letters, digits, `_`, `-`); default `object<i>` with `i` the index.
     pub name: Option<String>,
@@ -127,7 +139,10 @@ impl ShapeKind {
 
 /// `shape = { kind = ..., ... }`: the kind and the parameters of that kind (lengths in micrometres).
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a table like { kind = \"sphere\", radius = 4.0 }"
+)]
 pub struct ShapeSpec {
     /// Which shape.
     pub kind: ShapeKind,
@@ -145,7 +160,7 @@ pub struct ShapeSpec {
 
 /// `mesh = { level = ... }`.
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a table like { level = 3 }")]
 pub struct MeshSpec {
     /// Icosphere subdivision level 0..=6 (12, 42, 162, 642, 2562, 10242, 40962 vertices).
     pub level: i64,
@@ -158,7 +173,10 @@ pub struct MeshSpec {
 /// axis, then by `alpha` about the fixed z axis. All rotations are right-handed (counter-clockwise seen
 /// from the tip of the axis).
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a table like { axis = [0.0, 0.0, 1.0], angle_deg = 30.0 } or { euler_zyz_deg = [a, b, c] }"
+)]
 pub struct OrientationSpec {
     /// Rotation axis (any nonzero length; normalised).
     pub axis: Option<[f64; 3]>,
@@ -255,7 +273,10 @@ impl WallKind {
 
 /// One `[[walls]]` entry (lengths in micrometres).
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(
+    deny_unknown_fields,
+    expecting = "a wall table with kind, edge_length and the parameters of the kind"
+)]
 pub struct WallSpec {
     /// A name for outputs (letters, digits, `_`, `-`); default `wall<i>`.
     pub name: Option<String>,
