@@ -24,7 +24,8 @@ fn opts(tol: f64) -> SolverOptions {
 
 /// Drag on a rigid sphere of radius a translating at U: F = 6 pi mu a U (Stokes). The object is a wall-like
 /// closed surface with prescribed velocity and unknown traction; the force on the fluid is -int Delta f.
-fn sphere_drag(level: u32) -> (f64, usize) {
+/// Returns the relative drag error, the mean edge length h of the mesh and the GMRES iteration count.
+fn sphere_drag(level: u32) -> (f64, f64, usize) {
     let a = 1.3;
     let mu = 0.7;
     let u = [0.4, -0.2, 0.1];
@@ -47,23 +48,55 @@ fn sphere_drag(level: u32) -> (f64, usize) {
     // Force of the fluid on the sphere is +int Delta f (Delta f = sigma_out . n here); Stokes: -6 pi mu a U.
     let exact = scale(u, -6.0 * PI * mu * a);
     let err = norm([f[0] - exact[0], f[1] - exact[1], f[2] - exact[2]]) / norm(exact);
-    (err, sol.gmres.unwrap().iterations)
+    (err, mean_edge_length(&mesh), sol.gmres.unwrap().iterations)
+}
+
+/// Mean edge length of a closed triangle mesh (each edge counted once per adjacent face; on a closed mesh
+/// every edge has two faces, so this is the plain mean).
+fn mean_edge_length(mesh: &hemobim::mesh::TriMesh) -> f64 {
+    let mut sum = 0.0;
+    for t in &mesh.faces {
+        for k in 0..3 {
+            let p = mesh.vertices[t[k]];
+            let q = mesh.vertices[t[(k + 1) % 3]];
+            sum += norm([p[0] - q[0], p[1] - q[1], p[2] - q[2]]);
+        }
+    }
+    sum / (3 * mesh.faces.len()) as f64
+}
+
+/// Least-squares slope of log y against log x.
+fn log_log_slope(x: &[f64], y: &[f64]) -> f64 {
+    let lx: Vec<f64> = x.iter().map(|v| v.ln()).collect();
+    let ly: Vec<f64> = y.iter().map(|v| v.ln()).collect();
+    let n = lx.len() as f64;
+    let mx = lx.iter().sum::<f64>() / n;
+    let my = ly.iter().sum::<f64>() / n;
+    let sxy: f64 = lx.iter().zip(&ly).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = lx.iter().map(|a| (a - mx) * (a - mx)).sum();
+    sxy / sxx
 }
 
 #[test]
 fn rigid_sphere_drag_converges_to_stokes_law() {
     let mut errs = Vec::new();
+    let mut hs = Vec::new();
     for level in 1..=4 {
-        let (e, it) = sphere_drag(level);
-        eprintln!("level {level}: relative drag error {e:.3e}, {it} GMRES iterations");
+        let (e, h, it) = sphere_drag(level);
+        eprintln!("level {level}: h {h:.4e}, relative drag error {e:.3e}, {it} GMRES iterations");
         errs.push(e);
+        hs.push(h);
     }
-    let order: Vec<f64> = errs.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
-    eprintln!("observed orders {order:?}");
+    let order = log_log_slope(&hs, &errs);
+    eprintln!("convergence order (least-squares slope over levels 1-4) {order:.3}");
     // Acceptance: within 1 % at level 4.
     assert!(errs[3] < 0.01, "level 4 drag error {}", errs[3]);
-    // Second order in h ~ 2^-level: the last observed order is close to 2.
-    assert!(order[2] > 1.7, "order {order:?}");
+    // Linear elements on flat triangles with vertices on the sphere: the drag error is C h^2 + O(h^3)
+    // (geometry and density both second order). At level 1 (h = 0.58 a) the O(h^3) term is not yet
+    // negligible against C h^2: it shifts the fitted slope by about (h1/a) * (ratio of the constants), a few
+    // tenths at most, and the quadrature error (requested at 1e-6, below the level-4 error ~1e-3) adds
+    // nothing visible. Hence order 2 +- 0.2.
+    assert!((order - 2.0).abs() < 0.2, "convergence order {order}, expected 2 +- 0.2");
 }
 
 /// Traction jump of a drop sedimenting under a net force F on the fluid: Delta f = -(3/(4 pi a^3)) (F . x) n
