@@ -94,9 +94,12 @@ fn rigid_sphere_drag_converges_to_stokes_law() {
     // Linear elements on flat triangles with vertices on the sphere: the drag error is C h^2 + O(h^3)
     // (geometry and density both second order). At level 1 (h = 0.58 a) the O(h^3) term is not yet
     // negligible against C h^2: it shifts the fitted slope by about (h1/a) * (ratio of the constants), a few
-    // tenths at most, and the quadrature error (requested at 1e-6, below the level-4 error ~1e-3) adds
+    // tenths at most, and the quadrature error (requested at 1e-6, below the level-4 error 3.5e-4) adds
     // nothing visible. Hence order 2 +- 0.2.
-    assert!((order - 2.0).abs() < 0.2, "convergence order {order}, expected 2 +- 0.2");
+    assert!(
+        (order - 2.0).abs() < 0.2,
+        "convergence order {order}, expected 2 +- 0.2"
+    );
 }
 
 /// Traction jump of a drop sedimenting under a net force F on the fluid: Delta f = -(3/(4 pi a^3)) (F . x) n
