@@ -36,6 +36,9 @@ pub enum CliError {
     /// A failure inside hemobim.
     #[error("internal error: {0}")]
     Internal(String),
+    /// A simulation stopped on a failure (NaN, inversion, intersection, solver); the diagnostic.
+    #[error("run failed: {0}")]
+    RunFailed(String),
 }
 
 impl CliError {
@@ -45,7 +48,9 @@ impl CliError {
             CliError::Scene(_) | CliError::InputFile(_) | CliError::BadArgument(_) => {
                 EXIT_BAD_INPUT
             }
-            CliError::Output { .. } | CliError::Internal(_) => EXIT_FAILURE,
+            CliError::Output { .. } | CliError::Internal(_) | CliError::RunFailed(_) => {
+                EXIT_FAILURE
+            }
         }
     }
 }

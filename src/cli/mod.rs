@@ -8,6 +8,7 @@ pub mod check;
 pub mod error;
 pub mod ewald;
 pub mod mesh_cmd;
+pub mod run;
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -47,6 +48,8 @@ pub enum Command {
     /// Evaluate a periodic Stokeslet or stresslet sum for points from a CSV file by spectral Ewald, to a
     /// tolerance (CSV out: x,y,z,ux,uy,uz; no 1/(8 pi mu) prefactor; r = x_target - x_source).
     Ewald(ewald::EwaldArgs),
+    /// Simulate a scene: frames (.vtp + scene.pvd), observables.csv and checkpoints in the output folder.
+    Run(run::RunArgs),
 }
 
 /// Arguments of `check`.
@@ -119,6 +122,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Check(args) => check::run(&args),
         Command::Mesh(args) => mesh_cmd::run(&args),
         Command::Ewald(args) => ewald::run(&args),
+        Command::Run(args) => run::run(&args),
     }
 }
 

@@ -5,8 +5,10 @@
 //! reads the file into the raw [`schema`] (every table denies unknown fields; a wrong type, an unknown or a
 //! missing field is reported with its path, `objects[2].mesh.level`, and its line), then [`validate`]
 //! checks every value, builds the meshes and checks their placement ([`placement`]), giving a
-//! [`SceneConfig`] in internal units. Physics that does not exist yet (object `type`, membrane moduli,
-//! flows, time integration, run outputs) is refused with a "not yet implemented" error, never ignored.
+//! [`SceneConfig`] in internal units. Object physics (`type`, `membrane`, `viscosity_ratio`) is described
+//! in [`physics`], the run tables (`[flow]`, `[time]`, `[output]`, `tolerance`) in [`run`]. Physics that
+//! does not exist yet (vesicles, rigid particles, bubbles, `[ultrasound]`, other flows) is refused with a
+//! "not yet implemented" error, never ignored.
 //!
 //! # Reference
 //!
@@ -48,7 +50,9 @@
 
 pub mod error;
 pub mod overlap;
+pub mod physics;
 pub mod placement;
+pub mod run;
 pub mod scene;
 pub mod schema;
 pub mod units;

@@ -19,6 +19,8 @@ pub struct SceneConfig {
     pub objects: Vec<ObjectConfig>,
     /// The walls in file order.
     pub walls: Vec<WallConfig>,
+    /// Flow, time integration, outputs and tolerance for `hemobim run` ([`super::run`]).
+    pub run: super::run::RunSettings,
 }
 
 /// The domain of the flow.
@@ -105,6 +107,8 @@ pub struct ObjectConfig {
     pub scale: f64,
     /// The initial mesh: scaled, rotated and translated (dimensionless coordinates).
     pub mesh: TriMesh,
+    /// The object's physics ([`super::physics`]); `None` for geometry only.
+    pub physics: Option<super::physics::ObjectPhysics>,
 }
 
 /// The geometry of a wall (dimensionless lengths).

@@ -2,10 +2,10 @@
 //!
 //! Every table denies unknown fields. Physical units are stated on every field (see [`super::units`] for
 //! the nondimensionalisation). Shapes, walls and the domain are tables with a `kind` and the parameters of
-//! that kind; [`super::validate`] checks that exactly the parameters of the chosen kind are given. Fields
-//! reserved for physics that later issues add (object `type`, moduli, flows, time integration, outputs) are
-//! read as raw TOML values so that they can be refused with a "not yet implemented" message, never
-//! ignored.
+//! that kind; [`super::validate`] checks that exactly the parameters of the chosen kind are given. The
+//! physics and run tables (object `type`, `membrane`, `viscosity_ratio`, `[flow]`, `[time]`, `[output]`,
+//! `tolerance`) are read as raw TOML values here and validated by [`super::physics`] and [`super::run`];
+//! `[ultrasound]` is still refused with a "not yet implemented" message, never ignored.
 
 use std::path::PathBuf;
 
@@ -25,13 +25,13 @@ pub struct SceneFile {
     /// The walls (`[[walls]]`), meshed surfaces of prescribed velocity.
     #[serde(default)]
     pub walls: Vec<WallSpec>,
-    /// Reserved: imposed flows (mean flow, shear). Not yet implemented; refused when present.
+    /// `[flow]`: the imposed flow, validated by [`super::run`].
     pub flow: Option<toml::Value>,
-    /// Reserved: time integration. Not yet implemented; refused when present.
+    /// `[time]`: time integration, validated by [`super::run`].
     pub time: Option<toml::Value>,
-    /// Reserved: outputs of a run. Not yet implemented; refused when present.
+    /// `[output]`: outputs of a run, validated by [`super::run`].
     pub output: Option<toml::Value>,
-    /// Reserved: the accuracy of the fast layer and the solver. Not yet implemented; refused when present.
+    /// `tolerance`: the solver's relative accuracy, validated by [`super::run`].
     pub tolerance: Option<toml::Value>,
     /// Reserved: the ultrasound drive of bubbles. Not yet implemented; refused when present.
     pub ultrasound: Option<toml::Value>,
@@ -86,13 +86,12 @@ pub struct ObjectSpec {
     pub orientation: Option<OrientationSpec>,
     /// Uniform scale factor about the volume centroid (dimensionless, > 0); default 1.
     pub scale: Option<f64>,
-    /// Reserved: the physics of the object (`rbc`, `capsule`, `vesicle`, `drop`, `rigid`, `bubble`).
-    /// Not yet implemented; refused when present.
+    /// The physics of the object (`rbc`, `capsule`, `drop`), validated by [`super::physics`].
     #[serde(rename = "type")]
     pub physics: Option<toml::Value>,
-    /// Reserved: the membrane moduli. Not yet implemented; refused when present.
+    /// The membrane moduli, validated by [`super::physics`].
     pub membrane: Option<toml::Value>,
-    /// Reserved: the inner/outer viscosity ratio. Not yet implemented; refused when present.
+    /// The inner/outer viscosity ratio, validated by [`super::physics`].
     pub viscosity_ratio: Option<toml::Value>,
 }
 

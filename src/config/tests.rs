@@ -178,12 +178,12 @@ fn overlaps_and_box_placement_are_refused() {
 
 #[test]
 fn reserved_physics_is_refused_as_not_implemented() {
-    let e = err(&format!("{TWO_SPHERES}\n[flow]\nshear_rate = 1.0\n"));
+    let e = err(&format!("{TWO_SPHERES}\n[flow]\nkind = \"extensional\"\n"));
     assert!(
-        e.starts_with("flow: ") && e.contains("not yet implemented"),
+        e.starts_with("flow.kind: ") && e.contains("not yet implemented"),
         "{e}"
     );
-    let e = err(&TWO_SPHERES.replacen("[[objects]]\n", "[[objects]]\ntype = \"rbc\"\n", 1));
+    let e = err(&TWO_SPHERES.replacen("[[objects]]\n", "[[objects]]\ntype = \"bubble\"\n", 1));
     assert!(
         e.starts_with("objects[0].type: ") && e.contains("not yet implemented"),
         "{e}"

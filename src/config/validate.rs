@@ -31,6 +31,13 @@ const OFF_MIN_AREA_RATIO: f64 = 1e-6;
 pub fn validate(file: SceneFile, origin: &Path, base_dir: &Path) -> Result<SceneConfig> {
     refuse_reserved(&file)?;
     let units = units(file.units.as_ref())?;
+    let run = super::run::run_settings(
+        file.flow.as_ref(),
+        file.time.as_ref(),
+        file.output.as_ref(),
+        file.tolerance.as_ref(),
+        &units,
+    )?;
     let domain = domain(file.domain.as_ref(), &units)?;
     if file.objects.is_empty() && file.walls.is_empty() {
         return Err(ConfigError::conflict(
@@ -64,6 +71,7 @@ pub fn validate(file: SceneFile, origin: &Path, base_dir: &Path) -> Result<Scene
         domain,
         objects,
         walls,
+        run,
     };
     check_placement(&scene)?;
     Ok(scene)
@@ -71,38 +79,12 @@ pub fn validate(file: SceneFile, origin: &Path, base_dir: &Path) -> Result<Scene
 
 /// Refuses the top-level tables reserved for physics that later issues add.
 fn refuse_reserved(file: &SceneFile) -> Result<()> {
-    let reserved = [
-        (
-            "flow",
-            &file.flow,
-            "imposed flows (mean flow, shear)",
-            "remove the [flow] table: scenes are geometry only for now",
-        ),
-        (
-            "time",
-            &file.time,
-            "time integration",
-            "remove the [time] table: `hemobim run` does not exist yet",
-        ),
-        (
-            "output",
-            &file.output,
-            "outputs of a run",
-            "remove the [output] table; `hemobim mesh SCENE --out DIR` writes the initial meshes",
-        ),
-        (
-            "tolerance",
-            &file.tolerance,
-            "a solver tolerance",
-            "remove `tolerance`: there is no solver in a scene yet (`hemobim ewald --tol` sets the fast layer's)",
-        ),
-        (
-            "ultrasound",
-            &file.ultrasound,
-            "the ultrasound drive of bubbles",
-            "remove the [ultrasound] table",
-        ),
-    ];
+    let reserved = [(
+        "ultrasound",
+        &file.ultrasound,
+        "the ultrasound drive of bubbles",
+        "remove the [ultrasound] table",
+    )];
     for (field, value, what, hint) in reserved {
         if value.is_some() {
             return Err(ConfigError::not_implemented(field, what, hint));
@@ -220,28 +202,7 @@ fn unique_names<'a>(names: impl Iterator<Item = (String, &'a str)>) -> Result<()
 
 fn object(i: usize, spec: &ObjectSpec, units: &Units, base_dir: &Path) -> Result<ObjectConfig> {
     let path = format!("objects[{i}]");
-    if let Some(v) = &spec.physics {
-        return Err(ConfigError::not_implemented(
-            format!("{path}.type"),
-            format!("object physics (type = {v})"),
-            "objects are geometry only for now (rbc, capsule, vesicle, drop, rigid and bubble come with \
-             the solver); remove `type`",
-        ));
-    }
-    if spec.membrane.is_some() {
-        return Err(ConfigError::not_implemented(
-            format!("{path}.membrane"),
-            "membrane mechanics in a scene",
-            "remove `membrane`: objects are geometry only for now",
-        ));
-    }
-    if spec.viscosity_ratio.is_some() {
-        return Err(ConfigError::not_implemented(
-            format!("{path}.viscosity_ratio"),
-            "a viscosity ratio in a scene",
-            "remove `viscosity_ratio`: objects are geometry only for now",
-        ));
-    }
+    let physics = super::physics::object_physics(&path, spec, units)?;
     let name = checked_name(&format!("{path}.name"), &spec.name, format!("object{i}"))?;
     let shape = shape(&format!("{path}.shape"), &spec.shape, units, base_dir)?;
     let level = match (&shape, &spec.mesh) {
@@ -311,6 +272,7 @@ fn object(i: usize, spec: &ObjectSpec, units: &Units, base_dir: &Path) -> Result
         rotation,
         scale,
         mesh: m,
+        physics,
     })
 }
 

@@ -9,6 +9,7 @@
 //! - [`checks`]: failure checks after each step (non-finite values, inverted faces, an intersection hook).
 //! - [`observables`]: centroid, velocity, Taylor deformation and inclination, drifts, equivalent radius,
 //!   particle stresslet and effective viscosity.
+//! - [`run`]: `hemobim run`, the time loop with outputs, checkpoints and failure checks.
 //! - [`drive`]: bubble volume drives (prescribed sinusoid in a pulse window, inertialess gas-pressure law).
 //!
 //! Checkpoints and the observables CSV are in [`crate::io::checkpoint`] and [`crate::io::observables`].
@@ -18,6 +19,7 @@ pub mod drive;
 pub mod error;
 pub mod integrate;
 pub mod observables;
+pub mod run;
 pub mod stability;
 pub mod state;
 

@@ -1,0 +1,1035 @@
+//! `hemobim run`: a scene simulated end to end (DESIGN.md section 7).
+//!
+//! Each step, for the vertex positions `x` of every object:
+//!
+//! 1. the traction jump `Delta f = -F/A` of each object from the sum of its active force laws
+//!    ([`crate::mechanics::traction_jump`]): Skalak or neo-Hookean elasticity against the initial
+//!    (stress-free) mesh, Helfrich bending by method C (strong form, cotangent Laplace-Beltrami) and constant
+//!    surface tension `Delta f = 2 sigma H n`;
+//! 2. the vertex velocities from the boundary integral system of eq. (3.5) of the seed with the imposed flow
+//!    (free space: `u_inf = (rate y, 0, 0)` or zero) through the dense reference backend
+//!    ([`crate::bim::solve_dense`], reassembled for the moved meshes at every evaluation). With every
+//!    `lambda = 1` (no walls, no bubbles) the velocity is explicit, `u = u_inf - N Delta f/(8 pi mu)`, and no
+//!    system is solved; otherwise GMRES solves eq. (3.5). The path is logged at the first evaluation;
+//! 3. an explicit Runge-Kutta step ([`crate::scene::integrate::rk_step`]: Euler, Heun's RK2 or RK4) with a
+//!    fixed step or the stability limit of the active laws ([`crate::scene::stability`]) times a safety
+//!    factor, recomputed from the shortest edge every step;
+//! 4. the volume-drift correction ([`crate::mechanics::constraints::correct_volume`]) to each object's
+//!    initial volume, if enabled, and the step checks: finite values, no inverted face, no surface
+//!    intersection ([`crate::mechanics::intersection`]).
+//!
+//! Outputs in the output folder: `frames/<object>_<frame>.vtp` (positions in um, point fields
+//! `velocity_m_per_s`, `traction_jump_pa`, `mean_curvature_per_um`) and `scene.pvd` (time in s) listing
+//! them, `observables.csv` (module [`crate::io::observables`]; units in the header), and `checkpoint.hcp`
+//! ([`crate::io::checkpoint`]) every `checkpoint_every` steps and at the end. On a failure the run stops with
+//! the diagnostic and writes the last good state to `failure.hcp`.
+//!
+//! # Restart
+//!
+//! A checkpoint holds the positions, the time and the step number. The force laws' reference states are the
+//! initial meshes of the scene file, which are rebuilt identically, and every step depends only on the
+//! state, so `--resume` continues bit for bit. Per step the order is: evaluate at `(t, x)`, write the
+//! outputs due at this step, write the checkpoint due at this step, advance. A resumed run therefore skips
+//! the outputs of its first step (written before the checkpoint was) and drops rows and frames after the
+//! checkpoint's time.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::bim::{
+    BackgroundFlow, BimError, Domain as BimDomain, Object, ObjectKind, Scene, SolvePath,
+    SolverOptions, solve_dense,
+};
+use crate::config::physics::{CapsuleLaw, ObjectPhysics};
+use crate::config::run::{FlowConfig, Integrator, OutputConfig, Stop, TimeConfig, TimeStep};
+use crate::config::{Domain, SceneConfig};
+use crate::io::checkpoint::{
+    Checkpoint, CheckpointError, ControllerRecord, read_checkpoint, write_checkpoint,
+};
+use crate::io::observables::{Column, ObservablesError, ObservablesWriter};
+use crate::io::pvd::{PvdDataSet, write_pvd_parts};
+use crate::io::vtk::{Field, write_vtp};
+use crate::mechanics::bending::{BendingLaw, CotangentStrongBending, HelfrichParams};
+use crate::mechanics::constraints::correct_volume;
+use crate::mechanics::elastic::ElasticMembrane;
+use crate::mechanics::intersection::{IntersectionOptions, check_no_intersection};
+use crate::mechanics::shell::{BubbleShell, TensionLaw};
+use crate::mechanics::{ForceLaw, MechanicsError, SurfaceForce};
+use crate::mesh::TriMesh;
+use crate::scene::checks::{IntersectionCheck, StepGuard};
+use crate::scene::integrate::{Method, rk_step};
+use crate::scene::observables::{ObjectObservables, ReferenceMeasures, ShearPlane};
+use crate::scene::stability::{
+    StabilityConstants, bending_time_step, combined_time_step, shear_time_step, shortest_edge,
+    tension_time_step,
+};
+use crate::scene::{SceneError, SceneState};
+
+/// Relative tolerance of the volume-drift correction (Newton on a cubic; reachable in f64).
+const VOLUME_CORRECTION_TOLERANCE: f64 = 1e-12;
+
+/// Errors of a run.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The scene lacks something a run needs, or asks for what a run cannot do (bad input).
+    #[error("{field}: {message}")]
+    BadScene {
+        /// The scene field.
+        field: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+    /// A force law failed on an object.
+    #[error("object {object} ({name}): {source}")]
+    Mechanics {
+        /// Object index.
+        object: usize,
+        /// Object name.
+        name: String,
+        /// The mechanics error.
+        source: MechanicsError,
+    },
+    /// The boundary integral solve failed.
+    #[error("boundary integral solve: {0}")]
+    Solver(#[from] BimError),
+    /// A step failed (integrator, step check or stability limit).
+    #[error("step {step} at t = {time_s:e} s: {message}")]
+    Step {
+        /// The step that failed.
+        step: u64,
+        /// Its start time in seconds.
+        time_s: f64,
+        /// The diagnostic.
+        message: String,
+    },
+    /// An output could not be written.
+    #[error("cannot write {}: {source}", path.display())]
+    Output {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A checkpoint could not be written or read.
+    #[error("{0}")]
+    Checkpoint(#[from] CheckpointError),
+    /// The observables file could not be written or resumed.
+    #[error("{0}")]
+    Observables(#[from] ObservablesError),
+    /// The checkpoint does not belong to this scene.
+    #[error("cannot resume from {}: {message}", path.display())]
+    Resume {
+        /// The checkpoint.
+        path: PathBuf,
+        /// What does not match.
+        message: String,
+    },
+}
+
+impl RunError {
+    /// Whether the error is bad input (exit code 2) rather than a failure of the run (exit code 1).
+    pub fn is_bad_input(&self) -> bool {
+        matches!(
+            self,
+            RunError::BadScene { .. } | RunError::Resume { .. } | RunError::Checkpoint(_)
+        )
+    }
+}
+
+/// Result alias of a run.
+pub type Result<T> = std::result::Result<T, RunError>;
+
+/// Options of [`run_scene`] from the command line.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Output folder overriding the scene's `[output] folder`.
+    pub out: Option<PathBuf>,
+    /// Checkpoint to continue from.
+    pub resume: Option<PathBuf>,
+    /// Whether to draw a progress bar on standard error.
+    pub progress: bool,
+}
+
+/// What a finished run reports.
+#[derive(Clone, Debug)]
+pub struct RunSummary {
+    /// The output folder.
+    pub folder: PathBuf,
+    /// Steps taken in total (including those before a resume).
+    pub steps: u64,
+    /// Final time in seconds.
+    pub time_s: f64,
+    /// Final vertex positions per object (internal units, bitwise the integrator's state).
+    pub positions: Vec<Vec<[f64; 3]>>,
+    /// Frames written in total.
+    pub frames: usize,
+}
+
+/// The force laws of one object.
+struct ObjectModel {
+    name: String,
+    faces: Vec<[usize; 3]>,
+    viscosity_ratio: f64,
+    elastic: Option<Box<dyn ForceLaw>>,
+    /// Effective in-plane modulus `max(G_s, (K_s + G_s)/2)` for the stability limit.
+    in_plane_modulus: Option<f64>,
+    bending: Option<CotangentStrongBending>,
+    tension: Option<(f64, BubbleShell)>,
+    reference: ReferenceMeasures,
+}
+
+/// The forces on one object and the fields for output.
+struct ObjectForces {
+    traction_jump: Vec<[f64; 3]>,
+    mean_curvature: Vec<f64>,
+    elastic_energy: f64,
+    bending_energy: f64,
+    surface_energy: f64,
+}
+
+/// One evaluation of the right-hand side at a state.
+struct Evaluation {
+    velocity: SceneState,
+    forces: Vec<ObjectForces>,
+    gmres_iterations: usize,
+}
+
+fn mech(k: usize, name: &str) -> impl Fn(MechanicsError) -> RunError + '_ {
+    move |source| RunError::Mechanics {
+        object: k,
+        name: name.to_string(),
+        source,
+    }
+}
+
+impl ObjectModel {
+    fn new(k: usize, scene: &SceneConfig) -> Result<Self> {
+        let o = &scene.objects[k];
+        let Some(physics) = &o.physics else {
+            return Err(RunError::BadScene {
+                field: format!("objects[{k}].type"),
+                message: "required by `hemobim run`: \"rbc\", \"capsule\" or \"drop\" with its membrane \
+                          parameters"
+                    .into(),
+            });
+        };
+        let m = &o.mesh;
+        let err = mech(k, &o.name);
+        let mut model = ObjectModel {
+            name: o.name.clone(),
+            faces: m.faces.clone(),
+            viscosity_ratio: physics.viscosity_ratio(),
+            elastic: None,
+            in_plane_modulus: None,
+            bending: None,
+            tension: None,
+            reference: ReferenceMeasures::of(m).map_err(|e| RunError::BadScene {
+                field: format!("objects[{k}].shape"),
+                message: e.to_string(),
+            })?,
+        };
+        let bending = |kb: f64, h0: f64| -> Result<CotangentStrongBending> {
+            Ok(CotangentStrongBending::new(
+                HelfrichParams::new(kb, h0).map_err(&err)?,
+            ))
+        };
+        match *physics {
+            ObjectPhysics::RedBloodCell {
+                shear_modulus,
+                area_ratio,
+                bending_modulus,
+                spontaneous_curvature,
+                ..
+            } => {
+                model.elastic = Some(Box::new(
+                    ElasticMembrane::skalak(m, shear_modulus, area_ratio).map_err(&err)?,
+                ));
+                model.in_plane_modulus = Some(shear_modulus * (1.0 + area_ratio));
+                model.bending = Some(bending(bending_modulus, spontaneous_curvature)?);
+            }
+            ObjectPhysics::Capsule {
+                law,
+                shear_modulus,
+                bending_modulus,
+                ..
+            } => {
+                match law {
+                    CapsuleLaw::NeoHookean => {
+                        model.elastic = Some(Box::new(
+                            ElasticMembrane::neo_hookean(m, shear_modulus).map_err(&err)?,
+                        ));
+                        // Small-deformation area modulus of the neo-Hookean membrane: K_s = 3 G_s.
+                        model.in_plane_modulus = Some(2.0 * shear_modulus);
+                    }
+                    CapsuleLaw::Skalak { area_ratio } => {
+                        model.elastic = Some(Box::new(
+                            ElasticMembrane::skalak(m, shear_modulus, area_ratio).map_err(&err)?,
+                        ));
+                        model.in_plane_modulus = Some(shear_modulus * (1.0 + area_ratio));
+                    }
+                }
+                if let Some(kb) = bending_modulus {
+                    model.bending = Some(bending(kb, 0.0)?);
+                }
+            }
+            ObjectPhysics::Drop {
+                surface_tension, ..
+            } => {
+                model.tension = Some((
+                    surface_tension,
+                    BubbleShell::new(TensionLaw::Constant(surface_tension), 0.0).map_err(&err)?,
+                ));
+            }
+        }
+        Ok(model)
+    }
+
+    fn forces(&self, k: usize, mesh: &TriMesh) -> Result<ObjectForces> {
+        let err = mech(k, &self.name);
+        let n = mesh.vertices.len();
+        let mut total = SurfaceForce::zeros(n);
+        let mut out = ObjectForces {
+            traction_jump: Vec::new(),
+            mean_curvature: Vec::new(),
+            elastic_energy: 0.0,
+            bending_energy: 0.0,
+            surface_energy: 0.0,
+        };
+        if let Some(law) = &self.elastic {
+            let f = law.forces(mesh).map_err(&err)?;
+            out.elastic_energy = f.energy.unwrap_or(0.0);
+            total.add(&f).map_err(&err)?;
+        }
+        if let Some(b) = &self.bending {
+            let r = b.evaluate(mesh).map_err(&err)?;
+            total.add(&r.force).map_err(&err)?;
+            let h0 = b.params.h0;
+            // Helfrich energy 2 kappa_B sum_i (H_i - H0)^2 A_i (method C has no discrete energy of its own).
+            out.bending_energy = 2.0
+                * b.params.kappa_b
+                * r.fields
+                    .mean_curvature
+                    .iter()
+                    .zip(&r.fields.vertex_areas)
+                    .map(|(h, a)| (h - h0) * (h - h0) * a)
+                    .sum::<f64>();
+            out.mean_curvature = r.fields.mean_curvature;
+        }
+        if let Some((sigma, shell)) = &self.tension {
+            let f = shell.evaluate(mesh, 0.0).map_err(&err)?;
+            total.add(&f.force).map_err(&err)?;
+            out.surface_energy = sigma * f.area;
+            if out.mean_curvature.is_empty() {
+                out.mean_curvature = f.mean_curvature;
+            }
+        }
+        if out.mean_curvature.is_empty() {
+            // The Meyer cotangent mean curvature, for output only.
+            out.mean_curvature = BubbleShell::new(TensionLaw::Constant(0.0), 0.0)
+                .and_then(|s| s.evaluate(mesh, 0.0))
+                .map_err(&err)?
+                .mean_curvature;
+        }
+        out.traction_jump = total.traction_jump(&mesh.mixed_areas()).map_err(&err)?;
+        Ok(out)
+    }
+
+    /// The stability limit of this object's laws (internal time), viscosity 1 (the reference viscosity).
+    fn stable_step(&self, k: usize, mesh: &TriMesh, method: Method, safety: f64) -> Result<f64> {
+        let scene_err = |e: SceneError| RunError::Step {
+            step: 0,
+            time_s: 0.0,
+            message: format!("stability limit of object {k} ({}): {e}", self.name),
+        };
+        let c = StabilityConstants::from_mode_analysis(method, self.viscosity_ratio, safety)
+            .map_err(scene_err)?;
+        let h = shortest_edge(mesh).map_err(scene_err)?;
+        let mut limits = Vec::new();
+        if let Some(ks) = self.in_plane_modulus {
+            limits.push(shear_time_step(c.shear, 1.0, h, ks).map_err(scene_err)?);
+        }
+        if let Some(b) = &self.bending {
+            limits.push(bending_time_step(c.bending, 1.0, h, b.params.kappa_b).map_err(scene_err)?);
+        }
+        if let Some((sigma, _)) = &self.tension {
+            limits.push(tension_time_step(c.tension, 1.0, h, *sigma).map_err(scene_err)?);
+        }
+        combined_time_step(&limits).map_err(scene_err)
+    }
+}
+
+/// The surface-intersection check of the step guard.
+struct Intersections {
+    faces: Vec<Vec<[usize; 3]>>,
+}
+
+impl IntersectionCheck for Intersections {
+    fn check(
+        &mut self,
+        _t: f64,
+        objects: &[Vec<[f64; 3]>],
+    ) -> std::result::Result<(), Box<dyn std::error::Error + Send + Sync>> {
+        let meshes: Vec<TriMesh> = objects
+            .iter()
+            .zip(&self.faces)
+            .map(|(x, f)| TriMesh::new(x.clone(), f.clone()))
+            .collect();
+        let refs: Vec<&TriMesh> = meshes.iter().collect();
+        check_no_intersection(
+            &refs,
+            &[],
+            &IntersectionOptions {
+                self_intersections: true,
+                periodic: None,
+                limit: 1,
+            },
+        )
+        .map_err(|e| Box::new(e) as Box<dyn std::error::Error + Send + Sync>)
+    }
+}
+
+/// A scene ready to run: force laws, flow and solver settings.
+struct Simulation<'a> {
+    scene: &'a SceneConfig,
+    models: Vec<ObjectModel>,
+    background: BackgroundFlow,
+    options: SolverOptions,
+    evaluations: std::cell::Cell<usize>,
+}
+
+impl Simulation<'_> {
+    fn meshes(&self, state: &SceneState) -> Vec<TriMesh> {
+        state
+            .objects
+            .iter()
+            .zip(&self.models)
+            .map(|(x, m)| TriMesh::new(x.clone(), m.faces.clone()))
+            .collect()
+    }
+
+    fn evaluate(&self, state: &SceneState) -> Result<Evaluation> {
+        let meshes = self.meshes(state);
+        let mut forces = Vec::with_capacity(meshes.len());
+        for (k, (m, model)) in meshes.iter().zip(&self.models).enumerate() {
+            forces.push(model.forces(k, m)?);
+        }
+        let bim_scene = Scene {
+            objects: meshes
+                .iter()
+                .zip(&self.models)
+                .zip(&forces)
+                .map(|((mesh, model), f)| Object {
+                    mesh,
+                    kind: ObjectKind::Capsule {
+                        viscosity_ratio: model.viscosity_ratio,
+                    },
+                    traction_jump: f.traction_jump.clone(),
+                })
+                .collect(),
+            viscosity: 1.0,
+            background: self.background.clone(),
+            domain: BimDomain::FreeSpace,
+        };
+        let first = self.evaluations.get() == 0;
+        self.evaluations.set(self.evaluations.get() + 1);
+        // The solver logs its path and assembly at info level; show that for the first evaluation only.
+        let solution = if first {
+            solve_dense(&bim_scene, &self.options)?
+        } else {
+            tracing::subscriber::with_default(tracing::subscriber::NoSubscriber::default(), || {
+                solve_dense(&bim_scene, &self.options)
+            })?
+        };
+        if first {
+            match &solution.path {
+                SolvePath::Explicit => tracing::info!(
+                    "run: every lambda = 1, no walls, no bubbles: explicit velocity \
+                     u = u_inf - N Delta f/(8 pi mu), no GMRES"
+                ),
+                SolvePath::Gmres { .. } => tracing::info!(
+                    "run: some lambda != 1: GMRES on eq. (3.5) at every velocity evaluation"
+                ),
+            }
+        }
+        Ok(Evaluation {
+            velocity: SceneState {
+                objects: solution.velocity,
+                scalars: Vec::new(),
+            },
+            forces,
+            gmres_iterations: solution.gmres.map_or(0, |g| g.iterations),
+        })
+    }
+
+    fn velocity(&self, state: &SceneState) -> Result<SceneState> {
+        Ok(self.evaluate(state)?.velocity)
+    }
+}
+
+fn method_of(i: Integrator) -> Method {
+    match i {
+        Integrator::Euler => Method::Euler,
+        Integrator::Rk2 => Method::Heun,
+        Integrator::Rk4 => Method::Rk4,
+    }
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Output {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// The observables columns: time, step, dt, per object the [`ObjectObservables`] and three energies, then
+/// the GMRES iterations and the wall time of the step.
+fn columns(models: &[ObjectModel]) -> Vec<Column> {
+    let mut c = vec![
+        Column::new("time", "s"),
+        Column::new("step", "1"),
+        Column::new("dt", "s"),
+    ];
+    for m in models {
+        for (name, dim) in ObjectObservables::columns(&format!("{}_", m.name)) {
+            let unit = match dim {
+                "L" => "um",
+                "L/T" => "m/s",
+                "L^2" => "um^2",
+                "L^3" => "um^3",
+                other => other,
+            };
+            c.push(Column::new(name, unit));
+        }
+        for e in ["elastic_energy", "bending_energy", "surface_energy"] {
+            c.push(Column::new(format!("{}_{e}", m.name), "J"));
+        }
+    }
+    c.push(Column::new("gmres_iterations", "1"));
+    c.push(Column::new("step_wall_time", "s"));
+    c
+}
+
+/// Reads the datasets of an existing multi-part `.pvd` written by this module, keeping those at times
+/// `<= t_max` (seconds).
+fn read_pvd(path: &Path, t_max: f64) -> Result<Vec<PvdDataSet>> {
+    let text = std::fs::read_to_string(path).map_err(|e| RunError::Resume {
+        path: path.to_path_buf(),
+        message: format!("cannot read the frame list: {e}"),
+    })?;
+    let attr = |line: &str, key: &str| -> Option<String> {
+        let start = line.find(&format!(" {key}=\""))? + key.len() + 3;
+        let end = line[start..].find('"')? + start;
+        Some(line[start..end].to_string())
+    };
+    let mut out = Vec::new();
+    for line in text.lines().filter(|l| l.trim_start().starts_with("<DataSet")) {
+        let parsed = (|| {
+            Some(PvdDataSet {
+                time: attr(line, "timestep")?.parse().ok()?,
+                part: attr(line, "part")?.parse().ok()?,
+                name: attr(line, "name")?,
+                file: attr(line, "file")?,
+            })
+        })();
+        let Some(d) = parsed else {
+            return Err(RunError::Resume {
+                path: path.to_path_buf(),
+                message: format!("unreadable frame entry {line:?}"),
+            });
+        };
+        if d.time <= t_max {
+            out.push(d);
+        }
+    }
+    Ok(out)
+}
+
+/// The writers of a run's outputs.
+struct Outputs {
+    folder: PathBuf,
+    pvd: Vec<PvdDataSet>,
+    frames: usize,
+    observables: ObservablesWriter,
+    config: OutputConfig,
+}
+
+impl Outputs {
+    fn frame(
+        &mut self,
+        scene: &SceneConfig,
+        models: &[ObjectModel],
+        t_s: f64,
+        state: &SceneState,
+        eval: &Evaluation,
+    ) -> Result<()> {
+        let u = &scene.units;
+        let l_um = u.length_um();
+        let frames_dir = self.folder.join("frames");
+        for (k, model) in models.iter().enumerate() {
+            let mesh = TriMesh::new(
+                state.objects[k].iter().map(|x| x.map(|c| c * l_um)).collect(),
+                model.faces.clone(),
+            );
+            let vel: Vec<[f64; 3]> = eval.velocity.objects[k]
+                .iter()
+                .map(|v| v.map(|c| c * u.velocity_scale_m_per_s()))
+                .collect();
+            let f = &eval.forces[k];
+            let tj: Vec<[f64; 3]> = f
+                .traction_jump
+                .iter()
+                .map(|v| v.map(|c| c * u.stress_scale_pa()))
+                .collect();
+            let h: Vec<f64> = f.mean_curvature.iter().map(|c| c / l_um).collect();
+            let file = format!("{}_{:05}.vtp", model.name, self.frames);
+            let path = frames_dir.join(&file);
+            write_vtp(
+                &path,
+                &mesh,
+                &[
+                    ("velocity_m_per_s", Field::Vector(&vel)),
+                    ("traction_jump_pa", Field::Vector(&tj)),
+                    ("mean_curvature_per_um", Field::Scalar(&h)),
+                ],
+            )
+            .map_err(io_err(&path))?;
+            self.pvd.push(PvdDataSet {
+                time: t_s,
+                part: k,
+                name: model.name.clone(),
+                file: format!("frames/{file}"),
+            });
+        }
+        let pvd = self.folder.join("scene.pvd");
+        write_pvd_parts(&pvd, &self.pvd).map_err(io_err(&pvd))?;
+        self.frames += 1;
+        Ok(())
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn row(
+        &mut self,
+        scene: &SceneConfig,
+        models: &[ObjectModel],
+        row: [f64; 3],
+        state: &SceneState,
+        eval: &Evaluation,
+        wall: f64,
+    ) -> Result<()> {
+        let u = &scene.units;
+        let l = u.length_um();
+        let v = u.velocity_scale_m_per_s();
+        let e = u.energy_scale_j();
+        let mut values = row.to_vec();
+        for (k, model) in models.iter().enumerate() {
+            let mesh = TriMesh::new(state.objects[k].clone(), model.faces.clone());
+            let obs = ObjectObservables::compute(
+                &mesh,
+                &model.reference,
+                Some(&eval.velocity.objects[k]),
+                &ShearPlane::default(),
+            )
+            .map_err(|err| RunError::Step {
+                step: row[1] as u64,
+                time_s: row[0],
+                message: format!("observables of object {k} ({}): {err}", model.name),
+            })?;
+            let scales = [
+                l,
+                l,
+                l,
+                v,
+                v,
+                v,
+                1.0,
+                1.0,
+                1.0,
+                l * l,
+                l * l * l,
+                1.0,
+                1.0,
+                l,
+                l,
+            ];
+            values.extend(obs.values().iter().zip(scales).map(|(x, s)| x * s));
+            let f = &eval.forces[k];
+            values.extend([f.elastic_energy * e, f.bending_energy * e, f.surface_energy * e]);
+        }
+        values.push(eval.gmres_iterations as f64);
+        values.push(wall);
+        self.observables.write_row(&values)?;
+        self.observables.flush()?;
+        Ok(())
+    }
+}
+
+fn checkpoint_of(t: f64, step: u64, dt: f64, state: &SceneState) -> Checkpoint {
+    Checkpoint {
+        time: t,
+        step,
+        dt,
+        controller: ControllerRecord {
+            dt,
+            accepted: step,
+            rejected: 0,
+            last_error_norm: 0.0,
+        },
+        objects: state.objects.clone(),
+        scalars: Vec::new(),
+        rng: Vec::new(),
+    }
+}
+
+/// Runs `scene` to its end, writing frames, observables and checkpoints (module docs).
+pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunSummary> {
+    // Everything a run needs, checked before any computation.
+    if let Domain::Periodic { .. } = scene.domain {
+        return Err(RunError::BadScene {
+            field: "domain.kind".into(),
+            message: "\"periodic\": `hemobim run` is not yet implemented in a periodic box; use \
+                      kind = \"free_space\""
+                .into(),
+        });
+    }
+    if !scene.walls.is_empty() {
+        return Err(RunError::BadScene {
+            field: "walls".into(),
+            message: "walls in `hemobim run` are not yet implemented; remove the [[walls]] entries".into(),
+        });
+    }
+    if scene.objects.is_empty() {
+        return Err(RunError::BadScene {
+            field: "objects".into(),
+            message: "`hemobim run` needs at least one object".into(),
+        });
+    }
+    let Some(time) = scene.run.time else {
+        return Err(RunError::BadScene {
+            field: "time".into(),
+            message: "`hemobim run` needs a [time] table (integrator, dt_s or safety, t_end_s or steps)"
+                .into(),
+        });
+    };
+    let output = match (&scene.run.output, &options.out) {
+        (Some(o), Some(dir)) => OutputConfig {
+            folder: dir.clone(),
+            ..o.clone()
+        },
+        (Some(o), None) => o.clone(),
+        (None, Some(dir)) => OutputConfig {
+            folder: dir.clone(),
+            frame_every: 10,
+            observables_every: 1,
+            checkpoint_every: 100,
+        },
+        (None, None) => {
+            return Err(RunError::BadScene {
+                field: "output".into(),
+                message: "`hemobim run` needs an [output] table with `folder`, or --out DIR".into(),
+            });
+        }
+    };
+    let background = match scene.run.flow.unwrap_or(FlowConfig::None) {
+        FlowConfig::None => BackgroundFlow::None,
+        FlowConfig::Shear { rate } => BackgroundFlow::shear(rate),
+    };
+    let models = (0..scene.objects.len())
+        .map(|k| ObjectModel::new(k, scene))
+        .collect::<Result<Vec<_>>>()?;
+    let sim = Simulation {
+        scene,
+        models,
+        background,
+        options: SolverOptions {
+            tolerance: scene.run.tolerance,
+            ..SolverOptions::default()
+        },
+        evaluations: std::cell::Cell::new(0),
+    };
+    integrate(&sim, &time, output, options)
+}
+
+/// The time loop.
+fn integrate(
+    sim: &Simulation<'_>,
+    time: &TimeConfig,
+    output: OutputConfig,
+    options: &RunOptions,
+) -> Result<RunSummary> {
+    let scene = sim.scene;
+    let method = method_of(time.integrator);
+    let t_scale = scene.units.time_s;
+    let folder = output.folder.clone();
+    std::fs::create_dir_all(folder.join("frames")).map_err(io_err(&folder))?;
+    let columns = columns(&sim.models);
+    let ck_path = folder.join("checkpoint.hcp");
+    let obs_path = folder.join("observables.csv");
+
+    let initial = SceneState {
+        objects: scene.objects.iter().map(|o| o.mesh.vertices.clone()).collect(),
+        scalars: Vec::new(),
+    };
+    let initial_volumes: Vec<f64> = sim.models.iter().map(|m| m.reference.volume).collect();
+    let (mut y, mut t, mut step, resumed) = match &options.resume {
+        None => (initial.clone(), 0.0, 0u64, false),
+        Some(path) => {
+            let c = read_checkpoint(path)?;
+            let shapes_match = c.objects.len() == initial.objects.len()
+                && c
+                    .objects
+                    .iter()
+                    .zip(&initial.objects)
+                    .all(|(a, b)| a.len() == b.len());
+            if !shapes_match {
+                return Err(RunError::Resume {
+                    path: path.clone(),
+                    message: format!(
+                        "it holds {} objects with vertex counts {:?}, the scene {} with {:?}",
+                        c.objects.len(),
+                        c.objects.iter().map(Vec::len).collect::<Vec<_>>(),
+                        initial.objects.len(),
+                        initial.objects.iter().map(Vec::len).collect::<Vec<_>>()
+                    ),
+                });
+            }
+            tracing::info!(step = c.step, time_s = c.time * t_scale, "run: resuming from {}", path.display());
+            (
+                SceneState {
+                    objects: c.objects,
+                    scalars: Vec::new(),
+                },
+                c.time,
+                c.step,
+                true,
+            )
+        }
+    };
+    let observables = if resumed {
+        ObservablesWriter::resume(&obs_path, &columns, t * t_scale)?
+    } else {
+        ObservablesWriter::create(
+            &obs_path,
+            &columns,
+            &[&format!(
+                "hemobim run {}: observables; lengths in um, velocities in m/s, energies in J",
+                scene.origin.display()
+            )],
+        )?
+    };
+    let pvd = if resumed {
+        read_pvd(&folder.join("scene.pvd"), t * t_scale)?
+    } else {
+        Vec::new()
+    };
+    let n_parts = sim.models.len();
+    let mut out = Outputs {
+        folder: folder.clone(),
+        frames: pvd.len() / n_parts.max(1),
+        pvd,
+        observables,
+        config: output,
+    };
+
+    // Fixed steps: dt from the config, adjusted so that n equal steps reach t_end; time = step * dt.
+    let (fixed_dt, total_steps) = match (time.step, time.stop) {
+        (TimeStep::Fixed(dt), Stop::Steps(n)) => (Some(dt), Some(n)),
+        (TimeStep::Fixed(dt), Stop::Time(t_end)) => {
+            let n = ((t_end / dt) - 1e-9).ceil().max(1.0) as u64;
+            (Some(t_end / n as f64), Some(n))
+        }
+        (TimeStep::Adaptive { .. }, Stop::Steps(n)) => (None, Some(n)),
+        (TimeStep::Adaptive { .. }, Stop::Time(_)) => (None, None),
+    };
+    let t_end = match time.stop {
+        Stop::Time(te) => Some(te),
+        Stop::Steps(_) => None,
+    };
+
+    let mut guard = StepGuard::new(
+        sim.models.iter().map(|m| m.faces.clone()).collect(),
+        initial.objects.clone(),
+    )
+    .map_err(|e| RunError::Step {
+        step,
+        time_s: t * t_scale,
+        message: e.to_string(),
+    })?
+    .with_intersection_check(Box::new(Intersections {
+        faces: sim.models.iter().map(|m| m.faces.clone()).collect(),
+    }));
+
+    let bar = if options.progress {
+        match total_steps {
+            Some(n) => indicatif::ProgressBar::new(n),
+            None => indicatif::ProgressBar::new(1000),
+        }
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} {msg} (ETA {eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let progress = |step: u64, t: f64| match (total_steps, t_end) {
+        (Some(_), _) => step,
+        (None, Some(te)) => ((t / te) * 1000.0).min(1000.0) as u64,
+        (None, None) => 0,
+    };
+    bar.set_position(progress(step, t));
+
+    let mut last_dt = fixed_dt.unwrap_or(0.0);
+    let mut first_iteration = true;
+    let mut step_wall = 0.0;
+    loop {
+        let done = match (total_steps, t_end) {
+            (Some(n), _) => step >= n,
+            (None, Some(te)) => t >= te * (1.0 - 1e-12),
+            (None, None) => true,
+        };
+        let started = Instant::now();
+        let failure = |e: RunError, y: &SceneState| -> RunError {
+            let path = folder.join("failure.hcp");
+            match write_checkpoint(&path, &checkpoint_of(t, step, last_dt, y)) {
+                Ok(()) => tracing::error!("run: failed; the last good state is in {}", path.display()),
+                Err(w) => tracing::error!("run: failed, and the last state could not be saved: {w}"),
+            }
+            e
+        };
+        let eval = match sim.evaluate(&y) {
+            Ok(e) => e,
+            Err(e) => {
+                return Err(failure(
+                    RunError::Step {
+                        step,
+                        time_s: t * t_scale,
+                        message: e.to_string(),
+                    },
+                    &y,
+                ));
+            }
+        };
+        // Outputs due at this step (skipped on the first step of a resumed run: written before its checkpoint).
+        if !(resumed && first_iteration) {
+            if step % out.config.frame_every == 0 || done {
+                out.frame(scene, &sim.models, t * t_scale, &y, &eval)?;
+            }
+            if step % out.config.observables_every == 0 || done {
+                out.row(
+                    scene,
+                    &sim.models,
+                    [t * t_scale, step as f64, last_dt * t_scale],
+                    &y,
+                    &eval,
+                    step_wall,
+                )?;
+            }
+            if (step % out.config.checkpoint_every == 0 && step > 0) || done {
+                write_checkpoint(&ck_path, &checkpoint_of(t, step, last_dt, &y))?;
+            }
+        }
+        first_iteration = false;
+        if done {
+            break;
+        }
+        let dt = match (fixed_dt, time.step) {
+            (Some(dt), _) => dt,
+            (None, TimeStep::Adaptive { safety }) => {
+                let meshes = sim.meshes(&y);
+                let mut limits = Vec::new();
+                for (k, (m, model)) in meshes.iter().zip(&sim.models).enumerate() {
+                    limits.push(model.stable_step(k, m, method, safety).map_err(|e| failure(e, &y))?);
+                }
+                let mut dt = limits.iter().copied().fold(f64::INFINITY, f64::min);
+                if let Some(te) = t_end {
+                    dt = dt.min(te - t);
+                }
+                if !(dt.is_finite() && dt > 0.0) {
+                    return Err(failure(
+                        RunError::Step {
+                            step,
+                            time_s: t * t_scale,
+                            message: format!(
+                                "no finite stability limit (dt = {dt:e}): the objects have no force law that \
+                                 bounds the step; give [time] dt_s"
+                            ),
+                        },
+                        &y,
+                    ));
+                }
+                dt
+            }
+            (None, TimeStep::Fixed(dt)) => dt,
+        };
+        let mut velocity = |_t: f64, s: &SceneState| sim.velocity(s);
+        let stepped = rk_step(method, t, &y, dt, Some(&eval.velocity), &mut velocity);
+        let mut next = match stepped {
+            Ok(s) => s.y,
+            Err(e) => {
+                return Err(failure(
+                    RunError::Step {
+                        step,
+                        time_s: t * t_scale,
+                        message: e.to_string(),
+                    },
+                    &y,
+                ));
+            }
+        };
+        if time.volume_correction {
+            for (k, (x, model)) in next.objects.iter_mut().zip(&sim.models).enumerate() {
+                let mut mesh = TriMesh::new(std::mem::take(x), model.faces.clone());
+                let r = correct_volume(&mut mesh, initial_volumes[k], VOLUME_CORRECTION_TOLERANCE);
+                *x = mesh.vertices;
+                if let Err(e) = r {
+                    return Err(failure(
+                        RunError::Mechanics {
+                            object: k,
+                            name: model.name.clone(),
+                            source: e,
+                        },
+                        &y,
+                    ));
+                }
+            }
+        }
+        let t_next = match fixed_dt {
+            Some(dt) => (step + 1) as f64 * dt,
+            None => t + dt,
+        };
+        if let Err(e) = guard.check_step(t_next, &y, &next, None) {
+            return Err(failure(
+                RunError::Step {
+                    step,
+                    time_s: t * t_scale,
+                    message: e.to_string(),
+                },
+                &y,
+            ));
+        }
+        y = next;
+        t = t_next;
+        step += 1;
+        last_dt = dt;
+        step_wall = started.elapsed().as_secs_f64();
+        bar.set_position(progress(step, t));
+        bar.set_message(format!("t = {:.3e} s", t * t_scale));
+        tracing::debug!(step, time_s = t * t_scale, wall_s = step_wall, "run: step");
+    }
+    bar.finish_and_clear();
+    tracing::info!(
+        steps = step,
+        time_s = t * t_scale,
+        frames = out.frames,
+        "run: done; outputs in {}",
+        folder.display()
+    );
+    Ok(RunSummary {
+        folder,
+        steps: step,
+        time_s: t * t_scale,
+        positions: y.objects,
+        frames: out.frames,
+    })
+}
