@@ -9,9 +9,9 @@ use std::process::Command;
 fn short_quickstart_writes_pvd_frames_and_observables() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(root.join("configs/quickstart.toml")).unwrap();
-    assert!(text.contains("t_end_s = 4.0e-3"), "quickstart.toml changed");
+    assert!(text.contains("t_end_s = 3.0e-3"), "quickstart.toml changed");
     let short = text
-        .replace("t_end_s = 4.0e-3", "steps = 2")
+        .replace("t_end_s = 3.0e-3", "steps = 2")
         .replace("frame_every = 20", "frame_every = 1")
         .replace("observables_every = 5", "observables_every = 1");
     let tmp = Path::new(env!("CARGO_TARGET_TMPDIR")).join("run_quickstart");
@@ -49,7 +49,11 @@ fn short_quickstart_writes_pvd_frames_and_observables() {
     for f in &files {
         let vtp = std::fs::read_to_string(out_dir.join(f)).unwrap();
         assert!(vtp.contains("<VTKFile type=\"PolyData\""), "{f}");
-        for field in ["velocity_m_per_s", "traction_jump_pa", "mean_curvature_per_um"] {
+        for field in [
+            "velocity_m_per_s",
+            "traction_jump_pa",
+            "mean_curvature_per_um",
+        ] {
             assert!(vtp.contains(field), "{f} lacks {field}");
         }
     }
@@ -58,7 +62,10 @@ fn short_quickstart_writes_pvd_frames_and_observables() {
     let csv = std::fs::read_to_string(out_dir.join("observables.csv")).unwrap();
     let mut lines = csv.lines().filter(|l| !l.starts_with('#'));
     let header = lines.next().unwrap();
-    assert!(header.starts_with("time [s],step [1],dt [s],rbc_a_centroid_x [um]"), "{header}");
+    assert!(
+        header.starts_with("time [s],step [1],dt [s],rbc_a_centroid_x [um]"),
+        "{header}"
+    );
     assert!(header.contains("rbc_b_taylor_d [1]") && header.contains("gmres_iterations [1]"));
     let rows: Vec<Vec<f64>> = lines
         .map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect())

@@ -60,7 +60,11 @@ fn bits(p: &[Vec<[f64; 3]>]) -> Vec<u64> {
 fn straight_and_resumed(step: &str, integrator: &str, tag: &str) {
     let tmp = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("run_restart_{tag}"));
     let _ = std::fs::remove_dir_all(&tmp);
-    let straight = run(&scene_text(6, step, integrator), &tmp.join("straight"), None);
+    let straight = run(
+        &scene_text(6, step, integrator),
+        &tmp.join("straight"),
+        None,
+    );
     assert_eq!(straight.steps, 6);
     // The interrupted run: the same scene stopped after 3 steps (it ends with a checkpoint) ...
     let first = run(&scene_text(3, step, integrator), &tmp.join("resumed"), None);

@@ -152,7 +152,11 @@ fn refuse_fields(path: &str, kind: &str, given: &[(&str, bool)]) -> Result<()> {
 
 /// Validates `type`, `viscosity_ratio` and `membrane` of object `path` (`objects[2]`); `None` when the
 /// object has no `type` (geometry only: `hemobim check` and `mesh` accept it, `hemobim run` refuses it).
-pub fn object_physics(path: &str, spec: &ObjectSpec, units: &Units) -> Result<Option<ObjectPhysics>> {
+pub fn object_physics(
+    path: &str,
+    spec: &ObjectSpec,
+    units: &Units,
+) -> Result<Option<ObjectPhysics>> {
     let Some(kind) = &spec.physics else {
         if spec.membrane.is_some() || spec.viscosity_ratio.is_some() {
             return Err(ConfigError::conflict(
@@ -171,14 +175,15 @@ pub fn object_physics(path: &str, spec: &ObjectSpec, units: &Units) -> Result<Op
     })?;
     let membrane: MembraneSpec = match &spec.membrane {
         None => MembraneSpec::default(),
-        Some(v) => v.clone().try_into().map_err(|e: toml::de::Error| {
-            ConfigError::Schema {
+        Some(v) => v
+            .clone()
+            .try_into()
+            .map_err(|e: toml::de::Error| ConfigError::Schema {
                 field: format!("{path}.membrane"),
                 message: e.message().trim().replace('\n', "; "),
                 origin: String::new(),
                 location: None,
-            }
-        })?,
+            })?,
     };
     let lambda_field = format!("{path}.viscosity_ratio");
     let lambda = match &spec.viscosity_ratio {
@@ -219,7 +224,10 @@ pub fn object_physics(path: &str, spec: &ObjectSpec, units: &Units) -> Result<Op
                 kind,
                 &[
                     ("law", m.law.is_some()),
-                    ("surface_tension_n_per_m", m.surface_tension_n_per_m.is_some()),
+                    (
+                        "surface_tension_n_per_m",
+                        m.surface_tension_n_per_m.is_some(),
+                    ),
                 ],
             )?;
             let c = positive(
@@ -251,7 +259,10 @@ pub fn object_physics(path: &str, spec: &ObjectSpec, units: &Units) -> Result<Op
                 path,
                 kind,
                 &[
-                    ("surface_tension_n_per_m", m.surface_tension_n_per_m.is_some()),
+                    (
+                        "surface_tension_n_per_m",
+                        m.surface_tension_n_per_m.is_some(),
+                    ),
                     (
                         "spontaneous_curvature_per_um",
                         m.spontaneous_curvature_per_um.is_some(),

@@ -249,9 +249,11 @@ pub fn run_settings(
                         "only for the adaptive step (no dt_s); remove one of dt_s and safety",
                     ));
                 }
-                (Some(dt), None) => {
-                    TimeStep::Fixed(units.time_from_s(positive("time.dt_s", dt, "the time step in s")?))
-                }
+                (Some(dt), None) => TimeStep::Fixed(units.time_from_s(positive(
+                    "time.dt_s",
+                    dt,
+                    "the time step in s",
+                )?)),
                 (None, safety) => {
                     let safety = safety.unwrap_or(crate::scene::stability::DEFAULT_SAFETY);
                     if !(safety.is_finite() && safety > 0.0 && safety <= 1.0) {
@@ -265,11 +267,9 @@ pub fn run_settings(
                 }
             };
             let stop = match (s.t_end_s, s.steps) {
-                (Some(t), None) => Stop::Time(units.time_from_s(positive(
-                    "time.t_end_s",
-                    t,
-                    "the end time in s",
-                )?)),
+                (Some(t), None) => {
+                    Stop::Time(units.time_from_s(positive("time.t_end_s", t, "the end time in s")?))
+                }
                 (None, Some(n)) => Stop::Steps(count("time.steps", Some(n), 1)?),
                 _ => {
                     return Err(ConfigError::conflict(

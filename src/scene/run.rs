@@ -208,9 +208,10 @@ impl ObjectModel {
         let Some(physics) = &o.physics else {
             return Err(RunError::BadScene {
                 field: format!("objects[{k}].type"),
-                message: "required by `hemobim run`: \"rbc\", \"capsule\" or \"drop\" with its membrane \
+                message:
+                    "required by `hemobim run`: \"rbc\", \"capsule\" or \"drop\" with its membrane \
                           parameters"
-                    .into(),
+                        .into(),
             });
         };
         let m = &o.mesh;
@@ -522,7 +523,10 @@ fn read_pvd(path: &Path, t_max: f64) -> Result<Vec<PvdDataSet>> {
         Some(line[start..end].to_string())
     };
     let mut out = Vec::new();
-    for line in text.lines().filter(|l| l.trim_start().starts_with("<DataSet")) {
+    for line in text
+        .lines()
+        .filter(|l| l.trim_start().starts_with("<DataSet"))
+    {
         let parsed = (|| {
             Some(PvdDataSet {
                 time: attr(line, "timestep")?.parse().ok()?,
@@ -567,7 +571,10 @@ impl Outputs {
         let frames_dir = self.folder.join("frames");
         for (k, model) in models.iter().enumerate() {
             let mesh = TriMesh::new(
-                state.objects[k].iter().map(|x| x.map(|c| c * l_um)).collect(),
+                state.objects[k]
+                    .iter()
+                    .map(|x| x.map(|c| c * l_um))
+                    .collect(),
                 model.faces.clone(),
             );
             let vel: Vec<[f64; 3]> = eval.velocity.objects[k]
@@ -653,7 +660,11 @@ impl Outputs {
             ];
             values.extend(obs.values().iter().zip(scales).map(|(x, s)| x * s));
             let f = &eval.forces[k];
-            values.extend([f.elastic_energy * e, f.bending_energy * e, f.surface_energy * e]);
+            values.extend([
+                f.elastic_energy * e,
+                f.bending_energy * e,
+                f.surface_energy * e,
+            ]);
         }
         values.push(eval.gmres_iterations as f64);
         values.push(wall);
@@ -694,7 +705,8 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunSummary
     if !scene.walls.is_empty() {
         return Err(RunError::BadScene {
             field: "walls".into(),
-            message: "walls in `hemobim run` are not yet implemented; remove the [[walls]] entries".into(),
+            message: "walls in `hemobim run` are not yet implemented; remove the [[walls]] entries"
+                .into(),
         });
     }
     if scene.objects.is_empty() {
@@ -706,8 +718,9 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunSummary
     let Some(time) = scene.run.time else {
         return Err(RunError::BadScene {
             field: "time".into(),
-            message: "`hemobim run` needs a [time] table (integrator, dt_s or safety, t_end_s or steps)"
-                .into(),
+            message:
+                "`hemobim run` needs a [time] table (integrator, dt_s or safety, t_end_s or steps)"
+                    .into(),
         });
     };
     let output = match (&scene.run.output, &options.out) {
@@ -766,7 +779,11 @@ fn integrate(
     let obs_path = folder.join("observables.csv");
 
     let initial = SceneState {
-        objects: scene.objects.iter().map(|o| o.mesh.vertices.clone()).collect(),
+        objects: scene
+            .objects
+            .iter()
+            .map(|o| o.mesh.vertices.clone())
+            .collect(),
         scalars: Vec::new(),
     };
     let initial_volumes: Vec<f64> = sim.models.iter().map(|m| m.reference.volume).collect();
@@ -775,8 +792,7 @@ fn integrate(
         Some(path) => {
             let c = read_checkpoint(path)?;
             let shapes_match = c.objects.len() == initial.objects.len()
-                && c
-                    .objects
+                && c.objects
                     .iter()
                     .zip(&initial.objects)
                     .all(|(a, b)| a.len() == b.len());
@@ -792,7 +808,12 @@ fn integrate(
                     ),
                 });
             }
-            tracing::info!(step = c.step, time_s = c.time * t_scale, "run: resuming from {}", path.display());
+            tracing::info!(
+                step = c.step,
+                time_s = c.time * t_scale,
+                "run: resuming from {}",
+                path.display()
+            );
             (
                 SceneState {
                     objects: c.objects,
@@ -892,8 +913,12 @@ fn integrate(
         let failure = |e: RunError, y: &SceneState| -> RunError {
             let path = folder.join("failure.hcp");
             match write_checkpoint(&path, &checkpoint_of(t, step, last_dt, y)) {
-                Ok(()) => tracing::error!("run: failed; the last good state is in {}", path.display()),
-                Err(w) => tracing::error!("run: failed, and the last state could not be saved: {w}"),
+                Ok(()) => {
+                    tracing::error!("run: failed; the last good state is in {}", path.display())
+                }
+                Err(w) => {
+                    tracing::error!("run: failed, and the last state could not be saved: {w}")
+                }
             }
             e
         };
@@ -939,7 +964,11 @@ fn integrate(
                 let meshes = sim.meshes(&y);
                 let mut limits = Vec::new();
                 for (k, (m, model)) in meshes.iter().zip(&sim.models).enumerate() {
-                    limits.push(model.stable_step(k, m, method, safety).map_err(|e| failure(e, &y))?);
+                    limits.push(
+                        model
+                            .stable_step(k, m, method, safety)
+                            .map_err(|e| failure(e, &y))?,
+                    );
                 }
                 let mut dt = limits.iter().copied().fold(f64::INFINITY, f64::min);
                 if let Some(te) = t_end {
