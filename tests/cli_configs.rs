@@ -60,16 +60,16 @@ fn quickstart_mesh_writes_vtp_and_pvd() {
         String::from_utf8_lossy(&out.stderr)
     );
     let stdout = String::from_utf8_lossy(&out.stdout);
-    // Two discocytes at level 3: 10 * 4^3 + 2 = 642 vertices and 20 * 4^3 = 1280 faces each.
+    // Two discocytes at level 2: 10 * 4^2 + 2 = 162 vertices and 20 * 4^2 = 320 faces each.
     assert!(
-        stdout.contains("rbc_a") && stdout.contains("642") && stdout.contains("1280"),
+        stdout.contains("rbc_a") && stdout.contains("162") && stdout.contains("320"),
         "{stdout}"
     );
     let pvd = std::fs::read_to_string(out_dir.join("scene.pvd")).unwrap();
     for name in ["rbc_a", "rbc_b"] {
         assert!(pvd.contains(&format!("file=\"{name}.vtp\"")), "{pvd}");
         let vtp = std::fs::read_to_string(out_dir.join(format!("{name}.vtp"))).unwrap();
-        assert!(vtp.contains("NumberOfPoints=\"642\"") && vtp.contains("NumberOfPolys=\"1280\""));
+        assert!(vtp.contains("NumberOfPoints=\"162\"") && vtp.contains("NumberOfPolys=\"320\""));
     }
 }
 
