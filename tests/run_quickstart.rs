@@ -78,3 +78,72 @@ fn short_quickstart_writes_pvd_frames_and_observables() {
     }
     assert!(out_dir.join("checkpoint.hcp").exists());
 }
+
+/// Runs `hemobim run SCENE --out DIR` on scene text; returns the exit code and standard error.
+fn run_text(tag: &str, text: &str) -> (Option<i32>, String, std::path::PathBuf) {
+    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("run_cli_{tag}"));
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).unwrap();
+    let scene = tmp.join("scene.toml");
+    std::fs::write(&scene, text).unwrap();
+    let out_dir = tmp.join("out");
+    let out = Command::new(env!("CARGO_BIN_EXE_hemobim"))
+        .arg("run")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+        out_dir,
+    )
+}
+
+#[test]
+fn incomplete_scenes_are_bad_input_before_any_computation() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let quickstart = std::fs::read_to_string(root.join("configs/quickstart.toml")).unwrap();
+    // No [time] table.
+    let no_time = std::fs::read_to_string(root.join("configs/sphere_free_space.toml")).unwrap();
+    let (code, stderr, out_dir) = run_text("no_time", &no_time);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains("time: `hemobim run` needs a [time] table"),
+        "{stderr}"
+    );
+    assert!(!out_dir.exists(), "nothing is written for a bad scene");
+    // An object with membrane parameters but no `type`.
+    let no_type = quickstart.replacen("type = \"rbc\"", "", 1);
+    let (code, stderr, _) = run_text("no_type", &no_type);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains("objects[0].type: `membrane` and `viscosity_ratio` need a `type`"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_step_far_above_the_stability_limit_fails_with_a_diagnostic_and_a_last_checkpoint() {
+    // dt = 1e-4 s is about 12 times the stability limit of the quickstart cells (about 8e-6 s): the
+    // explicit step amplifies the area-dilatation mode until a face turns over, which the step check
+    // catches before a garbage frame is written.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("configs/quickstart.toml"))
+        .unwrap()
+        .replace("safety = 0.5 ", "dt_s = 1e-4 #")
+        .replace("t_end_s = 3.0e-3", "steps = 50");
+    let (code, stderr, out_dir) = run_text("blowup", &text);
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(stderr.contains("run failed: step "), "{stderr}");
+    assert!(out_dir.join("failure.hcp").exists(), "{stderr}");
+    let last = hemobim::io::checkpoint::read_checkpoint(out_dir.join("failure.hcp")).unwrap();
+    assert!(
+        last.objects
+            .iter()
+            .flatten()
+            .flatten()
+            .all(|x| x.is_finite())
+    );
+}
