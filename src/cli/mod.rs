@@ -10,6 +10,7 @@ pub mod check;
 pub mod error;
 pub mod ewald;
 pub mod mesh_cmd;
+pub mod run;
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -55,6 +56,8 @@ pub enum Command {
         #[command(subcommand)]
         what: bench::BenchCommand,
     },
+    /// Simulate a scene: frames (.vtp + scene.pvd), observables.csv and checkpoints in the output folder.
+    Run(run::RunArgs),
 }
 
 /// Arguments of `check`.
@@ -131,6 +134,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Mesh(args) => mesh_cmd::run(&args),
         Command::Ewald(args) => ewald::run(&args),
         Command::Bench { what } => bench::run_bench(&what),
+        Command::Run(args) => run::run(&args),
     }
 }
 
