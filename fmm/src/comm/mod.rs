@@ -246,6 +246,7 @@ pub(crate) fn check_root(op: &'static str, root: usize, size: usize) -> Result<(
 
 /// Element-wise sum of `size` contributions stored rank after rank in `all` (`all.len() = size n`), added
 /// in rank order into `out` (length `n`).
+#[cfg(any(feature = "mpi", test))]
 pub(crate) fn sum_in_rank_order(all: &[f64], out: &mut [f64]) {
     let n = out.len();
     if n == 0 {
@@ -263,6 +264,7 @@ pub(crate) fn sum_in_rank_order(all: &[f64], out: &mut [f64]) {
 }
 
 /// Element-wise NaN-propagating maximum of the contributions stored rank after rank in `all`.
+#[cfg(any(feature = "mpi", test))]
 pub(crate) fn max_in_rank_order(all: &[f64], out: &mut [f64]) {
     let n = out.len();
     if n == 0 {
