@@ -182,12 +182,12 @@ fn empty_periodic_channel_has_the_duct_profile() {
     // (no-slip, unknown traction) separate the inside from the fluid outside the duct, which the same
     // mean pressure gradient also drives; the inside profile is the duct series times a constant, so the
     // test compares u(y, z)/u(0, 0) with the series at interior points. Error budget: linear elements with
-    // h = 1/12 (O(h^2) ~ 7e-3 on the traction, far less on the velocity away from the wall, where the
+    // h = 1/16 (O(h^2) ~ 4e-3 on the traction, far less on the velocity away from the wall, where the
     // single layer smooths it) and quadrature 1e-4: within the 1 % acceptance. Velocities at points 0.02
     // from the wall must vanish to the same relative accuracy as the no-slip condition is imposed.
     use hemobim::mesh::channel;
     let (w, h) = (1.0, 0.8);
-    let mesh = channel(1.0, w, h, [0.0, 0.0], 1.0 / 12.0).unwrap();
+    let mesh = channel(1.0, w, h, [0.0, 0.0], 1.0 / 16.0).unwrap();
     let bx = PeriodicBox::new([1.0, 2.0, 1.8]).unwrap();
     let scene = Scene {
         objects: vec![Object {

@@ -139,15 +139,15 @@ fn pointwise_dense_solve(scene: &Scene<'_>, o: &SolverOptions) -> Solution {
 }
 
 /// Solve `scene` with both backends at `tol` (the reference pointwise when `pointwise`); return the largest
-/// RMS relative difference over the velocities of the objects `velocity_of` and the solved traction jumps
-/// of the walls `traction_of`.
+/// RMS relative difference over the velocities of the objects `velocity_of`, and that over the solved
+/// traction jumps of the walls `traction_of` (0 when none).
 fn fast_vs_dense(
     scene: &Scene<'_>,
     tol: f64,
     pointwise: bool,
     velocity_of: &[usize],
     traction_of: &[usize],
-) -> f64 {
+) -> (f64, f64) {
     let o = SolverOptions {
         tolerance: tol,
         ..Default::default()
@@ -169,6 +169,7 @@ fn fast_vs_dense(
         .unwrap();
     let tf = t.elapsed().as_secs_f64();
     let mut worst: f64 = 0.0;
+    let mut worst_traction: f64 = 0.0;
     for &k in velocity_of {
         let e = rms_rel(&f.velocity[k], &d.velocity[k]);
         eprintln!("tol {tol:.0e}: object {k} velocity, Fast vs Dense {e:.2e}");
@@ -177,14 +178,14 @@ fn fast_vs_dense(
     for &k in traction_of {
         let e = rms_rel(&f.traction_jump[k], &d.traction_jump[k]);
         eprintln!("tol {tol:.0e}: object {k} wall traction, Fast vs Dense {e:.2e}");
-        worst = worst.max(e);
+        worst_traction = worst_traction.max(e);
     }
     eprintln!(
         "tol {tol:.0e}: GMRES iterations Fast {:?}, Dense {:?}; wall time (not a benchmark) Dense {td:.1} s, Fast {tf:.1} s",
         f.gmres.as_ref().map(|r| r.iterations),
         d.gmres.as_ref().map(|r| r.iterations),
     );
-    worst
+    (worst, worst_traction)
 }
 
 /// An RBC (lambda = 5, rim radius 0.9, axis z, at the origin) between two bubbles with opposite fluxes +-Q
@@ -224,22 +225,20 @@ fn rbc_and_bubbles(level: u32, tol: f64) -> f64 {
             mean_velocity: [0.05, 0.0, 0.02],
         },
     };
-    fast_vs_dense(&scene, tol, tol < 1e-5, &[0, 1, 2], &[])
+    fast_vs_dense(&scene, tol, tol < 1e-5, &[0, 1, 2], &[]).0
 }
 
 /// An RBC (lambda = 5, rim radius 0.6, axis z) in a periodic rectangular duct along x (width 1.6, height
 /// 1.2), its rim 0.1 from the wall y = 0.8, driven by a mean flow along the duct; the walls are no-slip.
 ///
-/// Known defect (why the two tests using this are ignored): `channel` builds the tube with its end rings
-/// duplicated (vertex `(n_axial, k)` is the periodic image of `(0, k)`), and the solver keeps both as separate
-/// unknowns. Collocating the first-kind wall equation at two points that coincide in the box gives two
-/// identical rows, so the system is rank-deficient and the split of the traction between the two half-hats
-/// at the seam is undetermined. Measured (release): at tol 1e-4 the wall traction differs by 2.1e-1 between
-/// Fast and Dense (RBC velocity 2.6e-4), at 1e-7 by 2.3e-1 (RBC velocity 6.2e-4), with GMRES taking 34 and 73
-/// iterations (Fast) against 9 and 14 (Dense). Not a uniform normal traction (projecting out `c n` leaves
-/// 2.1e-1). The fix belongs in the solver (merge each seam pair into one unknown, or replace the duplicate row
-/// by `Delta f_b - Delta f_a = 0`); the tests stay as the acceptance check for it.
-fn rbc_in_channel(level: u32, edge: f64, tol: f64) -> f64 {
+///
+/// The channel's end rings are duplicated (vertex `(n_axial, k)` is the periodic image of `(0, k)`); the
+/// solver ties each pair by traction continuity (`System::with_periodic_seams`). Without that the duplicate
+/// collocation rows made the system rank-deficient and Fast and Dense differed by 0.2 in the wall traction
+/// (measured before the fix).
+///
+/// Returns the RMS relative differences of the RBC velocity and of the wall traction.
+fn rbc_in_channel(level: u32, edge: f64, tol: f64) -> (f64, f64) {
     let length = 2.4;
     let bx = PeriodicBox::new([length, 2.4, 2.0]).unwrap();
     let wall = channel(length, 1.6, 1.2, [0.0, 0.0], edge).unwrap();
@@ -295,30 +294,42 @@ fn rbc_and_bubble_pair_fast_matches_dense_at_1e_7() {
 }
 
 #[test]
-#[ignore = "known defect: the channel's periodic seam vertices are not merged, so eq. (3.5) has duplicate \
-            collocation rows and the wall traction is undetermined (Fast vs Dense differ by ~0.2 in it); see \
-            the comment on rbc_in_channel"]
 fn rbc_near_channel_wall_fast_matches_dense_at_1e_4() {
     let tol = 1e-4;
-    let e = rbc_in_channel(2, 0.2, tol);
+    let (e, et) = rbc_in_channel(2, 0.2, tol);
     assert!(
         e < 10.0 * tol,
-        "Fast vs Dense {e:.3e} > 10 tol = {:.1e}",
+        "RBC velocity: Fast vs Dense {e:.3e} > 10 tol = {:.1e}",
         10.0 * tol
+    );
+    // The wall traction solves a first-kind equation: an operator or residual error tol in the velocity
+    // becomes up to kappa tol in the traction, kappa the condition number of the (unpreconditioned in Fast)
+    // single-layer wall block, O(L/h) ~ 10-30 for these walls (L ~ 1.2 the duct height, h = 0.2-0.3 and the
+    // RBC-wall gap 0.1). Bound: 50 tol.
+    assert!(
+        et < 50.0 * tol,
+        "wall traction: Fast vs Dense {et:.3e} > 50 tol = {:.1e}",
+        50.0 * tol
     );
 }
 
 #[test]
-#[ignore = "known defect: the channel's periodic seam vertices are not merged, so eq. (3.5) has duplicate \
-            collocation rows and the wall traction is undetermined (Fast vs Dense differ by ~0.2 in it); see \
-            the comment on rbc_in_channel"]
 fn rbc_near_channel_wall_fast_matches_dense_at_1e_7() {
     // Level 1 RBC, a coarser wall and the pointwise dense reference: see the module doc.
     let tol = 1e-7;
-    let e = rbc_in_channel(1, 0.3, tol);
+    let (e, et) = rbc_in_channel(1, 0.3, tol);
     assert!(
         e < 10.0 * tol,
-        "Fast vs Dense {e:.3e} > 10 tol = {:.1e}",
+        "RBC velocity: Fast vs Dense {e:.3e} > 10 tol = {:.1e}",
         10.0 * tol
+    );
+    // The wall traction solves a first-kind equation: an operator or residual error tol in the velocity
+    // becomes up to kappa tol in the traction, kappa the condition number of the (unpreconditioned in Fast)
+    // single-layer wall block, O(L/h) ~ 10-30 for these walls (L ~ 1.2 the duct height, h = 0.2-0.3 and the
+    // RBC-wall gap 0.1). Bound: 50 tol.
+    assert!(
+        et < 50.0 * tol,
+        "wall traction: Fast vs Dense {et:.3e} > 50 tol = {:.1e}",
+        50.0 * tol
     );
 }

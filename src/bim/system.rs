@@ -480,6 +480,9 @@ pub struct System<'o, O: LayerOperator> {
     flux_weight: Vec<[f64; 3]>,
     /// Box volume in a periodic domain (enables the zero-mode term of [`super::periodic`]).
     box_volume: Option<f64>,
+    /// Per vertex: the lower-numbered vertex of the same wall that is its periodic image, if any (see
+    /// [`System::with_periodic_seams`]).
+    seam_partner: Vec<Option<usize>>,
 }
 
 impl<'o, O: LayerOperator> System<'o, O> {
@@ -519,7 +522,49 @@ impl<'o, O: LayerOperator> System<'o, O> {
             known_weight,
             flux_weight,
             box_volume,
+            seam_partner: vec![None; geometry.n_vertices()],
         }
+    }
+
+    /// Tie the duplicated seam vertices of periodic walls (e.g. the end rings of [`crate::mesh::channel`]).
+    ///
+    /// A wall that closes up under the lattice has vertices `b` that coincide with a lower-numbered vertex `a`
+    /// of the same wall one box period away. Collocating the first-kind row at both gives two identical
+    /// equations, so the system is rank-deficient and the traction split between the two half-hats is
+    /// undetermined. The row of `b` is replaced by the continuity condition
+    /// `s (Delta f_b - Delta f_a) = 0` (the traction is continuous across the seam, which is one surface), with
+    /// `s = sqrt(S_k/(4 pi))/mu` the size of the wall block. Matching is by minimum image to `1e-8` of the
+    /// shortest box side, as in the scene validation.
+    pub fn with_periodic_seams(mut self, bx: &hemobim_fmm::PeriodicBox) -> Self {
+        let g = self.geometry;
+        let tol = 1e-8 * bx.min_length();
+        for k in 0..g.n_objects() {
+            if !self.wall[k] {
+                continue;
+            }
+            let r = g.ranges[k].clone();
+            for v in r.clone() {
+                let p = g.positions[v];
+                self.seam_partner[v] = (r.start..v).find(|&w| {
+                    let d = sub(p, g.positions[w]);
+                    crate::mesh::vec3::norm(bx.min_image(d)) < tol
+                        && crate::mesh::vec3::norm(d) > 0.5 * bx.min_length()
+                });
+            }
+        }
+        let n = self.seam_partner.iter().filter(|p| p.is_some()).count();
+        if n > 0 {
+            tracing::info!(
+                vertices = n,
+                "bim: periodic wall seams, duplicate rows replaced by traction continuity"
+            );
+        }
+        self
+    }
+
+    /// Scale `s` of the seam continuity rows of wall `k`.
+    fn seam_scale(&self, k: usize) -> f64 {
+        (self.geometry.areas[k] / (4.0 * PI)).sqrt() / self.viscosity
     }
 
     /// The periodic zero-mode term `(1/V) sum_q (1 - lb_q) oint_q x (u . n) dS` (exact for linear elements:
@@ -598,6 +643,12 @@ impl<'o, O: LayerOperator> System<'o, O> {
                     r = crate::mesh::vec3::add(r, zm);
                     y[v] = add_scaled(r, c, g.vertex_normals[v]);
                 }
+                let s = self.seam_scale(k);
+                for v in g.ranges[k].clone() {
+                    if let Some(a) = self.seam_partner[v] {
+                        y[v] = scale(sub(x[v], x[a]), s);
+                    }
+                }
             } else {
                 let a = 2.0 / (1.0 + lb);
                 let c = (1.0 - lb) / (1.0 + lb) * flux / g.areas[k];
@@ -632,7 +683,11 @@ impl<'o, O: LayerOperator> System<'o, O> {
                 ObjectKind::Wall { velocity } => {
                     for (i, v) in g.ranges[k].clone().enumerate() {
                         let r = add_scaled(background[v], -1.0 / (8.0 * PI * mu), b[v]);
-                        b[v] = sub(r, velocity[i]);
+                        b[v] = if self.seam_partner[v].is_some() {
+                            [0.0; 3]
+                        } else {
+                            sub(r, velocity[i])
+                        };
                     }
                 }
                 kind => {
@@ -669,9 +724,16 @@ impl<'o, O: LayerOperator> System<'o, O> {
             let m = 3 * r.len();
             let Some(raw) = self_block(k) else { continue };
             let defl = self.wall_deflation(k) / g.areas[k];
+            let s = self.seam_scale(k);
             let entry = |i: usize, j: usize| {
                 let (vi, ci) = (r.start + i / 3, i % 3);
                 let (vj, cj) = (r.start + j / 3, j % 3);
+                if let Some(a) = self.seam_partner[vi] {
+                    // The continuity row s (Delta f_b - Delta f_a) of `with_periodic_seams`.
+                    let own = if i == j { s } else { 0.0 };
+                    let other = if vj == a && cj == ci { s } else { 0.0 };
+                    return own - other;
+                }
                 raw[i * m + j] / (8.0 * PI * self.viscosity)
                     + defl * g.vertex_normals[vi][ci] * self.flux_weight[vj][cj]
             };
@@ -755,13 +817,16 @@ pub fn solve_with<O: LayerOperator>(
 ) -> Result<Solution> {
     let n = geometry.n_vertices();
     let kinds: Vec<&ObjectKind> = scene.objects.iter().map(|o| &o.kind).collect();
-    let system = System::new(
+    let mut system = System::new(
         operator,
         geometry,
         &kinds,
         scene.viscosity,
         scene.box_volume(),
     );
+    if let Domain::Periodic { bx, .. } = &scene.domain {
+        system = system.with_periodic_seams(bx);
+    }
     let mut traction = vec![[0.0; 3]; n];
     for (k, obj) in scene.objects.iter().enumerate() {
         if !obj.kind.is_wall() {
