@@ -23,6 +23,9 @@
 //!   `L_k = sqrt(S_k/(4 pi))`, removes this null space (the range of `N_k` carries no flux, so the added term
 //!   selects `oint Delta f . n = 0` and leaves the velocity unchanged). `L_k/mu` matches the size of
 //!   `N/(8 pi mu)` on a sphere (`2 a/(3 mu)` for a uniform density).
+//!   A wall that closes up under the box lattice (a [`crate::mesh::channel`]) carries its seam vertices twice;
+//!   the duplicate's row is replaced by traction continuity ([`System::with_periodic_seams`]), since two
+//!   collocations at one point of the box would make the system rank-deficient.
 //!
 //! Skipped paths (logged with `tracing`): with no walls, no bubbles and every `lb = 1` the velocity is
 //! explicit and no system is solved; without bubbles there are no flux terms; without walls no first-kind
