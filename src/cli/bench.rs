@@ -18,6 +18,37 @@ use super::{CliError, Result};
 pub enum BenchCommand {
     /// The spectral Ewald sums of `hemobim-fmm` (defaults: the full benchmark of issue 3; it takes long).
     Ewald(BenchEwaldArgs),
+    /// The boundary integral operator (Fast against Dense) on discocytes in a periodic box, issue 5's
+    /// benchmark ([`crate::bim::bench`]): setup, apply and solve times, GMRES iterations, error against Dense.
+    Bim(BenchBimArgs),
+}
+
+/// Arguments of `bench bim`.
+#[derive(Debug, Args)]
+pub struct BenchBimArgs {
+    /// Numbers of cells, one row each.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "N,N,..",
+        default_value = "2,10"
+    )]
+    pub cells: Vec<usize>,
+    /// Icosphere level of each discocyte (3: 642 vertices).
+    #[arg(long, default_value_t = 3)]
+    pub level: u32,
+    /// Volume fraction of the cells (hematocrit), in (0, 0.3].
+    #[arg(long, default_value_t = 0.15)]
+    pub hematocrit: f64,
+    /// Viscosity ratio of the cells.
+    #[arg(long = "lambda", default_value_t = 5.0)]
+    pub viscosity_ratio: f64,
+    /// Requested tolerance of the Ewald sums and of GMRES.
+    #[arg(long, default_value_t = 1e-6)]
+    pub tol: f64,
+    /// Largest scene, in vertices, that is also solved with the Dense backend for the error column.
+    #[arg(long, default_value_t = 1400)]
+    pub dense_max_vertices: usize,
 }
 
 /// A point set of the benchmark.
@@ -128,7 +159,10 @@ fn config(args: &BenchEwaldArgs) -> Result<BenchConfig> {
 
 /// Runs `hemobim bench ...`.
 pub fn run_bench(command: &BenchCommand) -> Result<()> {
-    let BenchCommand::Ewald(args) = command;
+    let args = match command {
+        BenchCommand::Ewald(args) => args,
+        BenchCommand::Bim(args) => return run_bench_bim(args),
+    };
     let cfg = config(args)?;
     println!(
         "{:<10} {:<10} {:>8} {:>6} {:>3} {:>14} {:>2} {:>8} {:>8} {:>7} {:>7} {:>7} {:>7} {:>9} {:>8} {:>8} {:>8}",
@@ -184,5 +218,24 @@ pub fn run_bench(command: &BenchCommand) -> Result<()> {
         })?;
         println!("wrote {}", path.display());
     }
+    Ok(())
+}
+
+/// `bench bim`: runs [`crate::bim::bench::run`] and prints its table.
+fn run_bench_bim(args: &BenchBimArgs) -> Result<()> {
+    use crate::bim::BimError;
+    let cfg = crate::bim::bench::BenchConfig {
+        cells: args.cells.clone(),
+        level: args.level,
+        hematocrit: args.hematocrit,
+        viscosity_ratio: args.viscosity_ratio,
+        tolerance: args.tol,
+        dense_max_vertices: args.dense_max_vertices,
+    };
+    let rows = crate::bim::bench::run(&cfg).map_err(|e| match e {
+        BimError::InvalidParameter { .. } => CliError::BadArgument(e.to_string()),
+        other => CliError::Internal(other.to_string()),
+    })?;
+    print!("{}", crate::bim::bench::format_rows(&rows));
     Ok(())
 }

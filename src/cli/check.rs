@@ -174,11 +174,43 @@ pub fn summary(scene: &SceneConfig) -> String {
             100.0 * object_volume / v
         );
     }
-    let _ = writeln!(
-        s,
-        "would compute: the initial meshes only (geometry). hemobim has no flow solver yet, so no velocity, \
-         force or time step is computed; `hemobim mesh {} --out DIR` writes these meshes for ParaView.",
-        scene.origin.display()
-    );
+    let _ = writeln!(s, "{}", would_compute(scene));
     s
+}
+
+/// What `hemobim run` would compute for this scene, in one line: the physics of each object, the flow,
+/// and the solver path (explicit when every viscosity ratio is 1, GMRES otherwise), or that the scene is
+/// geometry only.
+fn would_compute(scene: &SceneConfig) -> String {
+    let physics: Vec<_> = scene
+        .objects
+        .iter()
+        .filter_map(|o| o.physics.as_ref())
+        .collect();
+    if physics.is_empty() {
+        return format!(
+            "would compute: the initial meshes only (no object has physics, so `hemobim run` has nothing \
+             to move); `hemobim mesh {} --out DIR` writes them for ParaView.",
+            scene.origin.display()
+        );
+    }
+    let mut kinds: Vec<&str> = physics.iter().map(|p| p.type_name()).collect();
+    kinds.sort_unstable();
+    kinds.dedup();
+    let explicit = physics.iter().all(|p| p.viscosity_ratio() == 1.0);
+    let flow = match &scene.run.flow {
+        Some(crate::config::run::FlowConfig::Shear { .. }) => "free-space simple shear",
+        _ => "no imposed flow",
+    };
+    format!(
+        "would compute: `hemobim run` with {} object(s) with physics ({}), {flow}, dense boundary integral \
+         backend, {}.",
+        physics.len(),
+        kinds.join(", "),
+        if explicit {
+            "explicit velocity (every viscosity ratio is 1, no GMRES)"
+        } else {
+            "a GMRES solve of eq. (3.5) per velocity evaluation"
+        }
+    )
 }
