@@ -52,51 +52,10 @@ fn main() {
     if std::env::var("NO_FMM3D").is_ok() {
         cfg.fmm3d_script = None;
     }
-    println!(
-        "{:<10} {:<10} {:>8} {:>6} {:>3} {:>14} {:>2} {:>8} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>9} {:>9} {:>8} {:>8}",
-        "kernel",
-        "points",
-        "N",
-        "tol",
-        "thr",
-        "grid",
-        "P",
-        "plan",
-        "apply",
-        "real",
-        "spread",
-        "fft",
-        "gather",
-        "weights",
-        "achieved",
-        "peakMiB",
-        "direct",
-        "fmm3d"
-    );
+    println!("{}", BenchRow::table_header());
     let mut lines = vec![BenchRow::CSV_HEADER.to_string()];
     run(&cfg, |r| {
-        let o = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
-        println!(
-            "{:<10} {:<10} {:>8} {:>6.0e} {:>3} {:>14} {:>2} {:>8.3} {:>8.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>9} {:>9} {:>8} {:>8}",
-            r.kernel.to_string(),
-            r.points.to_string(),
-            r.n,
-            r.tolerance,
-            r.threads,
-            format!("{}x{}x{}", r.grid[0], r.grid[1], r.grid[2]),
-            r.support,
-            r.plan_s,
-            r.apply_s,
-            r.real_s,
-            r.spread_s,
-            r.fft_s,
-            r.gather_s,
-            r.weights_s,
-            r.achieved_error.map_or("-".into(), |e| format!("{e:.1e}")),
-            r.peak_rss_bytes.map_or("-".into(), |b| format!("{}", b >> 20)),
-            o(r.direct_s, 2),
-            o(r.fmm3d_s, 3),
-        );
+        println!("{}", r.table_line());
         lines.push(r.csv_line());
     })
     .unwrap();

@@ -148,6 +148,61 @@ pub struct BenchRow {
 }
 
 impl BenchRow {
+    /// The header of the fixed-width table that [`Self::table_line`] fills: times in seconds of one apply
+    /// (plan separately), split by phase; achieved RMS relative error; peak resident memory in MiB; the
+    /// free-space direct sum and FMM3D in seconds (`-` where not measured).
+    pub fn table_header() -> String {
+        format!(
+            "{:<10} {:<10} {:>8} {:>6} {:>3} {:>14} {:>2} {:>8} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>9} {:>9} {:>8} {:>8}",
+            "kernel",
+            "points",
+            "N",
+            "tol",
+            "thr",
+            "grid",
+            "P",
+            "plan",
+            "apply",
+            "real",
+            "spread",
+            "fft",
+            "gather",
+            "weights",
+            "achieved",
+            "peakMiB",
+            "direct",
+            "fmm3d"
+        )
+    }
+
+    /// This row as one line of the table headed by [`Self::table_header`].
+    pub fn table_line(&self) -> String {
+        let o = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
+        format!(
+            "{:<10} {:<10} {:>8} {:>6.0e} {:>3} {:>14} {:>2} {:>8.3} {:>8.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>9} {:>9} {:>8} {:>8}",
+            self.kernel.to_string(),
+            self.points.to_string(),
+            self.n,
+            self.tolerance,
+            self.threads,
+            format!("{}x{}x{}", self.grid[0], self.grid[1], self.grid[2]),
+            self.support,
+            self.plan_s,
+            self.apply_s,
+            self.real_s,
+            self.spread_s,
+            self.fft_s,
+            self.gather_s,
+            self.weights_s,
+            self.achieved_error
+                .map_or("-".into(), |e| format!("{e:.1e}")),
+            self.peak_rss_bytes
+                .map_or("-".into(), |b| format!("{}", b >> 20)),
+            o(self.direct_s, 2),
+            o(self.fmm3d_s, 3),
+        )
+    }
+
     /// The CSV header matching [`Self::csv_line`].
     pub const CSV_HEADER: &'static str = "kernel,points,n,tolerance,threads,xi,r_c,m1,m2,m3,support,\
 predicted_error,plan_s,apply_s,real_s,weights_s,spread_s,fft_s,kspace_s,gather_s,plan_bytes,peak_rss_bytes,\
