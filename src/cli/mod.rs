@@ -10,6 +10,7 @@ pub mod check;
 pub mod error;
 pub mod ewald;
 pub mod mesh_cmd;
+pub mod render;
 pub mod run;
 
 use std::io::IsTerminal;
@@ -58,6 +59,8 @@ pub enum Command {
     },
     /// Simulate a scene: frames (.vtp + scene.pvd), observables.csv and checkpoints in the output folder.
     Run(run::RunArgs),
+    /// Draw one frame of a run's output (.pvd and its .vtp files) as an SVG picture, coloured by a field.
+    Render(render::RenderArgs),
 }
 
 /// Arguments of `check`.
@@ -135,6 +138,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Ewald(args) => ewald::run(&args),
         Command::Bench { what } => bench::run_bench(&what),
         Command::Run(args) => run::run(&args),
+        Command::Render(args) => render::run(&args),
     }
 }
 

@@ -5,3 +5,5 @@ pub mod checkpoint;
 pub mod csv;
 pub mod observables;
 pub mod pvd;
+pub mod render;
+pub mod vtp_read;
