@@ -14,3 +14,4 @@ pub mod io;
 pub mod mechanics;
 pub mod mesh;
 pub mod scene;
+pub mod validate;

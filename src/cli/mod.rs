@@ -11,6 +11,7 @@ pub mod error;
 pub mod ewald;
 pub mod mesh_cmd;
 pub mod run;
+pub mod validate;
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -58,6 +59,8 @@ pub enum Command {
     },
     /// Simulate a scene: frames (.vtp + scene.pvd), observables.csv and checkpoints in the output folder.
     Run(run::RunArgs),
+    /// Run validation cases against published values and write validation/REPORT.md with plots.
+    Validate(validate::ValidateArgs),
 }
 
 /// Arguments of `check`.
@@ -135,6 +138,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Ewald(args) => ewald::run(&args),
         Command::Bench { what } => bench::run_bench(&what),
         Command::Run(args) => run::run(&args),
+        Command::Validate(args) => validate::run(&args),
     }
 }
 

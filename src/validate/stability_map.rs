@@ -1,0 +1,373 @@
+//! The stable-time-step map: for each force law (Skalak, neo-Hookean, Helfrich bending, surface tension)
+//! and explicit integrator (Euler, Heun's RK2, RK4), the largest stable fixed step against mesh level,
+//! found by bisection on short runs, beside the step that `hemobim run` picks adaptively.
+//!
+//! # The trial
+//!
+//! A sphere of radius `a = 1` (icosphere of the level) in fluid of viscosity `mu = 1` at rest, `lambda = 1`,
+//! so that the velocity is explicit, `u = -N Delta f/(8 pi mu)` ([`crate::bim::solve_dense`]). The
+//! sphere is the force-free state of each law (the stress-free reference of the elastic laws, an
+//! equilibrium of bending with `H0 = 0` and of tension), and the initial state is the sphere with every
+//! vertex moved along its normal by `1e-3 h xi_i`, `xi_i` uniform in `[-1, 1]` (ChaCha8, seed 6), `h` the
+//! shortest edge. The linearised dynamics relaxes every mode; a step `dt` is *stable* when, after `steps`
+//! fixed steps, the largest vertex speed is below its initial value and every value is finite. Above the
+//! limit the finest modes, which carry most of the initial speed, grow by `|R(z)|^steps` with the
+//! method's amplification factor `R`, so the criterion separates the two sides to within the bisection's
+//! resolution once `|R|^steps` is well away from 1; close to the limit (`|R| = 1 + delta`) a run of
+//! `steps` steps cannot see growth below about `1/steps`, which biases the found step up by a few per cent
+//! (the registry uses 20 steps).
+//!
+//! # The search
+//!
+//! Start at the mode-analysis limit `dt_mode` ([`crate::scene::stability`], safety 1); double (or halve)
+//! until the bracket `[stable, unstable]` is found, then `bisections` geometric bisections: the bracket
+//! ratio is `2^(1/2^bisections)` (4 bisections: 4.4 %).
+//!
+//! # The adaptive step
+//!
+//! `dt_adaptive` is what `hemobim run` uses for that law: the mode-analysis limit with the scene's safety
+//! factor ([`DEFAULT_SAFETY`]) and the same effective in-plane moduli as `crate::scene::run` (neo-Hookean
+//! `2 G_s`, Skalak `G_s (1 + C)`). The map shows `dt_adaptive <= dt_stable`.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::error::{Result, ValidateError};
+use crate::bim::{
+    BackgroundFlow, Domain as BimDomain, Object, ObjectKind, Scene, SolverOptions, solve_dense,
+};
+use crate::mechanics::bending::{BendingLaw, CotangentStrongBending, HelfrichParams};
+use crate::mechanics::elastic::ElasticMembrane;
+use crate::mechanics::shell::{BubbleShell, TensionLaw};
+use crate::mechanics::{ForceLaw, SurfaceForce};
+use crate::mesh::{TriMesh, icosphere};
+use crate::scene::SceneState;
+use crate::scene::integrate::{Method, rk_step};
+use crate::scene::stability::{
+    DEFAULT_SAFETY, StabilityConstants, bending_time_step, shear_time_step, shortest_edge,
+    tension_time_step,
+};
+
+/// Skalak area ratio `C` of the map (as in `configs/quickstart.toml`).
+pub const SKALAK_AREA_RATIO: f64 = 10.0;
+
+/// The force laws of the map, each with modulus 1 in internal units (`G_s`, `kappa_B`, `gamma`); the
+/// limits scale as 1/modulus, so the ratios to the mode analysis do not depend on it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MapLaw {
+    /// Skalak, `G_s = 1`, `C` = [`SKALAK_AREA_RATIO`].
+    Skalak,
+    /// Neo-Hookean, `G_s = 1`.
+    NeoHookean,
+    /// Helfrich bending (method C), `kappa_B = 1`, `H0 = 0`.
+    Bending,
+    /// Constant surface tension `gamma = 1`.
+    Tension,
+}
+
+impl MapLaw {
+    /// Every law, in the report's order.
+    pub const ALL: [MapLaw; 4] = [
+        MapLaw::Skalak,
+        MapLaw::NeoHookean,
+        MapLaw::Bending,
+        MapLaw::Tension,
+    ];
+
+    /// The name in the report.
+    pub fn name(self) -> &'static str {
+        match self {
+            MapLaw::Skalak => "skalak",
+            MapLaw::NeoHookean => "neo_hookean",
+            MapLaw::Bending => "bending",
+            MapLaw::Tension => "tension",
+        }
+    }
+}
+
+/// The integrators of the map (those of `[time] integrator`).
+pub const MAP_METHODS: [Method; 3] = [Method::Euler, Method::Heun, Method::Rk4];
+
+/// One point of the map.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MapEntry {
+    /// The law.
+    pub law: MapLaw,
+    /// The integrator.
+    pub method: Method,
+    /// Icosphere level.
+    pub level: u32,
+    /// Shortest edge `h` (radius 1).
+    pub h: f64,
+    /// Largest step found stable (internal time, `mu a/modulus` units).
+    pub dt_stable: f64,
+    /// Smallest step found unstable.
+    pub dt_unstable: f64,
+    /// The mode-analysis limit at safety 1.
+    pub dt_mode: f64,
+    /// The step `hemobim run` takes adaptively at [`DEFAULT_SAFETY`].
+    pub dt_adaptive: f64,
+}
+
+struct Trial {
+    law: MapLaw,
+    method: Method,
+    reference: TriMesh,
+    start: Vec<[f64; 3]>,
+    elastic: Option<Box<dyn ForceLaw>>,
+}
+
+fn fail(what: &str, e: impl std::fmt::Display) -> ValidateError {
+    ValidateError::StabilityMap {
+        what: what.into(),
+        message: e.to_string(),
+    }
+}
+
+impl Trial {
+    fn new(law: MapLaw, method: Method, level: u32) -> Result<Self> {
+        let what = format!("{} {} level {level}", law.name(), method.name());
+        let reference = icosphere(level, 1.0).map_err(|e| fail(&what, e))?;
+        let h = shortest_edge(&reference).map_err(|e| fail(&what, e))?;
+        let normals = reference.vertex_normals();
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        let start = reference
+            .vertices
+            .iter()
+            .zip(&normals)
+            .map(|(x, n)| {
+                let s = 1e-3 * h * rng.gen_range(-1.0..=1.0);
+                [x[0] + s * n[0], x[1] + s * n[1], x[2] + s * n[2]]
+            })
+            .collect();
+        let elastic = match law {
+            MapLaw::Skalak => Some(Box::new(
+                ElasticMembrane::skalak(&reference, 1.0, SKALAK_AREA_RATIO)
+                    .map_err(|e| fail(&what, e))?,
+            ) as Box<dyn ForceLaw>),
+            MapLaw::NeoHookean => Some(Box::new(
+                ElasticMembrane::neo_hookean(&reference, 1.0).map_err(|e| fail(&what, e))?,
+            ) as Box<dyn ForceLaw>),
+            _ => None,
+        };
+        Ok(Self {
+            law,
+            method,
+            reference,
+            start,
+            elastic,
+        })
+    }
+
+    fn what(&self) -> String {
+        format!(
+            "{} {} ({} vertices)",
+            self.law.name(),
+            self.method.name(),
+            self.reference.vertices.len()
+        )
+    }
+
+    fn velocity(&self, x: &[[f64; 3]]) -> std::result::Result<Vec<[f64; 3]>, String> {
+        let mesh = TriMesh::new(x.to_vec(), self.reference.faces.clone());
+        let force: SurfaceForce = match self.law {
+            MapLaw::Skalak | MapLaw::NeoHookean => match &self.elastic {
+                Some(e) => e.forces(&mesh).map_err(|e| e.to_string())?,
+                None => return Err("elastic law missing".into()),
+            },
+            MapLaw::Bending => {
+                CotangentStrongBending::new(
+                    HelfrichParams::new(1.0, 0.0).map_err(|e| e.to_string())?,
+                )
+                .evaluate(&mesh)
+                .map_err(|e| e.to_string())?
+                .force
+            }
+            MapLaw::Tension => {
+                BubbleShell::new(TensionLaw::Constant(1.0), 0.0)
+                    .and_then(|s| s.evaluate(&mesh, 0.0))
+                    .map_err(|e| e.to_string())?
+                    .force
+            }
+        };
+        let tj = force
+            .traction_jump(&mesh.mixed_areas())
+            .map_err(|e| e.to_string())?;
+        let scene = Scene {
+            objects: vec![Object {
+                mesh: &mesh,
+                kind: ObjectKind::Capsule {
+                    viscosity_ratio: 1.0,
+                },
+                traction_jump: tj,
+            }],
+            viscosity: 1.0,
+            background: BackgroundFlow::None,
+            domain: BimDomain::FreeSpace,
+        };
+        let options = SolverOptions {
+            tolerance: 1e-4,
+            ..SolverOptions::default()
+        };
+        let solution =
+            tracing::subscriber::with_default(tracing::subscriber::NoSubscriber::default(), || {
+                solve_dense(&scene, &options)
+            })
+            .map_err(|e| e.to_string())?;
+        solution
+            .velocity
+            .into_iter()
+            .next()
+            .ok_or_else(|| "no velocity".to_string())
+    }
+
+    /// Whether `steps` fixed steps of `dt` from the perturbed sphere keep the speed below its start.
+    fn stable(&self, dt: f64, steps: usize) -> Result<bool> {
+        let speed = |u: &[[f64; 3]]| {
+            u.iter()
+                .map(|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
+                .fold(
+                    0.0_f64,
+                    |m, s| if s.is_nan() { f64::INFINITY } else { m.max(s) },
+                )
+        };
+        let u0 = self
+            .velocity(&self.start)
+            .map_err(|e| fail(&self.what(), format!("initial velocity: {e}")))?;
+        let s0 = speed(&u0);
+        let mut y = SceneState {
+            objects: vec![self.start.clone()],
+            scalars: Vec::new(),
+        };
+        #[derive(Debug)]
+        struct StepFailed(String);
+        impl std::fmt::Display for StepFailed {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(&self.0)
+            }
+        }
+        impl std::error::Error for StepFailed {}
+        let mut velocity =
+            |_t: f64, s: &SceneState| -> std::result::Result<SceneState, StepFailed> {
+                if s.objects[0].iter().flatten().any(|c| !c.is_finite()) {
+                    return Err(StepFailed("non-finite positions".into()));
+                }
+                Ok(SceneState {
+                    objects: vec![self.velocity(&s.objects[0]).map_err(StepFailed)?],
+                    scalars: Vec::new(),
+                })
+            };
+        for n in 0..steps {
+            match rk_step(self.method, n as f64 * dt, &y, dt, None, &mut velocity) {
+                Ok(s) => y = s.y,
+                // A force law that fails on the grown perturbation (degenerate or inverted triangles) is
+                // the instability seen early.
+                Err(_) => return Ok(false),
+            }
+        }
+        match self.velocity(&y.objects[0]) {
+            Ok(u) => Ok(speed(&u) < s0),
+            Err(_) => Ok(false),
+        }
+    }
+}
+
+/// The step `hemobim run` takes for `law` on a mesh with shortest edge `h` at safety `safety` (module docs).
+pub fn adaptive_step(law: MapLaw, method: Method, h: f64, safety: f64) -> Result<f64> {
+    let what = format!("{} {}", law.name(), method.name());
+    let c =
+        StabilityConstants::from_mode_analysis(method, 1.0, safety).map_err(|e| fail(&what, e))?;
+    let dt = match law {
+        MapLaw::Skalak => shear_time_step(c.shear, 1.0, h, 1.0 + SKALAK_AREA_RATIO),
+        MapLaw::NeoHookean => shear_time_step(c.shear, 1.0, h, 2.0),
+        MapLaw::Bending => bending_time_step(c.bending, 1.0, h, 1.0),
+        MapLaw::Tension => tension_time_step(c.tension, 1.0, h, 1.0),
+    };
+    dt.map_err(|e| fail(&what, e))
+}
+
+/// The largest stable fixed step of `law` with `method` at icosphere `level` (module docs).
+pub fn stable_step(
+    law: MapLaw,
+    method: Method,
+    level: u32,
+    steps: usize,
+    bisections: usize,
+) -> Result<MapEntry> {
+    let trial = Trial::new(law, method, level)?;
+    let h = shortest_edge(&trial.reference).map_err(|e| fail(&trial.what(), e))?;
+    let dt_mode = adaptive_step(law, method, h, 1.0)?;
+    let (mut lo, mut hi);
+    if trial.stable(dt_mode, steps)? {
+        lo = dt_mode;
+        hi = 2.0 * dt_mode;
+        let mut k = 0;
+        while trial.stable(hi, steps)? {
+            lo = hi;
+            hi *= 2.0;
+            k += 1;
+            if k > 12 {
+                return Err(fail(
+                    &trial.what(),
+                    format!("still stable at {hi:e} = 2^13 times the mode-analysis limit"),
+                ));
+            }
+        }
+    } else {
+        hi = dt_mode;
+        lo = 0.5 * dt_mode;
+        let mut k = 0;
+        while !trial.stable(lo, steps)? {
+            hi = lo;
+            lo *= 0.5;
+            k += 1;
+            if k > 12 {
+                return Err(fail(
+                    &trial.what(),
+                    format!("unstable down to {lo:e} = 2^-13 times the mode-analysis limit"),
+                ));
+            }
+        }
+    }
+    for _ in 0..bisections {
+        let mid = (lo * hi).sqrt();
+        if trial.stable(mid, steps)? {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Ok(MapEntry {
+        law,
+        method,
+        level,
+        h,
+        dt_stable: lo,
+        dt_unstable: hi,
+        dt_mode,
+        dt_adaptive: adaptive_step(law, method, h, DEFAULT_SAFETY)?,
+    })
+}
+
+/// The whole map over `levels`, every law and every integrator of [`MAP_METHODS`].
+pub fn stable_step_map(levels: &[u32], steps: usize, bisections: usize) -> Result<Vec<MapEntry>> {
+    let mut out = Vec::new();
+    for &level in levels {
+        for law in MapLaw::ALL {
+            for method in MAP_METHODS {
+                let e = stable_step(law, method, level, steps, bisections)?;
+                tracing::info!(
+                    law = law.name(),
+                    method = method.name(),
+                    level,
+                    dt_stable = e.dt_stable,
+                    dt_mode = e.dt_mode,
+                    dt_adaptive = e.dt_adaptive,
+                    "validate: stable step"
+                );
+                out.push(e);
+            }
+        }
+    }
+    Ok(out)
+}

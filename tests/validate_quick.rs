@@ -1,0 +1,81 @@
+//! `hemobim validate --all --quick`: every enabled case of `validation/cases.toml` at its coarse level and
+//! a short end time, and the stable-step map at level 1, through the library, with the report and its
+//! plots written to a scratch folder.
+//!
+//! What is held to independent truth here is the stable-step map: the step `hemobim run` picks adaptively
+//! (mode-analysis limit times the default safety 0.5) must not exceed the largest stable fixed step found by
+//! bisection on the actual discrete operators, for every force law and integrator at level 1 (42
+//! vertices). The coarse cases check the machinery end to end (scene, run, observables, checks, report);
+//! their physics verdicts come from the full runs of `hemobim validate --all`.
+
+use std::path::PathBuf;
+
+use hemobim::validate::{Provenance, Selection, ValidateOptions, Verdict, validate};
+
+#[test]
+fn quick_validation_runs_every_case_and_the_stable_step_map() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("validation");
+    let scratch = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("validate_quick");
+    let _ = std::fs::remove_dir_all(&scratch);
+    let options = ValidateOptions {
+        root,
+        selection: Selection::All,
+        quick: true,
+        reuse: false,
+        runs: Some(scratch.clone()),
+        report: None,
+        command: "hemobim validate --all --quick".into(),
+    };
+    let v = validate(&options).expect("quick validation runs");
+
+    let enabled: Vec<_> = v.registry.cases.iter().filter(|c| c.enabled).collect();
+    assert!(!enabled.is_empty());
+    for c in &enabled {
+        let o = v
+            .cases
+            .iter()
+            .find(|o| o.name == c.name)
+            .expect("every case is in the outcome");
+        assert_eq!(o.provenance, Provenance::RunNow, "{}", c.name);
+        assert_eq!(o.verdict, Verdict::Reported, "{}: {}", c.name, o.note);
+        let value = o.value.expect("a value");
+        assert!(value.is_finite(), "{}: {value}", c.name);
+        let series = o.series.as_ref().expect("the checked column");
+        assert!(series.time.len() >= 2);
+        let t_end = *series.time.last().expect("rows");
+        assert!(
+            (t_end - c.quick.t_end_s).abs() <= 1e-9 * c.quick.t_end_s,
+            "{}: ran to {t_end}, not to {}",
+            c.name,
+            c.quick.t_end_s
+        );
+    }
+
+    let map = v.map.as_ref().expect("the stable-step map ran");
+    assert_eq!(map.entries.len(), 12, "4 laws x 3 integrators at level 1");
+    for e in &map.entries {
+        assert!(e.dt_stable > 0.0 && e.dt_stable < e.dt_unstable);
+        assert!(
+            e.dt_adaptive <= e.dt_stable,
+            "{} {} level {}: adaptive {:e} > stable {:e}",
+            e.law.name(),
+            e.method.name(),
+            e.level,
+            e.dt_adaptive,
+            e.dt_stable
+        );
+    }
+    assert!(v.failures().is_empty(), "{:?}", v.failures());
+
+    let report = std::fs::read_to_string(scratch.join("REPORT.md")).expect("the report");
+    for c in &v.registry.cases {
+        assert!(
+            report.contains(&format!("`{}`", c.name)),
+            "{} in the report",
+            c.name
+        );
+    }
+    let svg =
+        std::fs::read_to_string(scratch.join("plots").join("drop_shear.svg")).expect("a plot");
+    assert!(svg.starts_with("<svg") && svg.contains("<polyline"));
+}
