@@ -1,4 +1,4 @@
-//! `hemobim validate [CASE...|--all] [--quick] [--reuse]`: runs validation cases and writes the report
+//! `hemobim validate [CASE...|--all|--report-only] [--quick] [--reuse]`: runs validation cases and writes the report
 //! (see [`crate::validate`]).
 
 use std::path::PathBuf;
@@ -12,7 +12,7 @@ use crate::validate::{Selection, ValidateOptions, Verdict, validate};
 #[derive(Debug, Args)]
 pub struct ValidateArgs {
     /// Cases, groups or convergence studies of validation/cases.toml, or `stable_step_map`.
-    #[arg(required_unless_present = "all", conflicts_with = "all")]
+    #[arg(required_unless_present_any = ["all", "report_only"], conflicts_with_all = ["all", "report_only"])]
     pub cases: Vec<String>,
     /// Every enabled case and the stable-step map.
     #[arg(long)]
@@ -23,6 +23,9 @@ pub struct ValidateArgs {
     /// Do not rerun a case whose finished outputs exist; evaluate them.
     #[arg(long)]
     pub reuse: bool,
+    /// Run nothing: evaluate the existing outputs and write the report.
+    #[arg(long, conflicts_with = "all")]
+    pub report_only: bool,
     /// The validation folder (with cases.toml, cases/, reference/).
     #[arg(long, value_name = "DIR", default_value = "validation")]
     pub root: PathBuf,
@@ -50,10 +53,15 @@ pub fn run(args: &ValidateArgs) -> Result<()> {
     if args.reuse {
         command.push_str(" --reuse");
     }
+    if args.report_only {
+        command.push_str(" --report-only");
+    }
     let options = ValidateOptions {
         root: args.root.clone(),
         selection: if args.all {
             Selection::All
+        } else if args.report_only {
+            Selection::Names(Vec::new())
         } else {
             Selection::Names(args.cases.clone())
         },
