@@ -12,6 +12,7 @@ pub mod ewald;
 pub mod mesh_cmd;
 pub mod render;
 pub mod run;
+pub mod validate;
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -61,6 +62,8 @@ pub enum Command {
     Run(run::RunArgs),
     /// Draw one frame of a run's output (.pvd and its .vtp files) as an SVG picture, coloured by a field.
     Render(render::RenderArgs),
+    /// Run validation cases against published values and write validation/REPORT.md with plots.
+    Validate(validate::ValidateArgs),
 }
 
 /// Arguments of `check`.
@@ -139,6 +142,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Bench { what } => bench::run_bench(&what),
         Command::Run(args) => run::run(&args),
         Command::Render(args) => render::run(&args),
+        Command::Validate(args) => validate::run(&args),
     }
 }
 
