@@ -51,6 +51,7 @@ fn table(_: &mut Criterion) {
         cells,
         ..Default::default()
     };
+    // One row per cell count at level 3, lambda 5, tolerance 1e-6 (the defaults).
     match run(&config) {
         Ok(rows) => println!("{}", format_rows(&rows)),
         Err(e) => eprintln!("bim bench failed: {e}"),

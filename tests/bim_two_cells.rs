@@ -302,14 +302,13 @@ fn rbc_near_channel_wall_fast_matches_dense_at_1e_4() {
         "RBC velocity: Fast vs Dense {e:.3e} > 10 tol = {:.1e}",
         10.0 * tol
     );
-    // The wall traction solves a first-kind equation: an operator or residual error tol in the velocity
-    // becomes up to kappa tol in the traction, kappa the condition number of the (unpreconditioned in Fast)
-    // single-layer wall block, O(L/h) ~ 10-30 for these walls (L ~ 1.2 the duct height, h = 0.2-0.3 and the
-    // RBC-wall gap 0.1). Bound: 50 tol.
+    // The wall traction solves a first-kind equation; both backends precondition the wall rows with the
+    // wall's single-layer self block (LU), so GMRES resolves the traction's fine-scale components and the
+    // issue's bound, 10 tol, applies as for the velocities.
     assert!(
-        et < 50.0 * tol,
-        "wall traction: Fast vs Dense {et:.3e} > 50 tol = {:.1e}",
-        50.0 * tol
+        et < 10.0 * tol,
+        "wall traction: Fast vs Dense {et:.3e} > 10 tol = {:.1e}",
+        10.0 * tol
     );
 }
 
@@ -323,13 +322,12 @@ fn rbc_near_channel_wall_fast_matches_dense_at_1e_7() {
         "RBC velocity: Fast vs Dense {e:.3e} > 10 tol = {:.1e}",
         10.0 * tol
     );
-    // The wall traction solves a first-kind equation: an operator or residual error tol in the velocity
-    // becomes up to kappa tol in the traction, kappa the condition number of the (unpreconditioned in Fast)
-    // single-layer wall block, O(L/h) ~ 10-30 for these walls (L ~ 1.2 the duct height, h = 0.2-0.3 and the
-    // RBC-wall gap 0.1). Bound: 50 tol.
+    // The wall traction solves a first-kind equation; both backends precondition the wall rows with the
+    // wall's single-layer self block (LU), so GMRES resolves the traction's fine-scale components and the
+    // issue's bound, 10 tol, applies as for the velocities.
     assert!(
-        et < 50.0 * tol,
-        "wall traction: Fast vs Dense {et:.3e} > 50 tol = {:.1e}",
-        50.0 * tol
+        et < 10.0 * tol,
+        "wall traction: Fast vs Dense {et:.3e} > 10 tol = {:.1e}",
+        10.0 * tol
     );
 }

@@ -31,13 +31,15 @@ fn small_bench_prints_a_row_with_an_error_within_tolerance() {
         String::from_utf8_lossy(&out.stderr)
     );
     let text = String::from_utf8_lossy(&out.stdout);
+    let header: Vec<&str> = text.lines().next().expect("a header").split_whitespace().collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
     let row = text.lines().nth(1).expect("one row under the header");
     let cols: Vec<&str> = row.split_whitespace().collect();
-    assert_eq!(cols[0], "2");
-    assert_eq!(cols[1], "324");
+    assert_eq!(cols[col("cells")], "2");
+    assert_eq!(cols[col("vertices")], "324");
     // Fast and Dense both solve to the requested 1e-3 (GMRES and Ewald tolerance), so their difference is
     // bounded by a small multiple of it; the issue asks for 10 tol.
-    let err: f64 = cols[8].parse().expect("error column is a number");
+    let err: f64 = cols[col("error_vs_dense")].parse().expect("error column is a number");
     assert!(err < 1e-2, "error against Dense {err}");
 }
 

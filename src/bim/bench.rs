@@ -13,19 +13,22 @@ use crate::mesh::TriMesh;
 use crate::mesh::discocyte;
 use std::time::Instant;
 
-/// What to benchmark.
+/// What to benchmark: one row for every combination of the lists (cells x levels x viscosity ratios x
+/// tolerances), so that each sweep of issue 5 is one call: the scaling with the number of cells, GMRES
+/// iterations against `lambda` and resolution, and the error of Fast against Dense against its time for a
+/// range of tolerances.
 #[derive(Clone, Debug)]
 pub struct BenchConfig {
-    /// Numbers of cells, one row each.
+    /// Numbers of cells.
     pub cells: Vec<usize>,
-    /// Icosphere level of each discocyte (3: 642 vertices).
-    pub level: u32,
+    /// Icosphere levels of each discocyte (3: 642 vertices).
+    pub levels: Vec<u32>,
     /// Volume fraction of the cells (hematocrit), in (0, 0.3].
     pub hematocrit: f64,
-    /// Viscosity ratio of the cells.
-    pub viscosity_ratio: f64,
-    /// Requested tolerance.
-    pub tolerance: f64,
+    /// Viscosity ratios of the cells.
+    pub viscosity_ratios: Vec<f64>,
+    /// Requested tolerances (Ewald, quadrature and GMRES).
+    pub tolerances: Vec<f64>,
     /// Largest scene (vertices) also solved with the Dense backend for the error column.
     pub dense_max_vertices: usize,
 }
@@ -34,10 +37,10 @@ impl Default for BenchConfig {
     fn default() -> Self {
         Self {
             cells: vec![2, 10],
-            level: 3,
+            levels: vec![3],
             hematocrit: 0.15,
-            viscosity_ratio: 5.0,
-            tolerance: 1e-6,
+            viscosity_ratios: vec![5.0],
+            tolerances: vec![1e-6],
             dense_max_vertices: 1400,
         }
     }
@@ -48,16 +51,28 @@ impl Default for BenchConfig {
 pub struct BenchRow {
     /// Number of cells.
     pub cells: usize,
+    /// Icosphere level of the cells.
+    pub level: u32,
+    /// Viscosity ratio.
+    pub viscosity_ratio: f64,
+    /// Requested tolerance.
+    pub tolerance: f64,
     /// Total vertices.
     pub vertices: usize,
     /// Fast backend: planning and near-field corrections, seconds.
     pub fast_setup_s: f64,
-    /// Fast backend: one single-layer plus one double-layer apply, seconds.
-    pub fast_apply_s: f64,
-    /// Fast backend: one solve, seconds.
+    /// Fast backend: one single-layer apply, seconds.
+    pub single_apply_s: f64,
+    /// Fast backend: one double-layer apply (the operator GMRES applies for capsules), seconds.
+    pub double_apply_s: f64,
+    /// Fast backend: one solve (right-hand side and GMRES), seconds.
     pub fast_solve_s: f64,
     /// GMRES iterations of the Fast solve.
     pub iterations: usize,
+    /// Stored near-field correction pairs of the Fast backend.
+    pub correction_pairs: usize,
+    /// Memory held by the Fast backend (corrections, sources, Ewald grids), MiB.
+    pub fast_memory_mib: f64,
     /// Dense assembly seconds (if run).
     pub dense_assembly_s: Option<f64>,
     /// Dense solve seconds (if run).
@@ -128,116 +143,196 @@ pub fn rbc_lattice(
 /// load for timing, not a physical state).
 pub fn run(config: &BenchConfig) -> Result<Vec<BenchRow>> {
     let mut rows = Vec::new();
-    let opts = SolverOptions {
-        tolerance: config.tolerance,
-        ..Default::default()
-    };
     for &n in &config.cells {
-        let (meshes, bx) = rbc_lattice(n, config.level, config.hematocrit)?;
-        let objects: Vec<Object<'_>> = meshes
-            .iter()
-            .map(|m| {
-                let zc = m.vertices.iter().map(|v| v[2]).sum::<f64>() / m.vertices.len() as f64;
-                let g = Geometry::new(&[m]).expect("generated mesh is valid");
-                let df = m
-                    .vertices
-                    .iter()
-                    .zip(&g.vertex_normals)
-                    .map(|(v, nv)| nv.map(|c| c * (v[2] - zc)))
-                    .collect();
-                Object {
-                    mesh: m,
-                    kind: ObjectKind::Capsule {
-                        viscosity_ratio: config.viscosity_ratio,
-                    },
-                    traction_jump: df,
-                }
-            })
-            .collect();
-        let scene = Scene {
-            objects,
-            viscosity: 1.0,
-            background: super::flow::BackgroundFlow::None,
-            domain: Domain::Periodic {
-                bx,
-                mean_velocity: [0.0; 3],
-            },
-        };
-        let t = Instant::now();
-        let fast = FastSolver::new(&scene, &opts)?;
-        let fast_setup_s = t.elapsed().as_secs_f64();
-        let nv = fast.geometry.n_vertices();
-        let x: Vec<[f64; 3]> = (0..nv).map(|i| [1.0, 0.5 * (i % 7) as f64, -0.3]).collect();
-        let mut out = vec![[0.0; 3]; nv];
-        let w = vec![1.0; scene.objects.len()];
-        let t = Instant::now();
-        fast.fast.single_layer(&x, &w, &mut out);
-        fast.fast.double_layer(&x, &w, &mut out);
-        let fast_apply_s = t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        let sol = fast.solve(&scene, &opts)?;
-        let fast_solve_s = t.elapsed().as_secs_f64();
-        let iterations = sol.gmres.as_ref().map_or(0, |r| r.iterations);
-        let (mut dense_assembly_s, mut dense_solve_s, mut error_vs_dense) = (None, None, None);
-        if nv <= config.dense_max_vertices {
-            let t = Instant::now();
-            let dense = DenseSolver::new(&scene, &opts)?;
-            dense_assembly_s = Some(t.elapsed().as_secs_f64());
-            let t = Instant::now();
-            let d = dense.solve(&scene, &opts)?;
-            dense_solve_s = Some(t.elapsed().as_secs_f64());
-            let (mut num, mut den) = (0.0, 0.0);
-            for (a, b) in sol
-                .velocity
-                .iter()
-                .flatten()
-                .zip(d.velocity.iter().flatten())
-            {
-                for c in 0..3 {
-                    num += (a[c] - b[c]).powi(2);
-                    den += b[c] * b[c];
+        for &level in &config.levels {
+            for &lambda in &config.viscosity_ratios {
+                for &tol in &config.tolerances {
+                    let row = run_one(n, level, config.hematocrit, lambda, tol, config)?;
+                    tracing::info!(?row, "bim bench row");
+                    rows.push(row);
                 }
             }
-            error_vs_dense = Some((num / den).sqrt());
         }
-        let row = BenchRow {
-            cells: n,
-            vertices: nv,
-            fast_setup_s,
-            fast_apply_s,
-            fast_solve_s,
-            iterations,
-            dense_assembly_s,
-            dense_solve_s,
-            error_vs_dense,
-            peak_memory_mib: peak_memory_mib(),
-        };
-        tracing::info!(?row, "bim bench row");
-        rows.push(row);
     }
     Ok(rows)
 }
 
-/// Format rows as a table.
-pub fn format_rows(rows: &[BenchRow]) -> String {
+fn run_one(
+    n: usize,
+    level: u32,
+    hematocrit: f64,
+    lambda: f64,
+    tolerance: f64,
+    config: &BenchConfig,
+) -> Result<BenchRow> {
+    let opts = SolverOptions {
+        tolerance,
+        ..Default::default()
+    };
+    let (meshes, bx) = rbc_lattice(n, level, hematocrit)?;
+    let objects: Vec<Object<'_>> = meshes
+        .iter()
+        .map(|m| {
+            let zc = m.vertices.iter().map(|v| v[2]).sum::<f64>() / m.vertices.len() as f64;
+            let g = Geometry::new(&[m])?;
+            let df = m
+                .vertices
+                .iter()
+                .zip(&g.vertex_normals)
+                .map(|(v, nv)| nv.map(|c| c * (v[2] - zc)))
+                .collect();
+            Ok(Object {
+                mesh: m,
+                kind: ObjectKind::Capsule {
+                    viscosity_ratio: lambda,
+                },
+                traction_jump: df,
+            })
+        })
+        .collect::<Result<_>>()?;
+    let scene = Scene {
+        objects,
+        viscosity: 1.0,
+        background: super::flow::BackgroundFlow::None,
+        domain: Domain::Periodic {
+            bx,
+            mean_velocity: [0.0; 3],
+        },
+    };
+    let t = Instant::now();
+    let fast = FastSolver::new(&scene, &opts)?;
+    let fast_setup_s = t.elapsed().as_secs_f64();
+    let nv = fast.geometry.n_vertices();
+    let x: Vec<[f64; 3]> = (0..nv).map(|i| [1.0, 0.5 * (i % 7) as f64, -0.3]).collect();
+    let mut out = vec![[0.0; 3]; nv];
+    let w = vec![1.0; scene.objects.len()];
+    let t = Instant::now();
+    fast.fast.single_layer(&x, &w, &mut out);
+    let single_apply_s = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    fast.fast.double_layer(&x, &w, &mut out);
+    let double_apply_s = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let sol = fast.solve(&scene, &opts)?;
+    let fast_solve_s = t.elapsed().as_secs_f64();
+    let iterations = sol.gmres.as_ref().map_or(0, |r| r.iterations);
+    let (mut dense_assembly_s, mut dense_solve_s, mut error_vs_dense) = (None, None, None);
+    if nv <= config.dense_max_vertices {
+        let t = Instant::now();
+        let dense = DenseSolver::new(&scene, &opts)?;
+        dense_assembly_s = Some(t.elapsed().as_secs_f64());
+        let t = Instant::now();
+        let d = dense.solve(&scene, &opts)?;
+        dense_solve_s = Some(t.elapsed().as_secs_f64());
+        let (mut num, mut den) = (0.0, 0.0);
+        for (a, b) in sol
+            .velocity
+            .iter()
+            .flatten()
+            .zip(d.velocity.iter().flatten())
+        {
+            for c in 0..3 {
+                num += (a[c] - b[c]).powi(2);
+                den += b[c] * b[c];
+            }
+        }
+        error_vs_dense = Some((num / den).sqrt());
+    }
+    Ok(BenchRow {
+        cells: n,
+        level,
+        viscosity_ratio: lambda,
+        tolerance,
+        vertices: nv,
+        fast_setup_s,
+        single_apply_s,
+        double_apply_s,
+        fast_solve_s,
+        iterations,
+        correction_pairs: fast.fast.n_corrections(),
+        fast_memory_mib: fast.fast.memory_bytes() as f64 / (1u64 << 20) as f64,
+        dense_assembly_s,
+        dense_solve_s,
+        error_vs_dense,
+        peak_memory_mib: peak_memory_mib(),
+    })
+}
+
+/// Column names of [`format_rows`] and [`csv_rows`], in order.
+pub const COLUMNS: [&str; 17] = [
+    "cells",
+    "vertices",
+    "level",
+    "lambda",
+    "tol",
+    "fast_setup_s",
+    "sl_apply_s",
+    "dl_apply_s",
+    "fast_solve_s",
+    "iterations",
+    "corr_pairs",
+    "fast_MiB",
+    "dense_assembly_s",
+    "dense_solve_s",
+    "error_vs_dense",
+    "peak_MiB",
+    "fast_total_s",
+];
+
+fn fields(r: &BenchRow) -> [String; 17] {
     let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$e}"));
-    let mut s = String::from(
-        "cells vertices fast_setup_s fast_apply_s fast_solve_s iterations dense_assembly_s dense_solve_s error_vs_dense peak_MiB\n",
-    );
+    [
+        r.cells.to_string(),
+        r.vertices.to_string(),
+        r.level.to_string(),
+        format!("{}", r.viscosity_ratio),
+        format!("{:.0e}", r.tolerance),
+        format!("{:.3}", r.fast_setup_s),
+        format!("{:.3}", r.single_apply_s),
+        format!("{:.3}", r.double_apply_s),
+        format!("{:.3}", r.fast_solve_s),
+        r.iterations.to_string(),
+        r.correction_pairs.to_string(),
+        format!("{:.0}", r.fast_memory_mib),
+        opt(r.dense_assembly_s, 3),
+        opt(r.dense_solve_s, 3),
+        opt(r.error_vs_dense, 2),
+        r.peak_memory_mib.map_or("-".into(), |m| format!("{m:.0}")),
+        format!("{:.3}", r.fast_setup_s + r.fast_solve_s),
+    ]
+}
+
+/// Format rows as a whitespace-separated table with a header line ([`COLUMNS`]), then, where both
+/// backends ran, the crossover: the smallest scene at which Fast (setup and solve) beats Dense (assembly and
+/// solve).
+pub fn format_rows(rows: &[BenchRow]) -> String {
+    let mut s = COLUMNS.join(" ") + "\n";
     for r in rows {
-        s += &format!(
-            "{} {} {:.3} {:.3} {:.3} {} {} {} {} {}\n",
-            r.cells,
-            r.vertices,
-            r.fast_setup_s,
-            r.fast_apply_s,
-            r.fast_solve_s,
-            r.iterations,
-            opt(r.dense_assembly_s, 3),
-            opt(r.dense_solve_s, 3),
-            opt(r.error_vs_dense, 2),
-            r.peak_memory_mib.map_or("-".into(), |m| format!("{m:.0}")),
-        );
+        s += &(fields(r).join(" ") + "\n");
+    }
+    let timed: Vec<&BenchRow> = rows.iter().filter(|r| r.dense_solve_s.is_some()).collect();
+    if !timed.is_empty() {
+        let faster = timed.iter().find(|r| {
+            r.fast_setup_s + r.fast_solve_s
+                < r.dense_assembly_s.unwrap_or(0.0) + r.dense_solve_s.unwrap_or(0.0)
+        });
+        s += &match faster {
+            Some(r) => format!(
+                "# crossover: Fast (setup + solve) faster than Dense (assembly + solve) from {} vertices on\n",
+                r.vertices
+            ),
+            None => "# crossover: Dense faster in every row that ran both\n".to_string(),
+        };
+    }
+    s
+}
+
+/// The rows as CSV with a header line ([`COLUMNS`]); missing values are empty.
+pub fn csv_rows(rows: &[BenchRow]) -> String {
+    let mut s = COLUMNS.join(",") + "\n";
+    for r in rows {
+        let f = fields(r).map(|v| if v == "-" { String::new() } else { v });
+        s += &(f.join(",") + "\n");
     }
     s
 }

@@ -1,14 +1,39 @@
 //! The `Fast` backend (periodic box): the far field through hemobim-fmm's spectral Ewald [`EwaldPlan`], the
 //! near field by local corrections (DESIGN.md section 5).
 //!
-//! Sources of the fast sums are the regular rule's quadrature points of every triangle (Radon's 7 points),
-//! with strength `w_q A_T f(x_q)` (`f` interpolated linearly), so that far from a target the fast sum *is*
-//! the regular quadrature that [`super::dense`] uses. (Point sources `A_j f_j` at the vertices would be a
-//! degree-1 rule, whose error `(R/d)^2` exceeds small tolerances at any practical near-field radius.)
-//! For each target, the triangles that the dense backend treats as near (the same [`NearField`] policy,
-//! nearest periodic image) get a correction: the accurate free-space integral (singular or adaptive) minus
-//! the free-space kernel at the same 7 points. The periodic remainder `S^per - S` is then carried by the
-//! fast sum at the 7 points, as in the dense backend. The correction blocks are assembled once, sparse.
+//! **Far-field sources.** The sources of the fast sums are the regular rule's quadrature points of every
+//! triangle (Radon's 7 points, degree 5), with strength `w_q A_T f(x_q)` (`f` interpolated linearly), so that
+//! far from a target the fast sum *is* the regular quadrature that [`super::dense`] uses there. One point
+//! source per vertex, `q_j = A_j f_j` (DESIGN.md section 5), is the vertex rule, of degree 1: measured on two
+//! 642-vertex discocytes 0.1 apart (`cargo run --release --example far_rule_decay`), its far-field error
+//! relative to the whole layer is, for a correction zone of radius `D` (mean edge `h`),
+//!
+//! ```text
+//! D/h              2        4        8        16       24
+//! vertex, single   1.0e-3   5.5e-4   2.3e-4   3.9e-5   9.4e-6
+//! vertex, double   2.2e-2   6.8e-3   1.3e-3   7.5e-5   1.6e-5
+//! Radon 7, single  1.6e-8   4.6e-10  2.4e-11  2.9e-13  2.3e-14
+//! Radon 7, double  1.1e-6   1.4e-8   5.2e-10  1.3e-12  6.5e-14
+//! ```
+//!
+//! The vertex rule's error decays like `h^2/(a D)` (the per-triangle error `A R^2 d^-3` summed over the
+//! surface outside `D`; `a` the object size), so even a zone of the whole cell (`D/h = 16`) leaves 1e-4 in the
+//! double layer: vertex sources cannot meet tolerances below ~1e-3 and are not offered. Radon's rule has a
+//! per-triangle error `(R/d)^6` whose sum over the surface outside `D` is `~ (h/D)^5 (h/a)`.
+//!
+//! **Correction zone.** For each target, the triangles of object `q` whose centroid lies within
+//! `D_q = h_q max(2, (4 c (h_q/a_q)/tol)^(1/5))` (nearest periodic image; `h_q` the mean edge length,
+//! `a_q = sqrt(S_q/(4 pi))`, `c = 3e-4` fitted to the table above: `(h/D)^5 (h/a) c` bounds the double-layer
+//! rows with a margin of ~1.2, the single-layer rows by 40) get a correction: the accurate free-space integral
+//! ([`NearField`]: singular or adaptive) minus the free-space kernel at the same 7 points. The factor 4 keeps
+//! the far-field quadrature error at a quarter of the tolerance. At 1e-6 on 642-vertex RBCs this is
+//! `D = 2.7 h`, against `12.6 R ~ 7.3 h` when the zone was the per-triangle acceptance radius of
+//! [`NearField`] (about seven times fewer correction blocks). The periodic remainder `S^per - S` is carried by
+//! the fast sum at the 7 points, as in the dense backend.
+//!
+//! **Storage.** Per target, the source vertices of its corrections (compressed rows, `u32` indices) and one
+//! symmetric 3x3 block per source for each layer (`S_ij` and `T_ijk n_k` are symmetric in `i, j`): 6 `f64`
+//! each, 100 bytes per (target, source) pair for both layers. Assembled once, in parallel over targets.
 //!
 //! Double layer: `(K u)_j(x0) = int u_i T_ijk(x - x0) n_k dS` has `r = x - x0`, the fast layer's stresslet
 //! sum `r = x_t - x_s`; `T` is odd, so `K u` is minus the fast stresslet sum with `f = u` (DESIGN.md
@@ -39,15 +64,62 @@ struct QPoint {
     normal: [f64; 3],
 }
 
-/// Sparse correction row of one target: `(source vertex, 3x3 block)`.
-type CorrectionRow = Vec<(usize, Mat3)>;
+/// A symmetric 3x3 block `[xx, yy, zz, xy, xz, yz]`.
+type Sym3 = [f64; 6];
+
+/// Fitted constant `c` of the far-field error model `c (h/D)^5 (h/a)` of the 7-point sources (module docs).
+const FAR_ERROR_CONSTANT: f64 = 3e-4;
+
+/// Smallest correction radius, in mean edge lengths.
+const MIN_ZONE_EDGES: f64 = 2.0;
+
+/// `m x` for a symmetric block.
+#[inline]
+fn sym_apply(m: &Sym3, x: [f64; 3]) -> [f64; 3] {
+    [
+        m[0] * x[0] + m[3] * x[1] + m[4] * x[2],
+        m[3] * x[0] + m[1] * x[1] + m[5] * x[2],
+        m[4] * x[0] + m[5] * x[1] + m[2] * x[2],
+    ]
+}
+
+/// The symmetric part of `m` in [`Sym3`] order.
+#[inline]
+fn sym_of(m: &Mat3) -> Sym3 {
+    [
+        m[0][0],
+        m[1][1],
+        m[2][2],
+        0.5 * (m[0][1] + m[1][0]),
+        0.5 * (m[0][2] + m[2][0]),
+        0.5 * (m[1][2] + m[2][1]),
+    ]
+}
+
+/// The near-field corrections of all targets in compressed rows: row `t` holds the source vertices
+/// `sources[offsets[t]..offsets[t + 1]]` and their single- and double-layer blocks (module docs).
+#[derive(Debug, Default)]
+struct Corrections {
+    offsets: Vec<usize>,
+    sources: Vec<u32>,
+    single: Vec<Sym3>,
+    /// Empty when no object's double layer is needed.
+    double: Vec<Sym3>,
+}
+
+impl Corrections {
+    fn bytes(&self) -> usize {
+        self.offsets.capacity() * 8
+            + self.sources.capacity() * 4
+            + (self.single.capacity() + self.double.capacity()) * 48
+    }
+}
 
 /// Scratch buffers reused by every apply.
 #[derive(Debug, Default)]
 struct Scratch {
     strength: Vec<[f64; 3]>,
     normals: Vec<[f64; 3]>,
-    out: Vec<[f64; 3]>,
 }
 
 /// Matrix-free single and double layer in a periodic box: spectral Ewald far field plus sparse near-field
@@ -60,10 +132,33 @@ pub struct Fast {
     q: Vec<QPoint>,
     sl_plan: Mutex<EwaldPlan>,
     dl_plan: Option<Mutex<EwaldPlan>>,
-    sl_corr: Vec<CorrectionRow>,
-    dl_corr: Vec<CorrectionRow>,
+    corr: Corrections,
+    zone: Vec<f64>,
     dl_diag: Vec<Mat3>,
     scratch: Mutex<Scratch>,
+}
+
+/// The correction radius `D_q` of each object for a tolerance (module docs).
+pub fn correction_radii(geometry: &Geometry, tolerance: f64) -> Vec<f64> {
+    geometry
+        .faces
+        .iter()
+        .zip(&geometry.areas)
+        .map(|(faces, &area)| {
+            let h = faces
+                .iter()
+                .map(|f| {
+                    dist(f.corners[0], f.corners[1])
+                        + dist(f.corners[1], f.corners[2])
+                        + dist(f.corners[2], f.corners[0])
+                })
+                .sum::<f64>()
+                / (3.0 * faces.len().max(1) as f64);
+            let a = (area / (4.0 * PI)).sqrt();
+            let ratio = (4.0 * FAR_ERROR_CONSTANT * (h / a) / tolerance).powf(0.2);
+            h * ratio.max(MIN_ZONE_EDGES)
+        })
+        .collect()
 }
 
 impl Fast {
@@ -107,13 +202,42 @@ impl Fast {
             None
         };
         let n = geometry.n_vertices();
+        if u32::try_from(n).is_err() {
+            return Err(BimError::invalid(
+                "vertices",
+                n,
+                "at most 2^32 - 1 vertices (the correction rows index sources with u32)",
+            ));
+        }
         let object_of: Vec<usize> = (0..n).map(|v| geometry.object_of(v)).collect();
-        let bins = FaceBins::new(geometry, &bx, near);
-        let corr: Vec<(CorrectionRow, CorrectionRow)> = (0..n)
+        let zone = correction_radii(geometry, tolerance);
+        let reach = zone.iter().fold(0.0, |a: f64, b| a.max(*b));
+        let bins = FaceBins::new(geometry, &bx, reach);
+        let rows: Vec<CorrectionRow> = (0..n)
             .into_par_iter()
-            .map(|t| corrections(geometry, &bx, near, &rule, &bins, double_layer, t))
+            .map(|t| corrections(geometry, &bx, near, &zone, &rule, &bins, double_layer, t))
             .collect();
-        let (sl_corr, dl_corr): (Vec<_>, Vec<_>) = corr.into_iter().unzip();
+        let mut corr = Corrections {
+            offsets: Vec::with_capacity(n + 1),
+            ..Default::default()
+        };
+        let total: usize = rows.iter().map(|r| r.len()).sum();
+        corr.sources.reserve_exact(total);
+        corr.single.reserve_exact(total);
+        if any_dl {
+            corr.double.reserve_exact(total);
+        }
+        corr.offsets.push(0);
+        for row in rows {
+            for (s, sl, dl) in row {
+                corr.sources.push(s);
+                corr.single.push(sl);
+                if any_dl {
+                    corr.double.push(dl);
+                }
+            }
+            corr.offsets.push(corr.sources.len());
+        }
         let mut fast = Self {
             n,
             object_of,
@@ -122,8 +246,8 @@ impl Fast {
             q,
             sl_plan: Mutex::new(sl_plan),
             dl_plan,
-            sl_corr,
-            dl_corr,
+            corr,
+            zone,
             dl_diag: vec![[[0.0; 3]; 3]; n],
             scratch: Mutex::new(Scratch::default()),
         };
@@ -192,12 +316,30 @@ impl Fast {
         self.q.len()
     }
 
-    /// Stored near-field correction blocks (single and double layer).
-    pub fn n_corrections(&self) -> (usize, usize) {
-        (
-            self.sl_corr.iter().map(|c| c.len()).sum(),
-            self.dl_corr.iter().map(|c| c.len()).sum(),
-        )
+    /// Stored near-field correction pairs (target, source vertex); each holds a single- and, when any double
+    /// layer is needed, a double-layer block.
+    pub fn n_corrections(&self) -> usize {
+        self.corr.sources.len()
+    }
+
+    /// The correction radius of each object (module docs), length units of the meshes.
+    pub fn correction_radii(&self) -> &[f64] {
+        &self.zone
+    }
+
+    /// Bytes held by the correction rows, the sources and the Ewald plans' grids.
+    pub fn memory_bytes(&self) -> usize {
+        let plans = self.sl_plan.lock().map(|p| p.memory_bytes()).unwrap_or(0)
+            + self
+                .dl_plan
+                .as_ref()
+                .and_then(|p| p.lock().ok().map(|p| p.memory_bytes()))
+                .unwrap_or(0);
+        self.corr.bytes()
+            + self.q.capacity() * std::mem::size_of::<QPoint>()
+            + self.q_pos.capacity() * 24
+            + self.dl_diag.capacity() * 72
+            + plans
     }
 
     /// The fast layer's parameters: `(xi, r_c, grid)` of the Stokeslet plan.
@@ -226,24 +368,23 @@ impl Fast {
                 *nm = qp.normal;
             }
         }
-        s.out.resize(self.n, [0.0; 3]);
     }
 
-    fn add_corrections(
-        &self,
-        corr: &[Vec<(usize, Mat3)>],
-        x: &[[f64; 3]],
-        weights: &[f64],
-        out: &mut [[f64; 3]],
-    ) {
-        out.par_iter_mut().zip(corr).for_each(|(o, list)| {
-            for (s, m) in list {
-                let w = weights[self.object_of[*s]];
+    /// `out_t += sum_s w_{q(s)} M_ts x_s` over the correction row of each target, single or double layer.
+    fn add_corrections(&self, double: bool, x: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
+        let c = &self.corr;
+        let blocks = if double { &c.double } else { &c.single };
+        out.par_iter_mut().enumerate().for_each(|(t, o)| {
+            let row = c.offsets[t]..c.offsets[t + 1];
+            for (s, m) in c.sources[row.clone()].iter().zip(&blocks[row]) {
+                let s = *s as usize;
+                let w = weights[self.object_of[s]];
                 if w == 0.0 {
                     continue;
                 }
+                let y = sym_apply(m, x[s]);
                 for j in 0..3 {
-                    o[j] += w * (m[j][0] * x[*s][0] + m[j][1] * x[*s][1] + m[j][2] * x[*s][2]);
+                    o[j] += w * y[j];
                 }
             }
         });
@@ -273,7 +414,7 @@ impl LayerOperator for Fast {
             out.fill([f64::NAN; 3]);
             return;
         }
-        self.add_corrections(&self.sl_corr, f, weights, out);
+        self.add_corrections(false, f, weights, out);
     }
 
     fn double_layer(&self, u: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
@@ -298,7 +439,7 @@ impl LayerOperator for Fast {
         }
         // K u = - (stresslet sum with r = x_t - x_s).
         out.par_iter_mut().for_each(|o| *o = o.map(|c| -c));
-        self.add_corrections(&self.dl_corr, u, weights, out);
+        self.add_corrections(true, u, weights, out);
         for (t, o) in out.iter_mut().enumerate() {
             let w = weights[self.object_of[t]];
             if w == 0.0 {
@@ -320,14 +461,8 @@ struct FaceBins {
 }
 
 impl FaceBins {
-    fn new(geometry: &Geometry, bx: &PeriodicBox, near: &NearField) -> Self {
-        let rmax = geometry
-            .faces
-            .iter()
-            .flatten()
-            .map(|f| f.radius)
-            .fold(0.0, f64::max);
-        let reach = near.eta * rmax;
+    /// Bins of side at least `reach` (the largest correction radius).
+    fn new(geometry: &Geometry, bx: &PeriodicBox, reach: f64) -> Self {
         let nb: [usize; 3] =
             std::array::from_fn(|d| ((bx.lengths[d] / reach).floor() as usize).clamp(1, 256));
         let size: [f64; 3] = std::array::from_fn(|d| bx.lengths[d] / nb[d] as f64);
@@ -370,32 +505,38 @@ impl FaceBins {
     }
 }
 
+/// Correction row of one target: `(source vertex, single-layer block, double-layer block)`.
+type CorrectionRow = Vec<(u32, Sym3, Sym3)>;
+
 /// Near-field correction blocks of target `t`: per source vertex, accurate minus 7-point free-space
-/// integrals over its near triangles (nearest image).
+/// integrals over the triangles within the correction radius `zone[q]` of their object (nearest image).
+#[allow(clippy::too_many_arguments)]
 fn corrections(
     geometry: &Geometry,
     bx: &PeriodicBox,
     near: &NearField,
+    zone: &[f64],
     rule: &TriangleRule,
     bins: &FaceBins,
     double_layer: &[bool],
     t: usize,
-) -> (CorrectionRow, CorrectionRow) {
+) -> CorrectionRow {
     let x0 = geometry.positions[t];
     let k = geometry.object_of(t);
-    let mut sl: Vec<(usize, Mat3)> = Vec::new();
-    let mut dl: Vec<(usize, Mat3)> = Vec::new();
-    let acc = |list: &mut Vec<(usize, Mat3)>, s: usize, m: &Mat3| {
-        let slot = match list.iter().position(|(v, _)| *v == s) {
+    let mut row: Vec<(usize, Mat3, Mat3)> = Vec::new();
+    let mut acc = |s: usize, ms: &Mat3, md: &Mat3| {
+        let slot = match row.iter().position(|(v, _, _)| *v == s) {
             Some(i) => i,
             None => {
-                list.push((s, [[0.0; 3]; 3]));
-                list.len() - 1
+                row.push((s, [[0.0; 3]; 3], [[0.0; 3]; 3]));
+                row.len() - 1
             }
         };
-        for (a, b) in list[slot].1.iter_mut().zip(m) {
-            for (x, y) in a.iter_mut().zip(b) {
-                *x += y;
+        let e = &mut row[slot];
+        for i in 0..3 {
+            for j in 0..3 {
+                e.1[i][j] += ms[i][j];
+                e.2[i][j] += md[i][j];
             }
         }
     };
@@ -410,7 +551,7 @@ fn corrections(
         } else {
             None
         };
-        if vertex.is_none() && !near.is_near_centroid(centroid, face.radius, x0) {
+        if vertex.is_none() && dist(centroid, x0) >= zone[q] {
             return;
         }
         let want_dl = double_layer[q];
@@ -457,11 +598,69 @@ fn corrections(
             }
         }
         for a in 0..3 {
-            acc(&mut sl, face.vertices[a], &s_blk[a]);
-            if want_dl {
-                acc(&mut dl, face.vertices[a], &d_blk[a]);
-            }
+            acc(face.vertices[a], &s_blk[a], &d_blk[a]);
         }
     });
-    (sl, dl)
+    row.into_iter()
+        .map(|(s, ms, md)| (s as u32, sym_of(&ms), sym_of(&md)))
+        .collect()
+}
+
+/// The single-layer self block of wall `k` for the block preconditioner of the first-kind wall rows
+/// ([`super::system::System::preconditioner`]): `B[3a + i][3b + j] = int_{S_k} phi_b(x) S_ij(x - x_a) dS`
+/// with the free-space Stokeslet on the nearest periodic image of each triangle (singular, adaptive and
+/// regular quadrature of [`NearField`]), row-major `m x m`, `m = 3 n_k`. The periodic remainder is smooth and
+/// left to GMRES. `None` when `m > max_unknowns` (the preconditioner then leaves the wall unpreconditioned).
+pub fn wall_self_block(
+    geometry: &Geometry,
+    bx: &PeriodicBox,
+    near: &NearField,
+    k: usize,
+    max_unknowns: usize,
+) -> Option<Vec<f64>> {
+    let r = geometry.ranges[k].clone();
+    let m = 3 * r.len();
+    if m > max_unknowns {
+        tracing::info!(
+            wall = k,
+            unknowns = m,
+            max_unknowns,
+            "bim fast: wall block too large for the dense self-block preconditioner; unpreconditioned"
+        );
+        return None;
+    }
+    let mut block = vec![0.0; m * m];
+    block
+        .par_chunks_mut(3 * m)
+        .enumerate()
+        .for_each(|(a, rows)| {
+            let t = r.start + a;
+            let x0 = geometry.positions[t];
+            for face in &geometry.faces[k] {
+                let d = sub(face.centroid, x0);
+                let shift = sub(bx.min_image(d), d);
+                let corners = face.corners.map(|c| add(c, shift));
+                let vertex = face.vertices.iter().position(|&v| v == t);
+                let mut blk = [[[0.0; 3]; 3]; 3];
+                near.visit(&corners, face.area, x0, vertex, &mut |x, phi, w| {
+                    let s = stokeslet_free(sub(x, x0));
+                    for b in 0..3 {
+                        for i in 0..3 {
+                            for j in 0..3 {
+                                blk[b][i][j] += w * phi[b] * s[i][j];
+                            }
+                        }
+                    }
+                });
+                for b in 0..3 {
+                    let col = 3 * (face.vertices[b] - r.start);
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            rows[i * m + col + j] += blk[b][i][j];
+                        }
+                    }
+                }
+            }
+        });
+    Some(block)
 }

@@ -187,6 +187,10 @@ impl FastSolver {
                 )));
             }
         }
-        solve_with(scene, &self.geometry, &self.fast, options, |_| None)
+        // The first-kind wall rows are preconditioned with each wall's dense free-space self block.
+        let near = NearField::from_tolerance(options.tolerance)?;
+        solve_with(scene, &self.geometry, &self.fast, options, |k| {
+            super::fast::wall_self_block(&self.geometry, &self.bx, &near, k, options.max_lu_block)
+        })
     }
 }

@@ -23,10 +23,12 @@ pub enum BenchCommand {
     Bim(BenchBimArgs),
 }
 
-/// Arguments of `bench bim`.
+/// Arguments of `bench bim`. Every list is comma-separated; one row is run for each combination, so a
+/// sweep is one list with several entries (cells: scaling; `--lambda` and `--level`: GMRES iterations;
+/// `--tol`: error against Dense against time).
 #[derive(Debug, Args)]
 pub struct BenchBimArgs {
-    /// Numbers of cells, one row each.
+    /// Numbers of cells.
     #[arg(
         long,
         value_delimiter = ',',
@@ -34,21 +36,29 @@ pub struct BenchBimArgs {
         default_value = "2,10"
     )]
     pub cells: Vec<usize>,
-    /// Icosphere level of each discocyte (3: 642 vertices).
-    #[arg(long, default_value_t = 3)]
-    pub level: u32,
+    /// Icosphere levels of each discocyte (3: 642 vertices).
+    #[arg(long, value_delimiter = ',', value_name = "L,L,..", default_value = "3")]
+    pub level: Vec<u32>,
     /// Volume fraction of the cells (hematocrit), in (0, 0.3].
     #[arg(long, default_value_t = 0.15)]
     pub hematocrit: f64,
-    /// Viscosity ratio of the cells.
-    #[arg(long = "lambda", default_value_t = 5.0)]
-    pub viscosity_ratio: f64,
-    /// Requested tolerance of the Ewald sums and of GMRES.
-    #[arg(long, default_value_t = 1e-6)]
-    pub tol: f64,
+    /// Viscosity ratios of the cells.
+    #[arg(
+        long = "lambda",
+        value_delimiter = ',',
+        value_name = "LAMBDA,..",
+        default_value = "5"
+    )]
+    pub viscosity_ratio: Vec<f64>,
+    /// Requested tolerances of the Ewald sums, the quadrature and GMRES.
+    #[arg(long, value_delimiter = ',', value_name = "EPS,EPS,..", default_value = "1e-6")]
+    pub tol: Vec<f64>,
     /// Largest scene, in vertices, that is also solved with the Dense backend for the error column.
     #[arg(long, default_value_t = 1400)]
     pub dense_max_vertices: usize,
+    /// Also write the rows to this CSV file.
+    #[arg(long, value_name = "PATH")]
+    pub csv: Option<PathBuf>,
 }
 
 /// A point set of the benchmark.
@@ -181,21 +191,32 @@ pub fn run_bench(command: &BenchCommand) -> Result<()> {
     Ok(())
 }
 
-/// `bench bim`: runs [`crate::bim::bench::run`] and prints its table.
+/// `bench bim`: runs [`crate::bim::bench::run`], prints its table and optionally writes the CSV.
 fn run_bench_bim(args: &BenchBimArgs) -> Result<()> {
     use crate::bim::BimError;
     let cfg = crate::bim::bench::BenchConfig {
         cells: args.cells.clone(),
-        level: args.level,
+        levels: args.level.clone(),
         hematocrit: args.hematocrit,
-        viscosity_ratio: args.viscosity_ratio,
-        tolerance: args.tol,
+        viscosity_ratios: args.viscosity_ratio.clone(),
+        tolerances: args.tol.clone(),
         dense_max_vertices: args.dense_max_vertices,
     };
     let rows = crate::bim::bench::run(&cfg).map_err(|e| match e {
-        BimError::InvalidParameter { .. } => CliError::BadArgument(e.to_string()),
+        BimError::InvalidParameter { .. } | BimError::InvalidField { .. } => {
+            CliError::BadArgument(e.to_string())
+        }
         other => CliError::Internal(other.to_string()),
     })?;
     print!("{}", crate::bim::bench::format_rows(&rows));
+    if let Some(path) = &args.csv {
+        std::fs::write(path, crate::bim::bench::csv_rows(&rows)).map_err(|source| {
+            CliError::Output {
+                path: path.clone(),
+                source,
+            }
+        })?;
+        println!("wrote {}", path.display());
+    }
     Ok(())
 }
