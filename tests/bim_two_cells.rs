@@ -331,3 +331,93 @@ fn rbc_near_channel_wall_fast_matches_dense_at_1e_7() {
         10.0 * tol
     );
 }
+
+/// Two RBCs (lambda = 5, rim radius 0.9, axes z) side by side with a rim gap of 0.1, the second tilted by
+/// 0.3 rad about x and raised by 0.05, under opposite smooth loads and a mean flow.
+fn two_rbcs(level: u32, tol: f64) -> f64 {
+    let bx = PeriodicBox::new([4.2, 2.6, 2.4]).unwrap();
+    let a = discocyte(level, 0.9).unwrap();
+    let mut b = discocyte(level, 0.9).unwrap();
+    let (c, s) = (0.3f64.cos(), 0.3f64.sin());
+    for v in &mut b.vertices {
+        let (y, z) = (v[1], v[2]);
+        *v = [v[0] + 1.9, c * y - s * z, s * y + c * z + 0.05];
+    }
+    let scene = Scene {
+        objects: vec![
+            Object {
+                mesh: &a,
+                kind: ObjectKind::Capsule {
+                    viscosity_ratio: 5.0,
+                },
+                traction_jump: smooth_traction(&a, 0.0, 1.0),
+            },
+            Object {
+                mesh: &b,
+                kind: ObjectKind::Capsule {
+                    viscosity_ratio: 5.0,
+                },
+                traction_jump: smooth_traction(&b, 0.5, -1.0),
+            },
+        ],
+        viscosity: 1.0,
+        background: BackgroundFlow::None,
+        domain: Domain::Periodic {
+            bx,
+            mean_velocity: [0.05, 0.0, 0.02],
+        },
+    };
+    fast_vs_dense(&scene, tol, tol < 1e-5, &[0, 1], &[]).0
+}
+
+#[test]
+fn two_rbcs_lambda_5_fast_matches_dense_at_1e_4() {
+    let tol = 1e-4;
+    let e = two_rbcs(2, tol);
+    assert!(e < 10.0 * tol, "Fast vs Dense {e:.3e} > 10 tol");
+}
+
+#[test]
+fn two_rbcs_lambda_5_fast_matches_dense_at_1e_7() {
+    // Level 1 meshes and the pointwise dense reference: see the module doc.
+    let tol = 1e-7;
+    let e = two_rbcs(1, tol);
+    assert!(e < 10.0 * tol, "Fast vs Dense {e:.3e} > 10 tol");
+}
+
+// The resolution, 642 vertices per closed surface, at 1e-4 (the tabulated dense reference). These
+// take minutes on a loaded machine (dense assembly of 1300-1900 vertices): run them with
+// `cargo test --release --test bim_two_cells -- --ignored`. At 1e-7 the dense reference at this size (a
+// 1e-7 table or pointwise lattice sums over ~3e6 target-triangle pairs) does not fit a test; the 1e-7
+// comparison runs at level 1 above.
+
+#[test]
+#[ignore = "642-vertex dense reference: minutes"]
+fn two_rbcs_642_fast_matches_dense_at_1e_4() {
+    let tol = 1e-4;
+    let e = two_rbcs(3, tol);
+    assert!(e < 10.0 * tol, "Fast vs Dense {e:.3e} > 10 tol");
+}
+
+#[test]
+#[ignore = "642-vertex dense reference: minutes"]
+fn rbc_and_bubble_pair_642_fast_matches_dense_at_1e_4() {
+    let tol = 1e-4;
+    let e = rbc_and_bubbles(3, tol);
+    assert!(e < 10.0 * tol, "Fast vs Dense {e:.3e} > 10 tol");
+}
+
+#[test]
+#[ignore = "642-vertex dense reference: minutes"]
+fn rbc_642_near_channel_wall_fast_matches_dense_at_1e_4() {
+    let tol = 1e-4;
+    let (e, et) = rbc_in_channel(3, 0.15, tol);
+    assert!(
+        e < 10.0 * tol,
+        "RBC velocity: Fast vs Dense {e:.3e} > 10 tol"
+    );
+    assert!(
+        et < 10.0 * tol,
+        "wall traction: Fast vs Dense {et:.3e} > 10 tol"
+    );
+}

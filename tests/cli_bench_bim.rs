@@ -31,7 +31,12 @@ fn small_bench_prints_a_row_with_an_error_within_tolerance() {
         String::from_utf8_lossy(&out.stderr)
     );
     let text = String::from_utf8_lossy(&out.stdout);
-    let header: Vec<&str> = text.lines().next().expect("a header").split_whitespace().collect();
+    let header: Vec<&str> = text
+        .lines()
+        .next()
+        .expect("a header")
+        .split_whitespace()
+        .collect();
     let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
     let row = text.lines().nth(1).expect("one row under the header");
     let cols: Vec<&str> = row.split_whitespace().collect();
@@ -39,7 +44,9 @@ fn small_bench_prints_a_row_with_an_error_within_tolerance() {
     assert_eq!(cols[col("vertices")], "324");
     // Fast and Dense both solve to the requested 1e-3 (GMRES and Ewald tolerance), so their difference is
     // bounded by a small multiple of it; the issue asks for 10 tol.
-    let err: f64 = cols[col("error_vs_dense")].parse().expect("error column is a number");
+    let err: f64 = cols[col("error_vs_dense")]
+        .parse()
+        .expect("error column is a number");
     assert!(err < 1e-2, "error against Dense {err}");
 }
 

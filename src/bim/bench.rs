@@ -67,6 +67,11 @@ pub struct BenchRow {
     pub double_apply_s: f64,
     /// Fast backend: one solve (right-hand side and GMRES), seconds.
     pub fast_solve_s: f64,
+    /// CPU seconds (user and system, all threads) of the process during the double-layer apply, where the
+    /// OS reports it: on a shared machine this, divided by the thread count, is the load-independent figure.
+    pub double_apply_cpu_s: Option<f64>,
+    /// CPU seconds of the process during the Fast solve (as `double_apply_cpu_s`).
+    pub fast_solve_cpu_s: Option<f64>,
     /// GMRES iterations of the Fast solve.
     pub iterations: usize,
     /// Stored near-field correction pairs of the Fast backend.
@@ -209,12 +214,14 @@ fn run_one(
     let t = Instant::now();
     fast.fast.single_layer(&x, &w, &mut out);
     let single_apply_s = t.elapsed().as_secs_f64();
-    let t = Instant::now();
+    let (t, c) = (Instant::now(), cpu_seconds());
     fast.fast.double_layer(&x, &w, &mut out);
     let double_apply_s = t.elapsed().as_secs_f64();
-    let t = Instant::now();
+    let double_apply_cpu_s = cpu_seconds().zip(c).map(|(b, a)| b - a);
+    let (t, c) = (Instant::now(), cpu_seconds());
     let sol = fast.solve(&scene, &opts)?;
     let fast_solve_s = t.elapsed().as_secs_f64();
+    let fast_solve_cpu_s = cpu_seconds().zip(c).map(|(b, a)| b - a);
     let iterations = sol.gmres.as_ref().map_or(0, |r| r.iterations);
     let (mut dense_assembly_s, mut dense_solve_s, mut error_vs_dense) = (None, None, None);
     if nv <= config.dense_max_vertices {
@@ -248,6 +255,8 @@ fn run_one(
         single_apply_s,
         double_apply_s,
         fast_solve_s,
+        double_apply_cpu_s,
+        fast_solve_cpu_s,
         iterations,
         correction_pairs: fast.fast.n_corrections(),
         fast_memory_mib: fast.fast.memory_bytes() as f64 / (1u64 << 20) as f64,
@@ -259,7 +268,7 @@ fn run_one(
 }
 
 /// Column names of [`format_rows`] and [`csv_rows`], in order.
-pub const COLUMNS: [&str; 17] = [
+pub const COLUMNS: [&str; 19] = [
     "cells",
     "vertices",
     "level",
@@ -277,9 +286,11 @@ pub const COLUMNS: [&str; 17] = [
     "error_vs_dense",
     "peak_MiB",
     "fast_total_s",
+    "dl_apply_cpu_s",
+    "fast_solve_cpu_s",
 ];
 
-fn fields(r: &BenchRow) -> [String; 17] {
+fn fields(r: &BenchRow) -> [String; 19] {
     let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$e}"));
     [
         r.cells.to_string(),
@@ -299,6 +310,9 @@ fn fields(r: &BenchRow) -> [String; 17] {
         opt(r.error_vs_dense, 2),
         r.peak_memory_mib.map_or("-".into(), |m| format!("{m:.0}")),
         format!("{:.3}", r.fast_setup_s + r.fast_solve_s),
+        r.double_apply_cpu_s
+            .map_or("-".into(), |c| format!("{c:.2}")),
+        r.fast_solve_cpu_s.map_or("-".into(), |c| format!("{c:.2}")),
     ]
 }
 
@@ -335,6 +349,18 @@ pub fn csv_rows(rows: &[BenchRow]) -> String {
         s += &(f.join(",") + "\n");
     }
     s
+}
+
+/// CPU seconds (user plus system, all threads) of this process so far, from `/proc/self/stat` (clock ticks
+/// of 1/100 s); `None` where unavailable.
+pub fn cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name: state is field 3, utime 14, stime 15.
+    let rest = &s[s.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    Some((utime + stime) / 100.0)
 }
 
 /// Peak resident set size (VmHWM) from `/proc/self/status`, MiB; `None` where unavailable.

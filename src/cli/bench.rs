@@ -37,7 +37,12 @@ pub struct BenchBimArgs {
     )]
     pub cells: Vec<usize>,
     /// Icosphere levels of each discocyte (3: 642 vertices).
-    #[arg(long, value_delimiter = ',', value_name = "L,L,..", default_value = "3")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "L,L,..",
+        default_value = "3"
+    )]
     pub level: Vec<u32>,
     /// Volume fraction of the cells (hematocrit), in (0, 0.3].
     #[arg(long, default_value_t = 0.15)]
@@ -51,7 +56,12 @@ pub struct BenchBimArgs {
     )]
     pub viscosity_ratio: Vec<f64>,
     /// Requested tolerances of the Ewald sums, the quadrature and GMRES.
-    #[arg(long, value_delimiter = ',', value_name = "EPS,EPS,..", default_value = "1e-6")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "EPS,EPS,..",
+        default_value = "1e-6"
+    )]
     pub tol: Vec<f64>,
     /// Largest scene, in vertices, that is also solved with the Dense backend for the error column.
     #[arg(long, default_value_t = 1400)]
