@@ -2,7 +2,18 @@
 //! (Evans-Fung discocytes) on a lattice in a periodic box, timed per operator apply and per solve, Fast
 //! against Dense where the dense matrices fit.
 //!
-//! Timings are wall-clock on the current rayon pool; on a shared machine they are noisy.
+//! Timings are wall-clock on the current rayon pool; on a shared machine they are noisy, so the rows also carry
+//! the process's CPU seconds of the double-layer apply and of the solve (divide by the thread count for the
+//! time on an idle machine).
+//!
+//! The sweeps of issue 5, each one call of `hemobim bench bim` (one row per combination of the lists):
+//! - scaling: `--cells 2,10,50,100,200 --dense-max-vertices 0`;
+//! - Fast against Dense and the crossover: `--cells 2,4 --level 2,3 --dense-max-vertices 3000`;
+//! - GMRES iterations against lambda and resolution: `--cells 2 --lambda 0.2,1,5,20 --level 2,3`;
+//! - error against Dense against time: `--cells 2 --level 2 --tol 1e-3,1e-4,1e-5,1e-6,1e-7,1e-8`
+//!   (the dense periodic table grows quickly below 1e-6).
+//!
+//! `--csv PATH` writes the same rows as CSV.
 
 use super::error::{BimError, Result};
 use super::geometry::Geometry;

@@ -28,8 +28,9 @@
 //! ([`NearField`]: singular or adaptive) minus the free-space kernel at the same 7 points. The factor 4 keeps
 //! the far-field quadrature error at a quarter of the tolerance. At 1e-6 on 642-vertex RBCs this is
 //! `D = 2.7 h`, against `12.6 R ~ 7.3 h` when the zone was the per-triangle acceptance radius of
-//! [`NearField`] (about seven times fewer correction blocks). The periodic remainder `S^per - S` is carried by
-//! the fast sum at the 7 points, as in the dense backend.
+//! [`NearField`]: 44 (target, source) pairs per target on 10 cells, 4.4 KiB per vertex for both layers,
+//! against ~125 KiB per vertex before. The periodic remainder `S^per - S` is carried by the fast sum at the 7
+//! points, as in the dense backend.
 //!
 //! **Storage.** Per target, the source vertices of its corrections (compressed rows, `u32` indices) and one
 //! symmetric 3x3 block per source for each layer (`S_ij` and `T_ijk n_k` are symmetric in `i, j`): 6 `f64`
