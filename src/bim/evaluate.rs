@@ -217,10 +217,13 @@ pub fn velocity_at_points<G: GreensFunction>(
             }
         }
     }
+    // Compensating sink of a net bubble flux (module docs of `periodic`, "A net flux"); zero otherwise.
+    let sink = super::system::sink_velocity_at_points(scene, geometry, green, &near, points);
     Ok(points
         .par_iter()
-        .map(|&x0| {
-            let mut u = add(scene.imposed_velocity(geometry, x0), zero_mode);
+        .zip(&sink)
+        .map(|(&x0, e)| {
+            let mut u = add(add(scene.imposed_velocity(geometry, x0), zero_mode), *e);
             for (k, obj) in scene.objects.iter().enumerate() {
                 let lb = obj.kind.lambda_bar();
                 let w_dl = if obj.kind.is_wall() { 0.0 } else { 1.0 - lb };

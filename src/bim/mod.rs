@@ -58,6 +58,7 @@ pub mod flow;
 pub mod geometry;
 pub mod gmres;
 pub mod green;
+pub mod laplace;
 pub mod operator;
 pub mod periodic;
 pub mod quadrature;

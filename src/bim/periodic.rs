@@ -41,18 +41,53 @@
 //! left side by `(1 + lb_k)/2`. `<u>` is the imposed mean velocity: in a periodic box the frame is the one in
 //! which the box average of the velocity of fluid and objects together is `<u>`.
 //!
-//! # Bubble fluxes must sum to zero
+//! # Bubble fluxes and the flux balance
 //!
 //! Taking the flux of the bubble rows of eq. (3.5), with `oint_{x0 on B} n_j(x0) T^per_ijk(x - x0) dS(x0) =
 //! 8 pi (chi_B(x) - V_B/V) delta_ik` (the divergence identity in `x0`), gives for the surface fluxes
 //! `Phi_k = oint_k u . n`: `Phi_k + 2 phi_k sum_q Phi_q = Q_k` with `phi_k = V_k/V`. With `sum Q = 0` this
-//! yields `Phi_k = Q_k` exactly, as the seed requires (section 3.2: the fluxes sum to zero). A single bubble
-//! would get `Phi = Q/(1 + 2 phi)`, which is no physical state: with a net flux the ambient fluid needs a
-//! compensating sink `-sum Q/V`, i.e. `div u = -s` in the fluid. Redoing the reciprocal theorem with it adds
-//! `s int_Omega P_j(x - x0) dV = 2 s sum_q oint_q Lambda(x - x0) n_j dS` (`P = -2 grad Lambda` the
-//! Stokeslet's pressure, `Lambda` the periodic Laplace Green's function with `lap Lambda = -4 pi (delta - 1/V)`),
-//! after which `Phi = Q (1 - phi)` as mass conservation demands. That term needs the periodic Laplace kernel,
-//! which hemobim-fmm does not provide; scenes with `sum Q != 0` in a box are therefore refused.
+//! yields `Phi_k = Q_k` exactly, as the seed requires (section 3.2: the fluxes sum to zero). Without a
+//! further term a single bubble would get `Phi = Q/(1 + 2 phi)`, which is no physical state: a net flux
+//! needs a compensating sink.
+//!
+//! # A net flux
+//!
+//! A periodic box holds no net source. Bubbles of strengths `Q_k` with `Q = sum_k Q_k != 0` come with a
+//! uniform sink of density `s` over the compressible part of the box (fluid and bubble interiors; the
+//! capsule-like objects and rigid particles stay incompressible), `s = Q/(V - V_inc)`. For a single bubble
+//! this is the flow of the periodic Laplace Green's function ([`super::laplace`], `lap G = delta - 1/V`):
+//! a point source `Q` with the sink `-Q/V` everywhere. The bubble surface then carries
+//! `Phi_k = Q_k - s V_k` ([`super::system::NetFlux`]), `Phi = Q (1 - phi_b)` for one bubble; `sum Q = 0`
+//! gives `s = 0` and the path above unchanged.
+//!
+//! In the fluid `div u = -s`. In the reciprocal theorem the Stokeslet flow `v = S^per g/(8 pi mu)` with
+//! pressure `q = P^per . g/(8 pi)` (`P(r) = 2 r/|r|^3` free, `P^per = -2 grad Lambda`,
+//! `lap Lambda = -4 pi (delta - 1/V)`) now meets `tau : grad u - sigma : grad v = -q div u = s q`, so the
+//! fluid identity gains `E(x0) = (s/(8 pi)) int_Omega P^per(x - x0) dV(x)`. `P^per` has zero box mean, so
+//! `int_Omega = -sum_q int_{O_q}` over all objects. Over an object, `T_kjk = -3 P_j` (the trace of
+//! `T_ijk = -delta_ik P_j + d_k S_ij + d_i S_kj`, with `S` divergence-free) and the divergence theorem with
+//! `d_k T^per_ijk = -8 pi delta_ij (delta - 1/V)` give
+//! `int_{O_q} P^per_j(x - x0) dV = -(1/3) [ (K_q (x - c_q))_j(x0) + 8 pi chi_q(x0) (x0 - c_q)_j ]`,
+//! the double layer of the linear density `x - c_q` (`c_q` the volume centroid), which linear elements hold
+//! exactly. Hence
+//!
+//! ```text
+//! E(x0) = (s/(24 pi)) sum_q [ (K_q (x - c_q))(x0) + 8 pi chi_q(x0) (x0 - c_q) ],
+//! ```
+//!
+//! continuous across every surface (on `O_k`: principal value, `chi_k = 1/2`). It is a known velocity and
+//! enters eq. (3.5) beside `<u>`, in every row (capsules, bubbles, walls): the interior identities of
+//! incompressible objects are unchanged. [`super::system::sink_velocity`] computes it with the backend's own
+//! double layer, so Dense and Fast share it. Two more terms change with a net flux: the bubble interior in
+//! the box mean has `div u = Phi_q/V_q`, so the known term of eq. (3.4) is `(1/V) sum Phi_q chi(B_q)`, and
+//! the Wielandt term of bubble `k` fixes `oint u . n` to `Phi_k`. The flux balance of the bubble rows then
+//! reads `Phi_k^u - Phi_k = 2 phi_k (s |Omega| - sum_q Phi_q^u)` plus zero (capsule fluxes vanish), using
+//! `oint_{x0 on B_k} n . E = s phi_k |Omega|` (`div_{x0} P^per(x - x0) = -8 pi (delta - 1/V)`); with the
+//! mass balance `sum_q Phi_q = s |Omega|` the prescribed `Phi_k` solve it exactly, for any number of
+//! bubbles and capsules. For a sphere, `E` outside equals the flow `sum_q s V_q grad G(x0 - c_q)` of point
+//! sources at the centres (Newton's theorem for `1/r`, the mean-value property for the smooth rest), which
+//! `tests/bim_bubble.rs` checks. Open walls are refused with a net flux: the region beyond them is neither
+//! fluid nor an object.
 
 use super::error::{BimError, Result};
 use super::green::{GreensFunction, Mat3, stokeslet_free, stresslet_n_free};

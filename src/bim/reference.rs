@@ -7,7 +7,9 @@ use super::green::FreeSpace;
 use super::periodic::Periodic;
 use super::quadrature::NearField;
 use super::system::Domain;
-use super::system::{Scene, Solution, SolverOptions, solve_with, validate_scene};
+use super::system::{
+    Scene, Solution, SolverOptions, needs_double_layer, solve_with, validate_scene,
+};
 
 /// Assembled dense operators for a scene's geometry, reusable for many right-hand sides.
 pub struct DenseSolver {
@@ -31,11 +33,7 @@ impl DenseSolver {
         let geometry = Geometry::new(&meshes)?;
         validate_scene(scene, &geometry)?;
         let near = NearField::from_tolerance(options.tolerance)?;
-        let double_layer: Vec<bool> = scene
-            .objects
-            .iter()
-            .map(|o| !o.kind.is_wall() && o.kind.lambda_bar() != 1.0)
-            .collect();
+        let double_layer = needs_double_layer(scene);
         let t = std::time::Instant::now();
         let dense = match &scene.domain {
             Domain::FreeSpace => {
@@ -90,11 +88,11 @@ impl DenseSolver {
                     .into(),
             ));
         }
-        for (k, o) in scene.objects.iter().enumerate() {
-            if !o.kind.is_wall() && o.kind.lambda_bar() != 1.0 && !self.double_layer[k] {
+        for (k, need) in needs_double_layer(scene).into_iter().enumerate() {
+            if need && !self.double_layer[k] {
                 return Err(super::error::BimError::Unsupported(format!(
-                    "object {k} now needs its double layer (lambda = {}), which was not assembled; build a new DenseSolver",
-                    o.kind.lambda_bar()
+                    "object {k} now needs its double layer (lambda = {}, or a net bubble flux), which was not assembled; build a new DenseSolver",
+                    scene.objects[k].kind.lambda_bar()
                 )));
             }
         }
@@ -145,11 +143,7 @@ impl FastSolver {
         let geometry = Geometry::new(&meshes)?;
         validate_scene(scene, &geometry)?;
         let near = NearField::from_tolerance(options.tolerance)?;
-        let double_layer: Vec<bool> = scene
-            .objects
-            .iter()
-            .map(|o| !o.kind.is_wall() && o.kind.lambda_bar() != 1.0)
-            .collect();
+        let double_layer = needs_double_layer(scene);
         let t = std::time::Instant::now();
         let fast = super::fast::Fast::new(&geometry, *bx, &near, options.tolerance, &double_layer)?;
         tracing::info!(
@@ -180,10 +174,10 @@ impl FastSolver {
             ));
         }
         validate_scene(scene, &self.geometry)?;
-        for (k, o) in scene.objects.iter().enumerate() {
-            if !o.kind.is_wall() && o.kind.lambda_bar() != 1.0 && !self.double_layer[k] {
+        for (k, need) in needs_double_layer(scene).into_iter().enumerate() {
+            if need && !self.double_layer[k] {
                 return Err(super::error::BimError::Unsupported(format!(
-                    "object {k} now needs its double layer, which was not planned; build a new FastSolver"
+                    "object {k} now needs its double layer (lambda != 1, or a net bubble flux), which was not planned; build a new FastSolver"
                 )));
             }
         }

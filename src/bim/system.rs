@@ -129,21 +129,180 @@ impl Scene<'_> {
     }
 
     /// The velocity that the known terms contribute at `x`: `u_inf(x)` in free space, and
-    /// `<u> + (1/V) sum_bubbles Q_q chi(B_q)` in a periodic box (eq. (3.4)).
+    /// `<u> + (1/V) sum_bubbles Phi_q chi(B_q)` in a periodic box (eq. (3.4), with the bubbles' surface fluxes
+    /// `Phi_q` of [`NetFlux`]; `Phi_q = Q_q` when the fluxes sum to zero). The sink term of a net flux is
+    /// not included: it needs the layer operators ([`sink_velocity`]).
     pub fn imposed_velocity(&self, geometry: &Geometry, x: [f64; 3]) -> [f64; 3] {
         match &self.domain {
             Domain::FreeSpace => self.background.velocity(x),
             Domain::Periodic { bx, mean_velocity } => {
                 let mut u = *mean_velocity;
+                if !self
+                    .objects
+                    .iter()
+                    .any(|o| matches!(o.kind, ObjectKind::Bubble { .. }))
+                {
+                    return u;
+                }
+                let flux = NetFlux::new(self, geometry);
                 for (k, o) in self.objects.iter().enumerate() {
-                    if let ObjectKind::Bubble { flux } = o.kind {
-                        u = add_scaled(u, flux / bx.volume(), geometry.centroid(k));
+                    if let ObjectKind::Bubble { .. } = o.kind {
+                        u = add_scaled(u, flux.surface_flux[k] / bx.volume(), geometry.centroid(k));
                     }
                 }
                 u
             }
         }
     }
+}
+
+/// The sum of the prescribed fluxes, with its scale `sum |Q_k|`.
+struct TotalFlux {
+    total: f64,
+    scale: f64,
+}
+
+impl TotalFlux {
+    /// Whether the fluxes do not sum to zero (beyond `1e-12` of their scale).
+    fn is_net(&self) -> bool {
+        self.total.abs() > 1e-12 * self.scale.max(1e-300)
+    }
+}
+
+fn total_flux(scene: &Scene<'_>) -> TotalFlux {
+    let fluxes = scene.objects.iter().filter_map(|o| match o.kind {
+        ObjectKind::Bubble { flux } => Some(flux),
+        _ => None,
+    });
+    let (total, scale) = fluxes.fold((0.0, 0.0), |(t, s), q| (t + q, s + q.abs()));
+    TotalFlux { total, scale }
+}
+
+/// The bubbles' net volume flux in a periodic box and its compensating sink (see [`super::periodic`],
+/// "A net flux").
+///
+/// Each bubble `k` is a source of strength `Q_k` (its prescribed flux). A periodic box holds no net source,
+/// so the total `Q = sum_k Q_k` is removed by a uniform sink of density `s = Q/(V - V_inc)` (1/time) over
+/// the compressible part of the box: the fluid and the bubble interiors, all but the incompressible
+/// capsule-like objects and rigid particles of total volume `V_inc`. The volume flux through the surface of
+/// bubble `k` (its rate of volume change) is then `Phi_k = Q_k - s V_k`; for a single bubble without other
+/// objects `Phi = Q (1 - phi_b)`, `phi_b = V_b/V`. When the fluxes sum to zero (or in free space, where the
+/// sink is at infinity) `s = 0` and `Phi_k = Q_k`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NetFlux {
+    /// `Q = sum_k Q_k` (volume/time).
+    pub total: f64,
+    /// Sink density `s` (1/time); 0 in free space or when the fluxes sum to zero (to `1e-12` of
+    /// `sum |Q_k|`).
+    pub sink: f64,
+    /// Per object: the surface flux `Phi_k = oint u . n dS` (volume/time), `Q_k - s V_k` for bubbles, 0 for
+    /// other objects.
+    pub surface_flux: Vec<f64>,
+}
+
+impl NetFlux {
+    /// The net flux of `scene` on `geometry` (validated: bubbles closed with positive volume).
+    pub fn new(scene: &Scene<'_>, geometry: &Geometry) -> Self {
+        let q = total_flux(scene);
+        let sink = match &scene.domain {
+            Domain::Periodic { bx, .. } if q.is_net() => {
+                let inc: f64 = scene
+                    .objects
+                    .iter()
+                    .enumerate()
+                    .filter(|(k, o)| geometry.closed[*k] && !matches!(o.kind, ObjectKind::Bubble { .. }))
+                    .map(|(k, _)| geometry.volumes[k])
+                    .sum();
+                q.total / (bx.volume() - inc)
+            }
+            _ => 0.0,
+        };
+        let surface_flux = scene
+            .objects
+            .iter()
+            .enumerate()
+            .map(|(k, o)| match o.kind {
+                ObjectKind::Bubble { flux } => flux - sink * geometry.volumes[k],
+                _ => 0.0,
+            })
+            .collect();
+        Self {
+            total: q.total,
+            sink,
+            surface_flux,
+        }
+    }
+}
+
+/// Which objects' double layers the operators must provide for `scene`: those with `lb != 1` that are not
+/// walls, and, when the bubble fluxes have a net sum in a periodic box, every object (for
+/// [`sink_velocity`]).
+pub fn needs_double_layer(scene: &Scene<'_>) -> Vec<bool> {
+    let net = matches!(scene.domain, Domain::Periodic { .. }) && total_flux(scene).is_net();
+    scene
+        .objects
+        .iter()
+        .map(|o| net || (!o.kind.is_wall() && o.kind.lambda_bar() != 1.0))
+        .collect()
+}
+
+/// The velocity `E(x0)` that the compensating sink of a net bubble flux adds to eq. (3.4)-(3.5) at every
+/// vertex (module docs of [`super::periodic`], "A net flux"):
+/// `E(x0) = (s/(24 pi)) sum_q [ (K_q (x - c_q))(x0) + 8 pi chi_q(x0) (x0 - c_q) ]` over all (closed)
+/// objects `q` with volume centroids `c_q`, `chi_q = 1/2` on `q`'s own surface (principal-value double
+/// layer) and 0 elsewhere; `s` is [`NetFlux::sink`]. Units of `s` times length. The operator must have the
+/// double layer of every object (the reference solvers plan it when the fluxes do not sum to zero).
+pub fn sink_velocity<O: LayerOperator>(operator: &O, geometry: &Geometry, sink: f64) -> Vec<[f64; 3]> {
+    let n = geometry.n_vertices();
+    let mut density = vec![[0.0; 3]; n];
+    for k in 0..geometry.n_objects() {
+        let c = geometry.centroid(k);
+        for v in geometry.ranges[k].clone() {
+            density[v] = sub(geometry.positions[v], c);
+        }
+    }
+    let mut out = vec![[0.0; 3]; n];
+    operator.double_layer(&density, &vec![1.0; geometry.n_objects()], &mut out);
+    out.iter_mut()
+        .zip(&density)
+        .for_each(|(o, d)| *o = scale(add_scaled(*o, 4.0 * PI, *d), sink / (24.0 * PI)));
+    out
+}
+
+/// The sink velocity `E(x0)` of [`sink_velocity`] at points `x0` in the ambient fluid (`chi_q = 0`), by the
+/// off-surface quadrature of [`super::evaluate::layers_at`]; zeros when [`NetFlux::sink`] is 0. `green` is
+/// the scene's periodic kernel.
+pub fn sink_velocity_at_points<G: super::green::GreensFunction>(
+    scene: &Scene<'_>,
+    geometry: &Geometry,
+    green: &G,
+    near: &super::quadrature::NearField,
+    points: &[[f64; 3]],
+) -> Vec<[f64; 3]> {
+    use rayon::prelude::*;
+    let sink = NetFlux::new(scene, geometry).sink;
+    if sink == 0.0 {
+        return vec![[0.0; 3]; points.len()];
+    }
+    let densities: Vec<(Vec<[f64; 3]>, Vec<[f64; 3]>)> = (0..geometry.n_objects())
+        .map(|k| {
+            let c = geometry.centroid(k);
+            let r = geometry.ranges[k].clone();
+            let d = geometry.positions[r.clone()].iter().map(|&x| sub(x, c)).collect();
+            (d, vec![[0.0; 3]; r.len()])
+        })
+        .collect();
+    points
+        .par_iter()
+        .map(|&x0| {
+            let mut e = [0.0; 3];
+            for (k, (d, zero)) in densities.iter().enumerate() {
+                let (_, dl) = super::evaluate::layers_at(geometry, green, near, k, zero, Some(d), x0);
+                e = add_scaled(e, sink / (24.0 * PI), dl);
+            }
+            e
+        })
+        .collect()
 }
 
 /// Which path the solver took.
@@ -248,34 +407,16 @@ pub fn validate_scene(scene: &Scene<'_>, geometry: &Geometry) -> Result<()> {
             ));
         }
         check_box(geometry, bx)?;
-        let total: f64 = scene
-            .objects
-            .iter()
-            .map(|o| {
-                if let ObjectKind::Bubble { flux } = o.kind {
-                    flux
-                } else {
-                    0.0
-                }
-            })
-            .sum();
-        let scale: f64 = scene
-            .objects
-            .iter()
-            .map(|o| {
-                if let ObjectKind::Bubble { flux } = o.kind {
-                    flux.abs()
-                } else {
-                    0.0
-                }
-            })
-            .sum();
-        if total.abs() > 1e-12 * scale.max(1e-300) {
-            return Err(BimError::Unsupported(format!(
-                "bubble fluxes summing to {total:e} in a periodic box: eq. (3.5) holds for fluxes summing to zero \
-                 (the seed's section 3.2); a net flux needs a compensating sink in the fluid, whose term \
-                 (a periodic Laplace single layer, see the `periodic` module docs) is not implemented"
-            )));
+        let q = total_flux(scene);
+        if q.is_net() {
+            if let Some(k) = (0..scene.objects.len()).find(|&k| !geometry.closed[k]) {
+                return Err(BimError::Unsupported(format!(
+                    "bubble fluxes summing to {:e} in a periodic box with the open wall {k}: the compensating \
+                     sink of a net flux is spread over the fluid and the bubbles, and the region beyond an open \
+                     wall is neither; make the fluxes sum to zero or use closed objects only",
+                    q.total
+                )));
+            }
         }
     }
     if scene.objects.is_empty() {
@@ -679,6 +820,7 @@ impl<'o, O: LayerOperator> System<'o, O> {
     ) {
         let g = self.geometry;
         let mu = self.viscosity;
+        let flux = NetFlux::new(scene, g);
         self.operator.single_layer(traction, &self.known_weight, b);
         for (k, obj) in scene.objects.iter().enumerate() {
             let lb = self.lambda_bar[k];
@@ -694,8 +836,9 @@ impl<'o, O: LayerOperator> System<'o, O> {
                     }
                 }
                 kind => {
-                    let q = if let ObjectKind::Bubble { flux } = kind {
-                        *flux
+                    // The surface flux Phi_k (= Q_k unless the fluxes have a net sum).
+                    let q = if let ObjectKind::Bubble { .. } = kind {
+                        flux.surface_flux[k]
                     } else {
                         0.0
                     };
@@ -836,11 +979,24 @@ pub fn solve_with<O: LayerOperator>(
             traction[geometry.ranges[k].clone()].copy_from_slice(&obj.traction_jump);
         }
     }
-    let background: Vec<[f64; 3]> = geometry
+    let mut background: Vec<[f64; 3]> = geometry
         .positions
         .iter()
         .map(|&x| scene.imposed_velocity(geometry, x))
         .collect();
+    let flux = NetFlux::new(scene, geometry);
+    if flux.sink != 0.0 {
+        tracing::info!(
+            total = flux.total,
+            sink = flux.sink,
+            "bim: net bubble flux in a periodic box, compensating sink term"
+        );
+        let e = sink_velocity(operator, geometry, flux.sink);
+        background
+            .iter_mut()
+            .zip(&e)
+            .for_each(|(b, e)| *b = crate::mesh::vec3::add(*b, *e));
+    }
     let any_wall = system.any_wall();
     let bubbles = kinds.iter().any(|k| matches!(k, ObjectKind::Bubble { .. }));
     let explicit = !any_wall && !bubbles && !system.any_double_layer();
