@@ -107,8 +107,8 @@ fn bubble_pair_fluxes_are_the_prescribed_ones() {
     // of the bubble rows of eq. (3.5) gives Phi_k + 2 phi_k (Phi_1 + Phi_2) = Q_k, hence Phi_k = Q_k exactly
     // in the continuum. The discrete flux functional sees the polyhedron (3.8 % low at level 2 for an
     // isolated bubble, second order, bim_free_space), so 5 % bounds it; the fluxes of the two bubbles cancel
-    // (Phi_1 + Phi_2 = 0 follows from summing the two relations) to the GMRES tolerance. A single bubble
-    // with net flux is refused.
+    // (Phi_1 + Phi_2 = 0 follows from summing the two relations) to the GMRES tolerance. Net fluxes:
+    // tests/bim_bubble.rs.
     let r = 0.6;
     let q = 0.25;
     let a = icosphere(2, r).unwrap();
@@ -119,7 +119,7 @@ fn bubble_pair_fluxes_are_the_prescribed_ones() {
     }
     let zero = vec![[0.0; 3]; a.vertices.len()];
     let bx = PeriodicBox::new([3.0, 2.6, 2.8]).unwrap();
-    let mut scene = Scene {
+    let scene = Scene {
         objects: vec![
             Object {
                 mesh: &a,
@@ -154,10 +154,6 @@ fn bubble_pair_fluxes_are_the_prescribed_ones() {
         "{f0} {f1}"
     );
     assert!((f0 + f1).abs() < 10.0 * o.tolerance * q, "{f0} {f1}");
-    // Net flux in a box: refused with the reason.
-    scene.objects.pop();
-    let err = solve_dense(&scene, &o).unwrap_err();
-    assert!(err.to_string().contains("summing to"), "{err}");
 }
 
 /// Pressure-driven flow in the rectangle |y| < a, |z| < b (series solution, e.g. White, Viscous Fluid Flow,

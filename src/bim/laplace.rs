@@ -68,7 +68,11 @@ impl PeriodicLaplace {
             return Err(BimError::invalid(
                 "xi",
                 xi,
-                format!("an Ewald parameter in [0.5, 8]/V^(1/3) = [{}, {}]", 0.5 / scale, 8.0 / scale),
+                format!(
+                    "an Ewald parameter in [0.5, 8]/V^(1/3) = [{}, {}]",
+                    0.5 / scale,
+                    8.0 / scale
+                ),
             ));
         }
         let l = bx.lengths;

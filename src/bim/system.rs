@@ -8,7 +8,11 @@
 //!           - (1 - lb_k)/(1 + lb_k) z_j^(k)(x0) [ oint_{O_k} u . n dS - Q_k ],   z^(k) = n/S_k.
 //! ```
 //!
-//! `lb_k` is the viscosity ratio of a capsule-like object, 0 for a bubble and 1 for a wall. The objects:
+//! `lb_k` is the viscosity ratio of a capsule-like object, 0 for a bubble and 1 for a wall. When the bubble
+//! fluxes do not sum to zero in a periodic box, a uniform compensating sink of density `s` over fluid and
+//! bubbles adds the known velocity `E(x0)` ([`sink_velocity`]) beside `<u>`, and `Q_q` in the last two terms
+//! becomes the bubble's surface flux `Phi_q = Q_q - s V_q` ([`NetFlux`]; derivation in [`super::periodic`],
+//! "A net flux"). With `sum Q = 0`, `s = 0` and `Phi_q = Q_q`. The objects:
 //!
 //! - **capsule-like** ([`ObjectKind::Capsule`]): `Delta f` given, `u` unknown, second kind.
 //! - **bubble** ([`ObjectKind::Bubble`]): `lb = 0`, flux `Q` prescribed, `Delta f` given, `u` unknown. The last
@@ -210,7 +214,9 @@ impl NetFlux {
                     .objects
                     .iter()
                     .enumerate()
-                    .filter(|(k, o)| geometry.closed[*k] && !matches!(o.kind, ObjectKind::Bubble { .. }))
+                    .filter(|(k, o)| {
+                        geometry.closed[*k] && !matches!(o.kind, ObjectKind::Bubble { .. })
+                    })
                     .map(|(k, _)| geometry.volumes[k])
                     .sum();
                 q.total / (bx.volume() - inc)
@@ -252,7 +258,11 @@ pub fn needs_double_layer(scene: &Scene<'_>) -> Vec<bool> {
 /// objects `q` with volume centroids `c_q`, `chi_q = 1/2` on `q`'s own surface (principal-value double
 /// layer) and 0 elsewhere; `s` is [`NetFlux::sink`]. Units of `s` times length. The operator must have the
 /// double layer of every object (the reference solvers plan it when the fluxes do not sum to zero).
-pub fn sink_velocity<O: LayerOperator>(operator: &O, geometry: &Geometry, sink: f64) -> Vec<[f64; 3]> {
+pub fn sink_velocity<O: LayerOperator>(
+    operator: &O,
+    geometry: &Geometry,
+    sink: f64,
+) -> Vec<[f64; 3]> {
     let n = geometry.n_vertices();
     let mut density = vec![[0.0; 3]; n];
     for k in 0..geometry.n_objects() {
@@ -288,7 +298,10 @@ pub fn sink_velocity_at_points<G: super::green::GreensFunction>(
         .map(|k| {
             let c = geometry.centroid(k);
             let r = geometry.ranges[k].clone();
-            let d = geometry.positions[r.clone()].iter().map(|&x| sub(x, c)).collect();
+            let d = geometry.positions[r.clone()]
+                .iter()
+                .map(|&x| sub(x, c))
+                .collect();
             (d, vec![[0.0; 3]; r.len()])
         })
         .collect();
@@ -297,7 +310,8 @@ pub fn sink_velocity_at_points<G: super::green::GreensFunction>(
         .map(|&x0| {
             let mut e = [0.0; 3];
             for (k, (d, zero)) in densities.iter().enumerate() {
-                let (_, dl) = super::evaluate::layers_at(geometry, green, near, k, zero, Some(d), x0);
+                let (_, dl) =
+                    super::evaluate::layers_at(geometry, green, near, k, zero, Some(d), x0);
                 e = add_scaled(e, sink / (24.0 * PI), dl);
             }
             e
