@@ -294,7 +294,9 @@ pub fn sink_velocity_at_points<G: super::green::GreensFunction>(
     if sink == 0.0 {
         return vec![[0.0; 3]; points.len()];
     }
-    let densities: Vec<(Vec<[f64; 3]>, Vec<[f64; 3]>)> = (0..geometry.n_objects())
+    // Per object: the density x - c_q and a zero traction (local numbering).
+    type Densities = Vec<(Vec<[f64; 3]>, Vec<[f64; 3]>)>;
+    let densities: Densities = (0..geometry.n_objects())
         .map(|k| {
             let c = geometry.centroid(k);
             let r = geometry.ranges[k].clone();
@@ -422,15 +424,15 @@ pub fn validate_scene(scene: &Scene<'_>, geometry: &Geometry) -> Result<()> {
         }
         check_box(geometry, bx)?;
         let q = total_flux(scene);
-        if q.is_net() {
-            if let Some(k) = (0..scene.objects.len()).find(|&k| !geometry.closed[k]) {
-                return Err(BimError::Unsupported(format!(
-                    "bubble fluxes summing to {:e} in a periodic box with the open wall {k}: the compensating \
-                     sink of a net flux is spread over the fluid and the bubbles, and the region beyond an open \
-                     wall is neither; make the fluxes sum to zero or use closed objects only",
-                    q.total
-                )));
-            }
+        if q.is_net()
+            && let Some(k) = (0..scene.objects.len()).find(|&k| !geometry.closed[k])
+        {
+            return Err(BimError::Unsupported(format!(
+                "bubble fluxes summing to {:e} in a periodic box with the open wall {k}: the compensating \
+                 sink of a net flux is spread over the fluid and the bubbles, and the region beyond an open \
+                 wall is neither; make the fluxes sum to zero or use closed objects only",
+                q.total
+            )));
         }
     }
     if scene.objects.is_empty() {
