@@ -1,9 +1,9 @@
 //! Prints the benchmark table of `hemobim_fmm::bench::run` (a stand-in for `hemobim bench ewald`).
 //! `cargo run --release -p hemobim-fmm --example bench_table -- [N,N,..] [TOL,TOL,..] [kernels] [threads]
-//! [sets] [csv-path]`, e.g. `-- 100000,1000000 1e-6 stokeslet,stresslet 1,2 uniform,spheres out.csv`.
+//! [sets] [csv-path]` (the plot goes next to the CSV, `.svg`), e.g. `-- 100000,1000000 1e-6 stokeslet,stresslet 1,2 uniform,spheres out.csv`.
 
 use hemobim_fmm::KernelKind;
-use hemobim_fmm::bench::{BenchConfig, BenchRow, PointSet, run};
+use hemobim_fmm::bench::{BenchConfig, BenchRow, PointSet, run, svg_plot};
 
 fn list<T>(s: Option<&String>, f: impl Fn(&str) -> T) -> Option<Vec<T>> {
     s.map(|s| s.split(',').map(&f).collect())
@@ -54,12 +54,14 @@ fn main() {
     }
     println!("{}", BenchRow::table_header());
     let mut lines = vec![BenchRow::CSV_HEADER.to_string()];
-    run(&cfg, |r| {
+    let rows = run(&cfg, |r| {
         println!("{}", r.table_line());
         lines.push(r.csv_line());
     })
     .unwrap();
     if let Some(p) = csv {
-        std::fs::write(p, lines.join("\n") + "\n").unwrap();
+        std::fs::write(&p, lines.join("\n") + "\n").unwrap();
+        let svg = std::path::Path::new(&p).with_extension("svg");
+        std::fs::write(svg, svg_plot(&rows)).unwrap();
     }
 }

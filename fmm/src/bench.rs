@@ -460,3 +460,163 @@ pub fn fmm3d_time(
         }
     }
 }
+
+/// An SVG plot (written by hand, no font or system library) of the error against the apply time, one
+/// marker per row: the achieved RMS relative error where it was measured, else the predicted one (open
+/// marker); log-log axes; colour by `N`, shape by kernel (circle: Stokeslet, square: stresslet), rows of
+/// one kernel, `N`, point set and thread count joined in order of tolerance.
+pub fn svg_plot(rows: &[BenchRow]) -> String {
+    let (w, h) = (760.0, 520.0);
+    let (x0, x1, y0, y1) = (80.0, w - 220.0, 30.0, h - 60.0);
+    let pts: Vec<(f64, f64, bool)> = rows
+        .iter()
+        .map(|r| {
+            let (e, measured) = match r.achieved_error {
+                Some(e) if e > 0.0 => (e, true),
+                _ => (r.predicted_error, false),
+            };
+            (r.apply_s.max(1e-6), e.max(1e-16), measured)
+        })
+        .collect();
+    let decades = |v: &mut dyn Iterator<Item = f64>| -> (f64, f64) {
+        let (lo, hi) = v.fold((f64::MAX, f64::MIN), |(a, b), x| (a.min(x), b.max(x)));
+        if lo > hi {
+            (0.0, 1.0)
+        } else {
+            let (a, b) = (lo.log10().floor(), hi.log10().ceil());
+            (a, if b > a { b } else { a + 1.0 })
+        }
+    };
+    let (tx0, tx1) = decades(&mut pts.iter().map(|p| p.0));
+    let (ey0, ey1) = decades(&mut pts.iter().map(|p| p.1));
+    let px = |t: f64| x0 + (t.log10() - tx0) / (tx1 - tx0) * (x1 - x0);
+    let py = |e: f64| y1 - (e.log10() - ey0) / (ey1 - ey0) * (y1 - y0);
+    let palette = [
+        "#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02", "#a6761d", "#666666",
+    ];
+    let mut sizes: Vec<usize> = rows.iter().map(|r| r.n).collect();
+    sizes.sort_unstable();
+    sizes.dedup();
+    let colour =
+        |n: usize| palette[sizes.iter().position(|&s| s == n).unwrap_or(0) % palette.len()];
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" \
+         font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
+    );
+    s += &format!(
+        "<rect x=\"{x0}\" y=\"{y0}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"black\"/>\n",
+        x1 - x0,
+        y1 - y0
+    );
+    for d in (tx0 as i64)..=(tx1 as i64) {
+        let x = px(10f64.powi(d as i32));
+        s += &format!(
+            "<line x1=\"{x:.1}\" y1=\"{y0}\" x2=\"{x:.1}\" y2=\"{y1}\" stroke=\"#ddd\"/>\
+             <text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">1e{d}</text>\n",
+            y1 + 16.0
+        );
+    }
+    for d in (ey0 as i64)..=(ey1 as i64) {
+        let y = py(10f64.powi(d as i32));
+        s += &format!(
+            "<line x1=\"{x0}\" y1=\"{y:.1}\" x2=\"{x1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/>\
+             <text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">1e{d}</text>\n",
+            x0 - 6.0,
+            y + 4.0
+        );
+    }
+    s += &format!(
+        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">apply time (s)</text>\n\
+         <text x=\"20\" y=\"{}\" text-anchor=\"middle\" transform=\"rotate(-90 20 {})\">RMS relative error</text>\n",
+        0.5 * (x0 + x1),
+        h - 20.0,
+        0.5 * (y0 + y1),
+        0.5 * (y0 + y1)
+    );
+    // series: same kernel, points, N, threads, in order of tolerance
+    let mut keys: Vec<(String, String, usize, usize)> = Vec::new();
+    for r in rows {
+        let k = (r.kernel.to_string(), r.points.to_string(), r.n, r.threads);
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    for k in &keys {
+        let mut idx: Vec<usize> = (0..rows.len())
+            .filter(|&i| {
+                let r = &rows[i];
+                (r.kernel.to_string(), r.points.to_string(), r.n, r.threads) == *k
+            })
+            .collect();
+        idx.sort_by(|&a, &b| rows[b].tolerance.total_cmp(&rows[a].tolerance));
+        let c = colour(k.2);
+        let dash = if k.3 > 1 {
+            ""
+        } else {
+            " stroke-dasharray=\"4 3\""
+        };
+        let path: Vec<String> = idx
+            .iter()
+            .map(|&i| format!("{:.1},{:.1}", px(pts[i].0), py(pts[i].1)))
+            .collect();
+        s += &format!(
+            "<polyline points=\"{}\" fill=\"none\" stroke=\"{c}\"{dash}/>\n",
+            path.join(" ")
+        );
+        for &i in &idx {
+            let (x, y) = (px(pts[i].0), py(pts[i].1));
+            let fill = if pts[i].2 { c } else { "white" };
+            s += &match rows[i].kernel {
+                KernelKind::Stokeslet => format!(
+                    "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"4\" fill=\"{fill}\" stroke=\"{c}\"><title>{} {} N={} tol={:e} thr={}: {:.3} s</title></circle>\n",
+                    k.0, k.1, k.2, rows[i].tolerance, k.3, rows[i].apply_s
+                ),
+                KernelKind::Stresslet => format!(
+                    "<rect x=\"{:.1}\" y=\"{:.1}\" width=\"8\" height=\"8\" fill=\"{fill}\" stroke=\"{c}\"><title>{} {} N={} tol={:e} thr={}: {:.3} s</title></rect>\n",
+                    x - 4.0,
+                    y - 4.0,
+                    k.0,
+                    k.1,
+                    k.2,
+                    rows[i].tolerance,
+                    k.3,
+                    rows[i].apply_s
+                ),
+            };
+        }
+    }
+    // legend
+    let mut ly = y0 + 10.0;
+    for &n in &sizes {
+        s += &format!(
+            "<line x1=\"{}\" y1=\"{ly}\" x2=\"{}\" y2=\"{ly}\" stroke=\"{}\" stroke-width=\"3\"/>\
+             <text x=\"{}\" y=\"{}\">N = {n}</text>\n",
+            x1 + 15.0,
+            x1 + 35.0,
+            colour(n),
+            x1 + 42.0,
+            ly + 4.0
+        );
+        ly += 18.0;
+    }
+    s += &format!(
+        "<circle cx=\"{}\" cy=\"{}\" r=\"4\" fill=\"black\"/><text x=\"{}\" y=\"{}\">Stokeslet</text>\n\
+         <rect x=\"{}\" y=\"{}\" width=\"8\" height=\"8\" fill=\"black\"/><text x=\"{}\" y=\"{}\">stresslet</text>\n\
+         <text x=\"{}\" y=\"{}\">filled: achieved, open: predicted</text>\n\
+         <text x=\"{}\" y=\"{}\">solid: 2+ threads, dashed: 1</text>\n",
+        x1 + 25.0,
+        ly + 6.0,
+        x1 + 42.0,
+        ly + 10.0,
+        x1 + 21.0,
+        ly + 20.0,
+        x1 + 42.0,
+        ly + 28.0,
+        x1 + 15.0,
+        ly + 50.0,
+        x1 + 15.0,
+        ly + 68.0
+    );
+    s += "</svg>\n";
+    s
+}

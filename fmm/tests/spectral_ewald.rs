@@ -5,6 +5,7 @@
 #![allow(clippy::needless_range_loop)] // index loops read as the formulas
 
 use hemobim_fmm::direct::{self, ClassicalParams, EwaldPart};
+use hemobim_fmm::ewald::WindowKind;
 use hemobim_fmm::{EwaldOptions, EwaldPlan, FmmError, KernelKind, PeriodicBox, StressletZeroMode};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -62,11 +63,23 @@ fn reference(c: &Case, kind: KernelKind, nt: usize) -> Vec<[f64; 3]> {
 /// N = 1e4 uniform points; the reference (converged to ~1e-13, see `direct`) at the first 150 sources,
 /// which see all N sources with their own pair skipped. Acceptance: tol/100 <= achieved <= tol.
 fn accuracy(l: [f64; 3], kind: KernelKind) {
+    accuracy_with(
+        l,
+        kind,
+        WindowKind::ExpSemicircle,
+        &[1e-3, 1e-6, 1e-9, 1e-12],
+    );
+}
+
+fn accuracy_with(l: [f64; 3], kind: KernelKind, window: WindowKind, tols: &[f64]) {
     let c = case(l, 10_000, 11);
     let nt = 150;
     let r = reference(&c, kind, nt);
-    for tol in [1e-3, 1e-6, 1e-9, 1e-12] {
-        let mut plan = EwaldPlan::new(&c.bx, kind, EwaldOptions::new(tol, c.src.len())).unwrap();
+    for &tol in tols {
+        let mut opts = EwaldOptions::new(tol, c.src.len());
+        opts.window = window;
+        let mut plan = EwaldPlan::new(&c.bx, kind, opts).unwrap();
+        assert_eq!(plan.params().window, window);
         let u = apply(&mut plan, &c, EwaldPart::Total, None);
         let e = direct::rms_relative_error(&u[..nt], &r);
         println!(
@@ -98,6 +111,17 @@ fn accuracy_stresslet_cube() {
 #[test]
 fn accuracy_stresslet_box_1x2x3() {
     accuracy([1.0, 2.0, 3.0], KernelKind::Stresslet);
+}
+
+/// The Gaussian window (expert option) meets the same acceptance as the default ES window, with the
+/// deconvolution by its (numerically computed) transform: both kernels, cube and 1 x 2 x 3 box.
+#[test]
+fn accuracy_gaussian_window() {
+    for l in [[1.0, 1.0, 1.0], [1.0, 2.0, 3.0]] {
+        for kind in [KernelKind::Stokeslet, KernelKind::Stresslet] {
+            accuracy_with(l, kind, WindowKind::Gaussian, &[1e-3, 1e-6, 1e-9]);
+        }
+    }
 }
 
 /// The SE k-space part differs from the direct k-space sum over the same modes (all `|n_d| < M_d/2`,

@@ -2,13 +2,14 @@
 //! output and, with `--csv`, one CSV row per configuration. Times are wall-clock seconds of the fastest
 //! of `--repeats` applies, split into phases; memory is the plan's bytes and the process's peak resident
 //! set. The benchmark itself (point sets, the classical-sum check, the free-space direct sum, FMM3D) is
-//! documented in `hemobim_fmm::bench`. No plot is written yet.
+//! documented in `hemobim_fmm::bench`. With `--csv PATH`, a plot of the error against the apply time
+//! (`hemobim_fmm::bench::svg_plot`) is written next to it, as `PATH` with the extension `.svg`.
 
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand, ValueEnum};
 use hemobim_fmm::KernelKind;
-use hemobim_fmm::bench::{BenchConfig, BenchRow, PointSet, run};
+use hemobim_fmm::bench::{BenchConfig, BenchRow, PointSet, run, svg_plot};
 
 use super::ewald::{KernelArg, fmm_error};
 use super::{CliError, Result};
@@ -90,7 +91,7 @@ pub struct BenchEwaldArgs {
     /// Skip the FMM3D comparison (which needs `python3` with `fmm3dpy`).
     #[arg(long)]
     pub no_fmm3d: bool,
-    /// Write the rows to this CSV file.
+    /// Write the rows to this CSV file, and the plot of error against time next to it (`.svg`).
     #[arg(long, value_name = "PATH")]
     pub csv: Option<PathBuf>,
 }
@@ -166,7 +167,7 @@ pub fn run_bench(command: &BenchCommand) -> Result<()> {
     let cfg = config(args)?;
     println!("{}", BenchRow::table_header());
     let mut lines = vec![BenchRow::CSV_HEADER.to_string()];
-    run(&cfg, |r| {
+    let rows = run(&cfg, |r| {
         println!("{}", r.table_line());
         lines.push(r.csv_line());
     })
@@ -177,6 +178,12 @@ pub fn run_bench(command: &BenchCommand) -> Result<()> {
             source,
         })?;
         println!("wrote {}", path.display());
+        let svg = path.with_extension("svg");
+        std::fs::write(&svg, svg_plot(&rows)).map_err(|source| CliError::Output {
+            path: svg.clone(),
+            source,
+        })?;
+        println!("wrote {}", svg.display());
     }
     Ok(())
 }

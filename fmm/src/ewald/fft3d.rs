@@ -117,26 +117,22 @@ impl Fft3d {
                             .process_with_scratch(input, out, &mut scr[..rs])
                             .expect("sizes match the plan");
                     }
-                    // y transform: transpose to [kz][y], transform the rows, transpose back
-                    for y in 0..m2 {
-                        for kz in 0..mzc {
-                            tmp[kz * m2 + y] = ap[y * mzc + kz];
-                        }
-                    }
+                    // y transform: transpose to [kz][y] (tiled, the `transpose` crate), transform the
+                    // rows, transpose back
+                    transpose::transpose(ap, tmp, mzc, m2);
                     self.fy.process_with_scratch(tmp, &mut scr[..fs]);
-                    for y in 0..m2 {
-                        for kz in 0..mzc {
-                            ap[y * mzc + kz] = tmp[kz * m2 + y];
-                        }
-                    }
+                    transpose::transpose(tmp, ap, m2, mzc);
                 });
             });
         let a = &*a;
         b.par_chunks_mut(mzc * m1).enumerate().for_each(|(y, bc)| {
-            for x in 0..m1 {
-                let row = &a[(x * m2 + y) * mzc..(x * m2 + y + 1) * mzc];
-                for (kz, v) in row.iter().enumerate() {
-                    bc[kz * m1 + x] = *v;
+            // tiles of XB x-rows: XB read streams, XB consecutive writes per kz
+            for x0 in (0..m1).step_by(XB) {
+                let nx = XB.min(m1 - x0);
+                for kz in 0..mzc {
+                    for i in 0..nx {
+                        bc[kz * m1 + x0 + i] = a[((x0 + i) * m2 + y) * mzc + kz];
+                    }
                 }
             }
         });
@@ -185,17 +181,9 @@ impl Fft3d {
                 let rs = self.c2r.get_scratch_len();
                 let fs = self.iy.get_inplace_scratch_len();
                 with_scratch(m2 * mzc, rs.max(fs), |tmp, scr| {
-                    for y in 0..m2 {
-                        for kz in 0..mzc {
-                            tmp[kz * m2 + y] = ap[y * mzc + kz];
-                        }
-                    }
+                    transpose::transpose(ap, tmp, mzc, m2);
                     self.iy.process_with_scratch(tmp, &mut scr[..fs]);
-                    for y in 0..m2 {
-                        for kz in 0..mzc {
-                            ap[y * mzc + kz] = tmp[kz * m2 + y];
-                        }
-                    }
+                    transpose::transpose(tmp, ap, m2, mzc);
                     for y in 0..m2 {
                         let line = &mut ap[y * mzc..(y + 1) * mzc];
                         line[0].im = 0.0;

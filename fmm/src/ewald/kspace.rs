@@ -6,7 +6,7 @@
 use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSlice, ParallelSliceMut};
 use rustfft::num_complex::Complex64;
 
-use super::window::EsWindow;
+use super::window::Window;
 use crate::kernels::stresslet;
 use crate::periodic_box::PeriodicBox;
 
@@ -24,7 +24,7 @@ pub struct KSpace {
 
 impl KSpace {
     /// The factors of an `m` grid in `bx` for splitting `xi` and window `win`.
-    pub fn new(bx: &PeriodicBox, m: [usize; 3], xi: f64, win: &EsWindow) -> Self {
+    pub fn new(bx: &PeriodicBox, m: [usize; 3], xi: f64, win: &Window) -> Self {
         let mzc = m[2] / 2 + 1;
         let lens = [m[0], m[1], mzc];
         let mut k: [Vec<f64>; 3] = Default::default();

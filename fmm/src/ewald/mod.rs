@@ -1,6 +1,6 @@
 //! Spectral Ewald (Lindbo and Tornberg 2010; af Klinteberg and Tornberg 2014) for the periodic Stokeslet
 //! and stresslet sums: real-space part by cell lists, k-space part by spreading with an
-//! exponential-of-semicircle window, a 3-D real-to-complex FFT, scaling by the Fourier multiplier and the
+//! exponential-of-semicircle window (or, as an expert option, a truncated Gaussian), a 3-D real-to-complex FFT, scaling by the Fourier multiplier and the
 //! deconvolution, inverse FFT and gathering. Parameters come from a tolerance ([`params`]).
 //!
 //! ## The zero mode (`k = 0`)
@@ -32,6 +32,7 @@ pub mod window;
 pub use params::{ErrorEstimate, EwaldOptions, EwaldParams};
 pub use plan::{EwaldPlan, PhaseTimings};
 pub use realspace::CellList;
+pub use window::{Window, WindowKind};
 
 /// The stresslet's zero-mode convention (module docs).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

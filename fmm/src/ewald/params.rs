@@ -26,11 +26,11 @@
 //! errors for the same parameters; the estimate is logged with the parameters.
 
 use crate::error::{FmmError, Result};
-use crate::kernels::{KernelKind, hasimoto_screen, stokeslet, stresslet};
+use crate::kernels::{KernelKind, stokeslet, stresslet};
 use crate::periodic_box::PeriodicBox;
 
 use super::StressletZeroMode;
-use super::window::EsWindow;
+use super::window::{Window, WindowKind};
 
 /// Options of an [`super::EwaldPlan`]: a tolerance and, for experts, overrides of each parameter.
 #[derive(Clone, Debug, PartialEq)]
@@ -52,6 +52,8 @@ pub struct EwaldOptions {
     pub support: Option<usize>,
     /// Override of the window shape `beta`.
     pub beta: Option<f64>,
+    /// The window's shape (expert option; the exponential of semicircle by default).
+    pub window: WindowKind,
     /// Zero-mode convention of the stresslet sum (ignored by the Stokeslet).
     pub zero_mode: StressletZeroMode,
 }
@@ -68,6 +70,7 @@ impl EwaldOptions {
             grid: None,
             support: None,
             beta: None,
+            window: WindowKind::ExpSemicircle,
             zero_mode: StressletZeroMode::None,
         }
     }
@@ -97,8 +100,10 @@ pub struct EwaldParams {
     pub grid: [usize; 3],
     /// Window support, grid points per dimension.
     pub support: usize,
-    /// Window shape.
+    /// Window shape parameter.
     pub beta: f64,
+    /// The window's shape.
+    pub window: WindowKind,
     /// Predicted errors.
     pub predicted: ErrorEstimate,
     /// Modelled cost of one apply (arbitrary units, nanoseconds on one core of this machine roughly).
@@ -115,20 +120,24 @@ pub fn grid_memory(grid: [usize; 3], support: usize, ncomp: usize) -> usize {
     real + (1 + ncomp) * complex
 }
 
-/// Candidate window shapes `beta/P`.
+/// Candidate window shapes `beta/P` of the ES window.
 const BETA_PER_P: [f64; 7] = [1.5, 1.7, 1.9, 2.1, 2.3, 2.5, 2.7];
+/// Candidate shapes `beta/P` of the Gaussian window (Lindbo and Tornberg 2010 take about 1.42).
+const BETA_PER_P_GAUSSIAN: [f64; 7] = [0.8, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0];
 /// Safety factor on the tolerance: the parts are each held to `SAFETY * tol/sqrt(3)`.
 const SAFETY: f64 = 0.5;
 
-/// Model constants (ns on one core, measured with `examples/se_probe` at N = 1e5 and calibrated by their
-/// ratios): a real-space pair within the cutoff, a candidate pair in the visited cells, one grid update of
-/// spreading or gathering per component, one FFT point per log2 and per transform, the window weights of
-/// one point.
+/// Model constants (ns on one core; only their ratios matter to the choice), from the phase timings of
+/// `examples/se_probe` and `examples/real_probe` at N = 1e5, tolerance 1e-6, one thread (2026-12-13,
+/// measured under load; ratios of phases of one run): a real-space pair within the cutoff, with its
+/// share of the candidates of the clipped rows (`COST_CANDIDATE` per candidate cell volume), one grid
+/// update of spreading or gathering per component, one FFT point per log2 and per transform, the window
+/// weights and sort of one point.
 const COST_PAIR: f64 = 45.0;
-const COST_CANDIDATE: f64 = 1.5;
-const COST_GRID_UPDATE: f64 = 0.5;
-const COST_FFT: f64 = 0.3;
-const COST_WINDOW_POINT: f64 = 200.0;
+const COST_CANDIDATE: f64 = 0.3;
+const COST_GRID_UPDATE: f64 = 0.6;
+const COST_FFT: f64 = 0.4;
+const COST_WINDOW_POINT: f64 = 250.0;
 
 fn invalid(name: &'static str, value: impl std::fmt::Display, allowed: &str) -> FmmError {
     FmmError::InvalidParameter {
@@ -294,45 +303,132 @@ impl ErrorModel {
     }
 }
 
-/// Tabulated alias ratios of a window candidate.
+/// Points of the alias tables on `[0, pi]`.
+const ALIAS_POINTS: usize = 96;
+
+impl ErrorModel {
+    /// The window error's spectral weights at `xi` (module docs): Simpson in `ln k` from `k_min` to
+    /// `12 xi` (where the screening `H^2` is below `1e-28`). For the Stokeslet `k_min = 64/(3 V <|u|^2>)`
+    /// makes the weights of the unscreened kernel integrate to 1, as the lattice sum of `<|u|^2>` does;
+    /// for the stresslet (whose mean square the near field dominates) `k_min = 2 pi/L_max`.
+    fn window_weights(&self, xi: f64) -> WindowWeights {
+        let v = self.bx.volume();
+        let kmin = match self.kind {
+            KernelKind::Stokeslet => 64.0 / (3.0 * v * self.u2),
+            KernelKind::Stresslet => {
+                2.0 * std::f64::consts::PI / self.bx.lengths.iter().cloned().fold(0.0, f64::max)
+            }
+        };
+        let kmax = (12.0 * xi).max(2.0 * kmin);
+        let n = 200;
+        let (a, b) = (kmin.ln(), kmax.ln());
+        let dl = (b - a) / n as f64;
+        let nodes = (0..=n)
+            .map(|i| {
+                let k = (a + i as f64 * dl).exp();
+                let sw = if i == 0 || i == n {
+                    1.0
+                } else if i % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                let g = match self.kind {
+                    KernelKind::Stokeslet => {
+                        let s = stokeslet::fourier([k, 0.0, 0.0], xi);
+                        s.iter().flatten().map(|x| x * x).sum::<f64>() / 3.0
+                    }
+                    KernelKind::Stresslet => {
+                        let t = stresslet::fourier([k, 0.0, 0.0], xi);
+                        t.iter().flatten().flatten().map(|x| x * x).sum::<f64>() / 9.0
+                    }
+                };
+                // dk = k d(ln k)
+                let w = sw * dl / 3.0 * k * 4.0 * std::f64::consts::PI * k * k * g
+                    / (8.0 * std::f64::consts::PI.powi(3) * v * self.u2);
+                (k, w)
+            })
+            .collect();
+        WindowWeights { nodes }
+    }
+}
+
+/// Tabulated aliasing of a window candidate.
 struct WindowCandidate {
     support: usize,
     beta: f64,
-    /// `(theta, F(2 pi - theta)/F(theta))` on `[0, pi]`.
-    ratio: Vec<(f64, f64)>,
+    /// `R(theta_i) = int_0^theta_i rho^2`, `theta_i = i pi/ALIAS_POINTS`, with
+    /// `rho^2(theta) = sum_{p = +-1, +-2} (F(theta + 2 pi p)/F(theta))^2`.
+    cum: Vec<f64>,
 }
 
 impl WindowCandidate {
-    fn new(support: usize, beta: f64) -> Self {
-        let w = EsWindow::new(support, beta);
-        let n = 64;
-        let ratio = (0..=n)
-            .map(|i| {
-                let th = std::f64::consts::PI * i as f64 / n as f64;
-                let f0 = w.transform(th).abs();
-                let fa = w.transform(2.0 * std::f64::consts::PI - th).abs()
-                    + w.transform(2.0 * std::f64::consts::PI + th).abs();
-                (th, fa / f0)
+    fn new(kind: WindowKind, support: usize, beta: f64) -> Self {
+        let w = Window::with_kind(kind, support, beta);
+        let tp = 2.0 * std::f64::consts::PI;
+        let n = ALIAS_POINTS;
+        let th: Vec<f64> = (0..=n)
+            .map(|i| std::f64::consts::PI * i as f64 / n as f64)
+            .collect();
+        let mut arg = Vec::with_capacity(5 * (n + 1));
+        for &t in &th {
+            arg.extend_from_slice(&[t, t - tp, t + tp, t - 2.0 * tp, t + 2.0 * tp]);
+        }
+        let f = w.transforms(&arg);
+        let rho2: Vec<f64> = f
+            .chunks(5)
+            .map(|c| {
+                let f0 = c[0] * c[0];
+                if f0 > 0.0 {
+                    c[1..].iter().map(|v| v * v).sum::<f64>() / f0
+                } else {
+                    f64::INFINITY
+                }
             })
             .collect();
-        WindowCandidate {
-            support,
-            beta,
-            ratio,
+        let dt = std::f64::consts::PI / n as f64;
+        let mut cum = vec![0.0; n + 1];
+        for i in 1..=n {
+            cum[i] = cum[i - 1] + 0.5 * dt * (rho2[i - 1] + rho2[i]);
+        }
+        WindowCandidate { support, beta, cum }
+    }
+
+    /// `R(min(theta, pi))/theta` (linear interpolation), the mean of `rho^2` over `[0, theta]` capped at
+    /// the resolved modes.
+    #[inline]
+    fn mean_rho2(&self, theta: f64) -> f64 {
+        let n = ALIAS_POINTS as f64;
+        let t = (theta.min(std::f64::consts::PI) / std::f64::consts::PI * n).max(0.0);
+        let i = (t as usize).min(ALIAS_POINTS - 1);
+        let u = t - i as f64;
+        let r = self.cum[i] * (1.0 - u) + self.cum[i + 1] * u;
+        if theta > 1e-9 {
+            r / theta
+        } else {
+            self.cum[1] / (std::f64::consts::PI / n)
         }
     }
 
-    /// `sqrt(6) max_theta H(theta/h) ratio(theta)` over the dimensions' spacings `h`.
-    fn error(&self, xi: f64, h: [f64; 3]) -> f64 {
-        let mut m: f64 = 0.0;
-        for hd in h {
-            for &(th, r) in &self.ratio {
-                let k = th / hd;
-                m = m.max(hasimoto_screen(k * k, xi) * r);
+    /// The predicted RMS relative aliasing error on the grid of spacings `h` (module docs), with the
+    /// kernel's spectral weights `q` of [`ErrorModel::window_weights`].
+    fn error(&self, q: &WindowWeights, h: [f64; 3]) -> f64 {
+        let mut e2 = 0.0;
+        for &(k, w) in &q.nodes {
+            let mut s = 0.0;
+            for hd in h {
+                s += self.mean_rho2(k * hd);
             }
+            e2 += w * 2.0 * s;
         }
-        6f64.sqrt() * m
+        e2.max(0.0).sqrt()
     }
+}
+
+/// Quadrature nodes `(k, weight)` of the window error for one `xi`: `weight` integrates
+/// `(1/V) (2 pi)^-3 4 pi k^2 g(k) dk/<|u|^2>` over `k` in `[k_min, 12 xi]`.
+struct WindowWeights {
+    nodes: Vec<(f64, f64)>,
 }
 
 /// Chooses the parameters of a plan for `kind` in `bx` from the options (module docs).
@@ -353,16 +449,21 @@ pub fn select(bx: &PeriodicBox, kind: KernelKind, opts: &EwaldOptions) -> Result
         KernelKind::Stokeslet => COST_PAIR,
         KernelKind::Stresslet => 1.3 * COST_PAIR,
     };
+    let wk = opts.window;
+    let betas: &[f64] = match wk {
+        WindowKind::ExpSemicircle => &BETA_PER_P,
+        WindowKind::Gaussian => &BETA_PER_P_GAUSSIAN,
+    };
     let candidates: Vec<WindowCandidate> = match (opts.support, opts.beta) {
-        (Some(p), Some(b)) => vec![WindowCandidate::new(p, b)],
-        (Some(p), None) => BETA_PER_P
+        (Some(p), Some(b)) => vec![WindowCandidate::new(wk, p, b)],
+        (Some(p), None) => betas
             .iter()
-            .map(|c| WindowCandidate::new(p, c * p as f64))
+            .map(|c| WindowCandidate::new(wk, p, c * p as f64))
             .collect(),
-        (None, Some(b)) => (3..=16).map(|p| WindowCandidate::new(p, b)).collect(),
+        (None, Some(b)) => (3..=16).map(|p| WindowCandidate::new(wk, p, b)).collect(),
         (None, None) => (3..=16)
-            .flat_map(|p| BETA_PER_P.iter().map(move |c| (p, c * p as f64)))
-            .map(|(p, b)| WindowCandidate::new(p, b))
+            .flat_map(|p| betas.iter().map(move |c| (p, c * p as f64)))
+            .map(|(p, b)| WindowCandidate::new(wk, p, b))
             .collect(),
     };
     let xis: Vec<f64> = match opts.xi {
@@ -429,6 +530,7 @@ pub fn select(bx: &PeriodicBox, kind: KernelKind, opts: &EwaldOptions) -> Result
                 v
             }
         };
+        let q = &model.window_weights(xi);
         for grid in grids {
             let h: [f64; 3] = std::array::from_fn(|d| bx.lengths[d] / grid[d] as f64);
             let kres = (0..3)
@@ -439,7 +541,7 @@ pub fn select(bx: &PeriodicBox, kind: KernelKind, opts: &EwaldOptions) -> Result
                 if window.as_ref().is_some_and(|(p, _, _)| c.support > *p) {
                     break;
                 }
-                let e = c.error(xi, h);
+                let e = c.error(q, h);
                 let better = match &window {
                     None => true,
                     Some((p, _, eb)) => c.support < *p || e < *eb,
@@ -471,6 +573,7 @@ pub fn select(bx: &PeriodicBox, kind: KernelKind, opts: &EwaldOptions) -> Result
                 grid,
                 support: p,
                 beta,
+                window: wk,
                 predicted: ErrorEstimate {
                     real_space: er,
                     fourier: ef,
@@ -499,6 +602,7 @@ pub fn select(bx: &PeriodicBox, kind: KernelKind, opts: &EwaldOptions) -> Result
         grid = ?best.grid,
         support = best.support,
         beta = best.beta,
+        window = %best.window,
         predicted_total = best.predicted.total,
         predicted_real = best.predicted.real_space,
         predicted_fourier = best.predicted.fourier,

@@ -16,11 +16,12 @@ use super::fft3d::Fft3d;
 use super::gather::{gather, unfold};
 use super::kspace::KSpace;
 use super::params::{EwaldOptions, EwaldParams, select};
-use super::realspace::{CellList, Strengths, real_space_sum};
+use super::realspace::{CellList, RealScratch, Strengths, real_space_sum};
 use super::spread::{GridGeometry, PointWeights, fold, spread};
-use super::window::EsWindow;
+use super::window::Window;
 use crate::direct::EwaldPart;
 use crate::error::{FmmError, Result, check_finite, check_len};
+use crate::kernels::radial::RadialTable;
 use crate::kernels::{KernelKind, stokeslet, stresslet};
 use crate::periodic_box::PeriodicBox;
 
@@ -50,7 +51,7 @@ pub struct EwaldPlan {
     opts: EwaldOptions,
     params: EwaldParams,
     geom: GridGeometry,
-    window: EsWindow,
+    window: Window,
     fft: Fft3d,
     ks: KSpace,
     real: Vec<f64>,
@@ -59,8 +60,8 @@ pub struct EwaldPlan {
     src_w: PointWeights,
     tgt_w: PointWeights,
     cells: CellList,
-    order: Vec<(u32, u32)>,
-    sorted: Vec<[f64; 3]>,
+    table: RadialTable,
+    rscratch: RealScratch,
     qbuf: Vec<f64>,
     gbuf: Vec<f64>,
     timings: PhaseTimings,
@@ -82,7 +83,7 @@ impl EwaldPlan {
     pub fn new(bx: &PeriodicBox, kernel: KernelKind, options: EwaldOptions) -> Result<Self> {
         let params = select(bx, kernel, &options)?;
         let geom = GridGeometry::new(bx, params.grid, params.support);
-        let window = EsWindow::new(params.support, params.beta);
+        let window = Window::with_kind(params.window, params.support, params.beta);
         let fft = Fft3d::new(params.grid);
         let ks = KSpace::new(bx, params.grid, params.xi, &window);
         let ncomp = match kernel {
@@ -90,6 +91,10 @@ impl EwaldPlan {
             KernelKind::Stresslet => 6,
         };
         let cl = fft.complex_len();
+        let table = match kernel {
+            KernelKind::Stokeslet => RadialTable::stokeslet(params.xi, params.r_c),
+            KernelKind::Stresslet => RadialTable::stresslet(params.xi, params.r_c),
+        };
         Ok(EwaldPlan {
             bx: *bx,
             kind: kernel,
@@ -105,8 +110,8 @@ impl EwaldPlan {
             src_w: PointWeights::default(),
             tgt_w: PointWeights::default(),
             cells: CellList::default(),
-            order: Vec::new(),
-            sorted: Vec::new(),
+            table,
+            rscratch: RealScratch::default(),
             qbuf: Vec::new(),
             gbuf: Vec::new(),
             timings: PhaseTimings::default(),
@@ -171,6 +176,7 @@ impl EwaldPlan {
             + (self.a.capacity() + self.b.iter().map(|v| v.capacity()).sum::<usize>()) * 16
             + (self.src_w.w.capacity() + self.tgt_w.w.capacity()) * 8
             + (self.src_w.base.capacity() + self.tgt_w.base.capacity()) * 12
+            + self.rscratch.bytes()
     }
 
     /// The periodic Stokeslet sum `out_t = sum_s sum_p S(x_t - x_s - p) f_s` (`k = 0` dropped) at the
@@ -255,11 +261,11 @@ impl EwaldPlan {
             };
             real_space_sum(
                 &mut self.cells,
+                &self.table,
                 xi,
                 st,
-                tg,
-                &mut self.order,
-                &mut self.sorted,
+                targets,
+                &mut self.rscratch,
                 out,
             );
             self.timings.real_space = t.elapsed().as_secs_f64();

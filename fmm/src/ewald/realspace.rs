@@ -1,11 +1,20 @@
 //! The real-space part of the Ewald sum: a cell list over the sources (cells of about `r_c/2`), and the
 //! sum of the real-space kernel over all source images within `r_c` of each target, parallel over
-//! targets sorted by cell.
+//! blocks of target cells.
+//!
+//! The sources are sorted by cell once per apply (z fastest), with positions and strengths copied into
+//! contiguous arrays (structure of arrays). For a target, the cells within reach form rows along z whose
+//! sources are contiguous; each row is clipped to the part that can hold points within `r_c` of the
+//! target (rows whose nearest point in the (x, y) plane is beyond `r_c` are skipped). Each row is swept in
+//! two passes: the first collects, without branches, the sources within `r_c`; the second evaluates the
+//! kernel at them with the tabulated radial factors of [`crate::kernels::radial::RadialTable`] (no `erfc`
+//! or `exp` per pair).
 
 use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSliceMut};
 
 use crate::direct::COINCIDENT_FRACTION;
-use crate::kernels::{stokeslet, stresslet};
+use crate::kernels::radial::RadialTable;
+use crate::kernels::stokeslet;
 use crate::periodic_box::PeriodicBox;
 
 /// How the box is cut into cells for a cutoff.
@@ -37,6 +46,30 @@ impl CellLayout {
             div = 1.0;
         }
     }
+
+    /// Number of cells.
+    pub fn len(&self) -> usize {
+        self.cells[0] * self.cells[1] * self.cells[2]
+    }
+
+    /// Whether there are no cells (never, for a built layout).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The cell of a wrapped position `w` in `bx`, as `[i, j, k]` indices.
+    #[inline]
+    fn cell3(&self, bx: &PeriodicBox, w: &[f64; 3]) -> [usize; 3] {
+        std::array::from_fn(|d| {
+            ((w[d] / bx.lengths[d] * self.cells[d] as f64) as usize).min(self.cells[d] - 1)
+        })
+    }
+
+    /// The linear index (z fastest) of cell `c`.
+    #[inline]
+    fn linear(&self, c: [usize; 3]) -> usize {
+        (c[0] * self.cells[1] + c[1]) * self.cells[2] + c[2]
+    }
 }
 
 /// A cell list of points (the sources of a sum) with their positions wrapped into the box.
@@ -51,40 +84,76 @@ pub struct CellList {
     index: Vec<usize>,
     /// Wrapped position of each sorted entry.
     pos: Vec<[f64; 3]>,
-    /// Strengths `[f, n]` of each sorted entry (loaded by the sums).
-    strength: Vec<[f64; 6]>,
-    count: Vec<usize>,
+    /// Sorted positions and strengths, one array per component: `x, y, z, f1, f2, f3, n1, n2, n3`.
+    soa: [Vec<f64>; 9],
+    /// `(cell, index)` sort keys (scratch).
+    keys: Vec<(u32, u32)>,
+}
+
+/// Fills `start` (length `nc + 1`) from keys sorted by cell.
+fn cell_starts(keys: &[(u32, u32)], nc: usize, start: &mut Vec<usize>) {
+    start.clear();
+    start.resize(nc + 1, 0);
+    for &(c, _) in keys {
+        start[c as usize + 1] += 1;
+    }
+    for c in 0..nc {
+        start[c + 1] += start[c];
+    }
+}
+
+/// Sorts `(cell, index)` keys of `points` in `layout` (wrapped into `bx`).
+fn sort_keys(
+    bx: &PeriodicBox,
+    layout: &CellLayout,
+    points: &[[f64; 3]],
+    keys: &mut Vec<(u32, u32)>,
+) {
+    keys.resize(points.len(), (0, 0));
+    keys.par_chunks_mut(4096).enumerate().for_each(|(c, ch)| {
+        for (k, key) in ch.iter_mut().enumerate() {
+            let i = c * 4096 + k;
+            let cell = layout.linear(layout.cell3(bx, &bx.wrap(points[i])));
+            *key = (cell as u32, i as u32);
+        }
+    });
+    keys.par_sort_unstable();
 }
 
 impl CellList {
     /// Rebuilds the list for `points` with cutoff `rc`, reusing the buffers.
     pub fn build(&mut self, bx: &PeriodicBox, rc: f64, points: &[[f64; 3]]) {
         let layout = CellLayout::new(bx, rc, 2 * points.len().max(64));
-        let nc = layout.cells[0] * layout.cells[1] * layout.cells[2];
         self.bx = Some(*bx);
         self.layout = Some(layout);
         self.rc = rc;
-        self.count.clear();
-        self.count.resize(nc + 1, 0);
-        self.index.resize(points.len(), 0);
-        self.pos.resize(points.len(), [0.0; 3]);
-        for p in points {
-            let c = self.cell_of(&bx.wrap(*p));
-            self.count[c + 1] += 1;
+        let mut keys = std::mem::take(&mut self.keys);
+        sort_keys(bx, &layout, points, &mut keys);
+        cell_starts(&keys, layout.len(), &mut self.start);
+        let n = points.len();
+        self.index.resize(n, 0);
+        self.pos.resize(n, [0.0; 3]);
+        self.index
+            .par_chunks_mut(4096)
+            .zip(self.pos.par_chunks_mut(4096))
+            .enumerate()
+            .for_each(|(c, (ic, pc))| {
+                for k in 0..ic.len() {
+                    let i = keys[c * 4096 + k].1 as usize;
+                    ic[k] = i;
+                    pc[k] = bx.wrap(points[i]);
+                }
+            });
+        let pos = &self.pos;
+        for (d, v) in self.soa[..3].iter_mut().enumerate() {
+            v.resize(n, 0.0);
+            v.par_chunks_mut(4096).enumerate().for_each(|(c, ch)| {
+                for (k, x) in ch.iter_mut().enumerate() {
+                    *x = pos[c * 4096 + k][d];
+                }
+            });
         }
-        for c in 0..nc {
-            self.count[c + 1] += self.count[c];
-        }
-        self.start.clear();
-        self.start.extend_from_slice(&self.count);
-        for (i, p) in points.iter().enumerate() {
-            let w = bx.wrap(*p);
-            let c = self.cell_of(&w);
-            let s = self.count[c];
-            self.count[c] += 1;
-            self.index[s] = i;
-            self.pos[s] = w;
-        }
+        self.keys = keys;
     }
 
     /// The layout of the cells.
@@ -97,80 +166,115 @@ impl CellList {
         self.rc
     }
 
-    /// The cell of a wrapped position, as a linear index.
-    #[inline]
-    fn cell_of(&self, w: &[f64; 3]) -> usize {
-        let l = self.layout.expect("built");
-        let bx = self.bx.expect("built");
-        let c: [usize; 3] = std::array::from_fn(|d| {
-            ((w[d] / bx.lengths[d] * l.cells[d] as f64) as usize).min(l.cells[d] - 1)
-        });
-        (c[0] * l.cells[1] + c[1]) * l.cells[2] + c[2]
-    }
-
     /// Calls `f(j, r, r2)` for every source image within the cutoff of the target `x`, with `j` the
     /// source's original index, `r = x - (x_j + p)` the separation from the image and `r2 = |r|^2`.
     /// Coincident pairs (`|r|` below `1e-12` of the shortest box side) are included with `r2` about 0.
     #[inline]
     pub fn for_each_neighbour(&self, x: [f64; 3], mut f: impl FnMut(usize, [f64; 3], f64)) {
-        self.for_each_sorted(x, |k, r, r2| f(self.index[k], r, r2));
-    }
-
-    /// Copies the strengths into cell order.
-    fn load_strengths(&mut self, st: Strengths<'_>) {
-        self.strength.resize(self.index.len(), [0.0; 6]);
-        let idx = &self.index;
-        self.strength
-            .par_chunks_mut(4096)
-            .enumerate()
-            .for_each(|(c, ch)| {
-                for (k, s) in ch.iter_mut().enumerate() {
-                    let j = idx[c * 4096 + k];
-                    *s = match st {
-                        Strengths::Stokeslet(f) => [f[j][0], f[j][1], f[j][2], 0.0, 0.0, 0.0],
-                        Strengths::Stresslet(f, n) => {
-                            [f[j][0], f[j][1], f[j][2], n[j][0], n[j][1], n[j][2]]
-                        }
-                    };
-                }
-            });
-    }
-
-    /// As [`Self::for_each_neighbour`], with the sorted entry index instead of the original one.
-    #[inline]
-    fn for_each_sorted(&self, x: [f64; 3], mut f: impl FnMut(usize, [f64; 3], f64)) {
         let (Some(l), Some(bx)) = (self.layout, self.bx) else {
             return;
         };
         let w = bx.wrap(x);
-        let cc: [i64; 3] = std::array::from_fn(|d| {
-            ((w[d] / bx.lengths[d] * l.cells[d] as f64) as i64).min(l.cells[d] as i64 - 1)
-        });
+        let cc = l.cell3(&bx, &w);
         let rc2 = self.rc * self.rc;
-        let reach = l.reach.map(|r| r as i64);
-        let ncell = l.cells.map(|c| c as i64);
-        for dx in -reach[0]..=reach[0] {
-            let (cx, sx) = wrap_cell(cc[0] + dx, ncell[0]);
-            let ox = w[0] + sx * bx.lengths[0];
-            for dy in -reach[1]..=reach[1] {
-                let (cy, sy) = wrap_cell(cc[1] + dy, ncell[1]);
-                let oy = w[1] + sy * bx.lengths[1];
-                for dz in -reach[2]..=reach[2] {
-                    let (cz, sz) = wrap_cell(cc[2] + dz, ncell[2]);
-                    let oz = w[2] + sz * bx.lengths[2];
-                    let c = ((cx * ncell[1] + cy) * ncell[2] + cz) as usize;
-                    let s0 = self.start[c];
-                    for (k, p) in self.pos[s0..self.start[c + 1]].iter().enumerate() {
-                        let r = [ox - p[0], oy - p[1], oz - p[2]];
-                        let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-                        if r2 < rc2 {
-                            f(s0 + k, r, r2);
-                        }
-                    }
+        for_each_row(&bx, &l, self.rc, w, cc, |s0, s1, o| {
+            for (k, p) in self.pos[self.start[s0]..self.start[s1]].iter().enumerate() {
+                let r = [o[0] - p[0], o[1] - p[1], o[2] - p[2]];
+                let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+                if r2 < rc2 {
+                    f(self.index[self.start[s0] + k], r, r2);
                 }
+            }
+        });
+    }
+
+    /// Copies the strengths into cell order.
+    fn load_strengths(&mut self, st: Strengths<'_>) {
+        let n = self.index.len();
+        let idx = &self.index;
+        let ncomp = match st {
+            Strengths::Stokeslet(_) => 3,
+            Strengths::Stresslet(..) => 6,
+        };
+        for (c, v) in self.soa[3..3 + ncomp].iter_mut().enumerate() {
+            v.resize(n, 0.0);
+            let src = match (st, c) {
+                (Strengths::Stokeslet(f), _) | (Strengths::Stresslet(f, _), 0..=2) => f,
+                (Strengths::Stresslet(_, nr), _) => nr,
+            };
+            let d = c % 3;
+            v.par_chunks_mut(4096).enumerate().for_each(|(b, ch)| {
+                for (k, x) in ch.iter_mut().enumerate() {
+                    *x = src[idx[b * 4096 + k]][d];
+                }
+            });
+        }
+    }
+}
+
+/// Calls `f(c0, c1, o)` for every row of cells within reach of a target at wrapped position `w` in
+/// cell `cc` that can hold points within `rc`: the sorted entries `start[c0]..start[c1]` (consecutive
+/// cells along z), to be read with the target moved to `o` (the wrapped target plus the image shift).
+#[inline]
+fn for_each_row(
+    bx: &PeriodicBox,
+    l: &CellLayout,
+    rc: f64,
+    w: [f64; 3],
+    cc: [usize; 3],
+    mut f: impl FnMut(usize, usize, [f64; 3]),
+) {
+    let rc2 = rc * rc;
+    let side: [f64; 3] = std::array::from_fn(|d| bx.lengths[d] / l.cells[d] as f64);
+    let inv_side2 = 1.0 / side[2];
+    let reach = l.reach.map(|r| r as i64);
+    let ncell = l.cells.map(|c| c as i64);
+    let cci = cc.map(|c| c as i64);
+    // distance from the target to the slab of unwrapped cell index i along dimension d
+    let gap = |d: usize, i: i64| -> f64 {
+        let lo = i as f64 * side[d];
+        (lo - w[d]).max(w[d] - (lo + side[d])).max(0.0)
+    };
+    for ix in cci[0] - reach[0]..=cci[0] + reach[0] {
+        let gx = gap(0, ix);
+        let gx2 = gx * gx;
+        if gx2 >= rc2 {
+            continue;
+        }
+        let (cx, sx) = wrap_cell(ix, ncell[0]);
+        let ox = w[0] + sx * bx.lengths[0];
+        for iy in cci[1] - reach[1]..=cci[1] + reach[1] {
+            let gy = gap(1, iy);
+            let g2 = gx2 + gy * gy;
+            if g2 >= rc2 {
+                continue;
+            }
+            let (cy, sy) = wrap_cell(iy, ncell[1]);
+            let oy = w[1] + sy * bx.lengths[1];
+            let ext = (rc2 - g2).sqrt();
+            let z0 = floor_i64((w[2] - ext) * inv_side2).max(cci[2] - reach[2]);
+            let z1 = floor_i64((w[2] + ext) * inv_side2).min(cci[2] + reach[2]);
+            let row = (cx as usize * l.cells[1] + cy as usize) * l.cells[2];
+            // split [z0, z1] into pieces of one image shift each
+            let mut a = z0;
+            while a <= z1 {
+                let (wa, sz) = wrap_cell(a, ncell[2]);
+                let b = z1.min(a + (ncell[2] - 1 - wa));
+                let wb = wa + (b - a);
+                let oz = w[2] + sz * bx.lengths[2];
+                f(row + wa as usize, row + wb as usize + 1, [ox, oy, oz]);
+                a = b + 1;
             }
         }
     }
+}
+
+/// `floor(x)` as an integer, for `|x|` well inside the `i64` range (without the libm call that
+/// `f64::floor` is on baseline x86-64).
+#[inline(always)]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    t - ((t as f64) > x) as i64
 }
 
 /// Wraps a cell index; returns it and the image shift (in box lengths) to add to the target.
@@ -188,79 +292,268 @@ pub(crate) enum Strengths<'a> {
     Stresslet(&'a [[f64; 3]], &'a [[f64; 3]]),
 }
 
-/// Adds the real-space part at every target to `out` (same order as `targets`), with the self term of
-/// the Stokeslet at coincident pairs. `order` is scratch for the target sort, `sorted` scratch output.
+/// Scratch of the real-space sum: the sorted targets (when they are not the sources) and the results in
+/// sorted order.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct RealScratch {
+    keys: Vec<(u32, u32)>,
+    start: Vec<usize>,
+    pos: Vec<[f64; 3]>,
+    res: Vec<[f64; 3]>,
+}
+
+impl RealScratch {
+    /// Bytes held.
+    pub(crate) fn bytes(&self) -> usize {
+        self.keys.capacity() * 8
+            + self.start.capacity() * 8
+            + (self.pos.capacity() + self.res.capacity()) * 24
+    }
+}
+
+/// Target cells per parallel task are grouped to about this many targets.
+const TARGETS_PER_TASK: usize = 1024;
+
+/// Adds the real-space part at every target to `out` (same order as `targets`; `None`: the sources),
+/// with the self term of the Stokeslet at coincident pairs. `table` holds the radial factors of the
+/// kernel at `xi` up to the list's cutoff.
 pub(crate) fn real_space_sum(
     list: &mut CellList,
+    table: &RadialTable,
     xi: f64,
     strengths: Strengths<'_>,
-    targets: &[[f64; 3]],
-    order: &mut Vec<(u32, u32)>,
-    sorted: &mut Vec<[f64; 3]>,
+    targets: Option<&[[f64; 3]]>,
+    scratch: &mut RealScratch,
     out: &mut [[f64; 3]],
 ) {
-    let Some(bx) = list.bx else { return };
+    let (Some(bx), Some(layout)) = (list.bx, list.layout) else {
+        return;
+    };
     list.load_strengths(strengths);
     let list = &*list;
-    let st = &list.strength;
-    let thr2 = (COINCIDENT_FRACTION * bx.min_length()).powi(2);
-    // sort targets by cell for locality
-    order.clear();
-    order.extend(
-        targets
-            .iter()
-            .enumerate()
-            .map(|(i, x)| (list.cell_of(&bx.wrap(*x)) as u32, i as u32)),
-    );
-    order.par_sort_unstable();
-    sorted.resize(targets.len(), [0.0; 3]);
-    let selfc = stokeslet::self_coefficient(xi);
-    sorted
-        .par_chunks_mut(256)
-        .enumerate()
-        .for_each(|(ci, chunk)| {
-            for (k, o) in chunk.iter_mut().enumerate() {
-                let t = order[ci * 256 + k].1 as usize;
-                let x = targets[t];
-                let mut u = [0.0; 3];
-                match strengths {
-                    Strengths::Stokeslet(_) => list.for_each_sorted(x, |k, r, r2| {
-                        let q = &st[k];
-                        let fj = [q[0], q[1], q[2]];
-                        if r2 <= thr2 {
-                            u[0] += selfc * fj[0];
-                            u[1] += selfc * fj[1];
-                            u[2] += selfc * fj[2];
+    let nc = layout.len();
+    // targets sorted by cell: the sources' own order, or sorted here
+    let (tpos, tstart, tindex): (&[[f64; 3]], &[usize], Option<&[(u32, u32)]>) = match targets {
+        None => (&list.pos, &list.start, None),
+        Some(tg) => {
+            sort_keys(&bx, &layout, tg, &mut scratch.keys);
+            cell_starts(&scratch.keys, nc, &mut scratch.start);
+            scratch.pos.resize(tg.len(), [0.0; 3]);
+            let keys = &scratch.keys;
+            scratch
+                .pos
+                .par_chunks_mut(4096)
+                .enumerate()
+                .for_each(|(c, ch)| {
+                    for (k, p) in ch.iter_mut().enumerate() {
+                        *p = bx.wrap(tg[keys[c * 4096 + k].1 as usize]);
+                    }
+                });
+            (&scratch.pos, &scratch.start, Some(&scratch.keys))
+        }
+    };
+    let nt = tpos.len();
+    scratch.res.resize(nt, [0.0; 3]);
+    let ctx = RowContext {
+        bx,
+        layout,
+        rc: list.rc,
+        thr2: (COINCIDENT_FRACTION * bx.min_length()).powi(2),
+        selfc: stokeslet::self_coefficient(xi),
+        table,
+        soa: &list.soa,
+        start: &list.start,
+        tpos,
+        tstart,
+        stresslet: matches!(strengths, Strengths::Stresslet(..)),
+    };
+    ctx.cells(0, nc, &mut scratch.res);
+    // back to the targets' order (a scatter: a few ms at N = 1e6)
+    let res = &scratch.res;
+    match tindex {
+        None => {
+            for (v, &i) in res.iter().zip(&list.index) {
+                let o = &mut out[i];
+                o[0] += v[0];
+                o[1] += v[1];
+                o[2] += v[2];
+            }
+        }
+        Some(keys) => {
+            for (v, &(_, i)) in res.iter().zip(keys) {
+                let o = &mut out[i as usize];
+                o[0] += v[0];
+                o[1] += v[1];
+                o[2] += v[2];
+            }
+        }
+    }
+}
+
+thread_local! {
+    static ROW_BUF: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// What the sum over target cells reads.
+struct RowContext<'a> {
+    bx: PeriodicBox,
+    layout: CellLayout,
+    rc: f64,
+    thr2: f64,
+    selfc: f64,
+    table: &'a RadialTable,
+    soa: &'a [Vec<f64>; 9],
+    start: &'a [usize],
+    tpos: &'a [[f64; 3]],
+    tstart: &'a [usize],
+    stresslet: bool,
+}
+
+impl RowContext<'_> {
+    /// The sums at the targets of cells `c0..c1` into `res` (their sorted results), split in halves
+    /// in parallel down to about [`TARGETS_PER_TASK`] targets.
+    fn cells(&self, c0: usize, c1: usize, res: &mut [[f64; 3]]) {
+        if c1 - c0 > 1 && res.len() > TARGETS_PER_TASK {
+            let cm = (c0 + c1) / 2;
+            let (lo, hi) = res.split_at_mut(self.tstart[cm] - self.tstart[c0]);
+            rayon::join(|| self.cells(c0, cm, lo), || self.cells(cm, c1, hi));
+            return;
+        }
+        let l = &self.layout;
+        let base = self.tstart[c0];
+        let rc2 = self.rc * self.rc;
+        ROW_BUF.with(|b| {
+            let buf = &mut *b.borrow_mut();
+            for c in c0..c1 {
+                let cc = [
+                    c / (l.cells[1] * l.cells[2]),
+                    (c / l.cells[2]) % l.cells[1],
+                    c % l.cells[2],
+                ];
+                for t in self.tstart[c]..self.tstart[c + 1] {
+                    let mut u = [0.0; 3];
+                    for_each_row(&self.bx, l, self.rc, self.tpos[t], cc, |r0, r1, o| {
+                        let (k0, k1) = (self.start[r0], self.start[r1]);
+                        if self.stresslet {
+                            stresslet_row(
+                                self.table, self.soa, k0, k1, o, rc2, self.thr2, buf, &mut u,
+                            )
                         } else {
-                            let v = stokeslet::real_space_apply(r, xi, fj);
-                            u[0] += v[0];
-                            u[1] += v[1];
-                            u[2] += v[2];
+                            stokeslet_row(
+                                self.table, self.soa, k0, k1, o, rc2, self.thr2, self.selfc, buf,
+                                &mut u,
+                            )
                         }
-                    }),
-                    Strengths::Stresslet(..) => list.for_each_sorted(x, |k, r, r2| {
-                        if r2 > thr2 {
-                            let q = &st[k];
-                            let v = stresslet::real_space_apply(
-                                r,
-                                xi,
-                                [q[0], q[1], q[2]],
-                                [q[3], q[4], q[5]],
-                            );
-                            u[0] += v[0];
-                            u[1] += v[1];
-                            u[2] += v[2];
-                        }
-                    }),
+                    });
+                    res[t - base] = u;
                 }
-                *o = u;
             }
         });
-    for (k, &(_, t)) in order.iter().enumerate() {
-        let o = &mut out[t as usize];
-        let v = sorted[k];
-        o[0] += v[0];
-        o[1] += v[1];
-        o[2] += v[2];
+    }
+}
+
+/// Collects into `buf` the entries `k0..k1` within `rc2` of `o` (no branch per entry); returns their count.
+#[inline(always)]
+fn within(
+    s: &[Vec<f64>; 9],
+    k0: usize,
+    k1: usize,
+    o: [f64; 3],
+    rc2: f64,
+    buf: &mut Vec<u32>,
+) -> usize {
+    let len = k1 - k0;
+    if buf.len() < len + 1 {
+        buf.resize(len + 1, 0);
+    }
+    let (xs, ys, zs) = (&s[0][k0..k1], &s[1][k0..k1], &s[2][k0..k1]);
+    let b = &mut buf[..len + 1];
+    let mut n = 0;
+    for k in 0..len {
+        let rx = o[0] - xs[k];
+        let ry = o[1] - ys[k];
+        let rz = o[2] - zs[k];
+        let r2 = rx * rx + ry * ry + rz * rz;
+        b[n] = (k0 + k) as u32;
+        n += (r2 < rc2) as usize;
+    }
+    n
+}
+
+/// The Stokeslet's real-space sum over one row (module docs).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn stokeslet_row(
+    table: &RadialTable,
+    s: &[Vec<f64>; 9],
+    k0: usize,
+    k1: usize,
+    o: [f64; 3],
+    rc2: f64,
+    thr2: f64,
+    selfc: f64,
+    buf: &mut Vec<u32>,
+    u: &mut [f64; 3],
+) {
+    let n = within(s, k0, k1, o, rc2, buf);
+    let (xs, ys, zs, f0, f1, f2) = (&s[0], &s[1], &s[2], &s[3], &s[4], &s[5]);
+    for &k in &buf[..n] {
+        let k = k as usize;
+        let r = [o[0] - xs[k], o[1] - ys[k], o[2] - zs[k]];
+        let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+        let f = [f0[k], f1[k], f2[k]];
+        if r2 <= thr2 {
+            u[0] += selfc * f[0];
+            u[1] += selfc * f[1];
+            u[2] += selfc * f[2];
+            continue;
+        }
+        let rn = r2.sqrt();
+        let ir = 1.0 / rn;
+        let (a, b) = table.eval(rn);
+        let al = a * ir;
+        let rf = b * ir * ir * ir * (r[0] * f[0] + r[1] * f[1] + r[2] * f[2]);
+        u[0] += al * f[0] + rf * r[0];
+        u[1] += al * f[1] + rf * r[1];
+        u[2] += al * f[2] + rf * r[2];
+    }
+}
+
+/// The stresslet's real-space sum over one row (module docs); coincident pairs contribute nothing.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn stresslet_row(
+    table: &RadialTable,
+    s: &[Vec<f64>; 9],
+    k0: usize,
+    k1: usize,
+    o: [f64; 3],
+    rc2: f64,
+    thr2: f64,
+    buf: &mut Vec<u32>,
+    u: &mut [f64; 3],
+) {
+    let n = within(s, k0, k1, o, rc2, buf);
+    for &k in &buf[..n] {
+        let k = k as usize;
+        let r = [o[0] - s[0][k], o[1] - s[1][k], o[2] - s[2][k]];
+        let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+        if r2 <= thr2 {
+            continue;
+        }
+        let f = [s[3][k], s[4][k], s[5][k]];
+        let nv = [s[6][k], s[7][k], s[8][k]];
+        let rn = r2.sqrt();
+        let ir = 1.0 / rn;
+        let (ct, d) = table.eval(rn);
+        let ir2 = ir * ir;
+        let c = ct * ir2 * ir2 * ir;
+        let rf = r[0] * f[0] + r[1] * f[1] + r[2] * f[2];
+        let rnn = r[0] * nv[0] + r[1] * nv[1] + r[2] * nv[2];
+        let fnn = f[0] * nv[0] + f[1] * nv[1] + f[2] * nv[2];
+        let a = c * rf * rnn + d * fnn;
+        u[0] += a * r[0] + d * (f[0] * rnn + nv[0] * rf);
+        u[1] += a * r[1] + d * (f[1] * rnn + nv[1] * rf);
+        u[2] += a * r[2] + d * (f[2] * rnn + nv[2] * rf);
     }
 }

@@ -7,7 +7,7 @@
 
 use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSliceMut};
 
-use super::window::EsWindow;
+use super::window::Window;
 use crate::periodic_box::PeriodicBox;
 
 /// The grid and its padding.
@@ -85,7 +85,7 @@ impl PointWeights {
         &mut self,
         bx: &PeriodicBox,
         g: &GridGeometry,
-        win: &EsWindow,
+        win: &Window,
         points: &[[f64; 3]],
     ) {
         let n = points.len();

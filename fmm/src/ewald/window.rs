@@ -1,11 +1,37 @@
-//! The exponential-of-semicircle (ES) window `psi(z) = exp(beta (sqrt(1 - z^2) - 1))`, `|z| <= 1`
-//! (Barnett, Magland and af Klinteberg 2019), used to spread point sources onto the grid and to gather
-//! from it with a support of `P` grid points per dimension. Its Fourier transform, needed for the
-//! deconvolution, is computed by Gauss-Legendre quadrature (the window has no closed-form transform).
+//! The spreading window: the exponential of semicircle (ES) `psi(z) = exp(beta (sqrt(1 - z^2) - 1))`
+//! (Barnett, Magland and af Klinteberg 2019; the default), or the truncated Gaussian
+//! `psi(z) = exp(-beta z^2)` of the original spectral Ewald method (Lindbo and Tornberg 2010, who take
+//! `beta = m^2/2` with `m = 0.95 sqrt(pi P)`, i.e. `beta ~ 1.42 P`), both on `|z| <= 1` and zero outside,
+//! with a support of `P` grid points per dimension (`z = s/(P/2)`, `s` in grid spacings). The Fourier
+//! transform of the truncated window, needed for the deconvolution, is computed by Gauss-Legendre
+//! quadrature (neither truncated window has a closed-form transform), so the deconvolution is exact for
+//! the window as used and its truncation shows only as aliasing, which the error model of
+//! [`super::params`] counts.
 
-/// An ES window with support `P` grid points and shape `beta`.
+/// The shape of the spreading window.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum WindowKind {
+    /// Exponential of semicircle `exp(beta (sqrt(1 - z^2) - 1))` (default: the smaller support for an error).
+    #[default]
+    ExpSemicircle,
+    /// Truncated Gaussian `exp(-beta z^2)` (Lindbo and Tornberg 2010), with deconvolution.
+    Gaussian,
+}
+
+impl std::fmt::Display for WindowKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            WindowKind::ExpSemicircle => write!(f, "es"),
+            WindowKind::Gaussian => write!(f, "gaussian"),
+        }
+    }
+}
+
+/// A spreading window of a shape, support `P` grid points and shape parameter `beta` (module docs).
 #[derive(Clone, Debug, PartialEq)]
-pub struct EsWindow {
+pub struct Window {
+    /// The shape.
+    pub kind: WindowKind,
     /// Support in grid points per dimension.
     pub support: usize,
     /// Shape parameter `beta` (dimensionless).
@@ -13,12 +39,22 @@ pub struct EsWindow {
     nodes: Vec<(f64, f64)>,
 }
 
-impl EsWindow {
-    /// A window of support `support` and shape `beta`; quadrature with `4 P + 40` Gauss-Legendre nodes
-    /// resolves the transform at wavenumbers up to `2 pi` per grid spacing to round-off.
+/// The name of the window type before the Gaussian option: [`EsWindow::new`] makes an ES window.
+pub type EsWindow = Window;
+
+impl Window {
+    /// An ES window of support `support` and shape `beta`. The transform's quadrature has `6 P + 48`
+    /// Gauss-Legendre nodes, exact for polynomials of degree `12 P + 95`, which resolves
+    /// `cos(theta P z/2)` to round-off up to `theta = 5 pi` (the second aliases the error model reads).
     pub fn new(support: usize, beta: f64) -> Self {
-        let nodes = gauss_legendre(4 * support + 40);
-        EsWindow {
+        Window::with_kind(WindowKind::ExpSemicircle, support, beta)
+    }
+
+    /// A window of the given shape, support and `beta`.
+    pub fn with_kind(kind: WindowKind, support: usize, beta: f64) -> Self {
+        let nodes = gauss_legendre(6 * support + 48);
+        Window {
+            kind,
             support,
             beta,
             nodes,
@@ -29,22 +65,39 @@ impl EsWindow {
     #[inline]
     pub fn psi(&self, z: f64) -> f64 {
         let s = 1.0 - z * z;
-        if s <= 0.0 {
-            0.0
-        } else {
-            (self.beta * (s.sqrt() - 1.0)).exp()
+        if s < 0.0 {
+            return 0.0;
+        }
+        match self.kind {
+            WindowKind::ExpSemicircle => (self.beta * (s.sqrt() - 1.0)).exp(),
+            WindowKind::Gaussian => (-self.beta * z * z).exp(),
         }
     }
 
     /// The transform of the window in grid units, `F(theta) = int phi(s) e^{-i theta s} ds` with
     /// `phi(s) = psi(s/(P/2))` and `theta = k h` (radians per grid spacing).
     pub fn transform(&self, theta: f64) -> f64 {
+        self.transforms(&[theta])[0]
+    }
+
+    /// [`Self::transform`] at several `theta`, evaluating the window at the quadrature nodes once.
+    pub fn transforms(&self, thetas: &[f64]) -> Vec<f64> {
         let half = 0.5 * self.support as f64;
-        let mut acc = 0.0;
-        for &(z, w) in &self.nodes {
-            acc += w * self.psi(z) * (theta * half * z).cos();
-        }
-        half * acc
+        let wp: Vec<(f64, f64)> = self
+            .nodes
+            .iter()
+            .map(|&(z, w)| (z, w * self.psi(z)))
+            .collect();
+        thetas
+            .iter()
+            .map(|&theta| {
+                let mut acc = 0.0;
+                for &(z, w) in &wp {
+                    acc += w * (theta * half * z).cos();
+                }
+                half * acc
+            })
+            .collect()
     }
 }
 

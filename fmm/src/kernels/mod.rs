@@ -9,6 +9,7 @@
 //! `u(x) = sum_images G^R(x - x_n - p) q_n + (1/V) sum_{k != 0} G^F(k) q^(k) e^{i k.x}`, with
 //! `q^(k) = sum_n q_n e^{-i k.x_n}`.
 
+pub mod radial;
 pub mod special;
 pub mod stokeslet;
 pub mod stresslet;
