@@ -620,3 +620,59 @@ pub fn svg_plot(rows: &[BenchRow]) -> String {
     s += "</svg>\n";
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(
+        kernel: KernelKind,
+        n: usize,
+        tol: f64,
+        apply_s: f64,
+        achieved: Option<f64>,
+    ) -> BenchRow {
+        BenchRow {
+            kernel,
+            points: PointSet::Uniform,
+            n,
+            tolerance: tol,
+            threads: 2,
+            xi: 10.0,
+            r_c: 0.3,
+            grid: [32, 32, 32],
+            support: 8,
+            predicted_error: tol / 3.0,
+            plan_s: 0.1,
+            apply_s,
+            real_s: 0.0,
+            weights_s: 0.0,
+            spread_s: 0.0,
+            fft_s: 0.0,
+            kspace_s: 0.0,
+            gather_s: 0.0,
+            plan_bytes: 0,
+            peak_rss_bytes: None,
+            achieved_error: achieved,
+            direct_s: None,
+            fmm3d_s: None,
+        }
+    }
+
+    /// The plot is one SVG document with a marker per row (circles for the Stokeslet, squares for the
+    /// stresslet), a line per series and finite coordinates.
+    #[test]
+    fn svg_plot_has_a_marker_per_row() {
+        let rows = vec![
+            row(KernelKind::Stokeslet, 1000, 1e-3, 0.01, Some(2e-4)),
+            row(KernelKind::Stokeslet, 1000, 1e-6, 0.03, Some(3e-7)),
+            row(KernelKind::Stresslet, 100_000, 1e-6, 1.5, None),
+        ];
+        let s = svg_plot(&rows);
+        assert!(s.starts_with("<svg") && s.trim_end().ends_with("</svg>"));
+        assert_eq!(s.matches("<circle cx").count(), 2 + 1); // two rows and the legend
+        assert_eq!(s.matches("<rect x").count(), 1 + 1 + 1); // frame, one row, legend
+        assert_eq!(s.matches("<polyline").count(), 2);
+        assert!(!s.contains("NaN") && !s.contains("inf"));
+    }
+}

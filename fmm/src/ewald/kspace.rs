@@ -141,4 +141,78 @@ impl KSpace {
                 }
             });
     }
+
+    /// Adds the contribution of one symmetric dipole component `c` (layout `[xx, yy, zz, xy, xz, yz]`)
+    /// with spectrum `g` to the three velocity spectra `out` of the stresslet: the part of
+    /// [`Self::scale_stresslet`] that is linear in that component, so that summing over the six
+    /// components gives the same result with one work spectrum instead of six.
+    pub fn accumulate_stresslet(&self, c: usize, g: &[Complex64], out: &mut [Vec<Complex64>]) {
+        let [m1, _, _] = self.m;
+        let mzc = self.mzc;
+        let (o0, rest) = out.split_at_mut(1);
+        let (o1, o2) = rest.split_at_mut(1);
+        let cs = mzc * m1;
+        let mut unit = [0.0; 6];
+        unit[c] = 1.0;
+        g.par_chunks(cs)
+            .zip(o0[0].par_chunks_mut(cs))
+            .zip(o1[0].par_chunks_mut(cs))
+            .zip(o2[0].par_chunks_mut(cs))
+            .enumerate()
+            .for_each(|(y, (((gc, c0), c1), c2))| {
+                for z in 0..mzc {
+                    for x in 0..m1 {
+                        let i = z * m1 + x;
+                        let (cf, k, k2) = self.coef(x, y, z);
+                        // B(k) e_c, real; times i cf g
+                        let b = stresslet::fourier_sym_unscaled(k, k2, unit);
+                        let v = gc[i] * cf;
+                        let iv = Complex64::new(-v.im, v.re);
+                        c0[i] += iv * b[0];
+                        c1[i] += iv * b[1];
+                        c2[i] += iv * b[2];
+                    }
+                }
+            });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// Accumulating the six dipole components one at a time equals the all-at-once scaling (the same
+    /// linear map; round-off only).
+    #[test]
+    fn accumulated_stresslet_equals_scaled() {
+        let bx = PeriodicBox::new([1.0, 1.5, 2.0]).unwrap();
+        let m = [8, 10, 12];
+        let ks = KSpace::new(&bx, m, 6.0, &Window::new(6, 13.8));
+        let len = m[0] * m[1] * (m[2] / 2 + 1);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let q: Vec<Vec<Complex64>> = (0..6)
+            .map(|_| {
+                (0..len)
+                    .map(|_| Complex64::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)))
+                    .collect()
+            })
+            .collect();
+        let mut all = q.clone();
+        ks.scale_stresslet(&mut all);
+        let mut acc = vec![vec![Complex64::default(); len]; 3];
+        for (c, g) in q.iter().enumerate() {
+            ks.accumulate_stresslet(c, g, &mut acc);
+        }
+        let scale = all[..3]
+            .iter()
+            .flatten()
+            .map(|v| v.norm())
+            .fold(0.0, f64::max);
+        for j in 0..3 {
+            for i in 0..len {
+                assert!((all[j][i] - acc[j][i]).norm() <= 1e-13 * scale);
+            }
+        }
+    }
 }

@@ -13,11 +13,18 @@
 //! - Fourier truncation: `delta_F^2 = (Q/(c V)) (2 pi)^-3 int_{|k|>K} |G^F(k)|_F^2 d^3k` (`c = 3` or `9`
 //!   strength components), with `K = pi (M - 2)/L` the largest resolved wavenumber of the shortest
 //!   dimension;
-//! - the window (aliasing of spreading and of gathering): per dimension the ratio
-//!   `F(2 pi - theta)/F(theta)` of the window transform at the first alias to the mode itself, weighted by
-//!   the screening `H(k) = (1 + k^2/(4 xi^2)) e^{-k^2/(4 xi^2)}`, maximised over the resolved modes:
-//!   `delta_W = sqrt(6) max_theta H(theta/h) F(2 pi - theta)/F(theta)` relative to the signal.
-//!
+//! - the window (aliasing of spreading and of gathering): a resolved mode `k` of the sum picks up, once
+//!   in spreading and once in gathering, its aliases `k + 2 pi p/h` with amplitude ratios
+//!   `F(theta + 2 pi p)/F(theta)` of the window transform (`theta = k_d h_d`, `p = +-1, +-2` per
+//!   dimension). For random strengths the aliases are uncorrelated, so the squared error is the
+//!   spectrum of the sum weighted by `rho^2(theta) = sum_p (F(theta + 2 pi p)/F(theta))^2`:
+//!   `delta_W^2 = (2/(c V)) (2 pi)^-3 int |G^F(k)|_F^2 sum_d rho^2(k_d h_d) d^3k / <|u|^2>`. With
+//!   `|G^F|` isotropic, the angular mean of `rho^2(k mu h)` over `mu = cos` is
+//!   `R(min(k h, pi))/(k h)` with the tabulated `R(theta) = int_0^theta rho^2` (modes beyond the grid's
+//!   Nyquist wavenumber are counted by the Fourier truncation), and the radial integral is done by
+//!   Simpson's rule in `ln k`. The Stokeslet's spectrum weights low `k` (`1/k^2`), where `rho` is
+//!   smallest, so this is sharper than the largest ratio over the modes that an earlier version used.
+
 //! The tolerance is relative to the RMS of the sum. The RMS is estimated in the same model: for the
 //! Stokeslet `<|u|^2> = (Q/(3 V^2)) sum_{k != 0} 128 pi^2/k^4`; for the stresslet, whose near field
 //! `~ 1/r^2` is not square integrable, `<|u|^2> = 16 pi Q/(V a)` from the near field down to a quarter of
@@ -113,11 +120,14 @@ pub struct EwaldParams {
 /// Largest memory of the grids of a plan (1.5 GiB), so that a plan at N = 1e6 stays below 2 GiB.
 const MAX_GRID_BYTES: usize = 3 << 29;
 
-/// Bytes of the grids of a plan: the padded real grid and `1 + ncomp` complex spectra.
+/// Bytes of the grids of a plan for `ncomp` strength components: the padded real grid, the FFT's
+/// intermediate spectrum and the spectra (three for the Stokeslet; three velocity spectra and one work
+/// spectrum for the stresslet's six components, which are transformed one at a time).
 pub fn grid_memory(grid: [usize; 3], support: usize, ncomp: usize) -> usize {
     let real: usize = grid.iter().map(|m| m + support + 2).product::<usize>() * 8;
     let complex = grid[0] * grid[1] * (grid[2] / 2 + 1) * 16;
-    real + (1 + ncomp) * complex
+    let spectra = if ncomp > 3 { 4 } else { ncomp };
+    real + (1 + spectra) * complex
 }
 
 /// Candidate window shapes `beta/P` of the ES window.
@@ -127,17 +137,21 @@ const BETA_PER_P_GAUSSIAN: [f64; 7] = [0.8, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0];
 /// Safety factor on the tolerance: the parts are each held to `SAFETY * tol/sqrt(3)`.
 const SAFETY: f64 = 0.5;
 
-/// Model constants (ns on one core; only their ratios matter to the choice), from the phase timings of
-/// `examples/se_probe` and `examples/real_probe` at N = 1e5, tolerance 1e-6, one thread (2026-12-13,
-/// measured under load; ratios of phases of one run): a real-space pair within the cutoff, with its
-/// share of the candidates of the clipped rows (`COST_CANDIDATE` per candidate cell volume), one grid
-/// update of spreading or gathering per component, one FFT point per log2 and per transform, the window
-/// weights and sort of one point.
+/// Model constants (ns on one core; only their ratios matter to the choice): a real-space pair within
+/// the cutoff (with its share of the candidates of the clipped rows, `COST_CANDIDATE` per candidate cell
+/// volume), one grid update of spreading or gathering per component, one FFT point per log2 and per
+/// transform, one pass over a grid point per component (zeroing, folding, unfolding), the window weights
+/// and sort of one point. Calibrated by the ratios of the phase timings of one run
+/// (`examples/bench_table`, N = 1e5, tolerance 1e-6, uniform, 2 threads, 2026-12-13 under load; they
+/// agree within 10 % with the ratios of the quiet-machine run in the README): a pair costs about 80 FFT
+/// point-logs, 50 grid updates and 1/15 of a point's weights. The stresslet's pair costs 1.3 Stokeslet
+/// pairs (1.32 in the same run).
 const COST_PAIR: f64 = 45.0;
 const COST_CANDIDATE: f64 = 0.3;
-const COST_GRID_UPDATE: f64 = 0.6;
-const COST_FFT: f64 = 0.4;
-const COST_WINDOW_POINT: f64 = 250.0;
+const COST_GRID_UPDATE: f64 = 0.9;
+const COST_FFT: f64 = 0.55;
+const COST_GRID_PASS: f64 = 1.0;
+const COST_WINDOW_POINT: f64 = 700.0;
 
 fn invalid(name: &'static str, value: impl std::fmt::Display, allowed: &str) -> FmmError {
     FmmError::InvalidParameter {
@@ -565,7 +579,7 @@ pub fn select(bx: &PeriodicBox, kind: KernelKind, opts: &EwaldOptions) -> Result
                 + nt * (n / v) * cells * COST_CANDIDATE
                 + (n + nt) * COST_WINDOW_POINT
                 + (n * ncomp_in + nt * 3.0) * pf.powi(3) * COST_GRID_UPDATE
-                + (ncomp_in + 3.0) * mtot * mtot.log2() * COST_FFT;
+                + (ncomp_in + 3.0) * mtot * (mtot.log2() * COST_FFT + COST_GRID_PASS);
             let total = (er * er + ef * ef + ew * ew).sqrt();
             let cand = EwaldParams {
                 xi,

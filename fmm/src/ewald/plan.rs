@@ -9,6 +9,7 @@
 
 use std::time::Instant;
 
+use rayon::prelude::{ParallelIterator, ParallelSliceMut};
 use rustfft::num_complex::Complex64;
 
 use super::StressletZeroMode;
@@ -86,9 +87,11 @@ impl EwaldPlan {
         let window = Window::with_kind(params.window, params.support, params.beta);
         let fft = Fft3d::new(params.grid);
         let ks = KSpace::new(bx, params.grid, params.xi, &window);
+        // the Stokeslet's three force spectra are scaled in place; the stresslet's six dipole
+        // components go one at a time through a work spectrum into three velocity spectra
         let ncomp = match kernel {
             KernelKind::Stokeslet => 3,
-            KernelKind::Stresslet => 6,
+            KernelKind::Stresslet => 4,
         };
         let cl = fft.complex_len();
         let table = match kernel {
@@ -310,7 +313,16 @@ impl EwaldPlan {
         self.timings.weights += t.elapsed().as_secs_f64();
         let ns = sources.len();
         self.qbuf.resize(ns, 0.0);
-        let ncomp = self.b.len();
+        let ncomp = match normals {
+            None => 3,
+            Some(_) => 6,
+        };
+        if normals.is_some() {
+            for v in &mut self.b[..3] {
+                v.par_chunks_mut(1 << 16)
+                    .for_each(|c| c.fill(Complex64::default()));
+            }
+        }
         for c in 0..ncomp {
             let t = Instant::now();
             let order = &self.src_w.order;
@@ -331,16 +343,22 @@ impl EwaldPlan {
             fold(&g, &mut self.real);
             self.timings.spreading += t.elapsed().as_secs_f64();
             let t = Instant::now();
+            let dst = if normals.is_some() { 3 } else { c };
             self.fft
-                .forward(&g, &mut self.real, &mut self.a, &mut self.b[c]);
+                .forward(&g, &mut self.real, &mut self.a, &mut self.b[dst]);
             self.timings.fft += t.elapsed().as_secs_f64();
+            if normals.is_some() {
+                let t = Instant::now();
+                let (out3, work) = self.b.split_at_mut(3);
+                self.ks.accumulate_stresslet(c, &work[0], out3);
+                self.timings.kspace += t.elapsed().as_secs_f64();
+            }
         }
-        let t = Instant::now();
-        match normals {
-            None => self.ks.scale_stokeslet(&mut self.b),
-            Some(_) => self.ks.scale_stresslet(&mut self.b),
+        if normals.is_none() {
+            let t = Instant::now();
+            self.ks.scale_stokeslet(&mut self.b);
+            self.timings.kspace += t.elapsed().as_secs_f64();
         }
-        self.timings.kspace += t.elapsed().as_secs_f64();
         let pw = if targets.is_some() {
             &self.tgt_w
         } else {

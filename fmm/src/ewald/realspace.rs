@@ -311,6 +311,10 @@ impl RealScratch {
     }
 }
 
+/// Targets sorted by cell: positions, cell starts, and the `(cell, original index)` keys (`None`: the
+/// sources' own order).
+type SortedTargets<'a> = (&'a [[f64; 3]], &'a [usize], Option<&'a [(u32, u32)]>);
+
 /// Target cells per parallel task are grouped to about this many targets.
 const TARGETS_PER_TASK: usize = 1024;
 
@@ -333,7 +337,7 @@ pub(crate) fn real_space_sum(
     let list = &*list;
     let nc = layout.len();
     // targets sorted by cell: the sources' own order, or sorted here
-    let (tpos, tstart, tindex): (&[[f64; 3]], &[usize], Option<&[(u32, u32)]>) = match targets {
+    let (tpos, tstart, tindex): SortedTargets<'_> = match targets {
         None => (&list.pos, &list.start, None),
         Some(tg) => {
             sort_keys(&bx, &layout, tg, &mut scratch.keys);
