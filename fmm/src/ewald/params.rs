@@ -24,7 +24,7 @@
 //!   Nyquist wavenumber are counted by the Fourier truncation), and the radial integral is done by
 //!   Simpson's rule in `ln k`. The Stokeslet's spectrum weights low `k` (`1/k^2`), where `rho` is
 //!   smallest, so this is sharper than the largest ratio over the modes that an earlier version used.
-
+//!
 //! The tolerance is relative to the RMS of the sum. The RMS is estimated in the same model: for the
 //! Stokeslet `<|u|^2> = (Q/(3 V^2)) sum_{k != 0} 128 pi^2/k^4`; for the stresslet, whose near field
 //! `~ 1/r^2` is not square integrable, `<|u|^2> = 16 pi Q/(V a)` from the near field down to a quarter of
