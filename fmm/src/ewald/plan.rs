@@ -9,6 +9,7 @@
 
 use std::time::Instant;
 
+use rayon::prelude::{ParallelIterator, ParallelSliceMut};
 use rustfft::num_complex::Complex64;
 
 use super::StressletZeroMode;
@@ -16,11 +17,12 @@ use super::fft3d::Fft3d;
 use super::gather::{gather, unfold};
 use super::kspace::KSpace;
 use super::params::{EwaldOptions, EwaldParams, select};
-use super::realspace::{CellList, Strengths, real_space_sum};
+use super::realspace::{CellList, RealScratch, Strengths, real_space_sum};
 use super::spread::{GridGeometry, PointWeights, fold, spread};
-use super::window::EsWindow;
+use super::window::Window;
 use crate::direct::EwaldPart;
 use crate::error::{FmmError, Result, check_finite, check_len};
+use crate::kernels::radial::RadialTable;
 use crate::kernels::{KernelKind, stokeslet, stresslet};
 use crate::periodic_box::PeriodicBox;
 
@@ -50,7 +52,7 @@ pub struct EwaldPlan {
     opts: EwaldOptions,
     params: EwaldParams,
     geom: GridGeometry,
-    window: EsWindow,
+    window: Window,
     fft: Fft3d,
     ks: KSpace,
     real: Vec<f64>,
@@ -59,8 +61,8 @@ pub struct EwaldPlan {
     src_w: PointWeights,
     tgt_w: PointWeights,
     cells: CellList,
-    order: Vec<(u32, u32)>,
-    sorted: Vec<[f64; 3]>,
+    table: RadialTable,
+    rscratch: RealScratch,
     qbuf: Vec<f64>,
     gbuf: Vec<f64>,
     timings: PhaseTimings,
@@ -82,14 +84,20 @@ impl EwaldPlan {
     pub fn new(bx: &PeriodicBox, kernel: KernelKind, options: EwaldOptions) -> Result<Self> {
         let params = select(bx, kernel, &options)?;
         let geom = GridGeometry::new(bx, params.grid, params.support);
-        let window = EsWindow::new(params.support, params.beta);
+        let window = Window::with_kind(params.window, params.support, params.beta);
         let fft = Fft3d::new(params.grid);
         let ks = KSpace::new(bx, params.grid, params.xi, &window);
+        // the Stokeslet's three force spectra are scaled in place; the stresslet's six dipole
+        // components go one at a time through a work spectrum into three velocity spectra
         let ncomp = match kernel {
             KernelKind::Stokeslet => 3,
-            KernelKind::Stresslet => 6,
+            KernelKind::Stresslet => 4,
         };
         let cl = fft.complex_len();
+        let table = match kernel {
+            KernelKind::Stokeslet => RadialTable::stokeslet(params.xi, params.r_c),
+            KernelKind::Stresslet => RadialTable::stresslet(params.xi, params.r_c),
+        };
         Ok(EwaldPlan {
             bx: *bx,
             kind: kernel,
@@ -105,8 +113,8 @@ impl EwaldPlan {
             src_w: PointWeights::default(),
             tgt_w: PointWeights::default(),
             cells: CellList::default(),
-            order: Vec::new(),
-            sorted: Vec::new(),
+            table,
+            rscratch: RealScratch::default(),
             qbuf: Vec::new(),
             gbuf: Vec::new(),
             timings: PhaseTimings::default(),
@@ -171,6 +179,7 @@ impl EwaldPlan {
             + (self.a.capacity() + self.b.iter().map(|v| v.capacity()).sum::<usize>()) * 16
             + (self.src_w.w.capacity() + self.tgt_w.w.capacity()) * 8
             + (self.src_w.base.capacity() + self.tgt_w.base.capacity()) * 12
+            + self.rscratch.bytes()
     }
 
     /// The periodic Stokeslet sum `out_t = sum_s sum_p S(x_t - x_s - p) f_s` (`k = 0` dropped) at the
@@ -255,11 +264,11 @@ impl EwaldPlan {
             };
             real_space_sum(
                 &mut self.cells,
+                &self.table,
                 xi,
                 st,
-                tg,
-                &mut self.order,
-                &mut self.sorted,
+                targets,
+                &mut self.rscratch,
                 out,
             );
             self.timings.real_space = t.elapsed().as_secs_f64();
@@ -304,7 +313,16 @@ impl EwaldPlan {
         self.timings.weights += t.elapsed().as_secs_f64();
         let ns = sources.len();
         self.qbuf.resize(ns, 0.0);
-        let ncomp = self.b.len();
+        let ncomp = match normals {
+            None => 3,
+            Some(_) => 6,
+        };
+        if normals.is_some() {
+            for v in &mut self.b[..3] {
+                v.par_chunks_mut(1 << 16)
+                    .for_each(|c| c.fill(Complex64::default()));
+            }
+        }
         for c in 0..ncomp {
             let t = Instant::now();
             let order = &self.src_w.order;
@@ -325,16 +343,22 @@ impl EwaldPlan {
             fold(&g, &mut self.real);
             self.timings.spreading += t.elapsed().as_secs_f64();
             let t = Instant::now();
+            let dst = if normals.is_some() { 3 } else { c };
             self.fft
-                .forward(&g, &mut self.real, &mut self.a, &mut self.b[c]);
+                .forward(&g, &mut self.real, &mut self.a, &mut self.b[dst]);
             self.timings.fft += t.elapsed().as_secs_f64();
+            if normals.is_some() {
+                let t = Instant::now();
+                let (out3, work) = self.b.split_at_mut(3);
+                self.ks.accumulate_stresslet(c, &work[0], out3);
+                self.timings.kspace += t.elapsed().as_secs_f64();
+            }
         }
-        let t = Instant::now();
-        match normals {
-            None => self.ks.scale_stokeslet(&mut self.b),
-            Some(_) => self.ks.scale_stresslet(&mut self.b),
+        if normals.is_none() {
+            let t = Instant::now();
+            self.ks.scale_stokeslet(&mut self.b);
+            self.timings.kspace += t.elapsed().as_secs_f64();
         }
-        self.timings.kspace += t.elapsed().as_secs_f64();
         let pw = if targets.is_some() {
             &self.tgt_w
         } else {
