@@ -5,9 +5,8 @@ use hemobim::mechanics::bending::stencil::{CotanLaplacian, angle_deficit_curvatu
 use hemobim::mechanics::bending::{
     BendingLaw, CotangentStrongBending, FittingBending, HelfrichParams,
 };
-use hemobim::mesh::generators::discocyte_with_weight;
-use hemobim::mesh::icosphere;
 use hemobim::mesh::vec3::{dot, norm};
+use hemobim::mesh::{discocyte, icosphere};
 
 /// Method C on a level-5 sphere with H0 = 0: the exact force density is zero; require it below 2 % of
 /// kappa_B / R^3 everywhere (the acceptance bound).
@@ -53,12 +52,11 @@ fn strong_form_sphere_with_spontaneous_curvature_matches_analytic() {
     }
 }
 
-/// `sqrt(sum (f_n - f_exact)^2 / sum f_exact^2)` of a method on the level-`level` Evans-Fung discocyte
-/// meshed by the conformal icosphere map (`discocyte_with_weight(level, 1, 1.0)`, the mesh that keeps the
-/// icosphere's triangle angles).
+/// `sqrt(sum (f_n - f_exact)^2 / sum f_exact^2)` of a method on the mesh module's default level-`level`
+/// Evans-Fung discocyte of radius 1.
 fn discocyte_rms(law: &dyn BendingLaw, level: u32) -> f64 {
     let shape = AxisymmetricShape::evans_fung(1.0).unwrap();
-    let mesh = discocyte_with_weight(level, 1.0, 1.0).unwrap();
+    let mesh = discocyte(level, 1.0).unwrap();
     let res = law.evaluate(&mesh).unwrap();
     let p = law.params();
     let (mut num, mut den) = (0.0, 0.0);
@@ -71,13 +69,15 @@ fn discocyte_rms(law: &dyn BendingLaw, level: u32) -> f64 {
     (num / den).sqrt()
 }
 
-/// Methods C and E: the RMS relative error of the normal force density on the discocyte decreases from
-/// level 3 to level 5 (the values are in validation/bending/README.md, case `discocyte_conformal`).
+/// Methods C and E: the RMS relative error of the normal force density on the default discocyte mesh
+/// decreases from level 3 to level 5 (values in validation/bending/README.md, case `discocyte`).
 ///
-/// For method C this holds on the conformal map only: on the mesh module's default discocyte (blend 0.5)
-/// and on the plain map `rho = R sin u` its error grows from level 4 on, and on every map it grows beyond
-/// level 5 (see the study). That is the seed's finding that the strong form does not converge, not a
-/// property this test hides: the study reports it.
+/// Tolerance: the RMS error of an order-p method falls by 4^p from level 3 to 5 (h halves twice). E is
+/// second order in H and about order 1.5 in f_n on this mesh (study), so it must fall by more than a factor
+/// 2 (order > 0.5); measured 0.76 -> 0.11. Method C converges at order 2 away from the twelve valence-5
+/// vertices of the mesh but its error at their neighbours stalls (see `mesh::discocyte`), so for C only a
+/// decrease is required, with a 20 % margin: measured 0.36 -> 0.13. Beyond level 5 C's error grows again
+/// (0.18 at level 6, in the study): that is reported there, not hidden here.
 #[test]
 fn discocyte_rms_error_decreases_for_c_and_e() {
     let p = HelfrichParams::new(1.0, 0.0).unwrap();
@@ -88,8 +88,10 @@ fn discocyte_rms_error_decreases_for_c_and_e() {
     for (name, law) in &laws {
         let e3 = discocyte_rms(law.as_ref(), 3);
         let e5 = discocyte_rms(law.as_ref(), 5);
+        eprintln!("method {name}: discocyte RMS f_n error level 3 {e3:.4}, level 5 {e5:.4}");
+        let factor = if *name == "E" { 0.5 } else { 0.8 };
         assert!(
-            e5 < e3,
+            e5 < factor * e3,
             "method {name}: RMS error {e3:.3e} (level 3) -> {e5:.3e} (level 5)"
         );
     }

@@ -100,9 +100,11 @@ fn quadrature_is_converged_and_matches_published_cell_size() {
 
 #[test]
 fn level5_area_and_volume_match_quadrature() {
-    // Vertices lie on the exact surface, so the flat-triangle errors are O(h^2) with h ~ 0.03 R at level 5;
-    // the Richardson estimate from levels 4 and 5 gives about 4e-4 (area) and 7e-4 (volume) relative error,
-    // under the 1e-3 the acceptance asks for. Any size: check two radii (the result scales as R^2, R^3).
+    // Vertices lie on the exact surface, so the flat-triangle errors are O(h^2) with h ~ 0.03 R at level 5:
+    // chords cut inside where the surface is convex, so the inscribed polyhedron's area and volume are
+    // biased low. The level 4 errors (2.0e-3 area, 3.9e-3 volume) divided by the ratio 4 of an O(h^2)
+    // method predict about 5e-4 and 1e-3 at level 5 (measured: 5.1e-4 and 9.7e-4), under the 1e-3 the
+    // acceptance asks for. Any size: check two radii (the result scales as R^2, R^3).
     for r in [1.0, 3.91] {
         let m = discocyte(5, r).unwrap();
         let (a, v) = reference_area_volume(r, 16);
@@ -138,7 +140,8 @@ fn quality_near_the_rim_is_reasonable() {
         let m = discocyte(level, 3.91).unwrap();
         let q = m.quality();
         eprintln!("discocyte level {level}: {q}");
-        // The blended conformal map keeps angles within about 43..88 degrees at every level.
+        // The polar map is conformal up to 66 degrees of polar angle and stretches the rim rows by at most
+        // 1/0.65: angles stay within about 46..85 degrees at every level.
         assert!(q.min_angle_deg > 40.0 && q.max_angle_deg < 95.0, "{q}");
         m.check_nondegenerate(1e-3).unwrap();
     }
@@ -150,4 +153,25 @@ fn bad_input_names_the_parameter() {
     assert!(e.contains("radius") && e.contains("-1"), "{e}");
     let e = discocyte(9, 1.0).unwrap_err().to_string();
     assert!(e.contains("level") && e.contains('9'), "{e}");
+}
+
+#[test]
+fn vertices_lie_on_the_exact_surface_with_icosphere_connectivity() {
+    // |z| against the closed form z(rho) of formulas.md at every vertex. Near the rim z = (R/2) sqrt(1 - q^2)
+    // P(q^2) has an infinite slope in q = rho/R, so a rounding of q by eps moves it by ~R sqrt(eps) = 1.5e-8 R:
+    // allow 1e-7 R.
+    let r = 3.91;
+    for level in 0..=5 {
+        let m = discocyte(level, r).unwrap();
+        assert_eq!(m.faces, hemobim::mesh::icosphere(level, 1.0).unwrap().faces);
+        for v in &m.vertices {
+            let q = ((v[0] * v[0] + v[1] * v[1]).sqrt() / r).min(1.0);
+            let z = 0.5 * r * (1.0 - q * q).sqrt() * (C0 + C1 * q * q + C2 * q.powi(4));
+            assert!(
+                (v[2].abs() - z).abs() < 1e-7 * r,
+                "level {level}: vertex {v:?} is {} off the surface",
+                (v[2].abs() - z).abs()
+            );
+        }
+    }
 }

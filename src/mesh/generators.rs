@@ -31,6 +31,14 @@ fn check_level(level: u32) -> Result<()> {
 /// The unit icosphere at subdivision `level`: `10 * 4^level + 2` vertices on the unit sphere,
 /// `20 * 4^level` faces.
 fn unit_icosphere(level: u32) -> TriMesh {
+    icosahedral_subdivision(level, true)
+}
+
+/// The regular icosahedron (vertices on the unit sphere) subdivided `level` times, each triangle into four.
+/// With `project_midpoints` every new vertex is projected onto the unit sphere as it is made (the icosphere);
+/// without, the midpoints stay on the flat faces (a uniform triangular lattice on each face). Vertex order
+/// and faces are the same either way: the first `10 * 4^(l-1) + 2` vertices are those of level `l - 1`.
+pub(crate) fn icosahedral_subdivision(level: u32, project_midpoints: bool) -> TriMesh {
     let t = (1.0 + 5.0_f64.sqrt()) / 2.0;
     let raw = [
         [-1.0, t, 0.0],
@@ -75,7 +83,8 @@ fn unit_icosphere(level: u32) -> TriMesh {
         let mut mid = |a: usize, b: usize, vertices: &mut Vec<[f64; 3]>| -> usize {
             let key = (a.min(b), a.max(b));
             *midpoint.entry(key).or_insert_with(|| {
-                vertices.push(unit(add(vertices[a], vertices[b])));
+                let m = scale(add(vertices[a], vertices[b]), 0.5);
+                vertices.push(if project_midpoints { unit(m) } else { m });
                 vertices.len() - 1
             })
         };
@@ -149,26 +158,29 @@ pub fn spheroid(level: u32, equatorial: f64, polar: f64) -> Result<TriMesh> {
     ellipsoid(level, [equatorial, equatorial, polar])
 }
 
-/// Blend weight of the conformal polar map used by [`discocyte`] (0 = plain `rho = R sin u`, 1 = conformal).
-/// Chosen from the quality and accuracy figures recorded in the [`discocyte`] doc comment.
+/// Blend weight of the conformal polar map that [`discocyte`] used before its mesh was rebuilt (0 = plain
+/// `rho = R sin u`, 1 = conformal); kept for [`discocyte_with_weight`] comparisons.
 pub const DISCOCYTE_CONFORMAL_WEIGHT: f64 = 0.5;
 
 /// The Evans-Fung discocyte of radius `radius` (the rim radius R, a length), symmetry axis z, centred at the
-/// origin (see the module [`super::discocyte`](mod@super::discocyte) for the profile).
+/// origin (see the module [`super::discocyte`](mod@super::discocyte) for the profile and for how the mesh is
+/// built: a flat-face icosahedral lattice with a valence-5 vertex at each pole, projected to the sphere and
+/// mapped onto the exact surface by a polar map that is conformal wherever a valence-5 vertex lies).
 ///
-/// A vertex of the unit icosphere at polar angle `u` (measured from the nearer pole) and azimuth `phi` goes to
-/// `rho = R sin t(u)`, `z = +-(R/2) cos t P(sin^2 t)`, same azimuth, with `t(u)` a blend of the identity and
-/// the conformal map (weight [`DISCOCYTE_CONFORMAL_WEIGHT`]). The identity alone (`rho = R sin u`) squashes
-/// the rim triangles by the factor `P(1)/2 = 0.54`; the conformal map alone keeps the angles but thins the
-/// rim, where the curvature is largest. The blend keeps both the minimum angle and the area and volume error
-/// in check. Vertices lie on the exact surface; orientation is outward.
+/// Same connectivity as [`icosphere`] of the same `level`; every vertex lies on the exact surface;
+/// orientation is outward. Errors name `level` (0..=6) or `radius` (> 0).
 pub fn discocyte(level: u32, radius: f64) -> Result<TriMesh> {
     check_level(level)?;
     require_positive("radius", radius)?;
-    discocyte_with_weight(level, radius, DISCOCYTE_CONFORMAL_WEIGHT)
+    Ok(super::discocyte::evans_fung_mesh(level, radius))
 }
 
-/// [`discocyte`] with an explicit conformal blend weight `beta` in `[0, 1]`.
+/// The icosphere of `level` mapped onto the Evans-Fung discocyte by the polar map `t(u)` that blends the
+/// identity (weight `1 - beta`) with the conformal map (weight `beta`, in `[0, 1]`): a vertex at polar angle
+/// `u` (from the nearer pole) goes to `rho = R sin t(u)`, `z = +-(R/2) cos t P(sin^2 t)`, same azimuth. The
+/// identity squashes the rim triangles by `P(1)/2 = 0.54`; the conformal map keeps the icosphere's angles
+/// but thins the rim. This was [`discocyte`] (with `beta` = [`DISCOCYTE_CONFORMAL_WEIGHT`]) before the mesh
+/// was rebuilt; the bending study keeps it for comparison.
 pub fn discocyte_with_weight(level: u32, radius: f64, beta: f64) -> Result<TriMesh> {
     check_level(level)?;
     require_positive("radius", radius)?;
