@@ -276,7 +276,7 @@ pub fn flat_icosahedral_sphere(level: u32) -> TriMesh {
 }
 
 /// The default Evans-Fung mesh of radius `radius` at subdivision `level` (module docs): the
-/// [`flat_icosahedral_sphere`] mapped onto the exact surface by the [`StretchRatioMap`] with
+/// [`flat_icosahedral_sphere`] mapped onto the exact surface by the stretch-ratio polar map (module docs) with
 /// [`RIM_REFINEMENT`] and [`U_CONFORMAL`]. `10 * 4^level + 2` vertices, all on the exact surface
 /// (`rho = R sin t`, `|z| = (R/2) cos t P(sin^2 t)`), outward orientation. The caller checks `level` and
 /// `radius`.
