@@ -5,3 +5,6 @@ pub mod checkpoint;
 pub mod csv;
 pub mod observables;
 pub mod pvd;
+#[cfg(feature = "hdf5")]
+pub mod hdf5;
+pub mod xdmf;
