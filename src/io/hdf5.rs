@@ -408,7 +408,12 @@ impl FrameFile {
                     ),
                 );
             }
-            if let Some(i) = p.mesh.vertices.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
+            if let Some(i) = p
+                .mesh
+                .vertices
+                .iter()
+                .position(|v| !v.iter().all(|c| c.is_finite()))
+            {
                 return bad(
                     what,
                     format!(
@@ -559,9 +564,7 @@ impl FrameFile {
             .sort_by_key(|p| states.iter().position(|s| s.name == p.name));
         let time_ds = file.dataset("time").map_err(&lib)?;
         time_ds.resize(k + 1).map_err(&lib)?;
-        time_ds
-            .write_slice(&[time][..], k..k + 1)
-            .map_err(&lib)?;
+        time_ds.write_slice(&[time][..], k..k + 1).map_err(&lib)?;
         drop(time_ds);
         drop(objects);
         file.flush().map_err(&lib)?;

@@ -3,8 +3,8 @@ pub mod vtk;
 
 pub mod checkpoint;
 pub mod csv;
-pub mod observables;
-pub mod pvd;
 #[cfg(feature = "hdf5")]
 pub mod hdf5;
+pub mod observables;
+pub mod pvd;
 pub mod xdmf;
