@@ -5,7 +5,7 @@
 //! tolerance = 1e-5            # relative accuracy of quadrature and GMRES, 1e-12 ..= 1e-2 (default 1e-5)
 //!
 //! [flow]
-//! kind = "shear"              # "shear": u = (rate y, 0, 0) in free space; "none": fluid at rest
+//! kind = "shear"              # see the table below
 //! shear_rate_per_s = 100.0    # 1/s (shear only)
 //!
 //! [time]
@@ -21,6 +21,17 @@
 //! observables_every = 1       # steps between observables rows (default 1)
 //! checkpoint_every = 50       # steps between checkpoints (default 100)
 //! ```
+//!
+//! | `[flow] kind` | domain | velocity | fields (unit) |
+//! |---|---|---|---|
+//! | `"none"` | any | fluid at rest (periodic: `<u> = 0`) | |
+//! | `"shear"` | free space | `u = (rate y, 0, 0)` | `shear_rate_per_s` (1/s) |
+//! | `"extensional"` | free space | `u = rate (x, -y/2, -z/2)` | `extension_rate_per_s` (1/s) |
+//! | `"quadratic"` | free space | `u = U (1 - rho^2/R^2) e`, `rho` the distance from the axis | `centreline_velocity_m_per_s` (m/s), `radius_um` (um), `axis` (default `[1, 0, 0]`), `centre_um` (um, default origin) |
+//! | `"mean_velocity"` | periodic box | imposed box average `<u>` of fluid and objects | `velocity_m_per_s` (m/s, 3 components) |
+//!
+//! A sheared periodic box would need Lees-Edwards conditions and is refused; a pressure-driven flow through
+//! a periodic channel is imposed as its mean velocity.
 //!
 //! The viscosity of the suspending fluid is the reference viscosity `mu0` of `[units]`.
 
@@ -39,10 +50,33 @@ pub const DEFAULT_TOLERANCE: f64 = 1e-5;
 pub enum FlowConfig {
     /// Fluid at rest at infinity.
     None,
-    /// Simple shear `u = (rate y, 0, 0)`, rate in `1/T0`.
+    /// Simple shear `u = (rate y, 0, 0)`, rate in `1/T0` (free space).
     Shear {
         /// The shear rate (internal `1/T0`).
         rate: f64,
+    },
+    /// Uniaxial extension `u = rate (x, -y/2, -z/2)` (free space).
+    Extensional {
+        /// The extension rate (internal `1/T0`).
+        rate: f64,
+    },
+    /// Unbounded quadratic (Poiseuille-like) flow `u = U (1 - rho^2/R^2) e` about the axis through `centre`
+    /// along `axis` (free space): a Stokes flow driven by the uniform pressure gradient `-4 mu U/R^2` along `e`.
+    Quadratic {
+        /// Centreline velocity `U` (internal `L0/T0`).
+        centreline_velocity: f64,
+        /// Radius `R` at which the velocity vanishes (internal `L0`).
+        radius: f64,
+        /// Direction `e` of the axis (unit).
+        axis: [f64; 3],
+        /// A point on the axis (internal `L0`).
+        centre: [f64; 3],
+    },
+    /// The imposed box average `<u>` of the velocity of fluid and objects together in a periodic box
+    /// (internal `L0/T0`): with walls, the mean flow that a pressure gradient drives through a channel.
+    MeanVelocity {
+        /// `<u>`.
+        velocity: [f64; 3],
     },
 }
 
@@ -122,6 +156,60 @@ pub struct RunSettings {
 struct FlowSpec {
     kind: String,
     shear_rate_per_s: Option<f64>,
+    extension_rate_per_s: Option<f64>,
+    centreline_velocity_m_per_s: Option<f64>,
+    radius_um: Option<f64>,
+    axis: Option<[f64; 3]>,
+    centre_um: Option<[f64; 3]>,
+    velocity_m_per_s: Option<[f64; 3]>,
+}
+
+impl FlowSpec {
+    /// Refuse the fields that `kind` does not take.
+    fn only(&self, allowed: &[&str]) -> Result<()> {
+        let given = [
+            ("shear_rate_per_s", self.shear_rate_per_s.is_some()),
+            ("extension_rate_per_s", self.extension_rate_per_s.is_some()),
+            (
+                "centreline_velocity_m_per_s",
+                self.centreline_velocity_m_per_s.is_some(),
+            ),
+            ("radius_um", self.radius_um.is_some()),
+            ("axis", self.axis.is_some()),
+            ("centre_um", self.centre_um.is_some()),
+            ("velocity_m_per_s", self.velocity_m_per_s.is_some()),
+        ];
+        for (name, present) in given {
+            if present && !allowed.contains(&name) {
+                return Err(ConfigError::conflict(
+                    format!("flow.{name}"),
+                    format!("not a parameter of kind = \"{}\"; remove it", self.kind),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+fn required<T>(kind: &str, field: &str, v: Option<T>, what: &str) -> Result<T> {
+    v.ok_or_else(|| {
+        ConfigError::conflict(
+            format!("flow.{field}"),
+            format!("required for kind = \"{kind}\": {what}"),
+        )
+    })
+}
+
+fn finite_vec(field: &str, v: [f64; 3], what: &str) -> Result<[f64; 3]> {
+    if v.iter().all(|c| c.is_finite()) {
+        Ok(v)
+    } else {
+        Err(ConfigError::invalid(
+            field,
+            format!("{v:?}"),
+            format!("{what} with finite components"),
+        ))
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -186,43 +274,110 @@ pub fn run_settings(
     let flow = flow
         .map(|v| -> Result<FlowConfig> {
             let s: FlowSpec = table("flow", v)?;
+            let rate = |field: &str, v: f64| -> Result<f64> {
+                if v.is_finite() {
+                    Ok(v * units.time_s)
+                } else {
+                    Err(ConfigError::invalid(
+                        format!("flow.{field}"),
+                        v,
+                        "a finite rate in 1/s",
+                    ))
+                }
+            };
+            let velocity = |v: f64| v / units.velocity_scale_m_per_s();
             match s.kind.as_str() {
                 "none" => {
-                    if s.shear_rate_per_s.is_some() {
-                        return Err(ConfigError::conflict(
-                            "flow.shear_rate_per_s",
-                            "only for kind = \"shear\"; remove it",
-                        ));
-                    }
+                    s.only(&[])?;
                     Ok(FlowConfig::None)
                 }
                 "shear" => {
-                    let Some(r) = s.shear_rate_per_s else {
-                        return Err(ConfigError::conflict(
-                            "flow.shear_rate_per_s",
-                            "required for kind = \"shear\": the shear rate in 1/s",
-                        ));
-                    };
-                    if !r.is_finite() {
-                        return Err(ConfigError::invalid(
-                            "flow.shear_rate_per_s",
-                            r,
-                            "a finite shear rate in 1/s",
-                        ));
-                    }
+                    s.only(&["shear_rate_per_s"])?;
+                    let r = required(
+                        "shear",
+                        "shear_rate_per_s",
+                        s.shear_rate_per_s,
+                        "the shear rate in 1/s",
+                    )?;
                     Ok(FlowConfig::Shear {
-                        rate: r * units.time_s,
+                        rate: rate("shear_rate_per_s", r)?,
                     })
                 }
-                "extensional" | "quadratic" | "mean_flow" => Err(ConfigError::not_implemented(
-                    "flow.kind",
-                    format!("flow kind \"{}\"", s.kind),
-                    "use kind = \"shear\" or \"none\"",
-                )),
+                "extensional" => {
+                    s.only(&["extension_rate_per_s"])?;
+                    let r = required(
+                        "extensional",
+                        "extension_rate_per_s",
+                        s.extension_rate_per_s,
+                        "the extension rate in 1/s of u = rate (x, -y/2, -z/2)",
+                    )?;
+                    Ok(FlowConfig::Extensional {
+                        rate: rate("extension_rate_per_s", r)?,
+                    })
+                }
+                "quadratic" => {
+                    s.only(&[
+                        "centreline_velocity_m_per_s",
+                        "radius_um",
+                        "axis",
+                        "centre_um",
+                    ])?;
+                    let u = required(
+                        "quadratic",
+                        "centreline_velocity_m_per_s",
+                        s.centreline_velocity_m_per_s,
+                        "the velocity on the axis in m/s",
+                    )?;
+                    if !u.is_finite() {
+                        return Err(ConfigError::invalid(
+                            "flow.centreline_velocity_m_per_s",
+                            u,
+                            "a finite velocity in m/s",
+                        ));
+                    }
+                    let r = required(
+                        "quadratic",
+                        "radius_um",
+                        s.radius_um,
+                        "the radius in um at which the velocity vanishes",
+                    )?;
+                    let r = positive("flow.radius_um", r, "the radius in um")?;
+                    let axis = finite_vec("flow.axis", s.axis.unwrap_or([1.0, 0.0, 0.0]), "a direction")?;
+                    let len = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
+                    if !(len > 0.0) {
+                        return Err(ConfigError::invalid(
+                            "flow.axis",
+                            format!("{axis:?}"),
+                            "a non-zero direction",
+                        ));
+                    }
+                    let centre =
+                        finite_vec("flow.centre_um", s.centre_um.unwrap_or([0.0; 3]), "a point in um")?;
+                    Ok(FlowConfig::Quadratic {
+                        centreline_velocity: velocity(u),
+                        radius: units.length_from_um(r),
+                        axis: axis.map(|c| c / len),
+                        centre: centre.map(|c| units.length_from_um(c)),
+                    })
+                }
+                "mean_velocity" => {
+                    s.only(&["velocity_m_per_s"])?;
+                    let v = required(
+                        "mean_velocity",
+                        "velocity_m_per_s",
+                        s.velocity_m_per_s,
+                        "the box-average velocity <u> in m/s",
+                    )?;
+                    let v = finite_vec("flow.velocity_m_per_s", v, "a velocity in m/s")?;
+                    Ok(FlowConfig::MeanVelocity {
+                        velocity: v.map(velocity),
+                    })
+                }
                 other => Err(ConfigError::invalid(
                     "flow.kind",
                     format!("{other:?}"),
-                    "\"shear\" or \"none\"",
+                    "\"shear\", \"extensional\", \"quadratic\" (free space), \"mean_velocity\" (periodic \
+                     box) or \"none\"",
                 )),
             }
         })

@@ -70,6 +70,7 @@
 pub mod checks;
 pub mod drive;
 pub mod error;
+pub mod free_space;
 pub mod integrate;
 pub mod observables;
 pub mod restart;

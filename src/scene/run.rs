@@ -36,9 +36,10 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use crate::bim::system::{solve_with, validate_scene};
 use crate::bim::{
-    BackgroundFlow, BimError, Domain as BimDomain, Object, ObjectKind, Scene, SolvePath,
-    SolverOptions, solve_dense,
+    BackgroundFlow, BimError, Dense, Domain as BimDomain, FastSolver, FreeSpace, Geometry,
+    NearField, Object, ObjectKind, Scene, Solution, SolvePath, SolverOptions,
 };
 use crate::config::physics::{CapsuleLaw, ObjectPhysics};
 use crate::config::run::{FlowConfig, Integrator, OutputConfig, Stop, TimeConfig, TimeStep};
@@ -57,6 +58,7 @@ use crate::mechanics::shell::{BubbleShell, TensionLaw};
 use crate::mechanics::{ForceLaw, MechanicsError, SurfaceForce};
 use crate::mesh::TriMesh;
 use crate::scene::checks::{IntersectionCheck, StepGuard};
+use crate::scene::free_space::FreeSpaceDirect;
 use crate::scene::integrate::{Method, rk_step};
 use crate::scene::observables::{ObjectObservables, ReferenceMeasures, ShearPlane};
 use crate::scene::stability::{
@@ -362,6 +364,8 @@ impl ObjectModel {
 /// The surface-intersection check of the step guard.
 struct Intersections {
     faces: Vec<Vec<[usize; 3]>>,
+    walls: Vec<TriMesh>,
+    periodic: Option<crate::mechanics::spatial::PeriodicBox>,
 }
 
 impl IntersectionCheck for Intersections {
@@ -376,12 +380,13 @@ impl IntersectionCheck for Intersections {
             .map(|(x, f)| TriMesh::new(x.clone(), f.clone()))
             .collect();
         let refs: Vec<&TriMesh> = meshes.iter().collect();
+        let walls: Vec<&TriMesh> = self.walls.iter().collect();
         check_no_intersection(
             &refs,
-            &[],
+            &walls,
             &IntersectionOptions {
                 self_intersections: true,
-                periodic: None,
+                periodic: self.periodic,
                 limit: 1,
             },
         )
@@ -394,8 +399,21 @@ struct Simulation<'a> {
     scene: &'a SceneConfig,
     models: Vec<ObjectModel>,
     background: BackgroundFlow,
+    domain: BimDomain,
+    /// The walls (fixed, no-slip), after the objects in the solver's numbering.
+    walls: Vec<TriMesh>,
     options: SolverOptions,
     evaluations: std::cell::Cell<usize>,
+}
+
+/// The boundary integral backend a run uses (chosen from the domain, logged at the first evaluation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    /// Free space: [`FreeSpaceDirect`], direct quadrature-point sums with sparse near-field corrections;
+    /// no `3N x 3N` matrix.
+    FreeSpaceDirect,
+    /// Periodic box: [`FastSolver`], spectral Ewald far field with near-field corrections.
+    PeriodicFast,
 }
 
 impl Simulation<'_> {
@@ -408,37 +426,52 @@ impl Simulation<'_> {
             .collect()
     }
 
+    fn backend(&self) -> Backend {
+        match self.domain {
+            BimDomain::FreeSpace => Backend::FreeSpaceDirect,
+            BimDomain::Periodic { .. } => Backend::PeriodicFast,
+        }
+    }
+
     fn evaluate(&self, state: &SceneState) -> Result<Evaluation> {
         let meshes = self.meshes(state);
         let mut forces = Vec::with_capacity(meshes.len());
         for (k, (m, model)) in meshes.iter().zip(&self.models).enumerate() {
             forces.push(model.forces(k, m)?);
         }
+        let mut objects: Vec<Object<'_>> = meshes
+            .iter()
+            .zip(&self.models)
+            .zip(&forces)
+            .map(|((mesh, model), f)| Object {
+                mesh,
+                kind: ObjectKind::Capsule {
+                    viscosity_ratio: model.viscosity_ratio,
+                },
+                traction_jump: f.traction_jump.clone(),
+            })
+            .collect();
+        objects.extend(self.walls.iter().map(|w| Object {
+            mesh: w,
+            kind: ObjectKind::Wall {
+                velocity: vec![[0.0; 3]; w.vertices.len()],
+            },
+            traction_jump: Vec::new(),
+        }));
         let bim_scene = Scene {
-            objects: meshes
-                .iter()
-                .zip(&self.models)
-                .zip(&forces)
-                .map(|((mesh, model), f)| Object {
-                    mesh,
-                    kind: ObjectKind::Capsule {
-                        viscosity_ratio: model.viscosity_ratio,
-                    },
-                    traction_jump: f.traction_jump.clone(),
-                })
-                .collect(),
+            objects,
             viscosity: 1.0,
             background: self.background.clone(),
-            domain: BimDomain::FreeSpace,
+            domain: self.domain.clone(),
         };
         let first = self.evaluations.get() == 0;
         self.evaluations.set(self.evaluations.get() + 1);
         // The solver logs its path and assembly at info level; show that for the first evaluation only.
         let solution = if first {
-            solve_dense(&bim_scene, &self.options)?
+            self.solve(&bim_scene, true)?
         } else {
             tracing::subscriber::with_default(tracing::subscriber::NoSubscriber::default(), || {
-                solve_dense(&bim_scene, &self.options)
+                self.solve(&bim_scene, false)
             })?
         };
         if first {
@@ -447,14 +480,22 @@ impl Simulation<'_> {
                     "run: every lambda = 1, no walls, no bubbles: explicit velocity \
                      u = u_inf - N Delta f/(8 pi mu), no GMRES"
                 ),
-                SolvePath::Gmres { .. } => tracing::info!(
-                    "run: some lambda != 1: GMRES on eq. (3.5) at every velocity evaluation"
+                SolvePath::Gmres {
+                    first_kind,
+                    flux_terms,
+                } => tracing::info!(
+                    first_kind,
+                    flux_terms,
+                    "run: GMRES on eq. (3.5) at every velocity evaluation (matrix-free operator)"
                 ),
             }
         }
+        let n_objects = self.models.len();
+        let mut velocity = solution.velocity;
+        velocity.truncate(n_objects);
         Ok(Evaluation {
             velocity: SceneState {
-                objects: solution.velocity,
+                objects: velocity,
                 scalars: Vec::new(),
             },
             forces,
@@ -462,9 +503,71 @@ impl Simulation<'_> {
         })
     }
 
+    /// One solve of eq. (3.5) with the domain's matrix-free backend.
+    fn solve(&self, scene: &Scene<'_>, log: bool) -> Result<Solution> {
+        match self.backend() {
+            Backend::FreeSpaceDirect => {
+                let meshes: Vec<&TriMesh> = scene.objects.iter().map(|o| o.mesh).collect();
+                let geometry = Geometry::new(&meshes)?;
+                validate_scene(scene, &geometry)?;
+                let near = NearField::from_tolerance(self.options.tolerance)?;
+                let double_layer: Vec<bool> = scene
+                    .objects
+                    .iter()
+                    .map(|o| !o.kind.is_wall() && o.kind.lambda_bar() != 1.0)
+                    .collect();
+                let started = Instant::now();
+                let op = FreeSpaceDirect::new(&geometry, &near, &double_layer);
+                if log {
+                    let (sl, dl) = op.n_corrections();
+                    tracing::info!(
+                        vertices = geometry.n_vertices(),
+                        sources = op.n_sources(),
+                        single_layer_blocks = sl,
+                        double_layer_blocks = dl,
+                        seconds = started.elapsed().as_secs_f64(),
+                        "run: free space, matrix-free direct sums over quadrature points with near-field \
+                         corrections (no dense matrix)"
+                    );
+                }
+                let max_lu = self.options.max_lu_block;
+                Ok(solve_with(scene, &geometry, &op, &self.options, |k| {
+                    wall_self_block(scene.objects[k].mesh, &near, max_lu)
+                })?)
+            }
+            Backend::PeriodicFast => {
+                let started = Instant::now();
+                let solver = FastSolver::new(scene, &self.options)?;
+                if log {
+                    let (xi, r_c, grid) = solver.fast.ewald_parameters();
+                    tracing::info!(
+                        vertices = solver.geometry.n_vertices(),
+                        xi,
+                        r_c,
+                        grid = ?grid,
+                        seconds = started.elapsed().as_secs_f64(),
+                        "run: periodic box, Fast backend (spectral Ewald far field, near-field corrections)"
+                    );
+                }
+                Ok(solver.solve(scene, &self.options)?)
+            }
+        }
+    }
+
     fn velocity(&self, state: &SceneState) -> Result<SceneState> {
         Ok(self.evaluate(state)?.velocity)
     }
+}
+
+/// The free-space single-layer self block of a wall (row-major `3 N_k x 3 N_k`) for the block-diagonal
+/// preconditioner, assembled with the dense backend's quadrature when it is small enough to factorise.
+fn wall_self_block(mesh: &TriMesh, near: &NearField, max_lu: usize) -> Option<Vec<f64>> {
+    if 3 * mesh.vertices.len() > max_lu {
+        return None;
+    }
+    let geometry = Geometry::new(&[mesh]).ok()?;
+    let dense = Dense::assemble(&geometry, &FreeSpace, near, &[false]).ok()?;
+    Some(dense.single_matrix().to_vec())
 }
 
 fn method_of(i: Integrator) -> Method {
@@ -691,24 +794,68 @@ fn checkpoint_of(t: f64, step: u64, dt: f64, state: &SceneState) -> Checkpoint {
     }
 }
 
+/// The solver's background flow and domain for a scene: free-space flows (shear) need free space; a
+/// periodic box takes the imposed mean velocity `<u>` (zero unless `[flow] kind = "mean_velocity"`).
+fn flow_and_domain(scene: &SceneConfig) -> Result<(BackgroundFlow, BimDomain)> {
+    let flow = scene.run.flow.unwrap_or(FlowConfig::None);
+    match scene.domain {
+        Domain::FreeSpace => {
+            let background = match flow {
+                FlowConfig::None => BackgroundFlow::None,
+                FlowConfig::Shear { rate } => BackgroundFlow::shear(rate),
+                FlowConfig::Extensional { rate } => BackgroundFlow::extensional(rate),
+                FlowConfig::Quadratic {
+                    centreline_velocity,
+                    radius,
+                    axis,
+                    centre,
+                } => BackgroundFlow::Poiseuille {
+                    centre,
+                    axis,
+                    centreline_velocity,
+                    radius,
+                },
+                FlowConfig::MeanVelocity { .. } => {
+                    return Err(RunError::BadScene {
+                        field: "flow.kind".into(),
+                        message: "\"mean_velocity\" is the imposed box average of a periodic box; in free \
+                                  space use \"shear\", \"extensional\", \"quadratic\" or \"none\""
+                            .into(),
+                    });
+                }
+            };
+            Ok((background, BimDomain::FreeSpace))
+        }
+        Domain::Periodic { lengths } => {
+            let mean_velocity = match flow {
+                FlowConfig::None => [0.0; 3],
+                FlowConfig::MeanVelocity { velocity } => velocity,
+                other => {
+                    return Err(RunError::BadScene {
+                        field: "flow.kind".into(),
+                        message: format!(
+                            "{other:?} is a free-space background flow; a periodic box takes kind = \
+                             \"mean_velocity\" (the imposed box average <u>, e.g. a pressure-driven flow \
+                             through a channel) or \"none\" (a sheared periodic box needs Lees-Edwards \
+                             conditions, which hemobim does not have)"
+                        ),
+                    });
+                }
+            };
+            Ok((
+                BackgroundFlow::None,
+                BimDomain::Periodic {
+                    bx: hemobim_fmm::PeriodicBox { lengths },
+                    mean_velocity,
+                },
+            ))
+        }
+    }
+}
+
 /// Runs `scene` to its end, writing frames, observables and checkpoints (module docs).
 pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunSummary> {
     // Everything a run needs, checked before any computation.
-    if let Domain::Periodic { .. } = scene.domain {
-        return Err(RunError::BadScene {
-            field: "domain.kind".into(),
-            message: "\"periodic\": `hemobim run` is not yet implemented in a periodic box; use \
-                      kind = \"free_space\""
-                .into(),
-        });
-    }
-    if !scene.walls.is_empty() {
-        return Err(RunError::BadScene {
-            field: "walls".into(),
-            message: "walls in `hemobim run` are not yet implemented; remove the [[walls]] entries"
-                .into(),
-        });
-    }
     if scene.objects.is_empty() {
         return Err(RunError::BadScene {
             field: "objects".into(),
@@ -742,10 +889,7 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunSummary
             });
         }
     };
-    let background = match scene.run.flow.unwrap_or(FlowConfig::None) {
-        FlowConfig::None => BackgroundFlow::None,
-        FlowConfig::Shear { rate } => BackgroundFlow::shear(rate),
-    };
+    let (background, domain) = flow_and_domain(scene)?;
     let models = (0..scene.objects.len())
         .map(|k| ObjectModel::new(k, scene))
         .collect::<Result<Vec<_>>>()?;
@@ -753,6 +897,8 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunSummary
         scene,
         models,
         background,
+        domain,
+        walls: scene.walls.iter().map(|w| w.mesh.clone()).collect(),
         options: SolverOptions {
             tolerance: scene.run.tolerance,
             ..SolverOptions::default()
@@ -877,6 +1023,18 @@ fn integrate(
     })?
     .with_intersection_check(Box::new(Intersections {
         faces: sim.models.iter().map(|m| m.faces.clone()).collect(),
+        walls: sim.walls.clone(),
+        periodic: match &sim.domain {
+            BimDomain::Periodic { bx, .. } => Some(
+                crate::mechanics::spatial::PeriodicBox::new(bx.lengths).map_err(|e| {
+                    RunError::BadScene {
+                        field: "domain.lengths".into(),
+                        message: e.to_string(),
+                    }
+                })?,
+            ),
+            BimDomain::FreeSpace => None,
+        },
     }));
 
     let bar = if options.progress {

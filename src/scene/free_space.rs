@@ -1,0 +1,405 @@
+//! A matrix-free free-space layer operator for the run loop: direct sums over quadrature points for the far
+//! field plus sparse near-field corrections, with no `3N x 3N` matrix (DESIGN.md section 5).
+//!
+//! The bim crate's `Fast` backend is periodic only (its far field is spectral Ewald) and its `Dense` backend
+//! stores two `3N x 3N` matrices (15 GiB at 10242 vertices). This operator gives free-space scenes the same
+//! quadrature as [`crate::bim::Dense`] with memory linear in `N`:
+//!
+//! - far field: every triangle's Radon 7-point rule (degree 5) as point sources, summed directly over all
+//!   targets (`O(N_targets x 7 N_faces)` per apply, parallel over targets). Far from a target this *is* the
+//!   regular rule that the dense assembly uses, accepted at `d >= eta R` with `eta = (4/eps)^(1/6)`
+//!   ([`crate::bim::NearField`]);
+//! - near field: for each target, the triangles that the dense backend treats as near get a correction
+//!   block per source vertex: the accurate free-space integral (singular Duffy rule on the target's own
+//!   triangles, adaptive subdivision when near-singular) minus the 7-point sum already in the far field.
+//!   Blocks are assembled once per geometry and stored sparse (a few hundred per target);
+//! - double layer: `(K u)_j(x0) = int u_i T_ijk(x - x0) n_k dS` with `r = x - x0` (source minus target,
+//!   DESIGN.md section 3), singularity-subtracted on the target's own closed surface as in the dense backend:
+//!   `K u(x0) = int (u - u(x0)) T n dS + (-4 pi) u(x0)`. The subtracted integral `I(x0) = int T n dS` is
+//!   computed with the same far rule and corrections, so the subtraction is consistent to round-off.
+//!
+//! The result equals the dense backend's to its quadrature error, which the test `scene_free_space` holds
+//! to the tolerance. Setup is `O(N)` (the near-field corrections) plus the `O(N^2)` self integrals of the
+//! double layer; each apply is `O(N^2)` flops and `O(N)` memory.
+
+use std::collections::HashMap;
+use std::f64::consts::PI;
+
+use rayon::prelude::*;
+
+use crate::bim::green::{Mat3, stokeslet_free, stresslet_n_free};
+use crate::bim::quadrature::point;
+use crate::bim::rules::TriangleRule;
+use crate::bim::{Geometry, LayerOperator, NearField};
+use crate::mesh::vec3::{dist, sub};
+
+/// Sparse correction row of one target: `(source vertex, 3x3 block)`.
+type CorrectionRow = Vec<(usize, Mat3)>;
+
+/// One quadrature-point source of the far field.
+#[derive(Clone, Copy, Debug)]
+struct QPoint {
+    position: [f64; 3],
+    object: usize,
+    vertices: [usize; 3],
+    phi: [f64; 3],
+    weight: f64,
+    normal: [f64; 3],
+}
+
+/// Matrix-free free-space single and double layer (module docs).
+pub struct FreeSpaceDirect {
+    n: usize,
+    object_of: Vec<usize>,
+    targets: Vec<[f64; 3]>,
+    q: Vec<QPoint>,
+    sl_corr: Vec<CorrectionRow>,
+    dl_corr: Vec<CorrectionRow>,
+    /// Per target `-4 pi I - I(x0)` on objects whose double layer is wanted (zero elsewhere).
+    dl_diag: Vec<Mat3>,
+    any_dl: bool,
+}
+
+impl FreeSpaceDirect {
+    /// The operator for `geometry` with quadrature policy `near`; `double_layer[q]` says whether object `q`'s
+    /// double layer is needed (its columns are zero otherwise, as in [`crate::bim::Dense`]).
+    pub fn new(geometry: &Geometry, near: &NearField, double_layer: &[bool]) -> Self {
+        let rule = TriangleRule::radon7();
+        let mut q = Vec::new();
+        for (k, faces) in geometry.faces.iter().enumerate() {
+            for f in faces {
+                for (p, &w) in rule.points.iter().zip(&rule.weights) {
+                    q.push(QPoint {
+                        position: point(&f.corners, *p),
+                        object: k,
+                        vertices: f.vertices,
+                        phi: *p,
+                        weight: w * f.area,
+                        normal: f.normal,
+                    });
+                }
+            }
+        }
+        let n = geometry.n_vertices();
+        let object_of: Vec<usize> = (0..n).map(|v| geometry.object_of(v)).collect();
+        let bins = FaceBins::new(geometry, near);
+        let (sl_corr, dl_corr): (Vec<_>, Vec<_>) = (0..n)
+            .into_par_iter()
+            .map(|t| corrections(geometry, near, &rule, &bins, double_layer, t))
+            .unzip();
+        let any_dl = double_layer.iter().any(|d| *d);
+        let mut op = Self {
+            n,
+            object_of,
+            targets: geometry.positions.clone(),
+            q,
+            sl_corr,
+            dl_corr,
+            dl_diag: vec![[[0.0; 3]; 3]; n],
+            any_dl,
+        };
+        if any_dl {
+            op.dl_diag = (0..n)
+                .into_par_iter()
+                .map(|t| {
+                    let k = op.object_of[t];
+                    if !(double_layer[k] && geometry.closed[k]) {
+                        return [[0.0; 3]; 3];
+                    }
+                    let own = op.own_dl_integral(t);
+                    let mut d = [[0.0; 3]; 3];
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            d[i][j] = -own[i][j] + if i == j { -4.0 * PI } else { 0.0 };
+                        }
+                    }
+                    d
+                })
+                .collect();
+        }
+        op
+    }
+
+    /// Number of quadrature-point sources of the far field.
+    pub fn n_sources(&self) -> usize {
+        self.q.len()
+    }
+
+    /// Stored near-field correction blocks (single and double layer).
+    pub fn n_corrections(&self) -> (usize, usize) {
+        (
+            self.sl_corr.iter().map(Vec::len).sum(),
+            self.dl_corr.iter().map(Vec::len).sum(),
+        )
+    }
+
+    /// `I(x0) = int_{own surface} T_ijk(x - x0) n_k dS` with the far rule plus the corrections.
+    fn own_dl_integral(&self, t: usize) -> Mat3 {
+        let k = self.object_of[t];
+        let x0 = self.targets[t];
+        let mut acc = [[0.0; 3]; 3];
+        for qp in self.q.iter().filter(|qp| qp.object == k) {
+            let r = sub(qp.position, x0);
+            let tn = stresslet_n_free(r, qp.normal);
+            for i in 0..3 {
+                for j in 0..3 {
+                    acc[i][j] += qp.weight * tn[i][j];
+                }
+            }
+        }
+        for (s, m) in &self.dl_corr[t] {
+            if self.object_of[*s] == k {
+                for i in 0..3 {
+                    for j in 0..3 {
+                        acc[i][j] += m[i][j];
+                    }
+                }
+            }
+        }
+        acc
+    }
+
+    /// Per quadrature point: `weights[object] w_q x(x_q)` interpolated linearly.
+    fn strengths(&self, x: &[[f64; 3]], weights: &[f64]) -> Vec<[f64; 3]> {
+        self.q
+            .par_iter()
+            .map(|qp| {
+                let w = weights[qp.object] * qp.weight;
+                let [a, b, c] = qp.vertices;
+                std::array::from_fn(|d| {
+                    w * (qp.phi[0] * x[a][d] + qp.phi[1] * x[b][d] + qp.phi[2] * x[c][d])
+                })
+            })
+            .collect()
+    }
+
+    fn add_corrections(
+        &self,
+        corr: &[CorrectionRow],
+        x: &[[f64; 3]],
+        weights: &[f64],
+        out: &mut [[f64; 3]],
+    ) {
+        out.par_iter_mut().zip(corr).for_each(|(o, list)| {
+            for (s, m) in list {
+                let w = weights[self.object_of[*s]];
+                if w == 0.0 {
+                    continue;
+                }
+                for j in 0..3 {
+                    o[j] += w * (m[j][0] * x[*s][0] + m[j][1] * x[*s][1] + m[j][2] * x[*s][2]);
+                }
+            }
+        });
+    }
+}
+
+impl LayerOperator for FreeSpaceDirect {
+    fn n_vertices(&self) -> usize {
+        self.n
+    }
+
+    fn single_layer(&self, f: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
+        let st = self.strengths(f, weights);
+        let active: Vec<usize> = (0..self.q.len())
+            .filter(|&i| weights[self.q[i].object] != 0.0)
+            .collect();
+        out.par_iter_mut().zip(&self.targets).for_each(|(o, &x0)| {
+            // S_ij(r) f_j = f_i/r + r_i (r . f)/r^3, r = x_q - x0.
+            let mut acc = [0.0; 3];
+            for &i in &active {
+                let r = sub(self.q[i].position, x0);
+                let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+                if r2 == 0.0 {
+                    continue;
+                }
+                let ri = 1.0 / r2.sqrt();
+                let s = st[i];
+                let rf = (r[0] * s[0] + r[1] * s[1] + r[2] * s[2]) * ri * ri * ri;
+                for d in 0..3 {
+                    acc[d] += s[d] * ri + r[d] * rf;
+                }
+            }
+            *o = acc;
+        });
+        self.add_corrections(&self.sl_corr, f, weights, out);
+    }
+
+    fn double_layer(&self, u: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
+        if !self.any_dl {
+            out.fill([0.0; 3]);
+            return;
+        }
+        let st = self.strengths(u, weights);
+        let active: Vec<usize> = (0..self.q.len())
+            .filter(|&i| weights[self.q[i].object] != 0.0)
+            .collect();
+        out.par_iter_mut().zip(&self.targets).for_each(|(o, &x0)| {
+            // u_i T_ijk n_k = -6 r_j (r . u)(r . n)/r^5, r = x_q - x0 (source minus target).
+            let mut acc = [0.0; 3];
+            for &i in &active {
+                let qp = &self.q[i];
+                let r = sub(qp.position, x0);
+                let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+                if r2 == 0.0 {
+                    continue;
+                }
+                let s = st[i];
+                let ru = r[0] * s[0] + r[1] * s[1] + r[2] * s[2];
+                let rn = r[0] * qp.normal[0] + r[1] * qp.normal[1] + r[2] * qp.normal[2];
+                let c = -6.0 * ru * rn / (r2 * r2 * r2.sqrt());
+                for d in 0..3 {
+                    acc[d] += c * r[d];
+                }
+            }
+            *o = acc;
+        });
+        self.add_corrections(&self.dl_corr, u, weights, out);
+        for (t, o) in out.iter_mut().enumerate() {
+            let w = weights[self.object_of[t]];
+            if w == 0.0 {
+                continue;
+            }
+            let m = &self.dl_diag[t];
+            for j in 0..3 {
+                o[j] += w * (m[j][0] * u[t][0] + m[j][1] * u[t][1] + m[j][2] * u[t][2]);
+            }
+        }
+    }
+}
+
+/// Face centroids hashed into cubic bins of the near-field reach `eta R_max`.
+struct FaceBins {
+    size: f64,
+    bins: HashMap<[i64; 3], Vec<(usize, usize)>>,
+}
+
+impl FaceBins {
+    fn new(geometry: &Geometry, near: &NearField) -> Self {
+        let rmax = geometry
+            .faces
+            .iter()
+            .flatten()
+            .map(|f| f.radius)
+            .fold(0.0, f64::max);
+        let size = (near.eta * rmax).max(f64::MIN_POSITIVE);
+        let mut bins: HashMap<[i64; 3], Vec<(usize, usize)>> = HashMap::new();
+        for (k, faces) in geometry.faces.iter().enumerate() {
+            for (i, f) in faces.iter().enumerate() {
+                bins.entry(Self::key(size, f.centroid))
+                    .or_default()
+                    .push((k, i));
+            }
+        }
+        Self { size, bins }
+    }
+
+    fn key(size: f64, x: [f64; 3]) -> [i64; 3] {
+        x.map(|c| (c / size).floor() as i64)
+    }
+
+    /// Faces whose centroid lies within one bin of `x` (every face with `|x - c| < eta R_max`).
+    fn around(&self, x: [f64; 3], mut f: impl FnMut(usize, usize)) {
+        let b = Self::key(self.size, x);
+        for i in -1..=1 {
+            for j in -1..=1 {
+                for k in -1..=1 {
+                    if let Some(list) = self.bins.get(&[b[0] + i, b[1] + j, b[2] + k]) {
+                        for &(o, fi) in list {
+                            f(o, fi);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Near-field correction blocks of target `t`: per source vertex, the accurate minus the 7-point free-space
+/// integrals over its near triangles.
+fn corrections(
+    geometry: &Geometry,
+    near: &NearField,
+    rule: &TriangleRule,
+    bins: &FaceBins,
+    double_layer: &[bool],
+    t: usize,
+) -> (CorrectionRow, CorrectionRow) {
+    let x0 = geometry.positions[t];
+    let k = geometry.object_of(t);
+    let mut sl: CorrectionRow = Vec::new();
+    let mut dl: CorrectionRow = Vec::new();
+    let acc = |list: &mut CorrectionRow, s: usize, m: &Mat3| {
+        let slot = match list.iter().position(|(v, _)| *v == s) {
+            Some(i) => i,
+            None => {
+                list.push((s, [[0.0; 3]; 3]));
+                list.len() - 1
+            }
+        };
+        for (a, b) in list[slot].1.iter_mut().zip(m) {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += y;
+            }
+        }
+    };
+    bins.around(x0, |q, fi| {
+        let face = &geometry.faces[q][fi];
+        let vertex = if q == k {
+            face.vertices.iter().position(|&v| v == t)
+        } else {
+            None
+        };
+        if vertex.is_none() && !near.is_near_centroid(face.centroid, face.radius, x0) {
+            return;
+        }
+        let want_dl = double_layer[q];
+        let mut s_blk = [[[0.0; 3]; 3]; 3];
+        let mut d_blk = [[[0.0; 3]; 3]; 3];
+        let n = face.normal;
+        let corners = face.corners;
+        near.visit(&corners, face.area, x0, vertex, &mut |x, phi, w| {
+            let r = sub(x, x0);
+            let s = stokeslet_free(r);
+            // On a triangle touching x0, (x - x0) . n = 0: the double layer vanishes there.
+            let tn = (want_dl && vertex.is_none()).then(|| stresslet_n_free(r, n));
+            for a in 0..3 {
+                for i in 0..3 {
+                    for j in 0..3 {
+                        s_blk[a][i][j] += w * phi[a] * s[i][j];
+                        if let Some(tn) = &tn {
+                            d_blk[a][i][j] += w * phi[a] * tn[i][j];
+                        }
+                    }
+                }
+            }
+        });
+        for (p, &wq) in rule.points.iter().zip(&rule.weights) {
+            let x = point(&corners, *p);
+            if dist(x, x0) == 0.0 {
+                continue;
+            }
+            let r = sub(x, x0);
+            let s = stokeslet_free(r);
+            let tn = stresslet_n_free(r, n);
+            let w = wq * face.area;
+            for a in 0..3 {
+                for i in 0..3 {
+                    for j in 0..3 {
+                        s_blk[a][i][j] -= w * p[a] * s[i][j];
+                        if want_dl {
+                            d_blk[a][i][j] -= w * p[a] * tn[i][j];
+                        }
+                    }
+                }
+            }
+        }
+        for a in 0..3 {
+            acc(&mut sl, face.vertices[a], &s_blk[a]);
+            if want_dl {
+                acc(&mut dl, face.vertices[a], &d_blk[a]);
+            }
+        }
+    });
+    (sl, dl)
+}

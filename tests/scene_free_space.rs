@@ -1,0 +1,154 @@
+//! The run loop's matrix-free free-space operator (`hemobim::scene::free_space::FreeSpaceDirect`) against
+//! the dense reference backend and exact identities.
+//!
+//! Both backends use the same quadrature policy ([`NearField`]): Radon's 7-point rule on far triangles, the
+//! singular and adaptive rules on near ones. The matrix-free operator sums the far rule directly and adds the
+//! near field as "accurate minus 7-point" corrections, so the two agree to round-off of sums of `~10^4`
+//! terms (relative `1e-11` is generous for f64 with terms of one sign and size). The identities are exact
+//! for the continuous operator and hold to the quadrature tolerance.
+
+use hemobim::bim::system::solve_with;
+use hemobim::bim::{
+    BackgroundFlow, Dense, Domain, FreeSpace, Geometry, LayerOperator, NearField, Object,
+    ObjectKind, Scene, SolvePath, SolverOptions, solve_dense,
+};
+use hemobim::mesh::{TriMesh, ellipsoid, icosphere};
+use hemobim::scene::free_space::FreeSpaceDirect;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::f64::consts::PI;
+
+fn two_objects() -> (TriMesh, TriMesh) {
+    let a = ellipsoid(2, [1.2, 0.9, 0.7]).unwrap();
+    let mut b = icosphere(2, 0.8).unwrap();
+    b.translate([2.4, 0.5, -0.3]);
+    (a, b)
+}
+
+fn random_field(n: usize, seed: u64) -> Vec<[f64; 3]> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            [
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+                rng.gen_range(-1.0..1.0),
+            ]
+        })
+        .collect()
+}
+
+fn max_rel(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+    let scale = b.iter().flatten().map(|x| x.abs()).fold(0.0, f64::max);
+    a.iter()
+        .flatten()
+        .zip(b.iter().flatten())
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+        / scale
+}
+
+#[test]
+fn single_and_double_layer_equal_the_dense_backend() {
+    let (a, b) = two_objects();
+    let geometry = Geometry::new(&[&a, &b]).unwrap();
+    let near = NearField::from_tolerance(1e-6).unwrap();
+    let dl = [true, true];
+    let dense = Dense::assemble(&geometry, &FreeSpace, &near, &dl).unwrap();
+    let direct = FreeSpaceDirect::new(&geometry, &near, &dl);
+    let n = geometry.n_vertices();
+    let x = random_field(n, 7);
+    for weights in [[1.0, 1.0], [0.0, 1.0], [0.5, -2.0]] {
+        let mut yd = vec![[0.0; 3]; n];
+        let mut ym = vec![[0.0; 3]; n];
+        dense.single_layer(&x, &weights, &mut yd);
+        direct.single_layer(&x, &weights, &mut ym);
+        let e = max_rel(&ym, &yd);
+        assert!(e < 1e-11, "single layer, weights {weights:?}: {e:e}");
+        dense.double_layer(&x, &weights, &mut yd);
+        direct.double_layer(&x, &weights, &mut ym);
+        let e = max_rel(&ym, &yd);
+        assert!(e < 1e-11, "double layer, weights {weights:?}: {e:e}");
+    }
+}
+
+/// Double layer of a uniform density: on the target's own closed surface the singularity-subtracted
+/// `K U = -4 pi U` exactly (the subtracted integral is computed with the same quadrature, so to round-off);
+/// from another closed surface, with the target outside it, `int T n dS = 0` to the quadrature tolerance
+/// (relative to the `8 pi` of the interior value).
+#[test]
+fn double_layer_of_a_uniform_density() {
+    let (a, b) = two_objects();
+    let geometry = Geometry::new(&[&a, &b]).unwrap();
+    let tol = 1e-6;
+    let near = NearField::from_tolerance(tol).unwrap();
+    let direct = FreeSpaceDirect::new(&geometry, &near, &[true, true]);
+    let n = geometry.n_vertices();
+    let u = vec![[0.3, -0.7, 0.2]; n];
+    let mut own = vec![[0.0; 3]; n];
+    direct.double_layer(&u, &[1.0, 0.0], &mut own);
+    for y in &own[geometry.ranges[0].clone()] {
+        for d in 0..3 {
+            assert!((y[d] + 4.0 * PI * u[0][d]).abs() < 1e-10, "{y:?}");
+        }
+    }
+    // Targets on object 1 see object 0 from outside: the exterior value 0.
+    for y in &own[geometry.ranges[1].clone()] {
+        for d in 0..3 {
+            assert!(y[d].abs() < 10.0 * tol * 8.0 * PI, "{y:?}");
+        }
+    }
+}
+
+/// The full solve with lambda != 1 (GMRES on eq. (3.5), matrix-free) and with lambda = 1 (explicit) gives the
+/// dense reference solution to the GMRES tolerance.
+#[test]
+fn solve_with_the_matrix_free_operator_matches_the_dense_solve() {
+    let (a, b) = two_objects();
+    let n = a.vertices.len() + b.vertices.len();
+    let f = random_field(n, 11);
+    let tol = 1e-7;
+    let opts = SolverOptions {
+        tolerance: tol,
+        ..Default::default()
+    };
+    for lambda in [5.0, 1.0] {
+        let scene = Scene {
+            objects: vec![
+                Object {
+                    mesh: &a,
+                    kind: ObjectKind::Capsule {
+                        viscosity_ratio: lambda,
+                    },
+                    traction_jump: f[..a.vertices.len()].to_vec(),
+                },
+                Object {
+                    mesh: &b,
+                    kind: ObjectKind::Capsule {
+                        viscosity_ratio: 0.5 * lambda,
+                    },
+                    traction_jump: f[a.vertices.len()..].to_vec(),
+                },
+            ],
+            viscosity: 1.0,
+            background: BackgroundFlow::shear(0.8),
+            domain: Domain::FreeSpace,
+        };
+        let reference = solve_dense(&scene, &opts).unwrap();
+        let geometry = Geometry::new(&[&a, &b]).unwrap();
+        let near = NearField::from_tolerance(tol).unwrap();
+        let dl = [lambda != 1.0, 0.5 * lambda != 1.0];
+        let op = FreeSpaceDirect::new(&geometry, &near, &dl);
+        let sol = solve_with(&scene, &geometry, &op, &opts, |_| None).unwrap();
+        assert_eq!(
+            matches!(sol.path, SolvePath::Explicit),
+            lambda == 1.0 && 0.5 * lambda == 1.0
+        );
+        for k in 0..2 {
+            // GMRES stops at relative residual tol; a well-conditioned second-kind system (lambda > 0)
+            // has an error of the same order, 10 tol allows for its condition number.
+            let e = max_rel(&sol.velocity[k], &reference.velocity[k]);
+            assert!(e < 10.0 * tol, "lambda {lambda}, object {k}: {e:e}");
+        }
+    }
+}
