@@ -20,6 +20,7 @@
 //! frame_every = 10            # steps between .vtp frames (default 10)
 //! observables_every = 1       # steps between observables rows (default 1)
 //! checkpoint_every = 50       # steps between checkpoints (default 100)
+//! format = "vtk"              # frames as .vtp + scene.pvd (default), or "hdf5": frames.h5 + frames.xmf
 //! ```
 //!
 //! | `[flow] kind` | domain | velocity | fields (unit) |
@@ -136,6 +137,18 @@ pub struct OutputConfig {
     pub observables_every: u64,
     /// Steps between checkpoints.
     pub checkpoint_every: u64,
+    /// How frames are written.
+    pub format: FrameFormat,
+}
+
+/// `[output] format`: how frames are written.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FrameFormat {
+    /// `"vtk"`: one `.vtp` file per object and frame, listed in `scene.pvd` (module `crate::io::vtk`).
+    #[default]
+    Vtk,
+    /// `"hdf5"`: one `frames.h5` with the sidecar `frames.xmf` (module `crate::io::hdf5`, feature `hdf5`).
+    Hdf5,
 }
 
 /// Everything `hemobim run` needs beyond the geometry; each part is `None` when the table is absent.
@@ -230,6 +243,7 @@ struct OutputSpec {
     frame_every: Option<i64>,
     observables_every: Option<i64>,
     checkpoint_every: Option<i64>,
+    format: Option<String>,
 }
 
 fn table<T: serde::de::DeserializeOwned>(field: &str, v: &toml::Value) -> Result<T> {
@@ -456,6 +470,18 @@ pub fn run_settings(
                 frame_every: count("output.frame_every", s.frame_every, 10)?,
                 observables_every: count("output.observables_every", s.observables_every, 1)?,
                 checkpoint_every: count("output.checkpoint_every", s.checkpoint_every, 100)?,
+                format: match s.format.as_deref() {
+                    None | Some("vtk") => FrameFormat::Vtk,
+                    Some("hdf5") if cfg!(feature = "hdf5") => FrameFormat::Hdf5,
+                    Some(f) => {
+                        let allowed = match f {
+                            "hdf5" => "format = \"hdf5\" needs a build with --features hdf5 (and libhdf5-dev); \
+                                 this build writes \"vtk\"",
+                            _ => "\"vtk\" or \"hdf5\"",
+                        };
+                        return Err(ConfigError::invalid("output.format", format!("{f:?}"), allowed));
+                    }
+                },
             })
         })
         .transpose()?;

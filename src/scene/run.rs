@@ -42,7 +42,9 @@ use crate::bim::{
     NearField, Object, ObjectKind, Scene, Solution, SolvePath, SolverOptions,
 };
 use crate::config::physics::{CapsuleLaw, ObjectPhysics};
-use crate::config::run::{FlowConfig, Integrator, OutputConfig, Stop, TimeConfig, TimeStep};
+use crate::config::run::{
+    FlowConfig, FrameFormat, Integrator, OutputConfig, Stop, TimeConfig, TimeStep,
+};
 use crate::config::{Domain, SceneConfig};
 use crate::io::checkpoint::{
     Checkpoint, CheckpointError, ControllerRecord, read_checkpoint, write_checkpoint,
@@ -656,6 +658,8 @@ struct Outputs {
     folder: PathBuf,
     pvd: Vec<PvdDataSet>,
     frames: usize,
+    #[cfg(feature = "hdf5")]
+    h5: Option<crate::io::hdf5::FrameFile>,
     observables: ObservablesWriter,
     config: OutputConfig,
 }
@@ -672,6 +676,8 @@ impl Outputs {
         let u = &scene.units;
         let l_um = u.length_um();
         let frames_dir = self.folder.join("frames");
+        #[cfg(feature = "hdf5")]
+        let mut h5_parts = Vec::new();
         for (k, model) in models.iter().enumerate() {
             let mesh = TriMesh::new(
                 state.objects[k]
@@ -691,6 +697,11 @@ impl Outputs {
                 .map(|v| v.map(|c| c * u.stress_scale_pa()))
                 .collect();
             let h: Vec<f64> = f.mean_curvature.iter().map(|c| c / l_um).collect();
+            #[cfg(feature = "hdf5")]
+            if self.h5.is_some() {
+                h5_parts.push((mesh, vel, tj, h));
+                continue;
+            }
             let file = format!("{}_{:05}.vtp", model.name, self.frames);
             let path = frames_dir.join(&file);
             write_vtp(
@@ -709,6 +720,12 @@ impl Outputs {
                 name: model.name.clone(),
                 file: format!("frames/{file}"),
             });
+        }
+        #[cfg(feature = "hdf5")]
+        if let Some(h5) = &mut self.h5 {
+            hdf5_frame(h5, models, t_s, &h5_parts)?;
+            self.frames += 1;
+            return Ok(());
         }
         let pvd = self.folder.join("scene.pvd");
         write_pvd_parts(&pvd, &self.pvd).map_err(io_err(&pvd))?;
@@ -881,6 +898,7 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunSummary
             frame_every: 10,
             observables_every: 1,
             checkpoint_every: 100,
+            format: FrameFormat::Vtk,
         },
         (None, None) => {
             return Err(RunError::BadScene {
@@ -983,15 +1001,25 @@ fn integrate(
             )],
         )?
     };
-    let pvd = if resumed {
+    let pvd = if resumed && output.format == FrameFormat::Vtk {
         read_pvd(&folder.join("scene.pvd"), t * t_scale)?
     } else {
         Vec::new()
     };
     let n_parts = sim.models.len();
+    let frames = pvd.len() / n_parts.max(1);
+    #[cfg(feature = "hdf5")]
+    let h5 = match output.format {
+        FrameFormat::Vtk => None,
+        FrameFormat::Hdf5 => Some(hdf5_frames(&folder, resumed, t * t_scale, scene)?),
+    };
+    #[cfg(feature = "hdf5")]
+    let frames = h5.as_ref().map_or(frames, |h| h.frames());
     let mut out = Outputs {
         folder: folder.clone(),
-        frames: pvd.len() / n_parts.max(1),
+        frames,
+        #[cfg(feature = "hdf5")]
+        h5,
         pvd,
         observables,
         config: output,
@@ -1219,4 +1247,74 @@ fn integrate(
         positions: y.objects,
         frames: out.frames,
     })
+}
+
+/// One object's frame for the HDF5 file: positions (um), velocity (m/s), traction jump (Pa), H (1/um).
+#[cfg(feature = "hdf5")]
+type Hdf5Part = (TriMesh, Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>);
+
+/// The HDF5 frame file `frames.h5` of a run (feature `hdf5`, [`crate::io::hdf5`]): created, or on resume
+/// reopened with the frames after the checkpoint's time `t_s` dropped.
+#[cfg(feature = "hdf5")]
+fn hdf5_frames(
+    folder: &Path,
+    resumed: bool,
+    t_s: f64,
+    scene: &SceneConfig,
+) -> Result<crate::io::hdf5::FrameFile> {
+    use crate::io::hdf5::FrameFile;
+    let path = folder.join("frames.h5");
+    if resumed {
+        return FrameFile::resume(&path, t_s).map_err(|e| RunError::Resume {
+            path: path.clone(),
+            message: e.to_string(),
+        });
+    }
+    let origin = scene.origin.display().to_string();
+    let units = [
+        ("time_unit", "s"),
+        ("length_unit", "um"),
+        ("scene", origin.as_str()),
+    ];
+    FrameFile::create(&path, &units).map_err(|e| RunError::Output {
+        path,
+        source: std::io::Error::other(e),
+    })
+}
+
+/// Appends one frame (the same point fields as the `.vtp` frames) to the HDF5 frame file.
+#[cfg(feature = "hdf5")]
+fn hdf5_frame(
+    h5: &mut crate::io::hdf5::FrameFile,
+    models: &[ObjectModel],
+    t_s: f64,
+    parts: &[Hdf5Part],
+) -> Result<()> {
+    let fields: Vec<[(&str, Field); 3]> = parts
+        .iter()
+        .map(|(_, vel, tj, h)| {
+            [
+                ("velocity_m_per_s", Field::Vector(vel)),
+                ("traction_jump_pa", Field::Vector(tj)),
+                ("mean_curvature_per_um", Field::Scalar(h)),
+            ]
+        })
+        .collect();
+    let frame: Vec<crate::io::hdf5::FramePart> = models
+        .iter()
+        .zip(parts)
+        .zip(&fields)
+        .map(|((m, (mesh, ..)), f)| crate::io::hdf5::FramePart {
+            name: &m.name,
+            mesh,
+            point_data: f,
+        })
+        .collect();
+    match h5.write_frame(t_s, &frame) {
+        Ok(_) => Ok(()),
+        Err(e) => Err(RunError::Output {
+            path: h5.path().to_path_buf(),
+            source: std::io::Error::other(e),
+        }),
+    }
 }
