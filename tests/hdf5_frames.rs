@@ -428,3 +428,39 @@ fn bad_frames_are_refused_before_anything_is_written() {
     assert_eq!(h5.dataset("time").unwrap().shape(), vec![2]);
     assert!(!h5.link_exists("objects/cell_a/frames/000002"));
 }
+
+/// A reader holding the file open takes HDF5's shared lock (`flock(LOCK_SH)`, as h5py does); the writer opens
+/// without locks, so the next frame is still written. `flock -s FILE sleep 60` (util-linux) holds the same
+/// lock from another process.
+#[test]
+fn a_reader_holding_a_lock_does_not_stop_the_writer() {
+    use std::process::Command;
+    let dir = scratch("locked");
+    let (times, frames) = series(3);
+    let mut file = write_series(&dir, &times[..2], &frames[..2]);
+    let path = dir.join("frames.h5");
+    let mut reader = Command::new("flock")
+        .arg("-s")
+        .arg(&path)
+        .args(["sleep", "60"])
+        .spawn()
+        .expect("flock (util-linux) runs");
+    // Wait until the shared lock is held: an exclusive non-blocking lock then fails.
+    let held = (0..200).any(|_| {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        let probe = Command::new("flock")
+            .arg("-n")
+            .arg("-x")
+            .arg(&path)
+            .arg("true")
+            .status();
+        probe.is_ok_and(|s| !s.success())
+    });
+    let [a, b] = &frames[2];
+    let written = write(&mut file, times[2], &[("cell_a", a), ("cell_b", b)]);
+    let _ = reader.kill();
+    let _ = reader.wait();
+    assert!(held, "the reader's lock was never observed");
+    assert_eq!(written.unwrap(), 2);
+    check_sidecar(file.xdmf_path(), 3);
+}

@@ -135,6 +135,14 @@ fn check_name(what: &str, name: &str) -> Result<()> {
     Ok(())
 }
 
+/// How the writer opens the file: without HDF5's file locks, so that a reader holding the file open (h5py,
+/// ParaView) cannot make a run fail; such a reader may see a frame half-written, until the next frame.
+fn writer() -> hdf5::FileBuilder {
+    let mut b = hdf5::File::with_options();
+    b.with_fapl(|p| p.file_locking(false));
+    b
+}
+
 fn frame_key(k: usize) -> String {
     format!("{k:06}")
 }
@@ -171,7 +179,7 @@ impl FrameFile {
             })
             .collect::<Result<Vec<_>>>()?;
         let lib = this.library("creating the file");
-        let file = hdf5::File::create(&path).map_err(&lib)?;
+        let file = writer().create(&path).map_err(&lib)?;
         file.new_attr::<u32>()
             .shape(())
             .create("format_version")
@@ -217,7 +225,7 @@ impl FrameFile {
             return Err(not_ours("there is no such file to resume".into()));
         }
         let lib = this.library("resuming");
-        let file = hdf5::File::open_rw(&path).map_err(&lib)?;
+        let file = writer().open_rw(&path).map_err(&lib)?;
         let format = file
             .attr("format")
             .and_then(|a| a.read_scalar::<VarLenUnicode>())
@@ -292,7 +300,15 @@ impl FrameFile {
                         "positions" => vertices = s.first().copied().unwrap_or(0),
                         "connectivity" => topology = format!("{fpath}/connectivity"),
                         _ => attributes.push(XdmfAttribute {
-                            components: if s.len() == 1 { 1 } else { s[1] },
+                            components: match s[..] {
+                                [_] => 1,
+                                [_, c] => c,
+                                _ => {
+                                    return Err(not_ours(format!(
+                                        "{fpath}/{member} has shape {s:?}, not (n,) or (n, 3)"
+                                    )));
+                                }
+                            },
                             dataset: format!("{fpath}/{member}"),
                             name: member,
                         }),
@@ -300,7 +316,7 @@ impl FrameFile {
                 }
                 let triangles = file
                     .dataset(&topology)
-                    .map(|d| shape(&d)[0])
+                    .map(|d| shape(&d).first().copied().unwrap_or(0))
                     .map_err(&lib)?;
                 frame.parts.push(XdmfPart {
                     name: name.clone(),
@@ -473,7 +489,7 @@ impl FrameFile {
         let k = self.index.len();
         let key = frame_key(k);
         let lib = self.library(&format!("writing frame {k}"));
-        let file = hdf5::File::open_rw(&self.path).map_err(&lib)?;
+        let file = writer().open_rw(&self.path).map_err(&lib)?;
         let objects = file.group("objects").map_err(&lib)?;
         let mut states = self.parts.clone();
         let mut frame = XdmfFrame {

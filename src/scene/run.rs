@@ -22,7 +22,8 @@
 //! `velocity_m_per_s`, `traction_jump_pa`, `mean_curvature_per_um`) and `scene.pvd` (time in s) listing
 //! them, `observables.csv` (module [`crate::io::observables`]; units in the header), and `checkpoint.hcp`
 //! ([`crate::io::checkpoint`]) every `checkpoint_every` steps and at the end. On a failure the run stops with
-//! the diagnostic and writes the last good state to `failure.hcp`.
+//! the diagnostic and writes the last good state to `failure.hcp`. With `[output] format = "hdf5"` (feature
+//! `hdf5`, module `crate::io::hdf5`) the frames go to `frames.h5` with the sidecar `frames.xmf` instead.
 //!
 //! # Restart
 //!
