@@ -9,7 +9,10 @@
 //! shear_rate_per_s = 100.0    # 1/s (shear only)
 //!
 //! [time]
-//! integrator = "rk2"          # "euler", "rk2" (Heun) or "rk4"
+//! integrator = "rk2"          # "euler", "rk2" (Heun), "rk4"; or an embedded pair with error control:
+//!                             # "heun_euler" (2(1)) or "bogacki_shampine" (3(2)), which take
+//!                             # error_tolerance_um (local error of vertex positions, um), optional
+//!                             # error_rtol (default 0) and dt_min_s (default 1e-12 s), and no dt_s
 //! dt_s = 1e-5                 # fixed step in s; omit it for the adaptive step from the stability limits
 //! safety = 0.5                # adaptive only: fraction of the mode-analysis stability limit (0, 1]
 //! t_end_s = 1e-2              # end time in s, or `steps = 100` (exactly one of the two)
@@ -89,6 +92,28 @@ pub enum Integrator {
     Rk2,
     /// Classical RK4.
     Rk4,
+    /// Heun-Euler 2(1) embedded pair with error control.
+    HeunEuler21,
+    /// Bogacki-Shampine 3(2) embedded pair with error control.
+    BogackiShampine32,
+}
+
+impl Integrator {
+    /// Whether this is an embedded pair (the step is error-controlled).
+    pub fn is_embedded(self) -> bool {
+        matches!(self, Integrator::HeunEuler21 | Integrator::BogackiShampine32)
+    }
+}
+
+/// The local error control of an embedded pair (internal units).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ErrorControl {
+    /// Absolute tolerance on vertex positions (internal `L0`).
+    pub atol: f64,
+    /// Relative tolerance on vertex positions.
+    pub rtol: f64,
+    /// Smallest step before the run stops with a diagnostic (internal `T0`).
+    pub dt_min: f64,
 }
 
 /// The time step.
@@ -123,6 +148,8 @@ pub struct TimeConfig {
     pub stop: Stop,
     /// Whether every object's volume is restored after each step.
     pub volume_correction: bool,
+    /// The error control of an embedded pair (`Some` exactly for the embedded integrators).
+    pub error_control: Option<ErrorControl>,
 }
 
 /// `[output]`, validated.
@@ -221,6 +248,9 @@ struct TimeSpec {
     t_end_s: Option<f64>,
     steps: Option<i64>,
     volume_correction: Option<bool>,
+    error_tolerance_um: Option<f64>,
+    error_rtol: Option<f64>,
+    dt_min_s: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -389,13 +419,68 @@ pub fn run_settings(
                 "euler" => Integrator::Euler,
                 "rk2" => Integrator::Rk2,
                 "rk4" => Integrator::Rk4,
+                "heun_euler" => Integrator::HeunEuler21,
+                "bogacki_shampine" => Integrator::BogackiShampine32,
                 other => {
                     return Err(ConfigError::invalid(
                         "time.integrator",
                         format!("{other:?}"),
-                        "\"euler\", \"rk2\" or \"rk4\"",
+                        "\"euler\", \"rk2\", \"rk4\" (fixed or stability-bounded step), \"heun_euler\" \
+                         or \"bogacki_shampine\" (embedded pairs with error control)",
                     ));
                 }
+            };
+            let error_control = if integrator.is_embedded() {
+                if s.dt_s.is_some() {
+                    return Err(ConfigError::conflict(
+                        "time.dt_s",
+                        "an embedded pair chooses its own step from error_tolerance_um (bounded by the \
+                         stability limit times `safety`); remove dt_s, or use integrator = \"rk2\"",
+                    ));
+                }
+                let Some(atol) = s.error_tolerance_um else {
+                    return Err(ConfigError::conflict(
+                        "time.error_tolerance_um",
+                        "required for an embedded pair: the local error tolerance on vertex positions in um",
+                    ));
+                };
+                let rtol = s.error_rtol.unwrap_or(0.0);
+                if !(rtol.is_finite() && rtol >= 0.0) {
+                    return Err(ConfigError::invalid(
+                        "time.error_rtol",
+                        rtol,
+                        "a relative tolerance >= 0",
+                    ));
+                }
+                let dt_min = positive(
+                    "time.dt_min_s",
+                    s.dt_min_s.unwrap_or(1e-12),
+                    "the smallest time step in s",
+                )?;
+                Some(ErrorControl {
+                    atol: units.length_from_um(positive(
+                        "time.error_tolerance_um",
+                        atol,
+                        "the error tolerance in um",
+                    )?),
+                    rtol,
+                    dt_min: units.time_from_s(dt_min),
+                })
+            } else {
+                for (name, given) in [
+                    ("error_tolerance_um", s.error_tolerance_um.is_some()),
+                    ("error_rtol", s.error_rtol.is_some()),
+                    ("dt_min_s", s.dt_min_s.is_some()),
+                ] {
+                    if given {
+                        return Err(ConfigError::conflict(
+                            format!("time.{name}"),
+                            "only for the embedded pairs (integrator = \"heun_euler\" or \
+                             \"bogacki_shampine\"); remove it",
+                        ));
+                    }
+                }
+                None
             };
             let step = match (s.dt_s, s.safety) {
                 (Some(_), Some(_)) => {
@@ -438,6 +523,7 @@ pub fn run_settings(
                 step,
                 stop,
                 volume_correction: s.volume_correction.unwrap_or(true),
+                error_control,
             })
         })
         .transpose()?;

@@ -105,6 +105,10 @@ pub struct ObjectSpec {
     pub membrane: Option<toml::Value>,
     /// The inner/outer viscosity ratio, validated by [`super::physics`].
     pub viscosity_ratio: Option<toml::Value>,
+    /// The prescribed motion of a rigid particle (`type = "rigid"`), validated by [`super::physics`].
+    pub motion: Option<toml::Value>,
+    /// The volume drive of a bubble (`type = "bubble"`), validated by [`super::physics`].
+    pub drive: Option<toml::Value>,
 }
 
 /// The kind of an object's shape.

@@ -74,7 +74,43 @@ pub fn validate(file: SceneFile, origin: &Path, base_dir: &Path) -> Result<Scene
         run,
     };
     check_placement(&scene)?;
+    check_drive_periods(&scene)?;
     Ok(scene)
+}
+
+/// A bubble drive must be resolved by the time step: its period `1/f` may not be shorter than a fixed
+/// `[time] dt_s` (the adaptive step resolves it by itself, see [`crate::scene::run`]).
+fn check_drive_periods(scene: &SceneConfig) -> Result<()> {
+    let Some(time) = scene.run.time else {
+        return Ok(());
+    };
+    let super::run::TimeStep::Fixed(dt) = time.step else {
+        return Ok(());
+    };
+    for (i, o) in scene.objects.iter().enumerate() {
+        let Some(super::physics::ObjectPhysics::Bubble { drive, .. }) = &o.physics else {
+            continue;
+        };
+        if let Some(f) = drive.frequency() {
+            let period = 1.0 / f;
+            if period < dt {
+                let t0 = scene.units.time_s;
+                return Err(ConfigError::invalid(
+                    format!("objects[{i}].drive.frequency_hz"),
+                    f / t0,
+                    format!(
+                        "the drive period 1/f = {:e} s is shorter than the time step time.dt_s = {:e} s, so \
+                         the oscillation cannot be resolved; give dt_s at most a small fraction of the period \
+                         (e.g. {:e} s for 32 steps per period) or use the adaptive step (no dt_s)",
+                        period * t0,
+                        dt * t0,
+                        period * t0 / 32.0
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Refuses the top-level tables reserved for physics that later issues add.

@@ -41,7 +41,9 @@ use crate::bim::{
     BackgroundFlow, BimError, Dense, Domain as BimDomain, FastSolver, FreeSpace, Geometry,
     NearField, Object, ObjectKind, Scene, Solution, SolvePath, SolverOptions,
 };
-use crate::config::physics::{CapsuleLaw, ObjectPhysics};
+use crate::config::physics::{
+    BubbleDriveConfig, BubbleShellLaw, CapsuleLaw, ObjectPhysics, RigidMotion, VESICLE_PENALTY,
+};
 use crate::config::run::{FlowConfig, Integrator, OutputConfig, Stop, TimeConfig, TimeStep};
 use crate::config::{Domain, SceneConfig};
 use crate::io::checkpoint::{
@@ -51,15 +53,19 @@ use crate::io::observables::{Column, ObservablesError, ObservablesWriter};
 use crate::io::pvd::{PvdDataSet, write_pvd_parts};
 use crate::io::vtk::{Field, write_vtp};
 use crate::mechanics::bending::{BendingLaw, CotangentStrongBending, HelfrichParams};
-use crate::mechanics::constraints::correct_volume;
+use crate::mechanics::constraints::{AreaPenalty, VolumePenalty, correct_volume};
 use crate::mechanics::elastic::ElasticMembrane;
 use crate::mechanics::intersection::{IntersectionOptions, check_no_intersection};
-use crate::mechanics::shell::{BubbleShell, TensionLaw};
+use crate::mechanics::shell::{BubbleShell, MarmottantShell, TensionLaw, area_radius};
 use crate::mechanics::{ForceLaw, MechanicsError, SurfaceForce};
 use crate::mesh::TriMesh;
+use crate::mesh::vec3::{add, cross, sub};
+use crate::scene::drive::{DriveForm, GasPressureBubble, PrescribedDrive};
 use crate::scene::checks::{IntersectionCheck, StepGuard};
 use crate::scene::free_space::FreeSpaceDirect;
-use crate::scene::integrate::{Method, rk_step};
+use crate::scene::integrate::{
+    AdaptiveSettings, ControllerState, Method, adaptive_step, rk_step,
+};
 use crate::scene::observables::{ObjectObservables, ReferenceMeasures, ShearPlane};
 use crate::scene::stability::{
     StabilityConstants, bending_time_step, combined_time_step, shear_time_step, shortest_edge,
@@ -167,16 +173,48 @@ pub struct RunSummary {
     pub frames: usize,
 }
 
+/// How an object's velocity is found.
+enum Motion {
+    /// Capsule-like (RBC, capsule, drop, vesicle): solved for from eq. (3.5) with its viscosity ratio.
+    Solved,
+    /// Rigid particle with prescribed motion: `u = U + Omega x (x - c)`, the traction is solved for.
+    Rigid(RigidMotion),
+    /// Bubble (`lb = 0`) with the volume flux of its drive.
+    Bubble(BubbleDrive),
+}
+
+/// The volume drive of a bubble in a run.
+enum BubbleDrive {
+    /// `Q = 0`.
+    None,
+    /// Prescribed `V(t)`, exact flux.
+    Prescribed(PrescribedDrive),
+    /// Inertialess gas-pressure law at the bubble's volume-equivalent radius.
+    Gas(Box<GasPressureBubble<TensionLaw>>),
+}
+
+/// Steps per drive period that the adaptive step resolves at least (RK2 phase error per step
+/// `~ (2 pi/32)^3/6 < 1.3e-3`).
+const STEPS_PER_DRIVE_PERIOD: f64 = 32.0;
+
 /// The force laws of one object.
 struct ObjectModel {
     name: String,
     faces: Vec<[usize; 3]>,
     viscosity_ratio: f64,
+    motion: Motion,
     elastic: Option<Box<dyn ForceLaw>>,
     /// Effective in-plane modulus `max(G_s, (K_s + G_s)/2)` for the stability limit.
     in_plane_modulus: Option<f64>,
     bending: Option<CotangentStrongBending>,
+    /// Global area and volume penalties (vesicles); their energy is reported as elastic energy.
+    penalties: Vec<Box<dyn ForceLaw>>,
+    /// `(k_A, A_0)` of the area penalty, for its stability limit.
+    area_penalty: Option<(f64, f64)>,
+    /// `(sigma_max, law)`: the largest tension of the law (for the stability limit) and the law.
     tension: Option<(f64, BubbleShell)>,
+    /// The period `1/f` of an oscillating bubble's drive.
+    drive_period: Option<f64>,
     reference: ReferenceMeasures,
 }
 
@@ -187,6 +225,8 @@ struct ObjectForces {
     elastic_energy: f64,
     bending_energy: f64,
     surface_energy: f64,
+    /// Volume flux `Q` out of the object (bubbles; 0 otherwise).
+    flux: f64,
 }
 
 /// One evaluation of the right-hand side at a state.
@@ -204,28 +244,40 @@ fn mech(k: usize, name: &str) -> impl Fn(MechanicsError) -> RunError + '_ {
     }
 }
 
+/// Radius `(3 V/(4 pi))^(1/3)` of the sphere of volume `v`.
+fn volume_radius(v: f64) -> f64 {
+    (3.0 * v / (4.0 * std::f64::consts::PI)).cbrt()
+}
+
 impl ObjectModel {
     fn new(k: usize, scene: &SceneConfig) -> Result<Self> {
         let o = &scene.objects[k];
         let Some(physics) = &o.physics else {
             return Err(RunError::BadScene {
                 field: format!("objects[{k}].type"),
-                message:
-                    "required by `hemobim run`: \"rbc\", \"capsule\" or \"drop\" with its membrane \
-                          parameters"
-                        .into(),
+                message: "required by `hemobim run`: \"rbc\", \"capsule\", \"drop\", \"vesicle\", \
+                          \"rigid\" or \"bubble\" with its parameters"
+                    .into(),
             });
         };
         let m = &o.mesh;
         let err = mech(k, &o.name);
+        let scene_err = |e: SceneError| RunError::BadScene {
+            field: format!("objects[{k}].drive"),
+            message: e.to_string(),
+        };
         let mut model = ObjectModel {
             name: o.name.clone(),
             faces: m.faces.clone(),
             viscosity_ratio: physics.viscosity_ratio(),
+            motion: Motion::Solved,
             elastic: None,
             in_plane_modulus: None,
             bending: None,
+            penalties: Vec::new(),
+            area_penalty: None,
             tension: None,
+            drive_period: None,
             reference: ReferenceMeasures::of(m).map_err(|e| RunError::BadScene {
                 field: format!("objects[{k}].shape"),
                 message: e.to_string(),
@@ -283,24 +335,159 @@ impl ObjectModel {
                     BubbleShell::new(TensionLaw::Constant(surface_tension), 0.0).map_err(&err)?,
                 ));
             }
+            ObjectPhysics::Vesicle {
+                bending_modulus,
+                spontaneous_curvature,
+                area_penalty,
+                volume_penalty,
+                ..
+            } => {
+                model.bending = Some(bending(bending_modulus, spontaneous_curvature)?);
+                // Defaults (config::physics): k_A = 1e3 kappa_B/R^2, k_V = 1e3 kappa_B/R^3, R the area radius.
+                let r = area_radius(model.reference.area);
+                let k_a = area_penalty.unwrap_or(VESICLE_PENALTY * bending_modulus / (r * r));
+                let k_v = volume_penalty.unwrap_or(VESICLE_PENALTY * bending_modulus / (r * r * r));
+                model
+                    .penalties
+                    .push(Box::new(AreaPenalty::from_mesh(k_a, m).map_err(&err)?));
+                model
+                    .penalties
+                    .push(Box::new(VolumePenalty::from_mesh(k_v, m).map_err(&err)?));
+                model.area_penalty = Some((k_a, model.reference.area));
+            }
+            ObjectPhysics::Rigid { motion } => {
+                model.motion = Motion::Rigid(motion);
+            }
+            ObjectPhysics::Bubble {
+                shell,
+                shell_viscosity,
+                drive,
+            } => {
+                let (law, sigma_max) = match shell {
+                    BubbleShellLaw::Constant(sigma) => (TensionLaw::Constant(sigma), sigma),
+                    BubbleShellLaw::Marmottant {
+                        elasticity,
+                        buckling_radius,
+                        water_tension,
+                    } => {
+                        // Tension-free at rest by default: R_b = sqrt(A_0/(4 pi)) (the shell module's radius).
+                        let r_b = buckling_radius.unwrap_or(area_radius(model.reference.area));
+                        (
+                            TensionLaw::Marmottant(
+                                MarmottantShell::new(r_b, elasticity, water_tension)
+                                    .map_err(&err)?,
+                            ),
+                            // The elastic branch is continuous with and below the ruptured tension.
+                            water_tension,
+                        )
+                    }
+                };
+                model.tension = Some((
+                    sigma_max,
+                    BubbleShell::new(law, shell_viscosity).map_err(&err)?,
+                ));
+                let v0 = model.reference.volume;
+                model.drive_period = drive.frequency().map(|f| 1.0 / f);
+                let drive = match drive {
+                    BubbleDriveConfig::None => BubbleDrive::None,
+                    BubbleDriveConfig::Prescribed {
+                        amplitude,
+                        radius_form,
+                        window,
+                    } => BubbleDrive::Prescribed(
+                        PrescribedDrive::new(
+                            v0,
+                            amplitude,
+                            window.phase().map_err(scene_err)?,
+                            if radius_form {
+                                DriveForm::Radius
+                            } else {
+                                DriveForm::Volume
+                            },
+                        )
+                        .map_err(scene_err)?,
+                    ),
+                    BubbleDriveConfig::GasPressure {
+                        pressure_amplitude,
+                        ambient_pressure,
+                        polytropic_exponent,
+                        window,
+                    } => BubbleDrive::Gas(Box::new(
+                        GasPressureBubble::new(
+                            volume_radius(v0),
+                            ambient_pressure,
+                            polytropic_exponent,
+                            1.0,
+                            shell_viscosity,
+                            law,
+                            pressure_amplitude,
+                            Some(window.phase().map_err(scene_err)?),
+                        )
+                        .map_err(scene_err)?,
+                    )),
+                };
+                model.motion = Motion::Bubble(drive);
+            }
         }
         Ok(model)
     }
 
-    fn forces(&self, k: usize, mesh: &TriMesh) -> Result<ObjectForces> {
+    /// The volume flux `Q(t)` out of the object at its current shape (bubbles; 0 otherwise).
+    fn flux(&self, t: f64, mesh: &TriMesh) -> std::result::Result<f64, SceneError> {
+        match &self.motion {
+            Motion::Bubble(BubbleDrive::Prescribed(d)) => Ok(d.flux(t)),
+            Motion::Bubble(BubbleDrive::Gas(g)) => g.flux(t, volume_radius(mesh.volume())),
+            _ => Ok(0.0),
+        }
+    }
+
+    /// The volume the object must have at time `t` for the volume-drift correction, or `None` when its
+    /// volume is free (rigid particles move rigidly; a gas-pressure bubble's volume is its state).
+    fn target_volume(&self, t: f64) -> Option<f64> {
+        match &self.motion {
+            Motion::Solved | Motion::Bubble(BubbleDrive::None) => Some(self.reference.volume),
+            Motion::Bubble(BubbleDrive::Prescribed(d)) => Some(d.volume(t)),
+            Motion::Rigid(_) | Motion::Bubble(BubbleDrive::Gas(_)) => None,
+        }
+    }
+
+    /// The prescribed vertex velocities of a rigid particle, `U + Omega x (x - c)` about the volume centroid.
+    fn rigid_velocity(motion: &RigidMotion, mesh: &TriMesh) -> Vec<[f64; 3]> {
+        let c = mesh.centroid();
+        mesh.vertices
+            .iter()
+            .map(|x| {
+                let w = cross(motion.angular_velocity, sub(*x, c));
+                add(motion.velocity, w)
+            })
+            .collect()
+    }
+
+    fn forces(&self, k: usize, mesh: &TriMesh, t: f64) -> Result<ObjectForces> {
         let err = mech(k, &self.name);
         let n = mesh.vertices.len();
         let mut total = SurfaceForce::zeros(n);
+        let flux = self.flux(t, mesh).map_err(|e| RunError::Step {
+            step: 0,
+            time_s: t,
+            message: format!("bubble drive of object {k} ({}): {e}", self.name),
+        })?;
         let mut out = ObjectForces {
             traction_jump: Vec::new(),
             mean_curvature: Vec::new(),
             elastic_energy: 0.0,
             bending_energy: 0.0,
             surface_energy: 0.0,
+            flux,
         };
         if let Some(law) = &self.elastic {
             let f = law.forces(mesh).map_err(&err)?;
             out.elastic_energy = f.energy.unwrap_or(0.0);
+            total.add(&f).map_err(&err)?;
+        }
+        for law in &self.penalties {
+            let f = law.forces(mesh).map_err(&err)?;
+            out.elastic_energy += f.energy.unwrap_or(0.0);
             total.add(&f).map_err(&err)?;
         }
         if let Some(b) = &self.bending {
@@ -318,10 +505,19 @@ impl ObjectModel {
                     .sum::<f64>();
             out.mean_curvature = r.fields.mean_curvature;
         }
-        if let Some((sigma, shell)) = &self.tension {
-            let f = shell.evaluate(mesh, 0.0).map_err(&err)?;
+        if let Some((_, shell)) = &self.tension {
+            // The shell viscosity needs the area rate; for a sphere A'/A = 2 R'/R, i.e. A' = 2 Q/R.
+            let area_rate = if shell.shell_viscosity() > 0.0 {
+                2.0 * flux / volume_radius(mesh.volume())
+            } else {
+                0.0
+            };
+            let f = shell.evaluate(mesh, area_rate).map_err(&err)?;
             total.add(&f.force).map_err(&err)?;
-            out.surface_energy = sigma * f.area;
+            out.surface_energy = match shell.law() {
+                TensionLaw::Constant(sigma) => sigma * f.area,
+                TensionLaw::Marmottant(m) => m.surface_energy(f.area),
+            };
             if out.mean_curvature.is_empty() {
                 out.mean_curvature = f.mean_curvature;
             }
@@ -337,8 +533,16 @@ impl ObjectModel {
         Ok(out)
     }
 
-    /// The stability limit of this object's laws (internal time), viscosity 1 (the reference viscosity).
-    fn stable_step(&self, k: usize, mesh: &TriMesh, method: Method, safety: f64) -> Result<f64> {
+    /// The stability limit of this object's laws (internal time), viscosity 1 (the reference viscosity);
+    /// infinite when no law bounds the step (a rigid particle).
+    fn stable_step(
+        &self,
+        k: usize,
+        mesh: &TriMesh,
+        method: Method,
+        safety: f64,
+        t: f64,
+    ) -> Result<f64> {
         let scene_err = |e: SceneError| RunError::Step {
             step: 0,
             time_s: 0.0,
@@ -355,7 +559,37 @@ impl ObjectModel {
             limits.push(bending_time_step(c.bending, 1.0, h, b.params.kappa_b).map_err(scene_err)?);
         }
         if let Some((sigma, _)) = &self.tension {
-            limits.push(tension_time_step(c.tension, 1.0, h, *sigma).map_err(scene_err)?);
+            if *sigma > 0.0 {
+                limits.push(tension_time_step(c.tension, 1.0, h, *sigma).map_err(scene_err)?);
+            }
+        }
+        if let Some((k_a, a0)) = self.area_penalty {
+            // The penalty is the uniform tension sigma_p = k_A (A - A0)/A0: its grid-scale limit, and the
+            // global mode (sigma_p relaxes A at the rate k_A/(mu R)), bounded like a tension on the scale R.
+            let sigma_p = k_a * ((mesh.area() - a0) / a0).abs();
+            if sigma_p > 0.0 {
+                limits.push(tension_time_step(c.tension, 1.0, h, sigma_p).map_err(scene_err)?);
+            }
+            let r = area_radius(a0);
+            limits.push(tension_time_step(c.tension, 1.0, r, k_a).map_err(scene_err)?);
+        }
+        if let Motion::Bubble(BubbleDrive::Gas(g)) = &self.motion {
+            // The radius ODE R' = F(t, R) is stiff through the gas pressure: |dF/dR| by central differences
+            // at the current radius; explicit steps are stable for dt |dF/dR| below the real stability
+            // interval of the method.
+            let r = volume_radius(mesh.volume());
+            let d = 1e-6 * r;
+            let rate = |x: f64| g.radius_rate(t, x).map_err(scene_err);
+            let lambda = ((rate(r + d)? - rate(r - d)?) / (2.0 * d)).abs();
+            if lambda > 0.0 {
+                limits.push(safety * method.real_stability_interval() / lambda);
+            }
+        }
+        if let Some(p) = self.drive_period {
+            limits.push(p / STEPS_PER_DRIVE_PERIOD);
+        }
+        if limits.is_empty() {
+            return Ok(f64::INFINITY);
         }
         combined_time_step(&limits).map_err(scene_err)
     }
@@ -433,22 +667,31 @@ impl Simulation<'_> {
         }
     }
 
-    fn evaluate(&self, state: &SceneState) -> Result<Evaluation> {
+    fn evaluate(&self, t: f64, state: &SceneState) -> Result<Evaluation> {
         let meshes = self.meshes(state);
         let mut forces = Vec::with_capacity(meshes.len());
         for (k, (m, model)) in meshes.iter().zip(&self.models).enumerate() {
-            forces.push(model.forces(k, m)?);
+            forces.push(model.forces(k, m, t)?);
         }
         let mut objects: Vec<Object<'_>> = meshes
             .iter()
             .zip(&self.models)
             .zip(&forces)
-            .map(|((mesh, model), f)| Object {
-                mesh,
-                kind: ObjectKind::Capsule {
-                    viscosity_ratio: model.viscosity_ratio,
-                },
-                traction_jump: f.traction_jump.clone(),
+            .map(|((mesh, model), f)| {
+                let kind = match &model.motion {
+                    Motion::Solved => ObjectKind::Capsule {
+                        viscosity_ratio: model.viscosity_ratio,
+                    },
+                    Motion::Rigid(motion) => ObjectKind::Wall {
+                        velocity: ObjectModel::rigid_velocity(motion, mesh),
+                    },
+                    Motion::Bubble(_) => ObjectKind::Bubble { flux: f.flux },
+                };
+                Object {
+                    mesh,
+                    kind,
+                    traction_jump: f.traction_jump.clone(),
+                }
             })
             .collect();
         objects.extend(self.walls.iter().map(|w| Object {
@@ -493,6 +736,12 @@ impl Simulation<'_> {
         let n_objects = self.models.len();
         let mut velocity = solution.velocity;
         velocity.truncate(n_objects);
+        // A rigid particle's traction is the solver's unknown: report the solved one.
+        for (k, model) in self.models.iter().enumerate() {
+            if let Motion::Rigid(_) = model.motion {
+                forces[k].traction_jump = solution.traction_jump[k].clone();
+            }
+        }
         Ok(Evaluation {
             velocity: SceneState {
                 objects: velocity,
@@ -554,8 +803,8 @@ impl Simulation<'_> {
         }
     }
 
-    fn velocity(&self, state: &SceneState) -> Result<SceneState> {
-        Ok(self.evaluate(state)?.velocity)
+    fn velocity(&self, t: f64, state: &SceneState) -> Result<SceneState> {
+        Ok(self.evaluate(t, state)?.velocity)
     }
 }
 
@@ -575,6 +824,8 @@ fn method_of(i: Integrator) -> Method {
         Integrator::Euler => Method::Euler,
         Integrator::Rk2 => Method::Heun,
         Integrator::Rk4 => Method::Rk4,
+        Integrator::HeunEuler21 => Method::HeunEuler21,
+        Integrator::BogackiShampine32 => Method::BogackiShampine32,
     }
 }
 
@@ -777,16 +1028,22 @@ impl Outputs {
     }
 }
 
-fn checkpoint_of(t: f64, step: u64, dt: f64, state: &SceneState) -> Checkpoint {
+fn checkpoint_of(
+    t: f64,
+    step: u64,
+    dt: f64,
+    ctrl: &ControllerState,
+    state: &SceneState,
+) -> Checkpoint {
     Checkpoint {
         time: t,
         step,
         dt,
         controller: ControllerRecord {
-            dt,
-            accepted: step,
-            rejected: 0,
-            last_error_norm: 0.0,
+            dt: ctrl.dt,
+            accepted: ctrl.accepted,
+            rejected: ctrl.rejected,
+            last_error_norm: ctrl.last_error_norm,
         },
         objects: state.objects.clone(),
         scalars: Vec::new(),
@@ -932,7 +1189,7 @@ fn integrate(
             .collect(),
         scalars: Vec::new(),
     };
-    let initial_volumes: Vec<f64> = sim.models.iter().map(|m| m.reference.volume).collect();
+    let mut ctrl = ControllerState::new(0.0);
     let (mut y, mut t, mut step, resumed) = match &options.resume {
         None => (initial.clone(), 0.0, 0u64, false),
         Some(path) => {
@@ -954,6 +1211,12 @@ fn integrate(
                     ),
                 });
             }
+            ctrl = ControllerState {
+                dt: c.controller.dt,
+                accepted: c.controller.accepted,
+                rejected: c.controller.rejected,
+                last_error_norm: c.controller.last_error_norm,
+            };
             tracing::info!(
                 step = c.step,
                 time_s = c.time * t_scale,
@@ -1058,6 +1321,17 @@ fn integrate(
     };
     bar.set_position(progress(step, t));
 
+    let embedded = match time.error_control {
+        None => None,
+        Some(ec) => Some(
+            AdaptiveSettings::new(ec.rtol, ec.atol, ec.dt_min, f64::INFINITY).map_err(|e| {
+                RunError::BadScene {
+                    field: "time.error_tolerance_um".into(),
+                    message: e.to_string(),
+                }
+            })?,
+        ),
+    };
     let mut last_dt = fixed_dt.unwrap_or(0.0);
     let mut first_iteration = true;
     let mut step_wall = 0.0;
@@ -1068,9 +1342,11 @@ fn integrate(
             (None, None) => true,
         };
         let started = Instant::now();
+        // The controller as it was at (t, y), for the failure checkpoint.
+        let ctrl_now = ctrl;
         let failure = |e: RunError, y: &SceneState| -> RunError {
             let path = folder.join("failure.hcp");
-            match write_checkpoint(&path, &checkpoint_of(t, step, last_dt, y)) {
+            match write_checkpoint(&path, &checkpoint_of(t, step, last_dt, &ctrl_now, y)) {
                 Ok(()) => {
                     tracing::error!("run: failed; the last good state is in {}", path.display())
                 }
@@ -1080,7 +1356,7 @@ fn integrate(
             }
             e
         };
-        let eval = match sim.evaluate(&y) {
+        let eval = match sim.evaluate(t, &y) {
             Ok(e) => e,
             Err(e) => {
                 return Err(failure(
@@ -1109,7 +1385,7 @@ fn integrate(
                 )?;
             }
             if (step % out.config.checkpoint_every == 0 && step > 0) || done {
-                write_checkpoint(&ck_path, &checkpoint_of(t, step, last_dt, &y))?;
+                write_checkpoint(&ck_path, &checkpoint_of(t, step, last_dt, &ctrl, &y))?;
             }
         }
         first_iteration = false;
@@ -1124,7 +1400,7 @@ fn integrate(
                 for (k, (m, model)) in meshes.iter().zip(&sim.models).enumerate() {
                     limits.push(
                         model
-                            .stable_step(k, m, method, safety)
+                            .stable_step(k, m, method, safety, t)
                             .map_err(|e| failure(e, &y))?,
                     );
                 }
@@ -1132,7 +1408,7 @@ fn integrate(
                 if let Some(te) = t_end {
                     dt = dt.min(te - t);
                 }
-                if !(dt.is_finite() && dt > 0.0) {
+                if !(dt > 0.0 && (dt.is_finite() || embedded.is_some())) {
                     return Err(failure(
                         RunError::Step {
                             step,
@@ -1149,10 +1425,39 @@ fn integrate(
             }
             (None, TimeStep::Fixed(dt)) => dt,
         };
-        let mut velocity = |_t: f64, s: &SceneState| sim.velocity(s);
-        let stepped = rk_step(method, t, &y, dt, Some(&eval.velocity), &mut velocity);
-        let mut next = match stepped {
-            Ok(s) => s.y,
+        let mut velocity = |t: f64, s: &SceneState| sim.velocity(t, s);
+        let stepped = match &embedded {
+            None => rk_step(method, t, &y, dt, Some(&eval.velocity), &mut velocity).map(|s| {
+                ctrl = ControllerState {
+                    dt,
+                    accepted: step + 1,
+                    rejected: 0,
+                    last_error_norm: 0.0,
+                };
+                (s.y, dt)
+            }),
+            Some(settings) => {
+                if ctrl.dt <= 0.0 {
+                    // The first proposal: the stability limit (the controller shrinks it if too large).
+                    ctrl.dt = if dt.is_finite() { dt } else { settings.dt_min };
+                }
+                let horizon = t_end.unwrap_or(f64::MAX);
+                adaptive_step(
+                    method,
+                    settings,
+                    &mut ctrl,
+                    t,
+                    &y,
+                    horizon,
+                    dt,
+                    Some(&eval.velocity),
+                    &mut velocity,
+                )
+                .map(|a| (a.y, a.dt))
+            }
+        };
+        let (mut next, dt) = match stepped {
+            Ok(s) => s,
             Err(e) => {
                 return Err(failure(
                     RunError::Step {
@@ -1164,10 +1469,17 @@ fn integrate(
                 ));
             }
         };
+        let t_next = match fixed_dt {
+            Some(dt) => (step + 1) as f64 * dt,
+            None => t + dt,
+        };
         if time.volume_correction {
             for (k, (x, model)) in next.objects.iter_mut().zip(&sim.models).enumerate() {
+                let Some(target) = model.target_volume(t_next) else {
+                    continue;
+                };
                 let mut mesh = TriMesh::new(std::mem::take(x), model.faces.clone());
-                let r = correct_volume(&mut mesh, initial_volumes[k], VOLUME_CORRECTION_TOLERANCE);
+                let r = correct_volume(&mut mesh, target, VOLUME_CORRECTION_TOLERANCE);
                 *x = mesh.vertices;
                 if let Err(e) = r {
                     return Err(failure(
@@ -1181,10 +1493,6 @@ fn integrate(
                 }
             }
         }
-        let t_next = match fixed_dt {
-            Some(dt) => (step + 1) as f64 * dt,
-            None => t + dt,
-        };
         if let Err(e) = guard.check_step(t_next, &y, &next, None) {
             return Err(failure(
                 RunError::Step {
