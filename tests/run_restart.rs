@@ -105,3 +105,14 @@ fn resumed_fixed_step_rk2_run_is_bit_identical() {
 fn resumed_adaptive_euler_run_is_bit_identical() {
     straight_and_resumed("safety = 0.5", "euler", "adaptive_euler");
 }
+
+/// The embedded Bogacki-Shampine 3(2) pair: its controller (next proposed step, counts, last error norm)
+/// is in the checkpoint, so the resumed run takes the same steps.
+#[test]
+fn resumed_embedded_pair_run_is_bit_identical() {
+    straight_and_resumed(
+        "safety = 0.5\nerror_tolerance_um = 1e-4",
+        "bogacki_shampine",
+        "embedded_bs32",
+    );
+}

@@ -163,7 +163,10 @@ impl DriveWindow {
             None => PulseEdge::Sharp,
             Some(ramp) => PulseEdge::Smooth { ramp },
         };
-        SinusoidalPhase::new(self.frequency, PulseWindow::new(self.t_on, self.t_off, edge)?)
+        SinusoidalPhase::new(
+            self.frequency,
+            PulseWindow::new(self.t_on, self.t_off, edge)?,
+        )
     }
 }
 
@@ -312,7 +315,10 @@ impl MembraneSpec {
     fn given(&self) -> Vec<&'static str> {
         let all = [
             ("law", self.law.is_some()),
-            ("shear_modulus_n_per_m", self.shear_modulus_n_per_m.is_some()),
+            (
+                "shear_modulus_n_per_m",
+                self.shear_modulus_n_per_m.is_some(),
+            ),
             ("area_ratio", self.area_ratio.is_some()),
             ("bending_modulus_j", self.bending_modulus_j.is_some()),
             (
@@ -328,13 +334,19 @@ impl MembraneSpec {
             ("shell", self.shell.is_some()),
             ("elasticity_n_per_m", self.elasticity_n_per_m.is_some()),
             ("buckling_radius_um", self.buckling_radius_um.is_some()),
-            ("water_tension_n_per_m", self.water_tension_n_per_m.is_some()),
+            (
+                "water_tension_n_per_m",
+                self.water_tension_n_per_m.is_some(),
+            ),
             (
                 "shell_viscosity_kg_per_s",
                 self.shell_viscosity_kg_per_s.is_some(),
             ),
         ];
-        all.into_iter().filter(|(_, g)| *g).map(|(n, _)| n).collect()
+        all.into_iter()
+            .filter(|(_, g)| *g)
+            .map(|(n, _)| n)
+            .collect()
     }
 
     /// Refuse every given field not in `allowed`.
@@ -441,7 +453,11 @@ fn rigid_motion(path: &str, spec: Option<&toml::Value>, units: &Units) -> Result
 }
 
 /// The drive of bubble `path` (internal units).
-fn bubble_drive(path: &str, spec: Option<&toml::Value>, units: &Units) -> Result<BubbleDriveConfig> {
+fn bubble_drive(
+    path: &str,
+    spec: Option<&toml::Value>,
+    units: &Units,
+) -> Result<BubbleDriveConfig> {
     let Some(v) = spec else {
         return Err(ConfigError::conflict(
             format!("{path}.drive"),
@@ -478,7 +494,11 @@ fn bubble_drive(path: &str, spec: Option<&toml::Value>, units: &Units) -> Result
                 "required: the ultrasound frequency in Hz",
             ));
         };
-        let f = positive(format!("{path}.drive.frequency_hz"), f, "the frequency in Hz")?;
+        let f = positive(
+            format!("{path}.drive.frequency_hz"),
+            f,
+            "the frequency in Hz",
+        )?;
         let t_on = d.t_on_s.unwrap_or(0.0);
         if !t_on.is_finite() {
             return Err(ConfigError::invalid(
@@ -521,7 +541,14 @@ fn bubble_drive(path: &str, spec: Option<&toml::Value>, units: &Units) -> Result
             Ok(BubbleDriveConfig::None)
         }
         "prescribed" => {
-            only(&["form", "amplitude", "frequency_hz", "t_on_s", "t_off_s", "ramp_s"])?;
+            only(&[
+                "form",
+                "amplitude",
+                "frequency_hz",
+                "t_on_s",
+                "t_off_s",
+                "ramp_s",
+            ])?;
             let Some(eps) = d.amplitude else {
                 return Err(ConfigError::conflict(
                     format!("{path}.drive.amplitude"),
@@ -649,7 +676,7 @@ pub fn object_physics(
         ConfigError::invalid(
             format!("{path}.type"),
             kind,
-            "a string: \"rbc\", \"capsule\" or \"drop\"",
+            "a string: \"rbc\", \"capsule\", \"drop\", \"vesicle\", \"rigid\" or \"bubble\"",
         )
     })?;
     let membrane: MembraneSpec = match &spec.membrane {
@@ -933,7 +960,11 @@ pub fn object_physics(
                     m.only(
                         path,
                         kind,
-                        &["shell", "surface_tension_n_per_m", "shell_viscosity_kg_per_s"],
+                        &[
+                            "shell",
+                            "surface_tension_n_per_m",
+                            "shell_viscosity_kg_per_s",
+                        ],
                     )?;
                     let Some(sigma) = m.surface_tension_n_per_m else {
                         return Err(ConfigError::conflict(

@@ -101,7 +101,10 @@ pub enum Integrator {
 impl Integrator {
     /// Whether this is an embedded pair (the step is error-controlled).
     pub fn is_embedded(self) -> bool {
-        matches!(self, Integrator::HeunEuler21 | Integrator::BogackiShampine32)
+        matches!(
+            self,
+            Integrator::HeunEuler21 | Integrator::BogackiShampine32
+        )
     }
 }
 

@@ -177,15 +177,35 @@ fn overlaps_and_box_placement_are_refused() {
 }
 
 #[test]
-fn reserved_physics_is_refused_as_not_implemented() {
-    let e = err(&format!("{TWO_SPHERES}\n[flow]\nkind = \"extensional\"\n"));
+fn new_object_types_and_flows_are_checked() {
+    // Extensional flow parses in free space; in a periodic box it is refused before any computation.
+    let free = TWO_SPHERES
+        .replace("kind = \"periodic\"", "kind = \"free_space\"")
+        .replace("lengths = [20.0, 10.0, 10.0]\n", "");
+    let ok = parse_scene(
+        &format!("{free}\n[flow]\nkind = \"extensional\"\nextension_rate_per_s = 10.0\n"),
+        Path::new("<test>"),
+        Path::new("."),
+    );
+    assert!(ok.is_ok(), "{:?}", ok.err());
+    let e = err(&format!(
+        "{TWO_SPHERES}\n[flow]\nkind = \"extensional\"\nextension_rate_per_s = 10.0\n"
+    ));
     assert!(
-        e.starts_with("flow.kind: ") && e.contains("not yet implemented"),
+        e.starts_with("flow.kind: ") && e.contains("free-space"),
         "{e}"
     );
+    // A bubble needs its drive.
     let e = err(&TWO_SPHERES.replacen("[[objects]]\n", "[[objects]]\ntype = \"bubble\"\n", 1));
+    assert!(e.starts_with("objects[0].drive: required"), "{e}");
+    // A rigid particle takes no membrane.
+    let e = err(&TWO_SPHERES.replacen(
+        "[[objects]]\n",
+        "[[objects]]\ntype = \"rigid\"\nmembrane = { bending_modulus_j = 1e-19 }\n",
+        1,
+    ));
     assert!(
-        e.starts_with("objects[0].type: ") && e.contains("not yet implemented"),
+        e.starts_with("objects[0].membrane.bending_modulus_j: not a parameter of type = \"rigid\""),
         "{e}"
     );
 }

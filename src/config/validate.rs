@@ -75,7 +75,36 @@ pub fn validate(file: SceneFile, origin: &Path, base_dir: &Path) -> Result<Scene
     };
     check_placement(&scene)?;
     check_drive_periods(&scene)?;
+    check_flow_domain(&scene)?;
     Ok(scene)
+}
+
+/// Free-space background flows need free space; the imposed mean velocity is a periodic box's.
+fn check_flow_domain(scene: &SceneConfig) -> Result<()> {
+    use super::run::FlowConfig;
+    let Some(flow) = scene.run.flow else {
+        return Ok(());
+    };
+    match (flow, scene.domain) {
+        (
+            FlowConfig::Shear { .. }
+            | FlowConfig::Extensional { .. }
+            | FlowConfig::Quadratic { .. },
+            super::Domain::Periodic { .. },
+        ) => Err(ConfigError::conflict(
+            "flow.kind",
+            "shear, extensional and quadratic flows are free-space background flows; a periodic box takes \
+                 kind = \"mean_velocity\" (the imposed box average <u>, e.g. the pressure-driven flow through \
+                 a channel) or \"none\" (a sheared periodic box needs Lees-Edwards conditions, which hemobim \
+                 does not have)",
+        )),
+        (FlowConfig::MeanVelocity { .. }, super::Domain::FreeSpace) => Err(ConfigError::conflict(
+            "flow.kind",
+            "\"mean_velocity\" is the imposed box average of a periodic box; in free space use \"shear\", \
+             \"extensional\", \"quadratic\" or \"none\"",
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// A bubble drive must be resolved by the time step: its period `1/f` may not be shorter than a fixed

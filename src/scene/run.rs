@@ -60,12 +60,10 @@ use crate::mechanics::shell::{BubbleShell, MarmottantShell, TensionLaw, area_rad
 use crate::mechanics::{ForceLaw, MechanicsError, SurfaceForce};
 use crate::mesh::TriMesh;
 use crate::mesh::vec3::{add, cross, sub};
-use crate::scene::drive::{DriveForm, GasPressureBubble, PrescribedDrive};
 use crate::scene::checks::{IntersectionCheck, StepGuard};
+use crate::scene::drive::{DriveForm, GasPressureBubble, PrescribedDrive};
 use crate::scene::free_space::FreeSpaceDirect;
-use crate::scene::integrate::{
-    AdaptiveSettings, ControllerState, Method, adaptive_step, rk_step,
-};
+use crate::scene::integrate::{AdaptiveSettings, ControllerState, Method, adaptive_step, rk_step};
 use crate::scene::observables::{ObjectObservables, ReferenceMeasures, ShearPlane};
 use crate::scene::stability::{
     StabilityConstants, bending_time_step, combined_time_step, shear_time_step, shortest_edge,
