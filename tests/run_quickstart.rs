@@ -119,7 +119,9 @@ fn incomplete_scenes_are_bad_input_before_any_computation() {
     let (code, stderr, _) = run_text("no_type", &no_type);
     assert_eq!(code, Some(2), "{stderr}");
     assert!(
-        stderr.contains("objects[0].type: `membrane` and `viscosity_ratio` need a `type`"),
+        stderr.contains(
+            "objects[0].type: `membrane`, `viscosity_ratio`, `motion` and `drive` need a `type`"
+        ),
         "{stderr}"
     );
 }

@@ -377,7 +377,7 @@ pub fn run_settings(
                     let r = positive("flow.radius_um", r, "the radius in um")?;
                     let axis = finite_vec("flow.axis", s.axis.unwrap_or([1.0, 0.0, 0.0]), "a direction")?;
                     let len = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
-                    if !(len > 0.0) {
+                    if len.is_nan() || len <= 0.0 {
                         return Err(ConfigError::invalid(
                             "flow.axis",
                             format!("{axis:?}"),

@@ -4,19 +4,30 @@
 //!
 //! 1. the traction jump `Delta f = -F/A` of each object from the sum of its active force laws
 //!    ([`crate::mechanics::traction_jump`]): Skalak or neo-Hookean elasticity against the initial
-//!    (stress-free) mesh, Helfrich bending by method C (strong form, cotangent Laplace-Beltrami) and constant
-//!    surface tension `Delta f = 2 sigma H n`;
-//! 2. the vertex velocities from the boundary integral system of eq. (3.5) of the seed with the imposed flow
-//!    (free space: `u_inf = (rate y, 0, 0)` or zero) through the dense reference backend
-//!    ([`crate::bim::solve_dense`], reassembled for the moved meshes at every evaluation). With every
-//!    `lambda = 1` (no walls, no bubbles) the velocity is explicit, `u = u_inf - N Delta f/(8 pi mu)`, and no
-//!    system is solved; otherwise GMRES solves eq. (3.5). The path is logged at the first evaluation;
+//!    (stress-free) mesh, Helfrich bending by method C (strong form, cotangent Laplace-Beltrami), the global
+//!    area and volume penalties of vesicles, and the surface tension `Delta f = 2 sigma H n` of drops and
+//!    bubbles (constant, or the Marmottant lipid shell with its shell viscosity);
+//! 2. the vertex velocities from the boundary integral system of eq. (3.5) of the seed. Capsule-like objects
+//!    (RBC, capsule, drop, vesicle) carry their viscosity ratio; a bubble (`lb = 0`) the volume flux `Q(t)`
+//!    of its drive (prescribed `V(t)`, or the inertialess gas-pressure law at its volume-equivalent radius);
+//!    a rigid particle and the walls the prescribed velocity (rigid motion `U + Omega x (x - c)`, no-slip),
+//!    with the traction as the unknown. The operator is matrix-free, chosen by the domain and logged at the
+//!    first evaluation ([`Backend`]): in free space [`FreeSpaceDirect`] (direct quadrature-point sums plus
+//!    sparse near-field corrections, no `3N x 3N` matrix, so level 5 meshes of 10242 vertices run), with
+//!    the background flow `u_inf` (shear, extension, quadratic); in a periodic box [`FastSolver`] (spectral
+//!    Ewald) with the imposed mean velocity `<u>`. With every `lambda = 1` and no walls, bubbles or rigid
+//!    particles the velocity is explicit, `u = u_inf - N Delta f/(8 pi mu)`; otherwise GMRES solves
+//!    eq. (3.5) at the scene's `tolerance`;
 //! 3. an explicit Runge-Kutta step ([`crate::scene::integrate::rk_step`]: Euler, Heun's RK2 or RK4) with a
 //!    fixed step or the stability limit of the active laws ([`crate::scene::stability`]) times a safety
-//!    factor, recomputed from the shortest edge every step;
+//!    factor, recomputed from the shortest edge every step; or an embedded pair (Heun-Euler 2(1),
+//!    Bogacki-Shampine 3(2); [`crate::scene::integrate::adaptive_step`]) whose error-controlled step is also
+//!    bounded by the stability limits. Bubble drives bound the step to 32 steps per period, and the
+//!    gas-pressure law by its own stiffness `|dR'/dR|`;
 //! 4. the volume-drift correction ([`crate::mechanics::constraints::correct_volume`]) to each object's
-//!    initial volume, if enabled, and the step checks: finite values, no inverted face, no surface
-//!    intersection ([`crate::mechanics::intersection`]).
+//!    initial volume (a prescribed bubble: to `V(t)`; rigid particles and gas-pressure bubbles are left
+//!    alone), if enabled, and the step checks: finite values, no inverted face, no surface intersection
+//!    (with the walls and periodic images; [`crate::mechanics::intersection`]).
 //!
 //! Outputs in the output folder: `frames/<object>_<frame>.vtp` (positions in um, point fields
 //! `velocity_m_per_s`, `traction_jump_pa`, `mean_curvature_per_um`) and `scene.pvd` (time in s) listing
@@ -26,7 +37,7 @@
 //!
 //! # Restart
 //!
-//! A checkpoint holds the positions, the time and the step number. The force laws' reference states are the
+//! A checkpoint holds the positions, the time, the step number and the step controller. The force laws' reference states are the
 //! initial meshes of the scene file, which are rebuilt identically, and every step depends only on the
 //! state, so `--resume` continues bit for bit. Per step the order is: evaluate at `(t, x)`, write the
 //! outputs due at this step, write the checkpoint due at this step, advance. A resumed run therefore skips
@@ -556,10 +567,10 @@ impl ObjectModel {
         if let Some(b) = &self.bending {
             limits.push(bending_time_step(c.bending, 1.0, h, b.params.kappa_b).map_err(scene_err)?);
         }
-        if let Some((sigma, _)) = &self.tension {
-            if *sigma > 0.0 {
-                limits.push(tension_time_step(c.tension, 1.0, h, *sigma).map_err(scene_err)?);
-            }
+        if let Some((sigma, _)) = &self.tension
+            && *sigma > 0.0
+        {
+            limits.push(tension_time_step(c.tension, 1.0, h, *sigma).map_err(scene_err)?);
         }
         if let Some((k_a, a0)) = self.area_penalty {
             // The penalty is the uniform tension sigma_p = k_A (A - A0)/A0: its grid-scale limit, and the
