@@ -328,3 +328,50 @@ fn capsule_in_quadratic_flow_is_carried_along_the_axis() {
         assert!(b[k].abs() < 1e-9, "{k} = {}", b[k]);
     }
 }
+
+/// The intrinsic viscosity of a rigid sphere in simple shear, rotating with the fluid at `Omega = -gamma/2
+/// e_z` (its force- and torque-free motion), is Einstein's 5/2: the stresslet is `(20/3) pi mu a^3 E` with
+/// `E_xy = gamma/2` (Batchelor 1970), divided by `mu gamma (4/3) pi a^3`. The flat-triangle discretisation
+/// converges at second order in h, so the error must at least halve from level 2 to level 3 (4x expected),
+/// and level 3 must be within 3 % (measured: +4.1 % at level 2, +1.0 % at level 3).
+#[test]
+fn rigid_sphere_in_shear_has_einstein_intrinsic_viscosity() {
+    let gamma: f64 = 100.0;
+    let intrinsic = |level: u32| -> f64 {
+        let text = format!(
+            r#"
+tolerance = 1e-5
+[domain]
+kind = "free_space"
+[flow]
+kind = "shear"
+shear_rate_per_s = {gamma:e}
+[time]
+integrator = "euler"
+dt_s = 1e-6
+steps = 1
+[output]
+folder = "unused"
+frame_every = 100
+[[objects]]
+name = "sphere"
+type = "rigid"
+shape = {{ kind = "sphere", radius = 2.0 }}
+mesh = {{ level = {level} }}
+position = [0.0, 0.0, 0.0]
+motion = {{ kind = "prescribed", angular_velocity_rad_per_s = [0.0, 0.0, {w:e}] }}
+"#,
+            w = -0.5 * gamma
+        );
+        run(&format!("einstein_{level}"), &text).1[0]["intrinsic_viscosity"]
+    };
+    let (e2, e3) = (intrinsic(2) - 2.5, intrinsic(3) - 2.5);
+    assert!(
+        e3.abs() < 0.5 * e2.abs(),
+        "errors at levels 2, 3: {e2:e}, {e3:e}"
+    );
+    assert!(
+        e3.abs() < 0.03 * 2.5,
+        "errors at levels 2, 3: {e2:e}, {e3:e}"
+    );
+}

@@ -75,7 +75,9 @@ use crate::scene::checks::{IntersectionCheck, StepGuard};
 use crate::scene::drive::{DriveForm, GasPressureBubble, PrescribedDrive};
 use crate::scene::free_space::FreeSpaceDirect;
 use crate::scene::integrate::{AdaptiveSettings, ControllerState, Method, adaptive_step, rk_step};
-use crate::scene::observables::{ObjectObservables, ReferenceMeasures, ShearPlane};
+use crate::scene::observables::{
+    ObjectObservables, ReferenceMeasures, ShearPlane, particle_stresslet,
+};
 use crate::scene::stability::{
     StabilityConstants, bending_time_step, combined_time_step, shear_time_step, shortest_edge,
     tension_time_step,
@@ -845,9 +847,12 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
     }
 }
 
-/// The observables columns: time, step, dt, per object the [`ObjectObservables`] and three energies, then
-/// the GMRES iterations and the wall time of the step.
-fn columns(models: &[ObjectModel]) -> Vec<Column> {
+/// The observables columns: time, step, dt, per object the [`ObjectObservables`], three energies, the
+/// `xy` component of the particle stresslet ([`crate::scene::observables::particle_stresslet`], force x
+/// length) and for bubbles the volume flux `Q`; in simple shear the intrinsic viscosity
+/// `sum_k S_xy^(k)/(mu gamma sum_k V_k)` (the dilute suspension's `mu_eff/mu = 1 + phi [mu]`, e.g. 5/2 for
+/// rigid spheres, Einstein 1906); then the GMRES iterations and the wall time of the step.
+fn columns(models: &[ObjectModel], shear: bool) -> Vec<Column> {
     let mut c = vec![
         Column::new("time", "s"),
         Column::new("step", "1"),
@@ -867,6 +872,13 @@ fn columns(models: &[ObjectModel]) -> Vec<Column> {
         for e in ["elastic_energy", "bending_energy", "surface_energy"] {
             c.push(Column::new(format!("{}_{e}", m.name), "J"));
         }
+        c.push(Column::new(format!("{}_stresslet_xy", m.name), "J"));
+        if let Motion::Bubble(_) = m.motion {
+            c.push(Column::new(format!("{}_volume_flux", m.name), "um^3/s"));
+        }
+    }
+    if shear {
+        c.push(Column::new("intrinsic_viscosity", "1"));
     }
     c.push(Column::new("gmres_iterations", "1"));
     c.push(Column::new("step_wall_time", "s"));
@@ -918,6 +930,8 @@ struct Outputs {
     frames: usize,
     observables: ObservablesWriter,
     config: OutputConfig,
+    /// The rate of a free-space simple shear (internal), for the intrinsic viscosity.
+    shear_rate: Option<f64>,
 }
 
 impl Outputs {
@@ -991,6 +1005,7 @@ impl Outputs {
         let v = u.velocity_scale_m_per_s();
         let e = u.energy_scale_j();
         let mut values = row.to_vec();
+        let (mut stresslet_xy, mut total_volume) = (0.0, 0.0);
         for (k, model) in models.iter().enumerate() {
             let mesh = TriMesh::new(state.objects[k].clone(), model.faces.clone());
             let obs = ObjectObservables::compute(
@@ -1028,6 +1043,33 @@ impl Outputs {
                 f.bending_energy * e,
                 f.surface_energy * e,
             ]);
+            // A rigid motion adds nothing to the symmetric stresslet, so a rigid particle takes lambda = 1.
+            let lambda = match model.motion {
+                Motion::Rigid(_) => 1.0,
+                _ => model.viscosity_ratio,
+            };
+            let st = particle_stresslet(
+                &mesh,
+                &f.traction_jump,
+                &mesh.mixed_areas(),
+                Some(&eval.velocity.objects[k]),
+                lambda,
+                1.0,
+            )
+            .map_err(|err| RunError::Step {
+                step: row[1] as u64,
+                time_s: row[0],
+                message: format!("stresslet of object {k} ({}): {err}", model.name),
+            })?;
+            stresslet_xy += st[0][1];
+            total_volume += obs.volume;
+            values.push(st[0][1] * e);
+            if let Motion::Bubble(_) = model.motion {
+                values.push(f.flux * l * l * l / u.time_s);
+            }
+        }
+        if let Some(rate) = self.shear_rate {
+            values.push(stresslet_xy / (rate * total_volume));
         }
         values.push(eval.gmres_iterations as f64);
         values.push(wall);
@@ -1186,7 +1228,19 @@ fn integrate(
     let t_scale = scene.units.time_s;
     let folder = output.folder.clone();
     std::fs::create_dir_all(folder.join("frames")).map_err(io_err(&folder))?;
-    let columns = columns(&sim.models);
+    let shear_rate = match sim.background {
+        BackgroundFlow::Linear { gradient }
+            if gradient[0][1] != 0.0 && {
+                let mut others = gradient;
+                others[0][1] = 0.0;
+                others.iter().flatten().all(|g| *g == 0.0)
+            } =>
+        {
+            Some(gradient[0][1])
+        }
+        _ => None,
+    };
+    let columns = columns(&sim.models, shear_rate.is_some());
     let ck_path = folder.join("checkpoint.hcp");
     let obs_path = folder.join("observables.csv");
 
@@ -1267,6 +1321,7 @@ fn integrate(
         pvd,
         observables,
         config: output,
+        shear_rate,
     };
 
     // Fixed steps: dt from the config, adjusted so that n equal steps reach t_end; time = step * dt.
