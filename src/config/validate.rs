@@ -74,7 +74,72 @@ pub fn validate(file: SceneFile, origin: &Path, base_dir: &Path) -> Result<Scene
         run,
     };
     check_placement(&scene)?;
+    check_drive_periods(&scene)?;
+    check_flow_domain(&scene)?;
     Ok(scene)
+}
+
+/// Free-space background flows need free space; the imposed mean velocity is a periodic box's.
+fn check_flow_domain(scene: &SceneConfig) -> Result<()> {
+    use super::run::FlowConfig;
+    let Some(flow) = scene.run.flow else {
+        return Ok(());
+    };
+    match (flow, scene.domain) {
+        (
+            FlowConfig::Shear { .. }
+            | FlowConfig::Extensional { .. }
+            | FlowConfig::Quadratic { .. },
+            super::Domain::Periodic { .. },
+        ) => Err(ConfigError::conflict(
+            "flow.kind",
+            "shear, extensional and quadratic flows are free-space background flows; a periodic box takes \
+                 kind = \"mean_velocity\" (the imposed box average <u>, e.g. the pressure-driven flow through \
+                 a channel) or \"none\" (a sheared periodic box needs Lees-Edwards conditions, which hemobim \
+                 does not have)",
+        )),
+        (FlowConfig::MeanVelocity { .. }, super::Domain::FreeSpace) => Err(ConfigError::conflict(
+            "flow.kind",
+            "\"mean_velocity\" is the imposed box average of a periodic box; in free space use \"shear\", \
+             \"extensional\", \"quadratic\" or \"none\"",
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// A bubble drive must be resolved by the time step: its period `1/f` may not be shorter than a fixed
+/// `[time] dt_s` (the adaptive step resolves it by itself, see [`crate::scene::run`]).
+fn check_drive_periods(scene: &SceneConfig) -> Result<()> {
+    let Some(time) = scene.run.time else {
+        return Ok(());
+    };
+    let super::run::TimeStep::Fixed(dt) = time.step else {
+        return Ok(());
+    };
+    for (i, o) in scene.objects.iter().enumerate() {
+        let Some(super::physics::ObjectPhysics::Bubble { drive, .. }) = &o.physics else {
+            continue;
+        };
+        if let Some(f) = drive.frequency() {
+            let period = 1.0 / f;
+            if period < dt {
+                let t0 = scene.units.time_s;
+                return Err(ConfigError::invalid(
+                    format!("objects[{i}].drive.frequency_hz"),
+                    f / t0,
+                    format!(
+                        "the drive period 1/f = {:e} s is shorter than the time step time.dt_s = {:e} s, so \
+                         the oscillation cannot be resolved; give dt_s at most a small fraction of the period \
+                         (e.g. {:e} s for 32 steps per period) or use the adaptive step (no dt_s)",
+                        period * t0,
+                        dt * t0,
+                        period * t0 / 32.0
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Refuses the top-level tables reserved for physics that later issues add.

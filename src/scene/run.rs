@@ -4,29 +4,41 @@
 //!
 //! 1. the traction jump `Delta f = -F/A` of each object from the sum of its active force laws
 //!    ([`crate::mechanics::traction_jump`]): Skalak or neo-Hookean elasticity against the initial
-//!    (stress-free) mesh, Helfrich bending by method C (strong form, cotangent Laplace-Beltrami) and constant
-//!    surface tension `Delta f = 2 sigma H n`;
-//! 2. the vertex velocities from the boundary integral system of eq. (3.5) of the seed with the imposed flow
-//!    (free space: `u_inf = (rate y, 0, 0)` or zero) through the dense reference backend
-//!    ([`crate::bim::solve_dense`], reassembled for the moved meshes at every evaluation). With every
-//!    `lambda = 1` (no walls, no bubbles) the velocity is explicit, `u = u_inf - N Delta f/(8 pi mu)`, and no
-//!    system is solved; otherwise GMRES solves eq. (3.5). The path is logged at the first evaluation;
+//!    (stress-free) mesh, Helfrich bending by method C (strong form, cotangent Laplace-Beltrami), the global
+//!    area and volume penalties of vesicles, and the surface tension `Delta f = 2 sigma H n` of drops and
+//!    bubbles (constant, or the Marmottant lipid shell with its shell viscosity);
+//! 2. the vertex velocities from the boundary integral system of eq. (3.5) of the seed. Capsule-like objects
+//!    (RBC, capsule, drop, vesicle) carry their viscosity ratio; a bubble (`lb = 0`) the volume flux `Q(t)`
+//!    of its drive (prescribed `V(t)`, or the inertialess gas-pressure law at its volume-equivalent radius);
+//!    a rigid particle and the walls the prescribed velocity (rigid motion `U + Omega x (x - c)`, no-slip),
+//!    with the traction as the unknown. The operator is matrix-free, chosen by the domain and logged at the
+//!    first evaluation ([`Backend`]): in free space [`FreeSpaceDirect`] (direct quadrature-point sums plus
+//!    sparse near-field corrections, no `3N x 3N` matrix, so level 5 meshes of 10242 vertices run), with
+//!    the background flow `u_inf` (shear, extension, quadratic); in a periodic box [`FastSolver`] (spectral
+//!    Ewald) with the imposed mean velocity `<u>`. With every `lambda = 1` and no walls, bubbles or rigid
+//!    particles the velocity is explicit, `u = u_inf - N Delta f/(8 pi mu)`; otherwise GMRES solves
+//!    eq. (3.5) at the scene's `tolerance`;
 //! 3. an explicit Runge-Kutta step ([`crate::scene::integrate::rk_step`]: Euler, Heun's RK2 or RK4) with a
 //!    fixed step or the stability limit of the active laws ([`crate::scene::stability`]) times a safety
-//!    factor, recomputed from the shortest edge every step;
+//!    factor, recomputed from the shortest edge every step; or an embedded pair (Heun-Euler 2(1),
+//!    Bogacki-Shampine 3(2); [`crate::scene::integrate::adaptive_step`]) whose error-controlled step is also
+//!    bounded by the stability limits. Bubble drives bound the step to 32 steps per period, and the
+//!    gas-pressure law by its own stiffness `|dR'/dR|`;
 //! 4. the volume-drift correction ([`crate::mechanics::constraints::correct_volume`]) to each object's
-//!    initial volume, if enabled, and the step checks: finite values, no inverted face, no surface
-//!    intersection ([`crate::mechanics::intersection`]).
+//!    initial volume (a prescribed bubble: to `V(t)`; rigid particles and gas-pressure bubbles are left
+//!    alone), if enabled, and the step checks: finite values, no inverted face, no surface intersection
+//!    (with the walls and periodic images; [`crate::mechanics::intersection`]).
 //!
 //! Outputs in the output folder: `frames/<object>_<frame>.vtp` (positions in um, point fields
 //! `velocity_m_per_s`, `traction_jump_pa`, `mean_curvature_per_um`) and `scene.pvd` (time in s) listing
 //! them, `observables.csv` (module [`crate::io::observables`]; units in the header), and `checkpoint.hcp`
 //! ([`crate::io::checkpoint`]) every `checkpoint_every` steps and at the end. On a failure the run stops with
-//! the diagnostic and writes the last good state to `failure.hcp`.
+//! the diagnostic and writes the last good state to `failure.hcp`. With `[output] format = "hdf5"` (feature
+//! `hdf5`, module `crate::io::hdf5`) the frames go to `frames.h5` with the sidecar `frames.xmf` instead.
 //!
 //! # Restart
 //!
-//! A checkpoint holds the positions, the time and the step number. The force laws' reference states are the
+//! A checkpoint holds the positions, the time, the step number and the step controller. The force laws' reference states are the
 //! initial meshes of the scene file, which are rebuilt identically, and every step depends only on the
 //! state, so `--resume` continues bit for bit. Per step the order is: evaluate at `(t, x)`, write the
 //! outputs due at this step, write the checkpoint due at this step, advance. A resumed run therefore skips
@@ -36,12 +48,17 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use crate::bim::system::{solve_with, validate_scene};
 use crate::bim::{
-    BackgroundFlow, BimError, Domain as BimDomain, Object, ObjectKind, Scene, SolvePath,
-    SolverOptions, solve_dense,
+    BackgroundFlow, BimError, Dense, Domain as BimDomain, FastSolver, FreeSpace, Geometry,
+    NearField, Object, ObjectKind, Scene, Solution, SolvePath, SolverOptions,
 };
-use crate::config::physics::{CapsuleLaw, ObjectPhysics};
-use crate::config::run::{FlowConfig, Integrator, OutputConfig, Stop, TimeConfig, TimeStep};
+use crate::config::physics::{
+    BubbleDriveConfig, BubbleShellLaw, CapsuleLaw, ObjectPhysics, RigidMotion, VESICLE_PENALTY,
+};
+use crate::config::run::{
+    FlowConfig, FrameFormat, Integrator, OutputConfig, Stop, TimeConfig, TimeStep,
+};
 use crate::config::{Domain, SceneConfig};
 use crate::io::checkpoint::{
     Checkpoint, CheckpointError, ControllerRecord, read_checkpoint, write_checkpoint,
@@ -50,15 +67,20 @@ use crate::io::observables::{Column, ObservablesError, ObservablesWriter};
 use crate::io::pvd::{PvdDataSet, write_pvd_parts};
 use crate::io::vtk::{Field, write_vtp};
 use crate::mechanics::bending::{BendingLaw, CotangentStrongBending, HelfrichParams};
-use crate::mechanics::constraints::correct_volume;
+use crate::mechanics::constraints::{AreaPenalty, VolumePenalty, correct_volume};
 use crate::mechanics::elastic::ElasticMembrane;
 use crate::mechanics::intersection::{IntersectionOptions, check_no_intersection};
-use crate::mechanics::shell::{BubbleShell, TensionLaw};
+use crate::mechanics::shell::{BubbleShell, MarmottantShell, TensionLaw, area_radius};
 use crate::mechanics::{ForceLaw, MechanicsError, SurfaceForce};
 use crate::mesh::TriMesh;
+use crate::mesh::vec3::{add, cross, sub};
 use crate::scene::checks::{IntersectionCheck, StepGuard};
-use crate::scene::integrate::{Method, rk_step};
-use crate::scene::observables::{ObjectObservables, ReferenceMeasures, ShearPlane};
+use crate::scene::drive::{DriveForm, GasPressureBubble, PrescribedDrive};
+use crate::scene::free_space::FreeSpaceDirect;
+use crate::scene::integrate::{AdaptiveSettings, ControllerState, Method, adaptive_step, rk_step};
+use crate::scene::observables::{
+    ObjectObservables, ReferenceMeasures, ShearPlane, particle_stresslet,
+};
 use crate::scene::stability::{
     StabilityConstants, bending_time_step, combined_time_step, shear_time_step, shortest_edge,
     tension_time_step,
@@ -165,16 +187,48 @@ pub struct RunSummary {
     pub frames: usize,
 }
 
+/// How an object's velocity is found.
+enum Motion {
+    /// Capsule-like (RBC, capsule, drop, vesicle): solved for from eq. (3.5) with its viscosity ratio.
+    Solved,
+    /// Rigid particle with prescribed motion: `u = U + Omega x (x - c)`, the traction is solved for.
+    Rigid(RigidMotion),
+    /// Bubble (`lb = 0`) with the volume flux of its drive.
+    Bubble(BubbleDrive),
+}
+
+/// The volume drive of a bubble in a run.
+enum BubbleDrive {
+    /// `Q = 0`.
+    None,
+    /// Prescribed `V(t)`, exact flux.
+    Prescribed(PrescribedDrive),
+    /// Inertialess gas-pressure law at the bubble's volume-equivalent radius.
+    Gas(Box<GasPressureBubble<TensionLaw>>),
+}
+
+/// Steps per drive period that the adaptive step resolves at least (RK2 phase error per step
+/// `~ (2 pi/32)^3/6 < 1.3e-3`).
+const STEPS_PER_DRIVE_PERIOD: f64 = 32.0;
+
 /// The force laws of one object.
 struct ObjectModel {
     name: String,
     faces: Vec<[usize; 3]>,
     viscosity_ratio: f64,
+    motion: Motion,
     elastic: Option<Box<dyn ForceLaw>>,
     /// Effective in-plane modulus `max(G_s, (K_s + G_s)/2)` for the stability limit.
     in_plane_modulus: Option<f64>,
     bending: Option<CotangentStrongBending>,
+    /// Global area and volume penalties (vesicles); their energy is reported as elastic energy.
+    penalties: Vec<Box<dyn ForceLaw>>,
+    /// `(k_A, A_0)` of the area penalty, for its stability limit.
+    area_penalty: Option<(f64, f64)>,
+    /// `(sigma_max, law)`: the largest tension of the law (for the stability limit) and the law.
     tension: Option<(f64, BubbleShell)>,
+    /// The period `1/f` of an oscillating bubble's drive.
+    drive_period: Option<f64>,
     reference: ReferenceMeasures,
 }
 
@@ -185,6 +239,8 @@ struct ObjectForces {
     elastic_energy: f64,
     bending_energy: f64,
     surface_energy: f64,
+    /// Volume flux `Q` out of the object (bubbles; 0 otherwise).
+    flux: f64,
 }
 
 /// One evaluation of the right-hand side at a state.
@@ -202,28 +258,40 @@ fn mech(k: usize, name: &str) -> impl Fn(MechanicsError) -> RunError + '_ {
     }
 }
 
+/// Radius `(3 V/(4 pi))^(1/3)` of the sphere of volume `v`.
+fn volume_radius(v: f64) -> f64 {
+    (3.0 * v / (4.0 * std::f64::consts::PI)).cbrt()
+}
+
 impl ObjectModel {
     fn new(k: usize, scene: &SceneConfig) -> Result<Self> {
         let o = &scene.objects[k];
         let Some(physics) = &o.physics else {
             return Err(RunError::BadScene {
                 field: format!("objects[{k}].type"),
-                message:
-                    "required by `hemobim run`: \"rbc\", \"capsule\" or \"drop\" with its membrane \
-                          parameters"
-                        .into(),
+                message: "required by `hemobim run`: \"rbc\", \"capsule\", \"drop\", \"vesicle\", \
+                          \"rigid\" or \"bubble\" with its parameters"
+                    .into(),
             });
         };
         let m = &o.mesh;
         let err = mech(k, &o.name);
+        let scene_err = |e: SceneError| RunError::BadScene {
+            field: format!("objects[{k}].drive"),
+            message: e.to_string(),
+        };
         let mut model = ObjectModel {
             name: o.name.clone(),
             faces: m.faces.clone(),
             viscosity_ratio: physics.viscosity_ratio(),
+            motion: Motion::Solved,
             elastic: None,
             in_plane_modulus: None,
             bending: None,
+            penalties: Vec::new(),
+            area_penalty: None,
             tension: None,
+            drive_period: None,
             reference: ReferenceMeasures::of(m).map_err(|e| RunError::BadScene {
                 field: format!("objects[{k}].shape"),
                 message: e.to_string(),
@@ -281,24 +349,159 @@ impl ObjectModel {
                     BubbleShell::new(TensionLaw::Constant(surface_tension), 0.0).map_err(&err)?,
                 ));
             }
+            ObjectPhysics::Vesicle {
+                bending_modulus,
+                spontaneous_curvature,
+                area_penalty,
+                volume_penalty,
+                ..
+            } => {
+                model.bending = Some(bending(bending_modulus, spontaneous_curvature)?);
+                // Defaults (config::physics): k_A = 1e3 kappa_B/R^2, k_V = 1e3 kappa_B/R^3, R the area radius.
+                let r = area_radius(model.reference.area);
+                let k_a = area_penalty.unwrap_or(VESICLE_PENALTY * bending_modulus / (r * r));
+                let k_v = volume_penalty.unwrap_or(VESICLE_PENALTY * bending_modulus / (r * r * r));
+                model
+                    .penalties
+                    .push(Box::new(AreaPenalty::from_mesh(k_a, m).map_err(&err)?));
+                model
+                    .penalties
+                    .push(Box::new(VolumePenalty::from_mesh(k_v, m).map_err(&err)?));
+                model.area_penalty = Some((k_a, model.reference.area));
+            }
+            ObjectPhysics::Rigid { motion } => {
+                model.motion = Motion::Rigid(motion);
+            }
+            ObjectPhysics::Bubble {
+                shell,
+                shell_viscosity,
+                drive,
+            } => {
+                let (law, sigma_max) = match shell {
+                    BubbleShellLaw::Constant(sigma) => (TensionLaw::Constant(sigma), sigma),
+                    BubbleShellLaw::Marmottant {
+                        elasticity,
+                        buckling_radius,
+                        water_tension,
+                    } => {
+                        // Tension-free at rest by default: R_b = sqrt(A_0/(4 pi)) (the shell module's radius).
+                        let r_b = buckling_radius.unwrap_or(area_radius(model.reference.area));
+                        (
+                            TensionLaw::Marmottant(
+                                MarmottantShell::new(r_b, elasticity, water_tension)
+                                    .map_err(&err)?,
+                            ),
+                            // The elastic branch is continuous with and below the ruptured tension.
+                            water_tension,
+                        )
+                    }
+                };
+                model.tension = Some((
+                    sigma_max,
+                    BubbleShell::new(law, shell_viscosity).map_err(&err)?,
+                ));
+                let v0 = model.reference.volume;
+                model.drive_period = drive.frequency().map(|f| 1.0 / f);
+                let drive = match drive {
+                    BubbleDriveConfig::None => BubbleDrive::None,
+                    BubbleDriveConfig::Prescribed {
+                        amplitude,
+                        radius_form,
+                        window,
+                    } => BubbleDrive::Prescribed(
+                        PrescribedDrive::new(
+                            v0,
+                            amplitude,
+                            window.phase().map_err(scene_err)?,
+                            if radius_form {
+                                DriveForm::Radius
+                            } else {
+                                DriveForm::Volume
+                            },
+                        )
+                        .map_err(scene_err)?,
+                    ),
+                    BubbleDriveConfig::GasPressure {
+                        pressure_amplitude,
+                        ambient_pressure,
+                        polytropic_exponent,
+                        window,
+                    } => BubbleDrive::Gas(Box::new(
+                        GasPressureBubble::new(
+                            volume_radius(v0),
+                            ambient_pressure,
+                            polytropic_exponent,
+                            1.0,
+                            shell_viscosity,
+                            law,
+                            pressure_amplitude,
+                            Some(window.phase().map_err(scene_err)?),
+                        )
+                        .map_err(scene_err)?,
+                    )),
+                };
+                model.motion = Motion::Bubble(drive);
+            }
         }
         Ok(model)
     }
 
-    fn forces(&self, k: usize, mesh: &TriMesh) -> Result<ObjectForces> {
+    /// The volume flux `Q(t)` out of the object at its current shape (bubbles; 0 otherwise).
+    fn flux(&self, t: f64, mesh: &TriMesh) -> std::result::Result<f64, SceneError> {
+        match &self.motion {
+            Motion::Bubble(BubbleDrive::Prescribed(d)) => Ok(d.flux(t)),
+            Motion::Bubble(BubbleDrive::Gas(g)) => g.flux(t, volume_radius(mesh.volume())),
+            _ => Ok(0.0),
+        }
+    }
+
+    /// The volume the object must have at time `t` for the volume-drift correction, or `None` when its
+    /// volume is free (rigid particles move rigidly; a gas-pressure bubble's volume is its state).
+    fn target_volume(&self, t: f64) -> Option<f64> {
+        match &self.motion {
+            Motion::Solved | Motion::Bubble(BubbleDrive::None) => Some(self.reference.volume),
+            Motion::Bubble(BubbleDrive::Prescribed(d)) => Some(d.volume(t)),
+            Motion::Rigid(_) | Motion::Bubble(BubbleDrive::Gas(_)) => None,
+        }
+    }
+
+    /// The prescribed vertex velocities of a rigid particle, `U + Omega x (x - c)` about the volume centroid.
+    fn rigid_velocity(motion: &RigidMotion, mesh: &TriMesh) -> Vec<[f64; 3]> {
+        let c = mesh.centroid();
+        mesh.vertices
+            .iter()
+            .map(|x| {
+                let w = cross(motion.angular_velocity, sub(*x, c));
+                add(motion.velocity, w)
+            })
+            .collect()
+    }
+
+    fn forces(&self, k: usize, mesh: &TriMesh, t: f64) -> Result<ObjectForces> {
         let err = mech(k, &self.name);
         let n = mesh.vertices.len();
         let mut total = SurfaceForce::zeros(n);
+        let flux = self.flux(t, mesh).map_err(|e| RunError::Step {
+            step: 0,
+            time_s: t,
+            message: format!("bubble drive of object {k} ({}): {e}", self.name),
+        })?;
         let mut out = ObjectForces {
             traction_jump: Vec::new(),
             mean_curvature: Vec::new(),
             elastic_energy: 0.0,
             bending_energy: 0.0,
             surface_energy: 0.0,
+            flux,
         };
         if let Some(law) = &self.elastic {
             let f = law.forces(mesh).map_err(&err)?;
             out.elastic_energy = f.energy.unwrap_or(0.0);
+            total.add(&f).map_err(&err)?;
+        }
+        for law in &self.penalties {
+            let f = law.forces(mesh).map_err(&err)?;
+            out.elastic_energy += f.energy.unwrap_or(0.0);
             total.add(&f).map_err(&err)?;
         }
         if let Some(b) = &self.bending {
@@ -316,10 +519,19 @@ impl ObjectModel {
                     .sum::<f64>();
             out.mean_curvature = r.fields.mean_curvature;
         }
-        if let Some((sigma, shell)) = &self.tension {
-            let f = shell.evaluate(mesh, 0.0).map_err(&err)?;
+        if let Some((_, shell)) = &self.tension {
+            // The shell viscosity needs the area rate; for a sphere A'/A = 2 R'/R, i.e. A' = 2 Q/R.
+            let area_rate = if shell.shell_viscosity() > 0.0 {
+                2.0 * flux / volume_radius(mesh.volume())
+            } else {
+                0.0
+            };
+            let f = shell.evaluate(mesh, area_rate).map_err(&err)?;
             total.add(&f.force).map_err(&err)?;
-            out.surface_energy = sigma * f.area;
+            out.surface_energy = match shell.law() {
+                TensionLaw::Constant(sigma) => sigma * f.area,
+                TensionLaw::Marmottant(m) => m.surface_energy(f.area),
+            };
             if out.mean_curvature.is_empty() {
                 out.mean_curvature = f.mean_curvature;
             }
@@ -335,8 +547,16 @@ impl ObjectModel {
         Ok(out)
     }
 
-    /// The stability limit of this object's laws (internal time), viscosity 1 (the reference viscosity).
-    fn stable_step(&self, k: usize, mesh: &TriMesh, method: Method, safety: f64) -> Result<f64> {
+    /// The stability limit of this object's laws (internal time), viscosity 1 (the reference viscosity);
+    /// infinite when no law bounds the step (a rigid particle).
+    fn stable_step(
+        &self,
+        k: usize,
+        mesh: &TriMesh,
+        method: Method,
+        safety: f64,
+        t: f64,
+    ) -> Result<f64> {
         let scene_err = |e: SceneError| RunError::Step {
             step: 0,
             time_s: 0.0,
@@ -352,8 +572,38 @@ impl ObjectModel {
         if let Some(b) = &self.bending {
             limits.push(bending_time_step(c.bending, 1.0, h, b.params.kappa_b).map_err(scene_err)?);
         }
-        if let Some((sigma, _)) = &self.tension {
+        if let Some((sigma, _)) = &self.tension
+            && *sigma > 0.0
+        {
             limits.push(tension_time_step(c.tension, 1.0, h, *sigma).map_err(scene_err)?);
+        }
+        if let Some((k_a, a0)) = self.area_penalty {
+            // The penalty is the uniform tension sigma_p = k_A (A - A0)/A0: its grid-scale limit, and the
+            // global mode (sigma_p relaxes A at the rate k_A/(mu R)), bounded like a tension on the scale R.
+            let sigma_p = k_a * ((mesh.area() - a0) / a0).abs();
+            if sigma_p > 0.0 {
+                limits.push(tension_time_step(c.tension, 1.0, h, sigma_p).map_err(scene_err)?);
+            }
+            let r = area_radius(a0);
+            limits.push(tension_time_step(c.tension, 1.0, r, k_a).map_err(scene_err)?);
+        }
+        if let Motion::Bubble(BubbleDrive::Gas(g)) = &self.motion {
+            // The radius ODE R' = F(t, R) is stiff through the gas pressure: |dF/dR| by central differences
+            // at the current radius; explicit steps are stable for dt |dF/dR| below the real stability
+            // interval of the method.
+            let r = volume_radius(mesh.volume());
+            let d = 1e-6 * r;
+            let rate = |x: f64| g.radius_rate(t, x).map_err(scene_err);
+            let lambda = ((rate(r + d)? - rate(r - d)?) / (2.0 * d)).abs();
+            if lambda > 0.0 {
+                limits.push(safety * method.real_stability_interval() / lambda);
+            }
+        }
+        if let Some(p) = self.drive_period {
+            limits.push(p / STEPS_PER_DRIVE_PERIOD);
+        }
+        if limits.is_empty() {
+            return Ok(f64::INFINITY);
         }
         combined_time_step(&limits).map_err(scene_err)
     }
@@ -362,6 +612,8 @@ impl ObjectModel {
 /// The surface-intersection check of the step guard.
 struct Intersections {
     faces: Vec<Vec<[usize; 3]>>,
+    walls: Vec<TriMesh>,
+    periodic: Option<crate::mechanics::spatial::PeriodicBox>,
 }
 
 impl IntersectionCheck for Intersections {
@@ -376,12 +628,13 @@ impl IntersectionCheck for Intersections {
             .map(|(x, f)| TriMesh::new(x.clone(), f.clone()))
             .collect();
         let refs: Vec<&TriMesh> = meshes.iter().collect();
+        let walls: Vec<&TriMesh> = self.walls.iter().collect();
         check_no_intersection(
             &refs,
-            &[],
+            &walls,
             &IntersectionOptions {
                 self_intersections: true,
-                periodic: None,
+                periodic: self.periodic,
                 limit: 1,
             },
         )
@@ -394,8 +647,21 @@ struct Simulation<'a> {
     scene: &'a SceneConfig,
     models: Vec<ObjectModel>,
     background: BackgroundFlow,
+    domain: BimDomain,
+    /// The walls (fixed, no-slip), after the objects in the solver's numbering.
+    walls: Vec<TriMesh>,
     options: SolverOptions,
     evaluations: std::cell::Cell<usize>,
+}
+
+/// The boundary integral backend a run uses (chosen from the domain, logged at the first evaluation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    /// Free space: [`FreeSpaceDirect`], direct quadrature-point sums with sparse near-field corrections;
+    /// no `3N x 3N` matrix.
+    FreeSpaceDirect,
+    /// Periodic box: [`FastSolver`], spectral Ewald far field with near-field corrections.
+    PeriodicFast,
 }
 
 impl Simulation<'_> {
@@ -408,37 +674,61 @@ impl Simulation<'_> {
             .collect()
     }
 
-    fn evaluate(&self, state: &SceneState) -> Result<Evaluation> {
+    fn backend(&self) -> Backend {
+        match self.domain {
+            BimDomain::FreeSpace => Backend::FreeSpaceDirect,
+            BimDomain::Periodic { .. } => Backend::PeriodicFast,
+        }
+    }
+
+    fn evaluate(&self, t: f64, state: &SceneState) -> Result<Evaluation> {
         let meshes = self.meshes(state);
         let mut forces = Vec::with_capacity(meshes.len());
         for (k, (m, model)) in meshes.iter().zip(&self.models).enumerate() {
-            forces.push(model.forces(k, m)?);
+            forces.push(model.forces(k, m, t)?);
         }
-        let bim_scene = Scene {
-            objects: meshes
-                .iter()
-                .zip(&self.models)
-                .zip(&forces)
-                .map(|((mesh, model), f)| Object {
-                    mesh,
-                    kind: ObjectKind::Capsule {
+        let mut objects: Vec<Object<'_>> = meshes
+            .iter()
+            .zip(&self.models)
+            .zip(&forces)
+            .map(|((mesh, model), f)| {
+                let kind = match &model.motion {
+                    Motion::Solved => ObjectKind::Capsule {
                         viscosity_ratio: model.viscosity_ratio,
                     },
+                    Motion::Rigid(motion) => ObjectKind::Wall {
+                        velocity: ObjectModel::rigid_velocity(motion, mesh),
+                    },
+                    Motion::Bubble(_) => ObjectKind::Bubble { flux: f.flux },
+                };
+                Object {
+                    mesh,
+                    kind,
                     traction_jump: f.traction_jump.clone(),
-                })
-                .collect(),
+                }
+            })
+            .collect();
+        objects.extend(self.walls.iter().map(|w| Object {
+            mesh: w,
+            kind: ObjectKind::Wall {
+                velocity: vec![[0.0; 3]; w.vertices.len()],
+            },
+            traction_jump: Vec::new(),
+        }));
+        let bim_scene = Scene {
+            objects,
             viscosity: 1.0,
             background: self.background.clone(),
-            domain: BimDomain::FreeSpace,
+            domain: self.domain.clone(),
         };
         let first = self.evaluations.get() == 0;
         self.evaluations.set(self.evaluations.get() + 1);
         // The solver logs its path and assembly at info level; show that for the first evaluation only.
         let solution = if first {
-            solve_dense(&bim_scene, &self.options)?
+            self.solve(&bim_scene, true)?
         } else {
             tracing::subscriber::with_default(tracing::subscriber::NoSubscriber::default(), || {
-                solve_dense(&bim_scene, &self.options)
+                self.solve(&bim_scene, false)
             })?
         };
         if first {
@@ -447,14 +737,28 @@ impl Simulation<'_> {
                     "run: every lambda = 1, no walls, no bubbles: explicit velocity \
                      u = u_inf - N Delta f/(8 pi mu), no GMRES"
                 ),
-                SolvePath::Gmres { .. } => tracing::info!(
-                    "run: some lambda != 1: GMRES on eq. (3.5) at every velocity evaluation"
+                SolvePath::Gmres {
+                    first_kind,
+                    flux_terms,
+                } => tracing::info!(
+                    first_kind,
+                    flux_terms,
+                    "run: GMRES on eq. (3.5) at every velocity evaluation (matrix-free operator)"
                 ),
+            }
+        }
+        let n_objects = self.models.len();
+        let mut velocity = solution.velocity;
+        velocity.truncate(n_objects);
+        // A rigid particle's traction is the solver's unknown: report the solved one.
+        for (k, model) in self.models.iter().enumerate() {
+            if let Motion::Rigid(_) = model.motion {
+                forces[k].traction_jump = solution.traction_jump[k].clone();
             }
         }
         Ok(Evaluation {
             velocity: SceneState {
-                objects: solution.velocity,
+                objects: velocity,
                 scalars: Vec::new(),
             },
             forces,
@@ -462,9 +766,71 @@ impl Simulation<'_> {
         })
     }
 
-    fn velocity(&self, state: &SceneState) -> Result<SceneState> {
-        Ok(self.evaluate(state)?.velocity)
+    /// One solve of eq. (3.5) with the domain's matrix-free backend.
+    fn solve(&self, scene: &Scene<'_>, log: bool) -> Result<Solution> {
+        match self.backend() {
+            Backend::FreeSpaceDirect => {
+                let meshes: Vec<&TriMesh> = scene.objects.iter().map(|o| o.mesh).collect();
+                let geometry = Geometry::new(&meshes)?;
+                validate_scene(scene, &geometry)?;
+                let near = NearField::from_tolerance(self.options.tolerance)?;
+                let double_layer: Vec<bool> = scene
+                    .objects
+                    .iter()
+                    .map(|o| !o.kind.is_wall() && o.kind.lambda_bar() != 1.0)
+                    .collect();
+                let started = Instant::now();
+                let op = FreeSpaceDirect::new(&geometry, &near, &double_layer);
+                if log {
+                    let (sl, dl) = op.n_corrections();
+                    tracing::info!(
+                        vertices = geometry.n_vertices(),
+                        sources = op.n_sources(),
+                        single_layer_blocks = sl,
+                        double_layer_blocks = dl,
+                        seconds = started.elapsed().as_secs_f64(),
+                        "run: free space, matrix-free direct sums over quadrature points with near-field \
+                         corrections (no dense matrix)"
+                    );
+                }
+                let max_lu = self.options.max_lu_block;
+                Ok(solve_with(scene, &geometry, &op, &self.options, |k| {
+                    wall_self_block(scene.objects[k].mesh, &near, max_lu)
+                })?)
+            }
+            Backend::PeriodicFast => {
+                let started = Instant::now();
+                let solver = FastSolver::new(scene, &self.options)?;
+                if log {
+                    let (xi, r_c, grid) = solver.fast.ewald_parameters();
+                    tracing::info!(
+                        vertices = solver.geometry.n_vertices(),
+                        xi,
+                        r_c,
+                        grid = ?grid,
+                        seconds = started.elapsed().as_secs_f64(),
+                        "run: periodic box, Fast backend (spectral Ewald far field, near-field corrections)"
+                    );
+                }
+                Ok(solver.solve(scene, &self.options)?)
+            }
+        }
     }
+
+    fn velocity(&self, t: f64, state: &SceneState) -> Result<SceneState> {
+        Ok(self.evaluate(t, state)?.velocity)
+    }
+}
+
+/// The free-space single-layer self block of a wall (row-major `3 N_k x 3 N_k`) for the block-diagonal
+/// preconditioner, assembled with the dense backend's quadrature when it is small enough to factorise.
+fn wall_self_block(mesh: &TriMesh, near: &NearField, max_lu: usize) -> Option<Vec<f64>> {
+    if 3 * mesh.vertices.len() > max_lu {
+        return None;
+    }
+    let geometry = Geometry::new(&[mesh]).ok()?;
+    let dense = Dense::assemble(&geometry, &FreeSpace, near, &[false]).ok()?;
+    Some(dense.single_matrix().to_vec())
 }
 
 fn method_of(i: Integrator) -> Method {
@@ -472,6 +838,8 @@ fn method_of(i: Integrator) -> Method {
         Integrator::Euler => Method::Euler,
         Integrator::Rk2 => Method::Heun,
         Integrator::Rk4 => Method::Rk4,
+        Integrator::HeunEuler21 => Method::HeunEuler21,
+        Integrator::BogackiShampine32 => Method::BogackiShampine32,
     }
 }
 
@@ -482,9 +850,12 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
     }
 }
 
-/// The observables columns: time, step, dt, per object the [`ObjectObservables`] and three energies, then
-/// the GMRES iterations and the wall time of the step.
-fn columns(models: &[ObjectModel]) -> Vec<Column> {
+/// The observables columns: time, step, dt, per object the [`ObjectObservables`], three energies, the
+/// `xy` component of the particle stresslet ([`crate::scene::observables::particle_stresslet`], force x
+/// length) and for bubbles the volume flux `Q`; in simple shear the intrinsic viscosity
+/// `sum_k S_xy^(k)/(mu gamma sum_k V_k)` (the dilute suspension's `mu_eff/mu = 1 + phi [mu]`, e.g. 5/2 for
+/// rigid spheres, Einstein 1906); then the GMRES iterations and the wall time of the step.
+fn columns(models: &[ObjectModel], shear: bool) -> Vec<Column> {
     let mut c = vec![
         Column::new("time", "s"),
         Column::new("step", "1"),
@@ -504,6 +875,13 @@ fn columns(models: &[ObjectModel]) -> Vec<Column> {
         for e in ["elastic_energy", "bending_energy", "surface_energy"] {
             c.push(Column::new(format!("{}_{e}", m.name), "J"));
         }
+        c.push(Column::new(format!("{}_stresslet_xy", m.name), "J"));
+        if let Motion::Bubble(_) = m.motion {
+            c.push(Column::new(format!("{}_volume_flux", m.name), "um^3/s"));
+        }
+    }
+    if shear {
+        c.push(Column::new("intrinsic_viscosity", "1"));
     }
     c.push(Column::new("gmres_iterations", "1"));
     c.push(Column::new("step_wall_time", "s"));
@@ -553,8 +931,12 @@ struct Outputs {
     folder: PathBuf,
     pvd: Vec<PvdDataSet>,
     frames: usize,
+    #[cfg(feature = "hdf5")]
+    h5: Option<crate::io::hdf5::FrameFile>,
     observables: ObservablesWriter,
     config: OutputConfig,
+    /// The rate of a free-space simple shear (internal), for the intrinsic viscosity.
+    shear_rate: Option<f64>,
 }
 
 impl Outputs {
@@ -569,6 +951,8 @@ impl Outputs {
         let u = &scene.units;
         let l_um = u.length_um();
         let frames_dir = self.folder.join("frames");
+        #[cfg(feature = "hdf5")]
+        let mut h5_parts = Vec::new();
         for (k, model) in models.iter().enumerate() {
             let mesh = TriMesh::new(
                 state.objects[k]
@@ -588,6 +972,11 @@ impl Outputs {
                 .map(|v| v.map(|c| c * u.stress_scale_pa()))
                 .collect();
             let h: Vec<f64> = f.mean_curvature.iter().map(|c| c / l_um).collect();
+            #[cfg(feature = "hdf5")]
+            if self.h5.is_some() {
+                h5_parts.push((mesh, vel, tj, h));
+                continue;
+            }
             let file = format!("{}_{:05}.vtp", model.name, self.frames);
             let path = frames_dir.join(&file);
             write_vtp(
@@ -606,6 +995,12 @@ impl Outputs {
                 name: model.name.clone(),
                 file: format!("frames/{file}"),
             });
+        }
+        #[cfg(feature = "hdf5")]
+        if let Some(h5) = &mut self.h5 {
+            hdf5_frame(h5, models, t_s, &h5_parts)?;
+            self.frames += 1;
+            return Ok(());
         }
         let pvd = self.folder.join("scene.pvd");
         write_pvd_parts(&pvd, &self.pvd).map_err(io_err(&pvd))?;
@@ -628,6 +1023,7 @@ impl Outputs {
         let v = u.velocity_scale_m_per_s();
         let e = u.energy_scale_j();
         let mut values = row.to_vec();
+        let (mut stresslet_xy, mut total_volume) = (0.0, 0.0);
         for (k, model) in models.iter().enumerate() {
             let mesh = TriMesh::new(state.objects[k].clone(), model.faces.clone());
             let obs = ObjectObservables::compute(
@@ -665,6 +1061,33 @@ impl Outputs {
                 f.bending_energy * e,
                 f.surface_energy * e,
             ]);
+            // A rigid motion adds nothing to the symmetric stresslet, so a rigid particle takes lambda = 1.
+            let lambda = match model.motion {
+                Motion::Rigid(_) => 1.0,
+                _ => model.viscosity_ratio,
+            };
+            let st = particle_stresslet(
+                &mesh,
+                &f.traction_jump,
+                &mesh.mixed_areas(),
+                Some(&eval.velocity.objects[k]),
+                lambda,
+                1.0,
+            )
+            .map_err(|err| RunError::Step {
+                step: row[1] as u64,
+                time_s: row[0],
+                message: format!("stresslet of object {k} ({}): {err}", model.name),
+            })?;
+            stresslet_xy += st[0][1];
+            total_volume += obs.volume;
+            values.push(st[0][1] * e);
+            if let Motion::Bubble(_) = model.motion {
+                values.push(f.flux * l * l * l / u.time_s);
+            }
+        }
+        if let Some(rate) = self.shear_rate {
+            values.push(stresslet_xy / (rate * total_volume));
         }
         values.push(eval.gmres_iterations as f64);
         values.push(wall);
@@ -674,16 +1097,22 @@ impl Outputs {
     }
 }
 
-fn checkpoint_of(t: f64, step: u64, dt: f64, state: &SceneState) -> Checkpoint {
+fn checkpoint_of(
+    t: f64,
+    step: u64,
+    dt: f64,
+    ctrl: &ControllerState,
+    state: &SceneState,
+) -> Checkpoint {
     Checkpoint {
         time: t,
         step,
         dt,
         controller: ControllerRecord {
-            dt,
-            accepted: step,
-            rejected: 0,
-            last_error_norm: 0.0,
+            dt: ctrl.dt,
+            accepted: ctrl.accepted,
+            rejected: ctrl.rejected,
+            last_error_norm: ctrl.last_error_norm,
         },
         objects: state.objects.clone(),
         scalars: Vec::new(),
@@ -691,24 +1120,68 @@ fn checkpoint_of(t: f64, step: u64, dt: f64, state: &SceneState) -> Checkpoint {
     }
 }
 
+/// The solver's background flow and domain for a scene: free-space flows (shear) need free space; a
+/// periodic box takes the imposed mean velocity `<u>` (zero unless `[flow] kind = "mean_velocity"`).
+fn flow_and_domain(scene: &SceneConfig) -> Result<(BackgroundFlow, BimDomain)> {
+    let flow = scene.run.flow.unwrap_or(FlowConfig::None);
+    match scene.domain {
+        Domain::FreeSpace => {
+            let background = match flow {
+                FlowConfig::None => BackgroundFlow::None,
+                FlowConfig::Shear { rate } => BackgroundFlow::shear(rate),
+                FlowConfig::Extensional { rate } => BackgroundFlow::extensional(rate),
+                FlowConfig::Quadratic {
+                    centreline_velocity,
+                    radius,
+                    axis,
+                    centre,
+                } => BackgroundFlow::Poiseuille {
+                    centre,
+                    axis,
+                    centreline_velocity,
+                    radius,
+                },
+                FlowConfig::MeanVelocity { .. } => {
+                    return Err(RunError::BadScene {
+                        field: "flow.kind".into(),
+                        message: "\"mean_velocity\" is the imposed box average of a periodic box; in free \
+                                  space use \"shear\", \"extensional\", \"quadratic\" or \"none\""
+                            .into(),
+                    });
+                }
+            };
+            Ok((background, BimDomain::FreeSpace))
+        }
+        Domain::Periodic { lengths } => {
+            let mean_velocity = match flow {
+                FlowConfig::None => [0.0; 3],
+                FlowConfig::MeanVelocity { velocity } => velocity,
+                other => {
+                    return Err(RunError::BadScene {
+                        field: "flow.kind".into(),
+                        message: format!(
+                            "{other:?} is a free-space background flow; a periodic box takes kind = \
+                             \"mean_velocity\" (the imposed box average <u>, e.g. a pressure-driven flow \
+                             through a channel) or \"none\" (a sheared periodic box needs Lees-Edwards \
+                             conditions, which hemobim does not have)"
+                        ),
+                    });
+                }
+            };
+            Ok((
+                BackgroundFlow::None,
+                BimDomain::Periodic {
+                    bx: hemobim_fmm::PeriodicBox { lengths },
+                    mean_velocity,
+                },
+            ))
+        }
+    }
+}
+
 /// Runs `scene` to its end, writing frames, observables and checkpoints (module docs).
 pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunSummary> {
     // Everything a run needs, checked before any computation.
-    if let Domain::Periodic { .. } = scene.domain {
-        return Err(RunError::BadScene {
-            field: "domain.kind".into(),
-            message: "\"periodic\": `hemobim run` is not yet implemented in a periodic box; use \
-                      kind = \"free_space\""
-                .into(),
-        });
-    }
-    if !scene.walls.is_empty() {
-        return Err(RunError::BadScene {
-            field: "walls".into(),
-            message: "walls in `hemobim run` are not yet implemented; remove the [[walls]] entries"
-                .into(),
-        });
-    }
     if scene.objects.is_empty() {
         return Err(RunError::BadScene {
             field: "objects".into(),
@@ -734,6 +1207,7 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunSummary
             frame_every: 10,
             observables_every: 1,
             checkpoint_every: 100,
+            format: FrameFormat::Vtk,
         },
         (None, None) => {
             return Err(RunError::BadScene {
@@ -742,10 +1216,7 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunSummary
             });
         }
     };
-    let background = match scene.run.flow.unwrap_or(FlowConfig::None) {
-        FlowConfig::None => BackgroundFlow::None,
-        FlowConfig::Shear { rate } => BackgroundFlow::shear(rate),
-    };
+    let (background, domain) = flow_and_domain(scene)?;
     let models = (0..scene.objects.len())
         .map(|k| ObjectModel::new(k, scene))
         .collect::<Result<Vec<_>>>()?;
@@ -753,6 +1224,8 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunSummary
         scene,
         models,
         background,
+        domain,
+        walls: scene.walls.iter().map(|w| w.mesh.clone()).collect(),
         options: SolverOptions {
             tolerance: scene.run.tolerance,
             ..SolverOptions::default()
@@ -774,7 +1247,19 @@ fn integrate(
     let t_scale = scene.units.time_s;
     let folder = output.folder.clone();
     std::fs::create_dir_all(folder.join("frames")).map_err(io_err(&folder))?;
-    let columns = columns(&sim.models);
+    let shear_rate = match sim.background {
+        BackgroundFlow::Linear { gradient }
+            if gradient[0][1] != 0.0 && {
+                let mut others = gradient;
+                others[0][1] = 0.0;
+                others.iter().flatten().all(|g| *g == 0.0)
+            } =>
+        {
+            Some(gradient[0][1])
+        }
+        _ => None,
+    };
+    let columns = columns(&sim.models, shear_rate.is_some());
     let ck_path = folder.join("checkpoint.hcp");
     let obs_path = folder.join("observables.csv");
 
@@ -786,7 +1271,7 @@ fn integrate(
             .collect(),
         scalars: Vec::new(),
     };
-    let initial_volumes: Vec<f64> = sim.models.iter().map(|m| m.reference.volume).collect();
+    let mut ctrl = ControllerState::new(0.0);
     let (mut y, mut t, mut step, resumed) = match &options.resume {
         None => (initial.clone(), 0.0, 0u64, false),
         Some(path) => {
@@ -808,6 +1293,12 @@ fn integrate(
                     ),
                 });
             }
+            ctrl = ControllerState {
+                dt: c.controller.dt,
+                accepted: c.controller.accepted,
+                rejected: c.controller.rejected,
+                last_error_norm: c.controller.last_error_norm,
+            };
             tracing::info!(
                 step = c.step,
                 time_s = c.time * t_scale,
@@ -837,18 +1328,29 @@ fn integrate(
             )],
         )?
     };
-    let pvd = if resumed {
+    let pvd = if resumed && output.format == FrameFormat::Vtk {
         read_pvd(&folder.join("scene.pvd"), t * t_scale)?
     } else {
         Vec::new()
     };
     let n_parts = sim.models.len();
+    let frames = pvd.len() / n_parts.max(1);
+    #[cfg(feature = "hdf5")]
+    let h5 = match output.format {
+        FrameFormat::Vtk => None,
+        FrameFormat::Hdf5 => Some(hdf5_frames(&folder, resumed, t * t_scale, scene)?),
+    };
+    #[cfg(feature = "hdf5")]
+    let frames = h5.as_ref().map_or(frames, |h| h.frames());
     let mut out = Outputs {
         folder: folder.clone(),
-        frames: pvd.len() / n_parts.max(1),
+        frames,
+        #[cfg(feature = "hdf5")]
+        h5,
         pvd,
         observables,
         config: output,
+        shear_rate,
     };
 
     // Fixed steps: dt from the config, adjusted so that n equal steps reach t_end; time = step * dt.
@@ -877,6 +1379,18 @@ fn integrate(
     })?
     .with_intersection_check(Box::new(Intersections {
         faces: sim.models.iter().map(|m| m.faces.clone()).collect(),
+        walls: sim.walls.clone(),
+        periodic: match &sim.domain {
+            BimDomain::Periodic { bx, .. } => Some(
+                crate::mechanics::spatial::PeriodicBox::new(bx.lengths).map_err(|e| {
+                    RunError::BadScene {
+                        field: "domain.lengths".into(),
+                        message: e.to_string(),
+                    }
+                })?,
+            ),
+            BimDomain::FreeSpace => None,
+        },
     }));
 
     let bar = if options.progress {
@@ -900,6 +1414,17 @@ fn integrate(
     };
     bar.set_position(progress(step, t));
 
+    let embedded = match time.error_control {
+        None => None,
+        Some(ec) => Some(
+            AdaptiveSettings::new(ec.rtol, ec.atol, ec.dt_min, f64::INFINITY).map_err(|e| {
+                RunError::BadScene {
+                    field: "time.error_tolerance_um".into(),
+                    message: e.to_string(),
+                }
+            })?,
+        ),
+    };
     let mut last_dt = fixed_dt.unwrap_or(0.0);
     let mut first_iteration = true;
     let mut step_wall = 0.0;
@@ -910,9 +1435,11 @@ fn integrate(
             (None, None) => true,
         };
         let started = Instant::now();
+        // The controller as it was at (t, y), for the failure checkpoint.
+        let ctrl_now = ctrl;
         let failure = |e: RunError, y: &SceneState| -> RunError {
             let path = folder.join("failure.hcp");
-            match write_checkpoint(&path, &checkpoint_of(t, step, last_dt, y)) {
+            match write_checkpoint(&path, &checkpoint_of(t, step, last_dt, &ctrl_now, y)) {
                 Ok(()) => {
                     tracing::error!("run: failed; the last good state is in {}", path.display())
                 }
@@ -922,7 +1449,7 @@ fn integrate(
             }
             e
         };
-        let eval = match sim.evaluate(&y) {
+        let eval = match sim.evaluate(t, &y) {
             Ok(e) => e,
             Err(e) => {
                 return Err(failure(
@@ -951,7 +1478,7 @@ fn integrate(
                 )?;
             }
             if (step % out.config.checkpoint_every == 0 && step > 0) || done {
-                write_checkpoint(&ck_path, &checkpoint_of(t, step, last_dt, &y))?;
+                write_checkpoint(&ck_path, &checkpoint_of(t, step, last_dt, &ctrl, &y))?;
             }
         }
         first_iteration = false;
@@ -966,7 +1493,7 @@ fn integrate(
                 for (k, (m, model)) in meshes.iter().zip(&sim.models).enumerate() {
                     limits.push(
                         model
-                            .stable_step(k, m, method, safety)
+                            .stable_step(k, m, method, safety, t)
                             .map_err(|e| failure(e, &y))?,
                     );
                 }
@@ -974,7 +1501,7 @@ fn integrate(
                 if let Some(te) = t_end {
                     dt = dt.min(te - t);
                 }
-                if !(dt.is_finite() && dt > 0.0) {
+                if !(dt > 0.0 && (dt.is_finite() || embedded.is_some())) {
                     return Err(failure(
                         RunError::Step {
                             step,
@@ -991,10 +1518,39 @@ fn integrate(
             }
             (None, TimeStep::Fixed(dt)) => dt,
         };
-        let mut velocity = |_t: f64, s: &SceneState| sim.velocity(s);
-        let stepped = rk_step(method, t, &y, dt, Some(&eval.velocity), &mut velocity);
-        let mut next = match stepped {
-            Ok(s) => s.y,
+        let mut velocity = |t: f64, s: &SceneState| sim.velocity(t, s);
+        let stepped = match &embedded {
+            None => rk_step(method, t, &y, dt, Some(&eval.velocity), &mut velocity).map(|s| {
+                ctrl = ControllerState {
+                    dt,
+                    accepted: step + 1,
+                    rejected: 0,
+                    last_error_norm: 0.0,
+                };
+                (s.y, dt)
+            }),
+            Some(settings) => {
+                if ctrl.dt <= 0.0 {
+                    // The first proposal: the stability limit (the controller shrinks it if too large).
+                    ctrl.dt = if dt.is_finite() { dt } else { settings.dt_min };
+                }
+                let horizon = t_end.unwrap_or(f64::MAX);
+                adaptive_step(
+                    method,
+                    settings,
+                    &mut ctrl,
+                    t,
+                    &y,
+                    horizon,
+                    dt,
+                    Some(&eval.velocity),
+                    &mut velocity,
+                )
+                .map(|a| (a.y, a.dt))
+            }
+        };
+        let (mut next, dt) = match stepped {
+            Ok(s) => s,
             Err(e) => {
                 return Err(failure(
                     RunError::Step {
@@ -1006,10 +1562,17 @@ fn integrate(
                 ));
             }
         };
+        let t_next = match fixed_dt {
+            Some(dt) => (step + 1) as f64 * dt,
+            None => t + dt,
+        };
         if time.volume_correction {
             for (k, (x, model)) in next.objects.iter_mut().zip(&sim.models).enumerate() {
+                let Some(target) = model.target_volume(t_next) else {
+                    continue;
+                };
                 let mut mesh = TriMesh::new(std::mem::take(x), model.faces.clone());
-                let r = correct_volume(&mut mesh, initial_volumes[k], VOLUME_CORRECTION_TOLERANCE);
+                let r = correct_volume(&mut mesh, target, VOLUME_CORRECTION_TOLERANCE);
                 *x = mesh.vertices;
                 if let Err(e) = r {
                     return Err(failure(
@@ -1023,10 +1586,6 @@ fn integrate(
                 }
             }
         }
-        let t_next = match fixed_dt {
-            Some(dt) => (step + 1) as f64 * dt,
-            None => t + dt,
-        };
         if let Err(e) = guard.check_step(t_next, &y, &next, None) {
             return Err(failure(
                 RunError::Step {
@@ -1061,4 +1620,74 @@ fn integrate(
         positions: y.objects,
         frames: out.frames,
     })
+}
+
+/// One object's frame for the HDF5 file: positions (um), velocity (m/s), traction jump (Pa), H (1/um).
+#[cfg(feature = "hdf5")]
+type Hdf5Part = (TriMesh, Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>);
+
+/// The HDF5 frame file `frames.h5` of a run (feature `hdf5`, [`crate::io::hdf5`]): created, or on resume
+/// reopened with the frames after the checkpoint's time `t_s` dropped.
+#[cfg(feature = "hdf5")]
+fn hdf5_frames(
+    folder: &Path,
+    resumed: bool,
+    t_s: f64,
+    scene: &SceneConfig,
+) -> Result<crate::io::hdf5::FrameFile> {
+    use crate::io::hdf5::FrameFile;
+    let path = folder.join("frames.h5");
+    if resumed {
+        return FrameFile::resume(&path, t_s).map_err(|e| RunError::Resume {
+            path: path.clone(),
+            message: e.to_string(),
+        });
+    }
+    let origin = scene.origin.display().to_string();
+    let units = [
+        ("time_unit", "s"),
+        ("length_unit", "um"),
+        ("scene", origin.as_str()),
+    ];
+    FrameFile::create(&path, &units).map_err(|e| RunError::Output {
+        path,
+        source: std::io::Error::other(e),
+    })
+}
+
+/// Appends one frame (the same point fields as the `.vtp` frames) to the HDF5 frame file.
+#[cfg(feature = "hdf5")]
+fn hdf5_frame(
+    h5: &mut crate::io::hdf5::FrameFile,
+    models: &[ObjectModel],
+    t_s: f64,
+    parts: &[Hdf5Part],
+) -> Result<()> {
+    let fields: Vec<[(&str, Field); 3]> = parts
+        .iter()
+        .map(|(_, vel, tj, h)| {
+            [
+                ("velocity_m_per_s", Field::Vector(vel)),
+                ("traction_jump_pa", Field::Vector(tj)),
+                ("mean_curvature_per_um", Field::Scalar(h)),
+            ]
+        })
+        .collect();
+    let frame: Vec<crate::io::hdf5::FramePart> = models
+        .iter()
+        .zip(parts)
+        .zip(&fields)
+        .map(|((m, (mesh, ..)), f)| crate::io::hdf5::FramePart {
+            name: &m.name,
+            mesh,
+            point_data: f,
+        })
+        .collect();
+    match h5.write_frame(t_s, &frame) {
+        Ok(_) => Ok(()),
+        Err(e) => Err(RunError::Output {
+            path: h5.path().to_path_buf(),
+            source: std::io::Error::other(e),
+        }),
+    }
 }
