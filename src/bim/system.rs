@@ -348,6 +348,10 @@ pub struct Solution {
     pub gmres: Option<GmresReport>,
 }
 
+/// GMRES stops at a relative residual of this fraction of [`SolverOptions::tolerance`] (but not below
+/// 1e-13): the residual understates the error on the first-kind wall rows, see `solve_with`.
+pub const GMRES_RESIDUAL_FRACTION: f64 = 0.1;
+
 /// Options of the solve.
 #[derive(Clone, Copy, Debug)]
 pub struct SolverOptions {
@@ -1078,8 +1082,12 @@ pub fn solve_with<O: LayerOperator>(
         }
     }
     let mut scratch = vec![[0.0; 3]; n];
+    // The requested tolerance bounds the error of the solution, not the residual: the error is the
+    // residual amplified by the conditioning, which is O(1) on second-kind rows but grows on the first-kind
+    // wall rows. GMRES is therefore asked for a residual ten times below the tolerance, so that the
+    // iteration's error stays below the quadrature and Ewald errors it is combined with.
     let gopts = GmresOptions {
-        tolerance: options.tolerance,
+        tolerance: (GMRES_RESIDUAL_FRACTION * options.tolerance).max(1e-13),
         restart: options.restart,
         max_iterations: options.max_iterations,
     };
