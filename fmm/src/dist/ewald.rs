@@ -1,0 +1,691 @@
+//! The distributed spectral Ewald sum ([`DistEwaldPlan`]): the multi-rank sibling of
+//! [`crate::ewald::EwaldPlan`], with the same parameters for the same tolerance and box, over any
+//! [`Comm`] and with rayon threads inside each rank.
+//!
+//! ## Ownership contract
+//!
+//! Each rank hands in *any* subset of the points (for example the vertices of the objects it owns); the
+//! sources and targets of all ranks together are the sum's point sets. The result for a target is returned
+//! on the rank that handed the target in, in that rank's order (`out[i]` belongs to `targets[i]`, or to
+//! `sources[i]` when the targets are the sources). Internally the points are owned by x-slabs: a point
+//! with grid coordinate `t = (x mod L1)/h1` belongs to the rank whose FFT slab holds the plane
+//! `floor(t)` ([`super::DistFft3d::local_x`]). Points that are already on their owner do not move.
+//!
+//! ## One apply (every step a collective, in this order on every rank)
+//!
+//! 1. Input checks on each rank, then [`Comm::agree`]: a bad length or a NaN on any rank stops every rank
+//!    with the same error.
+//! 2. Migration of the sources (and targets) to their slab owners (all-to-all-v).
+//! 3. Real space: every source image within `r_c` (plus a round-off margin) of another slab is sent to that
+//!    slab's owner as a ghost; each owner sums over its own sources and ghosts for its targets
+//!    ([`super::slab_cells`]).
+//! 4. k space: each owner spreads its sources onto its slab plus ghost planes, folds y and z, sends the
+//!    ghost planes to their owners which add them ([`super::halo`]); distributed forward FFT per component;
+//!    k-space scaling on the rank's spectrum rows; inverse FFT of the three velocity components; the ghost
+//!    planes travel back; each owner unfolds and gathers at its targets.
+//! 5. The results travel back to the ranks that handed the targets in.
+//!
+//! ## Determinism
+//!
+//! No step depends on thread scheduling (spreading is parallel over output planes, sums run in a fixed
+//! order, received data are added in rank order), so the same rank and thread counts give bit-identical
+//! results. Different rank counts change only the order of floating-point additions (the real-space
+//! neighbour order, the fold of ghost planes), so the results agree with the single-node plan to
+//! round-off: relative differences of order `eps` times the ratio of the parts to the total.
+
+use std::time::Instant;
+
+use rustfft::num_complex::Complex64;
+
+use super::halo::PlaneHalo;
+use super::migrate::Migration;
+use super::slab_cells::SlabCells;
+use super::slab_grid::{
+    SlabGeometry, SlabWeights, fold_yz, gather3, grid_coordinate, spread, unfold_yz,
+};
+use super::slab_kspace::SlabKSpace;
+use super::{DistError, DistFft3d, Result, SlabPartition};
+use crate::StressletZeroMode;
+use crate::comm::Comm;
+use crate::error::FmmError;
+use crate::ewald::params::{EwaldOptions, EwaldParams, select};
+use crate::ewald::window::EsWindow;
+use crate::kernels::{KernelKind, stresslet};
+use crate::periodic_box::PeriodicBox;
+
+/// Wall-clock seconds of the phases of this rank's last apply; exchanges include waiting for other
+/// ranks.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DistTimings {
+    /// Input checks and their agreement.
+    pub checks: f64,
+    /// Migration of sources and targets to their owners.
+    pub migrate: f64,
+    /// Exchange of the real-space ghost sources.
+    pub ghosts: f64,
+    /// Real-space sum (cell list build and pairs).
+    pub real_space: f64,
+    /// Window weights of sources and targets.
+    pub weights: f64,
+    /// Spreading and the y-z fold.
+    pub spreading: f64,
+    /// Ghost planes to their owners (fold) and back (unfold).
+    pub halo: f64,
+    /// Local work of the FFTs (line transforms, packing).
+    pub fft_local: f64,
+    /// The FFT transposes (all-to-all), including waiting.
+    pub fft_exchange: f64,
+    /// k-space scaling.
+    pub kspace: f64,
+    /// The y-z unfold and gathering.
+    pub gathering: f64,
+    /// Results back to the ranks that handed the targets in.
+    pub return_results: f64,
+    /// The whole apply.
+    pub total: f64,
+}
+
+/// Bytes this rank sent to other ranks in its last apply, by phase (data sent to itself not counted).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CommVolume {
+    /// Migration of sources and targets to their owners (and the counts).
+    pub migrate: usize,
+    /// Real-space ghost sources.
+    pub ghosts: usize,
+    /// Ghost planes to their owners after spreading.
+    pub fold: usize,
+    /// FFT transposes, forward and inverse.
+    pub fft: usize,
+    /// Ghost planes back to the spreading ranks before gathering.
+    pub unfold: usize,
+    /// Results back to the ranks that handed the targets in.
+    pub return_results: usize,
+}
+
+impl CommVolume {
+    /// All phases together.
+    pub fn total(&self) -> usize {
+        self.migrate + self.ghosts + self.fold + self.fft + self.unfold + self.return_results
+    }
+}
+
+/// A spectral Ewald plan distributed over the ranks of a communicator (module docs).
+pub struct DistEwaldPlan {
+    bx: PeriodicBox,
+    kind: KernelKind,
+    opts: EwaldOptions,
+    params: EwaldParams,
+    rank: usize,
+    size: usize,
+    xs: SlabPartition,
+    fft: DistFft3d,
+    geo: SlabGeometry,
+    window: EsWindow,
+    ks: SlabKSpace,
+    halo: PlaneHalo,
+    cells: SlabCells,
+    src_w: SlabWeights,
+    tgt_w: SlabWeights,
+    /// Local grid `[l][c][y][z]`.
+    grid: Vec<f64>,
+    /// Per component, this rank's real slab `[x - x0][y][z]`.
+    real: Vec<Vec<f64>>,
+    /// Per component, this rank's spectrum rows.
+    spec: Vec<Vec<Complex64>>,
+    timings: DistTimings,
+    volume: CommVolume,
+}
+
+impl std::fmt::Debug for DistEwaldPlan {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DistEwaldPlan")
+            .field("box", &self.bx)
+            .field("kernel", &self.kind)
+            .field("params", &self.params)
+            .field("rank", &self.rank)
+            .field("size", &self.size)
+            .finish()
+    }
+}
+
+/// Owned points of one apply: original positions, the real-space coordinates, strengths.
+#[derive(Default)]
+struct Owned {
+    /// Positions as handed in (the window weights are computed from them, as on one node).
+    pos: Vec<[f64; 3]>,
+    /// `[x_r, y, z]`: x consistent with the slab (`t h`, `0 <= x_r < L1`), y and z wrapped.
+    cell_pos: Vec<[f64; 3]>,
+    /// `[f, n]` (`n` zero for the Stokeslet).
+    strength: Vec<[f64; 6]>,
+}
+
+/// `x_r` with `x_r/h` the grid coordinate: the wrapped x, moved below 0 when the grid coordinate was
+/// reduced from `M1` to 0 by round-off.
+#[inline]
+fn slab_x(x: f64, l: f64, h: f64, m: usize) -> f64 {
+    let mut w = x.rem_euclid(l);
+    if w / h >= m as f64 {
+        w -= l;
+    }
+    w
+}
+
+impl DistEwaldPlan {
+    /// Plans the sum of `kernel` in `bx` to the options' tolerance over the ranks of `comm` (a
+    /// collective). The parameters are those of [`crate::ewald::EwaldPlan::new`] for the same options
+    /// (with `n_sources_hint` the global number of sources); options that differ between ranks, or that
+    /// the parameter selection refuses, stop every rank with the same error.
+    pub fn new<C: Comm + ?Sized>(
+        comm: &C,
+        bx: &PeriodicBox,
+        kernel: KernelKind,
+        options: EwaldOptions,
+    ) -> Result<Self> {
+        let sel = select(bx, kernel, &options);
+        comm.agree(sel.as_ref().map(|_| ()).map_err(|e| e.to_string()))?;
+        let params = sel.map_err(DistError::Fmm)?;
+        // Every rank must plan the same grid: compare with rank 0's parameters, bit for bit.
+        let mine = [
+            params.xi,
+            params.r_c,
+            params.grid[0] as f64,
+            params.grid[1] as f64,
+            params.grid[2] as f64,
+            params.support as f64,
+            params.beta,
+            bx.lengths[0],
+            bx.lengths[1],
+            bx.lengths[2],
+        ];
+        let mut root = mine;
+        comm.broadcast_f64(0, &mut root)?;
+        let same = mine.iter().zip(&root).all(|(a, b)| a.to_bits() == b.to_bits());
+        comm.agree(if same {
+            Ok(())
+        } else {
+            Err(format!(
+                "the box or the Ewald options differ from rank 0's: this rank has box {:?}, xi {}, r_c {}, \
+                 grid {:?}, P {}; rank 0 has box {:?}, xi {}, r_c {}, grid {:?}, P {}",
+                bx.lengths,
+                params.xi,
+                params.r_c,
+                params.grid,
+                params.support,
+                &root[7..10],
+                root[0],
+                root[1],
+                &root[2..5],
+                root[5]
+            ))
+        })?;
+        let (rank, size) = (comm.rank(), comm.size());
+        let m = params.grid;
+        let fft = DistFft3d::new(comm, m)?;
+        let xs = fft.x_partition();
+        let window = EsWindow::new(params.support, params.beta);
+        let geo = SlabGeometry::new(bx, m, params.support, xs.start(rank), xs.len(rank));
+        let ks = SlabKSpace::new(bx, m, params.xi, &window, fft.local_y());
+        let halo = PlaneHalo::new(bx, m, params.support, &xs, rank);
+        let ncomp = ncomp(kernel);
+        Ok(DistEwaldPlan {
+            bx: *bx,
+            kind: kernel,
+            opts: options,
+            params,
+            rank,
+            size,
+            xs,
+            grid: vec![0.0; geo.nl * ncomp * geo.plane()],
+            real: (0..ncomp).map(|_| vec![0.0; fft.real_len()]).collect(),
+            spec: (0..ncomp)
+                .map(|_| vec![Complex64::default(); fft.spectrum_len()])
+                .collect(),
+            fft,
+            geo,
+            window,
+            ks,
+            halo,
+            cells: SlabCells::default(),
+            src_w: SlabWeights::default(),
+            tgt_w: SlabWeights::default(),
+            timings: DistTimings::default(),
+            volume: CommVolume::default(),
+        })
+    }
+
+    /// The chosen parameters (the same on every rank, and the same as the single-node plan's).
+    pub fn params(&self) -> &EwaldParams {
+        &self.params
+    }
+
+    /// The kernel.
+    pub fn kernel(&self) -> KernelKind {
+        self.kind
+    }
+
+    /// The box.
+    pub fn periodic_box(&self) -> &PeriodicBox {
+        &self.bx
+    }
+
+    /// The x-planes of the grid owned by this rank (points with `floor((x mod L1)/h1)` in this range are
+    /// owned here).
+    pub fn local_planes(&self) -> std::ops::Range<usize> {
+        self.xs.range(self.rank)
+    }
+
+    /// The partition of the grid's x-planes over the ranks.
+    pub fn partition(&self) -> SlabPartition {
+        self.xs
+    }
+
+    /// The phase timings of this rank's last apply.
+    pub fn timings(&self) -> DistTimings {
+        self.timings
+    }
+
+    /// The bytes this rank sent to other ranks in its last apply, by phase.
+    pub fn comm_volume(&self) -> CommVolume {
+        self.volume
+    }
+
+    /// Bytes held by this rank's grids (local spreading grid, real slabs and spectra).
+    pub fn memory_bytes(&self) -> usize {
+        self.grid.capacity() * 8
+            + self.real.iter().map(|v| v.capacity() * 8).sum::<usize>()
+            + self.spec.iter().map(|v| v.capacity() * 16).sum::<usize>()
+    }
+
+    /// The rank owning a point (its x-slab).
+    #[inline]
+    fn owner_of(&self, x: &[f64; 3]) -> usize {
+        let t = grid_coordinate(x[0], self.bx.lengths[0], self.geo.h[0], self.geo.m[0]);
+        self.xs
+            .owner((t as usize).min(self.geo.m[0] - 1))
+    }
+
+    /// The periodic Stokeslet sum `out_t = sum_s sum_p S(x_t - x_s - p) f_s` (`k = 0` dropped) over the
+    /// sources of all ranks, at this rank's targets (`None`: at this rank's sources; coincident pairs
+    /// skipped, self term included), into `out` (a collective; ownership contract in the module docs).
+    /// Either every rank gives targets or none does.
+    pub fn apply_stokeslet<C: Comm + ?Sized>(
+        &mut self,
+        comm: &C,
+        sources: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        targets: Option<&[[f64; 3]]>,
+        out: &mut [[f64; 3]],
+    ) -> Result<()> {
+        self.apply(comm, sources, forces, None, targets, out)
+    }
+
+    /// The periodic stresslet sum `out_t = sum_s sum_p T(x_t - x_s - p) : f_s n_s` (zero mode per the
+    /// options, as [`crate::ewald::EwaldPlan::apply_stresslet`]) over the sources of all ranks, at this
+    /// rank's targets (`None`: at its sources), into `out` (a collective).
+    pub fn apply_stresslet<C: Comm + ?Sized>(
+        &mut self,
+        comm: &C,
+        sources: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        normals: &[[f64; 3]],
+        targets: Option<&[[f64; 3]]>,
+        out: &mut [[f64; 3]],
+    ) -> Result<()> {
+        self.apply(comm, sources, forces, Some(normals), targets, out)
+    }
+
+    fn check_local(
+        &self,
+        sources: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        normals: Option<&[[f64; 3]]>,
+        targets: Option<&[[f64; 3]]>,
+        out: &[[f64; 3]],
+    ) -> Result<()> {
+        match (self.kind, normals) {
+            (KernelKind::Stokeslet, Some(_)) => {
+                return Err(FmmError::Unsupported("normals given to a Stokeslet plan".into()).into());
+            }
+            (KernelKind::Stresslet, None) => {
+                return Err(FmmError::Unsupported("a stresslet plan needs normals".into()).into());
+            }
+            _ => {}
+        }
+        check_len("forces", forces.len(), sources.len())?;
+        if let Some(n) = normals {
+            check_len("normals", n.len(), sources.len())?;
+        }
+        let nt = targets.map_or(sources.len(), |t| t.len());
+        check_len("out", out.len(), nt)?;
+        if u32::try_from(sources.len().max(nt)).is_err() {
+            return Err(DistError::TooManyPoints {
+                n: sources.len().max(nt),
+            });
+        }
+        check_finite("sources", sources)?;
+        check_finite("forces", forces)?;
+        if let Some(n) = normals {
+            check_finite("normals", n)?;
+        }
+        if let Some(t) = targets {
+            check_finite("targets", t)?;
+        }
+        Ok(())
+    }
+
+    fn apply<C: Comm + ?Sized>(
+        &mut self,
+        comm: &C,
+        sources: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        normals: Option<&[[f64; 3]]>,
+        targets: Option<&[[f64; 3]]>,
+        out: &mut [[f64; 3]],
+    ) -> Result<()> {
+        let t_all = Instant::now();
+        self.timings = DistTimings::default();
+        self.volume = CommVolume::default();
+        let local = self.check_local(sources, forces, normals, targets, out);
+        comm.agree(local.map_err(|e| e.to_string()))?;
+        // targets on every rank or on none: [given, not given] maximised over ranks
+        let mut flags = [
+            targets.is_some() as u8 as f64,
+            targets.is_none() as u8 as f64,
+        ];
+        comm.all_reduce_max(&mut flags);
+        if flags == [1.0, 1.0] {
+            return Err(DistError::Inconsistent(
+                "`targets` given on some ranks and not on others: give targets on every rank (an empty \
+                 list where a rank has none) or on none"
+                    .into(),
+            ));
+        }
+        self.timings.checks = t_all.elapsed().as_secs_f64();
+        let stresslet = normals.is_some();
+        let (l1, h1, m1) = (self.bx.lengths[0], self.geo.h[0], self.geo.m[0]);
+
+        // 2. migration to the slab owners
+        let t = Instant::now();
+        let dest: Vec<usize> = sources.iter().map(|x| self.owner_of(x)).collect();
+        let mut src_mig = Migration::plan(comm, &dest)?;
+        let width = if stresslet { 9 } else { 6 };
+        let mut rbuf = Vec::new();
+        self.volume.migrate += src_mig.forward(
+            comm,
+            width,
+            |i, rec| {
+                rec[..3].copy_from_slice(&sources[i]);
+                rec[3..6].copy_from_slice(&forces[i]);
+                if let Some(n) = normals {
+                    rec[6..9].copy_from_slice(&n[i]);
+                }
+            },
+            &mut rbuf,
+        )? + 8 * (self.size - 1);
+        let bx = self.bx;
+        let to_cell = |p: [f64; 3]| -> [f64; 3] {
+            let w = bx.wrap(p);
+            [slab_x(p[0], l1, h1, m1), w[1], w[2]]
+        };
+        let mut src = Owned::default();
+        for rec in rbuf.chunks_exact(width) {
+            let p = [rec[0], rec[1], rec[2]];
+            src.pos.push(p);
+            src.cell_pos.push(to_cell(p));
+            let mut s = [0.0; 6];
+            s[..width - 3].copy_from_slice(&rec[3..width]);
+            src.strength.push(s);
+        }
+        let mut tgt_mig = None;
+        let mut tgt_pos = Vec::new();
+        let mut tgt_cell = Vec::new();
+        if let Some(tg) = targets {
+            let dest: Vec<usize> = tg.iter().map(|x| self.owner_of(x)).collect();
+            let mut mig = Migration::plan(comm, &dest)?;
+            self.volume.migrate +=
+                mig.forward(comm, 3, |i, rec| rec.copy_from_slice(&tg[i]), &mut rbuf)?
+                    + 8 * (self.size - 1);
+            for rec in rbuf.chunks_exact(3) {
+                let p = [rec[0], rec[1], rec[2]];
+                tgt_pos.push(p);
+                tgt_cell.push(to_cell(p));
+            }
+            tgt_mig = Some(mig);
+        }
+        self.timings.migrate = t.elapsed().as_secs_f64();
+        let (t_pos, t_cell) = match targets {
+            Some(_) => (&tgt_pos, &tgt_cell),
+            None => (&src.pos, &src.cell_pos),
+        };
+        let n_tgt = t_pos.len();
+
+        // 3. real space with ghost sources
+        let t = Instant::now();
+        let rc = self.params.r_c;
+        let kmax = (rc / l1).ceil() as i64 + 1;
+        let mut gdest = Vec::new();
+        let mut gitem: Vec<(u32, f64)> = Vec::new();
+        for (i, p) in src.cell_pos.iter().enumerate() {
+            for k in -kmax..=kmax {
+                let x = p[0] + k as f64 * l1;
+                let lo = ((x - rc) / h1 - 1e-9).floor().max(0.0);
+                let hi = ((x + rc) / h1 + 1e-9).floor().min((m1 - 1) as f64);
+                if lo > hi {
+                    continue;
+                }
+                for d in self.xs.owner(lo as usize)..=self.xs.owner(hi as usize) {
+                    if d == self.rank && k == 0 {
+                        continue;
+                    }
+                    gdest.push(d);
+                    gitem.push((i as u32, x));
+                }
+            }
+        }
+        let mut gmig = Migration::plan(comm, &gdest)?;
+        let gw = if stresslet { 9 } else { 6 };
+        self.volume.ghosts += gmig.forward(
+            comm,
+            gw,
+            |j, rec| {
+                let (i, x) = gitem[j];
+                let i = i as usize;
+                let p = src.cell_pos[i];
+                rec[..3].copy_from_slice(&[x, p[1], p[2]]);
+                rec[3..gw].copy_from_slice(&src.strength[i][..gw - 3]);
+            },
+            &mut rbuf,
+        )? + 8 * (self.size - 1);
+        let mut all_pos = src.cell_pos.clone();
+        let mut all_str = src.strength.clone();
+        for rec in rbuf.chunks_exact(gw) {
+            all_pos.push([rec[0], rec[1], rec[2]]);
+            let mut s = [0.0; 6];
+            s[..gw - 3].copy_from_slice(&rec[3..gw]);
+            all_str.push(s);
+        }
+        self.timings.ghosts = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let own = self.xs.range(self.rank);
+        let margin = 1e-9 * h1;
+        let x_range = (
+            own.start as f64 * h1 - rc - margin,
+            own.end as f64 * h1 + rc + margin,
+        );
+        self.cells.build(&self.bx, rc, x_range, &all_pos, &all_str);
+        let mut u = vec![[0.0; 3]; n_tgt];
+        self.cells.sum(self.params.xi, stresslet, t_cell, &mut u);
+        self.timings.real_space = t.elapsed().as_secs_f64();
+
+        // 4. k space
+        self.kspace(comm, &src, targets.map(|_| t_pos.as_slice()), &mut u)?;
+
+        // zero mode of the stresslet
+        if let (Some(n), StressletZeroMode::MeanDipole) = (normals, self.opts.zero_mode) {
+            let mut m = [0.0; 3];
+            for s in 0..sources.len() {
+                let fn_ = forces[s][0] * n[s][0] + forces[s][1] * n[s][1] + forces[s][2] * n[s][2];
+                for d in 0..3 {
+                    m[d] += sources[s][d] * fn_;
+                }
+            }
+            comm.all_reduce_sum(&mut m);
+            let c = 8.0 * std::f64::consts::PI / self.bx.volume();
+            for v in u.iter_mut() {
+                for d in 0..3 {
+                    v[d] += c * m[d];
+                }
+            }
+        }
+
+        // 5. results back
+        let t = Instant::now();
+        let flat: Vec<f64> = u.iter().flatten().copied().collect();
+        let mig = tgt_mig.as_mut().unwrap_or(&mut src_mig);
+        self.volume.return_results += mig.backward(comm, 3, &flat, |i, rec| {
+            out[i] = [rec[0], rec[1], rec[2]];
+        })?;
+        self.timings.return_results = t.elapsed().as_secs_f64();
+        self.timings.total = t_all.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// Adds the k-space part at the owned targets (`None`: the owned sources) to `u`.
+    fn kspace<C: Comm + ?Sized>(
+        &mut self,
+        comm: &C,
+        src: &Owned,
+        targets: Option<&[[f64; 3]]>,
+        u: &mut [[f64; 3]],
+    ) -> Result<()> {
+        let g = self.geo;
+        let ncomp = ncomp(self.kind);
+        let t = Instant::now();
+        self.src_w.compute(&g, &self.window, &src.pos);
+        if let Some(tg) = targets {
+            self.tgt_w.compute(&g, &self.window, tg);
+        }
+        self.timings.weights = t.elapsed().as_secs_f64();
+
+        let t = Instant::now();
+        let q: Vec<f64> = match self.kind {
+            KernelKind::Stokeslet => self
+                .src_w
+                .order
+                .iter()
+                .flat_map(|&o| {
+                    let s = src.strength[o as usize];
+                    [s[0], s[1], s[2]]
+                })
+                .collect(),
+            KernelKind::Stresslet => self
+                .src_w
+                .order
+                .iter()
+                .flat_map(|&o| {
+                    let s = src.strength[o as usize];
+                    stresslet::symmetric_dipole([s[0], s[1], s[2]], [s[3], s[4], s[5]])
+                })
+                .collect(),
+        };
+        let glen = g.nl * ncomp * g.plane();
+        spread(&g, &self.src_w, ncomp, &q, &mut self.grid[..glen]);
+        fold_yz(&g, &mut self.grid[..glen]);
+        self.timings.spreading = t.elapsed().as_secs_f64();
+
+        let t = Instant::now();
+        self.halo
+            .fold(comm, &g, &self.grid[..glen], &mut self.real[..ncomp])?;
+        self.volume.fold += self.halo.bytes_sent_fold(self.rank, ncomp);
+        self.timings.halo += t.elapsed().as_secs_f64();
+
+        for c in 0..ncomp {
+            self.fft.forward(comm, &mut self.real[c], &mut self.spec[c])?;
+            let ft = self.fft.last_timings();
+            self.timings.fft_local += ft.local.as_secs_f64();
+            self.timings.fft_exchange += ft.exchange.as_secs_f64();
+            self.volume.fft += self.fft.bytes_sent();
+        }
+        let t = Instant::now();
+        self.ks.scale(&mut self.spec);
+        self.timings.kspace = t.elapsed().as_secs_f64();
+        for c in 0..3 {
+            self.fft.inverse(comm, &mut self.spec[c], &mut self.real[c])?;
+            let ft = self.fft.last_timings();
+            self.timings.fft_local += ft.local.as_secs_f64();
+            self.timings.fft_exchange += ft.exchange.as_secs_f64();
+            self.volume.fft += self.fft.bytes_sent();
+        }
+
+        let t = Instant::now();
+        let glen3 = g.nl * 3 * g.plane();
+        self.halo
+            .unfold(comm, &g, &self.real[..3], &mut self.grid[..glen3])?;
+        self.volume.unfold += self.halo.bytes_sent_unfold(self.rank, 3);
+        self.timings.halo += t.elapsed().as_secs_f64();
+
+        let t = Instant::now();
+        unfold_yz(&g, &mut self.grid[..glen3]);
+        let pw = if targets.is_some() {
+            &self.tgt_w
+        } else {
+            &self.src_w
+        };
+        let mut vals = vec![0.0; 3 * pw.len()];
+        gather3(&g, pw, &self.grid[..glen3], &mut vals);
+        for (v, &o) in vals.chunks_exact(3).zip(&pw.order) {
+            let t = &mut u[o as usize];
+            t[0] += v[0];
+            t[1] += v[1];
+            t[2] += v[2];
+        }
+        self.timings.gathering = t.elapsed().as_secs_f64();
+        Ok(())
+    }
+}
+
+/// Grid components spread by a kernel: the force (3) or the symmetric dipole (6).
+fn ncomp(kind: KernelKind) -> usize {
+    match kind {
+        KernelKind::Stokeslet => 3,
+        KernelKind::Stresslet => 6,
+    }
+}
+
+fn check_len(name: &'static str, got: usize, expected: usize) -> Result<()> {
+    if got == expected {
+        Ok(())
+    } else {
+        Err(DistError::LengthMismatch {
+            name,
+            got,
+            expected,
+        })
+    }
+}
+
+fn check_finite(name: &'static str, v: &[[f64; 3]]) -> Result<()> {
+    match v.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+        None => Ok(()),
+        Some(index) => Err(DistError::NonFinitePoint {
+            name,
+            index,
+            value: v[index],
+        }),
+    }
+}
+
+/// Gathers every rank's `local` vectors to rank 0 (a collective): `Some(v)` on rank 0 with `v[r]` rank
+/// `r`'s vectors in its order (for example the results of [`DistEwaldPlan::apply_stokeslet`], to be
+/// matched with the points each rank handed in), `None` on the other ranks.
+pub fn gather_to_root<C: Comm + ?Sized>(
+    comm: &C,
+    local: &[[f64; 3]],
+) -> Result<Option<Vec<Vec<[f64; 3]>>>> {
+    let flat: Vec<f64> = local.iter().flatten().copied().collect();
+    Ok(comm.gather_f64(&flat)?.map(|all| {
+        all.into_iter()
+            .map(|v| v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+            .collect()
+    }))
+}
