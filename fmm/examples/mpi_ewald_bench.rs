@@ -66,11 +66,7 @@ fn parse_args() -> Result<Args, String> {
                     .filter(|x| *x >= 1.0 && x.fract() == 0.0)
                     .ok_or_else(|| bad("a positive integer"))? as usize
             }
-            "--tol" => {
-                a.tol = v
-                    .parse()
-                    .map_err(|_| bad("a tolerance such as 1e-6"))?
-            }
+            "--tol" => a.tol = v.parse().map_err(|_| bad("a tolerance such as 1e-6"))?,
             "--reps" => a.reps = v.parse().map_err(|_| bad("a positive integer"))?,
             "--kernel" => {
                 a.kernel = match v.as_str() {
@@ -203,7 +199,11 @@ fn run(comm: &MpiComm, a: &Args) -> Result<(), DistError> {
         println!(
             "mpi_ewald_bench: {:?}, N {n_all} ({}), tol {:e}, {size} ranks x {} threads",
             a.kernel,
-            if a.weak { "weak: N per rank fixed" } else { "strong" },
+            if a.weak {
+                "weak: N per rank fixed"
+            } else {
+                "strong"
+            },
             a.tol,
             rayon::current_num_threads()
         );

@@ -199,7 +199,10 @@ impl DistEwaldPlan {
         ];
         let mut root = mine;
         comm.broadcast_f64(0, &mut root)?;
-        let same = mine.iter().zip(&root).all(|(a, b)| a.to_bits() == b.to_bits());
+        let same = mine
+            .iter()
+            .zip(&root)
+            .all(|(a, b)| a.to_bits() == b.to_bits());
         comm.agree(if same {
             Ok(())
         } else {
@@ -300,8 +303,7 @@ impl DistEwaldPlan {
     #[inline]
     fn owner_of(&self, x: &[f64; 3]) -> usize {
         let t = grid_coordinate(x[0], self.bx.lengths[0], self.geo.h[0], self.geo.m[0]);
-        self.xs
-            .owner((t as usize).min(self.geo.m[0] - 1))
+        self.xs.owner((t as usize).min(self.geo.m[0] - 1))
     }
 
     /// The periodic Stokeslet sum `out_t = sum_s sum_p S(x_t - x_s - p) f_s` (`k = 0` dropped) over the
@@ -344,7 +346,9 @@ impl DistEwaldPlan {
     ) -> Result<()> {
         match (self.kind, normals) {
             (KernelKind::Stokeslet, Some(_)) => {
-                return Err(FmmError::Unsupported("normals given to a Stokeslet plan".into()).into());
+                return Err(
+                    FmmError::Unsupported("normals given to a Stokeslet plan".into()).into(),
+                );
             }
             (KernelKind::Stresslet, None) => {
                 return Err(FmmError::Unsupported("a stresslet plan needs normals".into()).into());
@@ -600,7 +604,8 @@ impl DistEwaldPlan {
         self.timings.halo += t.elapsed().as_secs_f64();
 
         for c in 0..ncomp {
-            self.fft.forward(comm, &mut self.real[c], &mut self.spec[c])?;
+            self.fft
+                .forward(comm, &mut self.real[c], &mut self.spec[c])?;
             let ft = self.fft.last_timings();
             self.timings.fft_local += ft.local.as_secs_f64();
             self.timings.fft_exchange += ft.exchange.as_secs_f64();
@@ -610,7 +615,8 @@ impl DistEwaldPlan {
         self.ks.scale(&mut self.spec);
         self.timings.kspace = t.elapsed().as_secs_f64();
         for c in 0..3 {
-            self.fft.inverse(comm, &mut self.spec[c], &mut self.real[c])?;
+            self.fft
+                .inverse(comm, &mut self.spec[c], &mut self.real[c])?;
             let ft = self.fft.last_timings();
             self.timings.fft_local += ft.local.as_secs_f64();
             self.timings.fft_exchange += ft.exchange.as_secs_f64();
@@ -688,4 +694,116 @@ pub fn gather_to_root<C: Comm + ?Sized>(
             .map(|v| v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
             .collect()
     }))
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::DistEwaldPlan;
+    use crate::comm::SerialComm;
+    use crate::{EwaldOptions, EwaldPlan, KernelKind, PeriodicBox};
+
+    fn random(n: usize, scale: [f64; 3], lo: f64, hi: f64, rng: &mut ChaCha8Rng) -> Vec<[f64; 3]> {
+        (0..n)
+            .map(|_| std::array::from_fn(|d| scale[d] * rng.gen_range(lo..hi)))
+            .collect()
+    }
+
+    fn rel_diff(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+        let (mut d2, mut b2) = (0.0, 0.0);
+        for (x, y) in a.iter().zip(b) {
+            for c in 0..3 {
+                d2 += (x[c] - y[c]).powi(2);
+                b2 += y[c] * y[c];
+            }
+        }
+        (d2 / b2).sqrt()
+    }
+
+    #[test]
+    fn one_rank_matches_the_single_node_plan() {
+        // Same parameters, so only the order of additions differs (module docs): round-off, ~1e-15.
+        let comm = SerialComm::new();
+        let l = [1.0, 2.0, 3.0];
+        let bx = PeriodicBox::new(l).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let n = 3000;
+        let x = random(n, l, -0.3, 1.3, &mut rng);
+        let f = random(n, [1.0; 3], -1.0, 1.0, &mut rng);
+        let nrm = random(n, [1.0; 3], -1.0, 1.0, &mut rng);
+        let t = random(1001, l, 0.0, 1.0, &mut rng);
+        for kind in [KernelKind::Stokeslet, KernelKind::Stresslet] {
+            for targets in [None, Some(t.as_slice())] {
+                let mut opts = EwaldOptions::new(1e-5, n);
+                opts.n_targets_hint = targets.map(|t| t.len());
+                let mut serial = EwaldPlan::new(&bx, kind, opts.clone()).unwrap();
+                let mut dist = DistEwaldPlan::new(&comm, &bx, kind, opts).unwrap();
+                assert_eq!(serial.params().grid, dist.params().grid);
+                let nt = targets.map_or(n, |t| t.len());
+                let (mut a, mut b) = (vec![[0.0; 3]; nt], vec![[0.0; 3]; nt]);
+                match kind {
+                    KernelKind::Stokeslet => {
+                        serial.apply_stokeslet(&x, &f, targets, &mut a).unwrap();
+                        dist.apply_stokeslet(&comm, &x, &f, targets, &mut b)
+                            .unwrap();
+                    }
+                    KernelKind::Stresslet => {
+                        serial
+                            .apply_stresslet(&x, &f, &nrm, targets, &mut a)
+                            .unwrap();
+                        dist.apply_stresslet(&comm, &x, &f, &nrm, targets, &mut b)
+                            .unwrap();
+                    }
+                }
+                let e = rel_diff(&b, &a);
+                assert!(e < 1e-12, "{kind:?}, targets {}: {e:e}", targets.is_some());
+            }
+        }
+    }
+
+    #[test]
+    fn bad_input_is_refused_with_a_clear_error() {
+        let comm = SerialComm::new();
+        let bx = PeriodicBox::cube(1.0).unwrap();
+        let mut plan = DistEwaldPlan::new(
+            &comm,
+            &bx,
+            KernelKind::Stokeslet,
+            EwaldOptions::new(1e-4, 10),
+        )
+        .unwrap();
+        let x = vec![[0.1, 0.2, 0.3], [0.5, 0.5, 0.5]];
+        let mut f = vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+        let mut out = vec![[0.0; 3]; 2];
+        f[1][2] = f64::NAN;
+        let e = plan
+            .apply_stokeslet(&comm, &x, &f, None, &mut out)
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "rank 0 of 1 failed: `forces` is not finite at point 1: [0.0, 1.0, NaN]"
+        );
+        f[1][2] = 0.0;
+        let e = plan
+            .apply_stokeslet(&comm, &x, &f[..1], None, &mut out)
+            .unwrap_err();
+        assert!(e.to_string().contains("`forces` has 1 entries"), "{e}");
+        let e = plan
+            .apply_stresslet(&comm, &x, &f, &f, None, &mut out)
+            .unwrap_err();
+        assert!(
+            e.to_string().contains("normals given to a Stokeslet plan"),
+            "{e}"
+        );
+        let e = DistEwaldPlan::new(
+            &comm,
+            &bx,
+            KernelKind::Stokeslet,
+            EwaldOptions::new(0.5, 10),
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("tolerance"), "{e}");
+    }
 }

@@ -40,13 +40,7 @@ fn ghosts(g: &SlabGeometry) -> impl Iterator<Item = (usize, usize)> + '_ {
 
 impl PlaneHalo {
     /// The exchange lists of rank `rank` of `size` for the partition `xs` of the x-planes.
-    pub fn new(
-        bx: &PeriodicBox,
-        m: [usize; 3],
-        p: usize,
-        xs: &SlabPartition,
-        rank: usize,
-    ) -> Self {
+    pub fn new(bx: &PeriodicBox, m: [usize; 3], p: usize, xs: &SlabPartition, rank: usize) -> Self {
         let size = xs.parts();
         let geo = |r: usize| SlabGeometry::new(bx, m, p, xs.start(r), xs.len(r));
         let me = geo(rank);

@@ -49,8 +49,9 @@ impl SlabCells {
         let max_cells = 2 * pos.len().max(64);
         let mut div = 2.0;
         let cells: [usize; 3] = loop {
-            let c: [usize; 3] =
-                std::array::from_fn(|d| ((extent[d] * div / rc).floor() as usize).clamp(1, 1 << 20));
+            let c: [usize; 3] = std::array::from_fn(|d| {
+                ((extent[d] * div / rc).floor() as usize).clamp(1, 1 << 20)
+            });
             let total = c.iter().map(|&v| v as f64).product::<f64>();
             if total <= max_cells as f64 || div <= 1.0 {
                 break c;
@@ -89,7 +90,9 @@ impl SlabCells {
     #[inline]
     fn cell_index(&self, p: &[f64; 3]) -> [i64; 3] {
         let o = [p[0] - self.x_lo, p[1], p[2]];
-        std::array::from_fn(|d| ((o[d] / self.side[d]).max(0.0) as i64).min(self.cells[d] as i64 - 1))
+        std::array::from_fn(|d| {
+            ((o[d] / self.side[d]).max(0.0) as i64).min(self.cells[d] as i64 - 1)
+        })
     }
 
     #[inline]

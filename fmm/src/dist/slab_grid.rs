@@ -202,7 +202,13 @@ macro_rules! dispatch_p {
 
 /// Spreads the sorted strengths `q` (`ncomp` per point, point after point) onto the local grid `grid`
 /// (layout `[l][c][y][z]`, every entry overwritten).
-pub(crate) fn spread(g: &SlabGeometry, pw: &SlabWeights, ncomp: usize, q: &[f64], grid: &mut [f64]) {
+pub(crate) fn spread(
+    g: &SlabGeometry,
+    pw: &SlabWeights,
+    ncomp: usize,
+    q: &[f64],
+    grid: &mut [f64],
+) {
     dispatch_p!(g.p, spread_p, g, pw, ncomp, q, grid)
 }
 
