@@ -67,22 +67,25 @@ fn parse_args() -> Result<Args, String> {
     Ok(a)
 }
 
-/// One test case: kernel, box, tolerance, and whether the targets are a separate point set.
+/// One test case: kernel, box, tolerance, whether the targets are a separate point set, and expert
+/// overrides `(grid, support, r_c)`.
 struct Case {
     name: &'static str,
     kernel: KernelKind,
     lengths: [f64; 3],
     tol: f64,
     separate_targets: bool,
+    overrides: Option<([usize; 3], usize, f64)>,
 }
 
-const CASES: [Case; 5] = [
+const CASES: [Case; 6] = [
     Case {
         name: "stokeslet cube",
         kernel: KernelKind::Stokeslet,
         lengths: [1.0, 1.0, 1.0],
         tol: 1e-4,
         separate_targets: false,
+        overrides: None,
     },
     Case {
         name: "stokeslet 1x2x3",
@@ -90,6 +93,7 @@ const CASES: [Case; 5] = [
         lengths: [1.0, 2.0, 3.0],
         tol: 1e-4,
         separate_targets: false,
+        overrides: None,
     },
     Case {
         name: "stresslet cube",
@@ -97,6 +101,7 @@ const CASES: [Case; 5] = [
         lengths: [1.0, 1.0, 1.0],
         tol: 1e-4,
         separate_targets: false,
+        overrides: None,
     },
     Case {
         name: "stresslet 1x2x3",
@@ -104,6 +109,7 @@ const CASES: [Case; 5] = [
         lengths: [1.0, 2.0, 3.0],
         tol: 1e-4,
         separate_targets: false,
+        overrides: None,
     },
     Case {
         name: "stokeslet 1x2x3 targets",
@@ -111,6 +117,19 @@ const CASES: [Case; 5] = [
         lengths: [1.0, 2.0, 3.0],
         tol: 1e-4,
         separate_targets: true,
+        overrides: None,
+    },
+    // A coarse grid and a long cutoff: on 4 ranks each slab has 4 planes, fewer than its 10 ghost planes
+    // (which then reach two slabs away and wrap around), and r_c = 0.45 exceeds the slab width 0.25 (real-space
+    // ghosts go to several ranks, periodic images included). Not accurate to any tolerance, but the single-node
+    // plan with the same parameters computes the same sum.
+    Case {
+        name: "stresslet thin slabs",
+        kernel: KernelKind::Stresslet,
+        lengths: [1.0, 1.5, 1.0],
+        tol: 1e-3,
+        separate_targets: false,
+        overrides: Some(([16, 24, 16], 8, 0.45)),
     },
 ];
 
@@ -245,6 +264,11 @@ fn run_case(
     let mut opts = EwaldOptions::new(case.tol, n);
     if case.separate_targets {
         opts.n_targets_hint = Some(pts.tgt.len());
+    }
+    if let Some((grid, support, r_c)) = case.overrides {
+        opts.grid = Some(grid);
+        opts.support = Some(support);
+        opts.r_c = Some(r_c);
     }
     let so = owners(n, size, seed + 1);
     let to = owners(pts.tgt.len(), size, seed + 2);
