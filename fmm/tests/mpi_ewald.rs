@@ -14,8 +14,9 @@ use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-/// Generous bound on one mpirun: a run takes a few seconds here; a hang is what this guards against.
-const TIMEOUT: Duration = Duration::from_secs(120);
+/// Generous bound on one mpirun: a run takes seconds on a quiet machine and has taken up to two minutes
+/// here under a load average of 20 on 2 cores; a hang is what this guards against.
+const TIMEOUT: Duration = Duration::from_secs(600);
 
 /// The example binary, next to this test's `deps/` directory, (re)built once per test run by cargo with
 /// the same profile (a no-op when it is up to date, and never a stale binary).
