@@ -25,6 +25,16 @@ pub struct RunArgs {
 /// Runs the scene of `args`; prints where the outputs are. Exit code 2 for a bad scene or checkpoint, 1 for
 /// a failed run (after writing its last good state).
 pub fn run(args: &RunArgs) -> Result<()> {
+    if let Some(ranks) = launcher_ranks(|k| std::env::var(k).ok())
+        && ranks > 1
+    {
+        return Err(CliError::BadArgument(format!(
+            "hemobim run was started as {ranks} MPI ranks (mpirun -np {ranks}), but the distributed solver \
+             is not implemented yet: every rank would run the whole scene and write the same output folder. \
+             Run with one rank (threads: --threads N); the distributed spectral Ewald sum exists in \
+             hemobim-fmm (feature mpi), the distributed run does not"
+        )));
+    }
     let scene = load_scene(&args.scene)?;
     let options = RunOptions {
         out: args.out.clone(),
@@ -45,5 +55,51 @@ pub fn run(args: &RunArgs) -> Result<()> {
         }
         Err(e) if e.is_bad_input() => Err(CliError::BadArgument(e.to_string())),
         Err(e) => Err(CliError::RunFailed(e.to_string())),
+    }
+}
+
+/// The number of processes an MPI launcher started, from the environment variables that Open MPI
+/// (`OMPI_COMM_WORLD_SIZE`), MPICH/Hydra and Intel MPI (`PMI_SIZE`) and Slurm's `srun` (`SLURM_NTASKS`
+/// together with `PMI_RANK`, only when a PMI rank is set, so that a plain batch job is not mistaken for a
+/// launch) export to every rank; `None` when none is set or it is not a number.
+pub fn launcher_ranks(var: impl Fn(&str) -> Option<String>) -> Option<usize> {
+    let parse = |k: &str| var(k).and_then(|v| v.trim().parse::<usize>().ok());
+    parse("OMPI_COMM_WORLD_SIZE")
+        .or_else(|| parse("PMI_SIZE"))
+        .or_else(|| {
+            if var("PMI_RANK").is_some() {
+                parse("SLURM_NTASKS")
+            } else {
+                None
+            }
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::launcher_ranks;
+
+    #[test]
+    fn detects_launchers_and_ignores_plain_environments() {
+        let env = |pairs: &'static [(&'static str, &'static str)]| {
+            move |k: &str| {
+                pairs
+                    .iter()
+                    .find(|(n, _)| *n == k)
+                    .map(|(_, v)| (*v).to_string())
+            }
+        };
+        assert_eq!(
+            launcher_ranks(env(&[("OMPI_COMM_WORLD_SIZE", "2")])),
+            Some(2)
+        );
+        assert_eq!(launcher_ranks(env(&[("PMI_SIZE", "4")])), Some(4));
+        assert_eq!(launcher_ranks(env(&[("SLURM_NTASKS", "8")])), None);
+        assert_eq!(
+            launcher_ranks(env(&[("SLURM_NTASKS", "8"), ("PMI_RANK", "0")])),
+            Some(8)
+        );
+        assert_eq!(launcher_ranks(env(&[("OMPI_COMM_WORLD_SIZE", "x")])), None);
+        assert_eq!(launcher_ranks(env(&[])), None);
     }
 }
