@@ -26,10 +26,10 @@ pub struct RenderArgs {
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
     /// Camera azimuth and elevation in degrees.
-    #[arg(long, value_name = "AZ,EL", value_delimiter = ',', num_args = 2, default_values_t = [-60.0, 25.0])]
+    #[arg(long, value_name = "AZ,EL", allow_hyphen_values = true, value_delimiter = ',', default_values_t = [-60.0, 25.0])]
     pub view: Vec<f64>,
     /// Picture width and height in pixels.
-    #[arg(long, value_name = "W,H", value_delimiter = ',', num_args = 2, default_values_t = [900, 600])]
+    #[arg(long, value_name = "W,H", value_delimiter = ',', default_values_t = [900, 600])]
     pub size: Vec<u32>,
 }
 
@@ -39,6 +39,18 @@ fn input(e: VtpReadError) -> CliError {
 
 /// Reads the chosen frame, draws it and writes the SVG; prints the file written.
 pub fn run(args: &RenderArgs) -> Result<()> {
+    if args.view.len() != 2 {
+        return Err(CliError::BadArgument(format!(
+            "--view {:?}: give two numbers AZ,EL (degrees)",
+            args.view
+        )));
+    }
+    if args.size.len() != 2 {
+        return Err(CliError::BadArgument(format!(
+            "--size {:?}: give two numbers W,H (pixels)",
+            args.size
+        )));
+    }
     let entries = read_pvd(&args.pvd).map_err(input)?;
     let time = match args.time {
         None => entries
