@@ -6,105 +6,26 @@
 //! `cargo test -p hemobim-fmm --release --features mpi --test mpi_fft`. The test runs `cargo build` for
 //! the example first (same profile), so it never runs a stale binary.
 
-use std::io::Read;
+mod support;
+
 use std::path::PathBuf;
-use std::process::{Command, Stdio};
 use std::sync::OnceLock;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use support::mpirun::{Run, build_example, our_error_lines};
 
 /// Generous bound on one mpirun: a run takes about a second here; a hang is what this guards against.
 const TIMEOUT: Duration = Duration::from_secs(120);
 
-/// The example binary, next to this test's `deps/` directory, (re)built once per test run by cargo with
-/// the same profile (a no-op when it is up to date, and never a stale binary).
+/// The example binary, (re)built once per test run by cargo with the test's profile.
 fn example() -> &'static PathBuf {
     static BIN: OnceLock<PathBuf> = OnceLock::new();
-    BIN.get_or_init(|| {
-        let exe = std::env::current_exe().expect("test executable path");
-        let profile_dir = exe
-            .parent()
-            .and_then(|d| d.parent())
-            .expect("target/<profile>/deps/<test>");
-        let bin = profile_dir.join("examples").join("mpi_fft_check");
-        {
-            let release = profile_dir.file_name().is_some_and(|n| n == "release");
-            let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-            let mut cmd = Command::new(cargo);
-            cmd.args([
-                "build",
-                "-p",
-                "hemobim-fmm",
-                "--features",
-                "mpi",
-                "--example",
-                "mpi_fft_check",
-            ]);
-            if release {
-                cmd.arg("--release");
-            }
-            let st = cmd.status().expect("run cargo to build the example");
-            assert!(st.success(), "building example mpi_fft_check failed");
-        }
-        bin
-    })
+    BIN.get_or_init(|| build_example("hemobim-fmm", "mpi_fft_check"))
 }
 
-struct Run {
-    code: Option<i32>,
-    stdout: String,
-    stderr: String,
-}
-
-/// Runs `mpirun -np <np> --bind-to none mpi_fft_check <args>` with the environment that root and
-/// oversubscription need, and fails the test if it does not finish within [`TIMEOUT`].
+/// Runs `mpirun -np <np> --bind-to none mpi_fft_check <args>` (one thread per rank), failing on [`TIMEOUT`].
 fn mpirun(np: usize, args: &[&str]) -> Run {
-    let mut child = Command::new("mpirun")
-        .args(["--bind-to", "none", "-np", &np.to_string()])
-        .arg(example())
-        .args(args)
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-        .env("OMPI_MCA_rmaps_base_oversubscribe", "1")
-        .env("RAYON_NUM_THREADS", "1")
-        .env("RUST_BACKTRACE", "0")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("mpirun is installed (openmpi-bin)");
-    let mut out = child.stdout.take().expect("piped stdout");
-    let mut err = child.stderr.take().expect("piped stderr");
-    let t_out = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = out.read_to_string(&mut s);
-        s
-    });
-    let t_err = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = err.read_to_string(&mut s);
-        s
-    });
-    let start = Instant::now();
-    let status = loop {
-        if let Some(st) = child.try_wait().expect("wait for mpirun") {
-            break st;
-        }
-        if start.elapsed() > TIMEOUT {
-            // SIGTERM lets mpirun take its ranks down; SIGKILL if it does not.
-            let _ = Command::new("kill")
-                .args(["-TERM", &child.id().to_string()])
-                .status();
-            std::thread::sleep(Duration::from_secs(5));
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("mpirun -np {np} {args:?} did not finish within {TIMEOUT:?}: a rank hangs");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    Run {
-        code: status.code(),
-        stdout: t_out.join().expect("stdout reader"),
-        stderr: t_err.join().expect("stderr reader"),
-    }
+    support::mpirun::mpirun(example(), np, args, &[], TIMEOUT)
 }
 
 #[test]
@@ -122,14 +43,6 @@ fn distributed_fft_matches_single_node_on_1_2_4_ranks() {
         assert!(r.stdout.contains("collectives: ok"), "{}", r.stdout);
         assert!(r.stdout.contains("all checks passed"), "{}", r.stdout);
     }
-}
-
-/// The one line our program prints for an agreed failure; mpirun's own banner follows it.
-fn our_error_lines(stderr: &str) -> Vec<&str> {
-    stderr
-        .lines()
-        .filter(|l| l.starts_with("error: "))
-        .collect()
 }
 
 #[test]
