@@ -20,6 +20,8 @@ pub mod kernels;
 pub mod periodic_box;
 
 pub use error::{FmmError, Result};
-pub use ewald::{EwaldOptions, EwaldParams, EwaldPlan, PhaseTimings, StressletZeroMode};
+pub use ewald::{
+    EwaldOptions, EwaldParams, EwaldPlan, PhaseTimings, PreparedPoints, StressletZeroMode,
+};
 pub use kernels::KernelKind;
 pub use periodic_box::PeriodicBox;

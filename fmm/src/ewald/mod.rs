@@ -30,7 +30,7 @@ pub mod spread;
 pub mod window;
 
 pub use params::{ErrorEstimate, EwaldOptions, EwaldParams};
-pub use plan::{EwaldPlan, PhaseTimings};
+pub use plan::{EwaldPlan, PhaseTimings, PreparedPoints};
 pub use realspace::CellList;
 pub use window::{Window, WindowKind};
 

@@ -17,7 +17,7 @@ use super::fft3d::Fft3d;
 use super::gather::{gather, unfold};
 use super::kspace::KSpace;
 use super::params::{EwaldOptions, EwaldParams, select};
-use super::realspace::{CellList, RealScratch, Strengths, real_space_sum};
+use super::realspace::{CellList, RealScratch, Strengths, TargetCells, real_space_sum};
 use super::spread::{GridGeometry, PointWeights, fold, spread};
 use super::window::Window;
 use crate::direct::EwaldPart;
@@ -45,6 +45,62 @@ pub struct PhaseTimings {
     pub total: f64,
 }
 
+/// What a prepared point set must agree on with the plan that uses it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct PrepKey {
+    lengths: [f64; 3],
+    r_c: f64,
+    grid: [usize; 3],
+    support: usize,
+    beta: f64,
+    window: super::window::WindowKind,
+}
+
+/// Source and target positions prepared once for many applies with changing strengths (the GMRES
+/// iterations of a boundary integral solve): the sources sorted into the real-space cell list, the
+/// targets (when they are not the sources) sorted into its cells, and the window weights of both
+/// sorted by grid slab. Made by [`EwaldPlan::prepare`] (or refilled by [`EwaldPlan::prepare_into`]);
+/// used by [`EwaldPlan::apply_prepared`]. It holds the sources as given (for the stresslet's
+/// `MeanDipole` zero mode) and about `(24 P + 100)` bytes per point with support `P`.
+#[derive(Clone, Debug, Default)]
+pub struct PreparedPoints {
+    key: Option<PrepKey>,
+    sources: Vec<[f64; 3]>,
+    n_targets: usize,
+    separate_targets: bool,
+    cells: CellList,
+    tcells: TargetCells,
+    src_w: PointWeights,
+    tgt_w: PointWeights,
+}
+
+impl PreparedPoints {
+    /// Number of sources.
+    pub fn n_sources(&self) -> usize {
+        self.sources.len()
+    }
+
+    /// Number of targets (the sources' number when the targets are the sources).
+    pub fn n_targets(&self) -> usize {
+        self.n_targets
+    }
+
+    /// The real-space cell list of the sources (for near-field corrections, as
+    /// [`EwaldPlan::neighbours`]).
+    pub fn neighbours(&self) -> &CellList {
+        &self.cells
+    }
+
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        self.sources.capacity() * 24
+            + self.cells.bytes()
+            + self.tcells.bytes()
+            + self.src_w.bytes()
+            + self.tgt_w.bytes()
+    }
+}
+
 /// A spectral Ewald plan for one kernel in one box (module docs of [`crate::ewald`]).
 pub struct EwaldPlan {
     bx: PeriodicBox,
@@ -58,9 +114,8 @@ pub struct EwaldPlan {
     real: Vec<f64>,
     a: Vec<Complex64>,
     b: Vec<Vec<Complex64>>,
-    src_w: PointWeights,
-    tgt_w: PointWeights,
-    cells: CellList,
+    /// The points of the last [`EwaldPlan::apply_part`].
+    own: PreparedPoints,
     table: RadialTable,
     rscratch: RealScratch,
     qbuf: Vec<f64>,
@@ -110,9 +165,7 @@ impl EwaldPlan {
             window,
             fft,
             ks,
-            src_w: PointWeights::default(),
-            tgt_w: PointWeights::default(),
-            cells: CellList::default(),
+            own: PreparedPoints::default(),
             table,
             rscratch: RealScratch::default(),
             qbuf: Vec::new(),
@@ -156,10 +209,12 @@ impl EwaldPlan {
         self.timings
     }
 
-    /// The cell list of the sources built by the last apply (for near-field corrections: iterate the
-    /// source images within `r_c` of a point with [`CellList::for_each_neighbour`]).
+    /// The cell list of the sources built by the last [`EwaldPlan::apply_part`] (or `apply_stokeslet`,
+    /// `apply_stresslet`; not by `apply_prepared`, whose list is [`PreparedPoints::neighbours`]), for
+    /// near-field corrections: iterate the source images within `r_c` of a point with
+    /// [`CellList::for_each_neighbour`].
     pub fn neighbours(&self) -> &CellList {
-        &self.cells
+        &self.own.cells
     }
 
     /// The real-space Stokeslet pair kernel of this plan, `S^R(r)` at its `xi` (the point contribution
@@ -177,9 +232,9 @@ impl EwaldPlan {
     pub fn memory_bytes(&self) -> usize {
         self.real.capacity() * 8
             + (self.a.capacity() + self.b.iter().map(|v| v.capacity()).sum::<usize>()) * 16
-            + (self.src_w.w.capacity() + self.tgt_w.w.capacity()) * 8
-            + (self.src_w.base.capacity() + self.tgt_w.base.capacity()) * 12
+            + self.own.memory_bytes()
             + self.rscratch.bytes()
+            + (self.qbuf.capacity() + self.gbuf.capacity()) * 8
     }
 
     /// The periodic Stokeslet sum `out_t = sum_s sum_p S(x_t - x_s - p) f_s` (`k = 0` dropped) at the
@@ -226,8 +281,140 @@ impl EwaldPlan {
         out: &mut [[f64; 3]],
     ) -> Result<()> {
         let t_all = Instant::now();
-        check_len("forces", forces, sources.len())?;
         check_finite("sources", sources)?;
+        if let Some(tg) = targets {
+            check_finite("targets", tg)?;
+        }
+        let nt = targets.map_or(sources.len(), <[_]>::len);
+        self.check_strengths(sources.len(), nt, forces, normals, out)?;
+        self.timings = PhaseTimings::default();
+        out.fill([0.0; 3]);
+        if sources.is_empty() || nt == 0 {
+            return Ok(());
+        }
+        let mut own = std::mem::take(&mut self.own);
+        let mut tm = PhaseTimings::default();
+        self.fill_prepared(
+            &mut own,
+            sources,
+            targets,
+            part != EwaldPart::Fourier,
+            part != EwaldPart::Real,
+            false,
+            &mut tm,
+        );
+        self.run_prepared(part, &own, sources, forces, normals, out, &mut tm);
+        self.own = own;
+        tm.total = t_all.elapsed().as_secs_f64();
+        self.timings = tm;
+        Ok(())
+    }
+
+    /// Prepares `sources` and `targets` (`None`: the sources) for [`EwaldPlan::apply_prepared`]: sorts
+    /// them into the cell list and computes their window weights ([`PreparedPoints`]). The phase
+    /// timings record the cell lists under `real_space` and the weights under `weights`.
+    pub fn prepare(
+        &mut self,
+        sources: &[[f64; 3]],
+        targets: Option<&[[f64; 3]]>,
+    ) -> Result<PreparedPoints> {
+        let mut prep = PreparedPoints::default();
+        self.prepare_into(&mut prep, sources, targets)?;
+        Ok(prep)
+    }
+
+    /// As [`EwaldPlan::prepare`], refilling `prep` and reusing its buffers (no allocation when the
+    /// point counts do not grow).
+    pub fn prepare_into(
+        &mut self,
+        prep: &mut PreparedPoints,
+        sources: &[[f64; 3]],
+        targets: Option<&[[f64; 3]]>,
+    ) -> Result<()> {
+        let t_all = Instant::now();
+        check_finite("sources", sources)?;
+        if let Some(tg) = targets {
+            check_finite("targets", tg)?;
+        }
+        let mut tm = PhaseTimings::default();
+        self.fill_prepared(prep, sources, targets, true, true, true, &mut tm);
+        tm.total = t_all.elapsed().as_secs_f64();
+        self.timings = tm;
+        Ok(())
+    }
+
+    /// The Stokeslet sum (`normals = None`) or the stresslet sum (`normals` given) over the prepared
+    /// sources at the prepared targets, into `out` (length [`PreparedPoints::n_targets`]): the same
+    /// result, bit for bit, as [`EwaldPlan::apply_stokeslet`] / [`EwaldPlan::apply_stresslet`] on the
+    /// points `prep` was made from. Does not allocate after its first call at a given size.
+    pub fn apply_prepared(
+        &mut self,
+        prep: &PreparedPoints,
+        strengths: &[[f64; 3]],
+        normals: Option<&[[f64; 3]]>,
+        out: &mut [[f64; 3]],
+    ) -> Result<()> {
+        self.apply_prepared_part(EwaldPart::Total, prep, strengths, normals, out)
+    }
+
+    /// One part of [`EwaldPlan::apply_prepared`] (as [`EwaldPlan::apply_part`]).
+    pub fn apply_prepared_part(
+        &mut self,
+        part: EwaldPart,
+        prep: &PreparedPoints,
+        strengths: &[[f64; 3]],
+        normals: Option<&[[f64; 3]]>,
+        out: &mut [[f64; 3]],
+    ) -> Result<()> {
+        let t_all = Instant::now();
+        let key = self.prep_key();
+        if prep.key != Some(key) {
+            return Err(FmmError::InvalidParameter {
+                name: "prepared points",
+                value: match prep.key {
+                    None => "empty (not made by prepare)".into(),
+                    Some(k) => format!("{k:?}"),
+                },
+                allowed: format!(
+                    "points prepared by a plan with the same box, cutoff and grid: {key:?}"
+                ),
+            });
+        }
+        let ns = prep.sources.len();
+        self.check_strengths(ns, prep.n_targets, strengths, normals, out)?;
+        self.timings = PhaseTimings::default();
+        out.fill([0.0; 3]);
+        if ns == 0 || prep.n_targets == 0 {
+            return Ok(());
+        }
+        let mut tm = PhaseTimings::default();
+        self.run_prepared(part, prep, &prep.sources, strengths, normals, out, &mut tm);
+        tm.total = t_all.elapsed().as_secs_f64();
+        self.timings = tm;
+        Ok(())
+    }
+
+    fn prep_key(&self) -> PrepKey {
+        PrepKey {
+            lengths: self.bx.lengths,
+            r_c: self.params.r_c,
+            grid: self.params.grid,
+            support: self.params.support,
+            beta: self.params.beta,
+            window: self.params.window,
+        }
+    }
+
+    /// Checks the strengths against the plan's kernel and the point counts.
+    fn check_strengths(
+        &self,
+        ns: usize,
+        nt: usize,
+        forces: &[[f64; 3]],
+        normals: Option<&[[f64; 3]]>,
+        out: &[[f64; 3]],
+    ) -> Result<()> {
+        check_len("forces", forces, ns)?;
         check_finite("forces", forces)?;
         match (self.kind, normals) {
             (KernelKind::Stokeslet, Some(_)) => {
@@ -241,40 +428,89 @@ impl EwaldPlan {
                 ));
             }
             (KernelKind::Stresslet, Some(n)) => {
-                check_len("normals", n, sources.len())?;
+                check_len("normals", n, ns)?;
                 check_finite("normals", n)?;
             }
             _ => {}
         }
-        let tg = targets.unwrap_or(sources);
-        check_finite("targets", tg)?;
-        check_len("out", out, tg.len())?;
-        out.fill([0.0; 3]);
-        self.timings = PhaseTimings::default();
-        if sources.is_empty() || tg.is_empty() {
-            return Ok(());
+        check_len("out", out, nt)
+    }
+
+    /// Sorts the points into the cell list (`real`) and computes their window weights (`kspace`);
+    /// `keep_sources` stores a copy of the sources (for a prepared set used without them).
+    #[allow(clippy::too_many_arguments)]
+    fn fill_prepared(
+        &self,
+        prep: &mut PreparedPoints,
+        sources: &[[f64; 3]],
+        targets: Option<&[[f64; 3]]>,
+        real: bool,
+        kspace: bool,
+        keep_sources: bool,
+        tm: &mut PhaseTimings,
+    ) {
+        prep.key = Some(self.prep_key());
+        prep.sources.clear();
+        if keep_sources {
+            prep.sources.extend_from_slice(sources);
         }
+        prep.n_targets = targets.map_or(sources.len(), <[_]>::len);
+        prep.separate_targets = targets.is_some();
+        if sources.is_empty() || prep.n_targets == 0 {
+            return;
+        }
+        if real {
+            let t = Instant::now();
+            prep.cells.build(&self.bx, self.params.r_c, sources);
+            if let Some(tg) = targets {
+                prep.tcells.build(&prep.cells, tg);
+            }
+            tm.real_space += t.elapsed().as_secs_f64();
+        }
+        if kspace {
+            let t = Instant::now();
+            prep.src_w
+                .compute(&self.bx, &self.geom, &self.window, sources);
+            if let Some(tg) = targets {
+                prep.tgt_w.compute(&self.bx, &self.geom, &self.window, tg);
+            }
+            tm.weights += t.elapsed().as_secs_f64();
+        }
+    }
+
+    /// The sum over prepared points (inputs checked; `sources` as given, for the zero mode).
+    #[allow(clippy::too_many_arguments)]
+    fn run_prepared(
+        &mut self,
+        part: EwaldPart,
+        prep: &PreparedPoints,
+        sources: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        normals: Option<&[[f64; 3]]>,
+        out: &mut [[f64; 3]],
+        tm: &mut PhaseTimings,
+    ) {
         let xi = self.params.xi;
         if part != EwaldPart::Fourier {
             let t = Instant::now();
-            self.cells.build(&self.bx, self.params.r_c, sources);
             let st = match normals {
                 None => Strengths::Stokeslet(forces),
                 Some(n) => Strengths::Stresslet(forces, n),
             };
             real_space_sum(
-                &mut self.cells,
+                &prep.cells,
+                prep.separate_targets.then_some(&prep.tcells),
                 &self.table,
                 xi,
                 st,
-                targets,
                 &mut self.rscratch,
                 out,
             );
-            self.timings.real_space = t.elapsed().as_secs_f64();
+            tm.real_space += t.elapsed().as_secs_f64();
         }
         if part != EwaldPart::Real {
-            self.kspace_part(sources, forces, normals, targets, out);
+            let tgt_w = prep.separate_targets.then_some(&prep.tgt_w);
+            self.kspace_part(&prep.src_w, tgt_w, forces, normals, out, tm);
             if let (Some(n), StressletZeroMode::MeanDipole) = (normals, self.opts.zero_mode) {
                 let mut m = [0.0; 3];
                 for s in 0..sources.len() {
@@ -292,26 +528,19 @@ impl EwaldPlan {
                 }
             }
         }
-        self.timings.total = t_all.elapsed().as_secs_f64();
-        Ok(())
     }
 
     fn kspace_part(
         &mut self,
-        sources: &[[f64; 3]],
+        src_w: &PointWeights,
+        tgt_w: Option<&PointWeights>,
         forces: &[[f64; 3]],
         normals: Option<&[[f64; 3]]>,
-        targets: Option<&[[f64; 3]]>,
         out: &mut [[f64; 3]],
+        tm: &mut PhaseTimings,
     ) {
         let g = self.geom;
-        let t = Instant::now();
-        self.src_w.compute(&self.bx, &g, &self.window, sources);
-        if let Some(tg) = targets {
-            self.tgt_w.compute(&self.bx, &g, &self.window, tg);
-        }
-        self.timings.weights += t.elapsed().as_secs_f64();
-        let ns = sources.len();
+        let ns = src_w.len();
         self.qbuf.resize(ns, 0.0);
         let ncomp = match normals {
             None => 3,
@@ -325,7 +554,7 @@ impl EwaldPlan {
         }
         for c in 0..ncomp {
             let t = Instant::now();
-            let order = &self.src_w.order;
+            let order = &src_w.order;
             match normals {
                 None => {
                     for (q, &o) in self.qbuf.iter_mut().zip(order) {
@@ -339,44 +568,40 @@ impl EwaldPlan {
                     }
                 }
             }
-            spread(&g, &self.src_w, &self.qbuf, &mut self.real);
+            spread(&g, src_w, &self.qbuf, &mut self.real);
             fold(&g, &mut self.real);
-            self.timings.spreading += t.elapsed().as_secs_f64();
+            tm.spreading += t.elapsed().as_secs_f64();
             let t = Instant::now();
             let dst = if normals.is_some() { 3 } else { c };
             self.fft
                 .forward(&g, &mut self.real, &mut self.a, &mut self.b[dst]);
-            self.timings.fft += t.elapsed().as_secs_f64();
+            tm.fft += t.elapsed().as_secs_f64();
             if normals.is_some() {
                 let t = Instant::now();
                 let (out3, work) = self.b.split_at_mut(3);
                 self.ks.accumulate_stresslet(c, &work[0], out3);
-                self.timings.kspace += t.elapsed().as_secs_f64();
+                tm.kspace += t.elapsed().as_secs_f64();
             }
         }
         if normals.is_none() {
             let t = Instant::now();
             self.ks.scale_stokeslet(&mut self.b);
-            self.timings.kspace += t.elapsed().as_secs_f64();
+            tm.kspace += t.elapsed().as_secs_f64();
         }
-        let pw = if targets.is_some() {
-            &self.tgt_w
-        } else {
-            &self.src_w
-        };
+        let pw = tgt_w.unwrap_or(src_w);
         self.gbuf.resize(pw.len(), 0.0);
         for j in 0..3 {
             let t = Instant::now();
             self.fft
                 .inverse(&g, &mut self.b[j], &mut self.a, &mut self.real);
-            self.timings.fft += t.elapsed().as_secs_f64();
+            tm.fft += t.elapsed().as_secs_f64();
             let t = Instant::now();
             unfold(&g, &mut self.real);
             gather(&g, pw, &self.real, &mut self.gbuf);
             for (v, &o) in self.gbuf.iter().zip(&pw.order) {
                 out[o as usize][j] += *v;
             }
-            self.timings.gathering += t.elapsed().as_secs_f64();
+            tm.gathering += t.elapsed().as_secs_f64();
         }
     }
 }

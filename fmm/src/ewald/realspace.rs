@@ -84,8 +84,8 @@ pub struct CellList {
     index: Vec<usize>,
     /// Wrapped position of each sorted entry.
     pos: Vec<[f64; 3]>,
-    /// Sorted positions and strengths, one array per component: `x, y, z, f1, f2, f3, n1, n2, n3`.
-    soa: [Vec<f64>; 9],
+    /// Sorted positions, one array per component: `x, y, z`.
+    soa: [Vec<f64>; 3],
     /// `(cell, index)` sort keys (scratch).
     keys: Vec<(u32, u32)>,
 }
@@ -145,7 +145,7 @@ impl CellList {
                 }
             });
         let pos = &self.pos;
-        for (d, v) in self.soa[..3].iter_mut().enumerate() {
+        for (d, v) in self.soa.iter_mut().enumerate() {
             v.resize(n, 0.0);
             v.par_chunks_mut(4096).enumerate().for_each(|(c, ch)| {
                 for (k, x) in ch.iter_mut().enumerate() {
@@ -188,15 +188,34 @@ impl CellList {
         });
     }
 
-    /// Copies the strengths into cell order.
-    fn load_strengths(&mut self, st: Strengths<'_>) {
+    /// Number of points in the list.
+    pub fn len(&self) -> usize {
+        self.index.len()
+    }
+
+    /// Whether the list holds no points.
+    pub fn is_empty(&self) -> bool {
+        self.index.is_empty()
+    }
+
+    /// Bytes held by the list's buffers.
+    pub fn bytes(&self) -> usize {
+        self.start.capacity() * 8
+            + self.index.capacity() * 8
+            + self.pos.capacity() * 24
+            + self.soa.iter().map(|v| v.capacity() * 8).sum::<usize>()
+            + self.keys.capacity() * 8
+    }
+
+    /// Copies the strengths into cell order, into `soa` (`f1, f2, f3, n1, n2, n3`).
+    fn load_strengths(&self, st: Strengths<'_>, soa: &mut [Vec<f64>; 6]) {
         let n = self.index.len();
         let idx = &self.index;
         let ncomp = match st {
             Strengths::Stokeslet(_) => 3,
             Strengths::Stresslet(..) => 6,
         };
-        for (c, v) in self.soa[3..3 + ncomp].iter_mut().enumerate() {
+        for (c, v) in soa[..ncomp].iter_mut().enumerate() {
             v.resize(n, 0.0);
             let src = match (st, c) {
                 (Strengths::Stokeslet(f), _) | (Strengths::Stresslet(f, _), 0..=2) => f,
@@ -292,22 +311,55 @@ pub(crate) enum Strengths<'a> {
     Stresslet(&'a [[f64; 3]], &'a [[f64; 3]]),
 }
 
-/// Scratch of the real-space sum: the sorted targets (when they are not the sources) and the results in
-/// sorted order.
+/// Targets that are not the sources, sorted into the cells of a source [`CellList`].
 #[derive(Clone, Debug, Default)]
-pub(crate) struct RealScratch {
+pub(crate) struct TargetCells {
     keys: Vec<(u32, u32)>,
     start: Vec<usize>,
     pos: Vec<[f64; 3]>,
+}
+
+impl TargetCells {
+    /// Sorts `tg` into the cells of `list` (built before), reusing the buffers.
+    pub(crate) fn build(&mut self, list: &CellList, tg: &[[f64; 3]]) {
+        let (Some(bx), Some(layout)) = (list.bx, list.layout) else {
+            return;
+        };
+        sort_keys(&bx, &layout, tg, &mut self.keys);
+        cell_starts(&self.keys, layout.len(), &mut self.start);
+        self.pos.resize(tg.len(), [0.0; 3]);
+        let keys = &self.keys;
+        self.pos
+            .par_chunks_mut(4096)
+            .enumerate()
+            .for_each(|(c, ch)| {
+                for (k, p) in ch.iter_mut().enumerate() {
+                    *p = bx.wrap(tg[keys[c * 4096 + k].1 as usize]);
+                }
+            });
+    }
+
+    /// Bytes held.
+    pub(crate) fn bytes(&self) -> usize {
+        self.keys.capacity() * 8 + self.start.capacity() * 8 + self.pos.capacity() * 24
+    }
+}
+
+/// Scratch of the real-space sum: the strengths in cell order and the results in sorted order.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct RealScratch {
+    strengths: [Vec<f64>; 6],
     res: Vec<[f64; 3]>,
 }
 
 impl RealScratch {
     /// Bytes held.
     pub(crate) fn bytes(&self) -> usize {
-        self.keys.capacity() * 8
-            + self.start.capacity() * 8
-            + (self.pos.capacity() + self.res.capacity()) * 24
+        self.strengths
+            .iter()
+            .map(|v| v.capacity() * 8)
+            .sum::<usize>()
+            + self.res.capacity() * 24
     }
 }
 
@@ -318,43 +370,29 @@ type SortedTargets<'a> = (&'a [[f64; 3]], &'a [usize], Option<&'a [(u32, u32)]>)
 /// Target cells per parallel task are grouped to about this many targets.
 const TARGETS_PER_TASK: usize = 1024;
 
-/// Adds the real-space part at every target to `out` (same order as `targets`; `None`: the sources),
-/// with the self term of the Stokeslet at coincident pairs. `table` holds the radial factors of the
-/// kernel at `xi` up to the list's cutoff.
+/// Adds the real-space part at every target to `out` (same order as the targets; `None`: the
+/// sources), with the self term of the Stokeslet at coincident pairs. `targets` were sorted into the
+/// cells of `list` by [`TargetCells::build`]. `table` holds the radial factors of the kernel at `xi` up
+/// to the list's cutoff.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn real_space_sum(
-    list: &mut CellList,
+    list: &CellList,
+    targets: Option<&TargetCells>,
     table: &RadialTable,
     xi: f64,
     strengths: Strengths<'_>,
-    targets: Option<&[[f64; 3]]>,
     scratch: &mut RealScratch,
     out: &mut [[f64; 3]],
 ) {
     let (Some(bx), Some(layout)) = (list.bx, list.layout) else {
         return;
     };
-    list.load_strengths(strengths);
-    let list = &*list;
+    list.load_strengths(strengths, &mut scratch.strengths);
     let nc = layout.len();
-    // targets sorted by cell: the sources' own order, or sorted here
+    // targets sorted by cell: the sources' own order, or sorted before
     let (tpos, tstart, tindex): SortedTargets<'_> = match targets {
         None => (&list.pos, &list.start, None),
-        Some(tg) => {
-            sort_keys(&bx, &layout, tg, &mut scratch.keys);
-            cell_starts(&scratch.keys, nc, &mut scratch.start);
-            scratch.pos.resize(tg.len(), [0.0; 3]);
-            let keys = &scratch.keys;
-            scratch
-                .pos
-                .par_chunks_mut(4096)
-                .enumerate()
-                .for_each(|(c, ch)| {
-                    for (k, p) in ch.iter_mut().enumerate() {
-                        *p = bx.wrap(tg[keys[c * 4096 + k].1 as usize]);
-                    }
-                });
-            (&scratch.pos, &scratch.start, Some(&scratch.keys))
-        }
+        Some(t) => (&t.pos, &t.start, Some(&t.keys)),
     };
     let nt = tpos.len();
     scratch.res.resize(nt, [0.0; 3]);
@@ -366,6 +404,7 @@ pub(crate) fn real_space_sum(
         selfc: stokeslet::self_coefficient(xi),
         table,
         soa: &list.soa,
+        str: &scratch.strengths,
         start: &list.start,
         tpos,
         tstart,
@@ -406,7 +445,8 @@ struct RowContext<'a> {
     thr2: f64,
     selfc: f64,
     table: &'a RadialTable,
-    soa: &'a [Vec<f64>; 9],
+    soa: &'a [Vec<f64>; 3],
+    str: &'a [Vec<f64>; 6],
     start: &'a [usize],
     tpos: &'a [[f64; 3]],
     tstart: &'a [usize],
@@ -440,12 +480,13 @@ impl RowContext<'_> {
                         let (k0, k1) = (self.start[r0], self.start[r1]);
                         if self.stresslet {
                             stresslet_row(
-                                self.table, self.soa, k0, k1, o, rc2, self.thr2, buf, &mut u,
+                                self.table, self.soa, self.str, k0, k1, o, rc2, self.thr2, buf,
+                                &mut u,
                             )
                         } else {
                             stokeslet_row(
-                                self.table, self.soa, k0, k1, o, rc2, self.thr2, self.selfc, buf,
-                                &mut u,
+                                self.table, self.soa, self.str, k0, k1, o, rc2, self.thr2,
+                                self.selfc, buf, &mut u,
                             )
                         }
                     });
@@ -459,7 +500,7 @@ impl RowContext<'_> {
 /// Collects into `buf` the entries `k0..k1` within `rc2` of `o` (no branch per entry); returns their count.
 #[inline(always)]
 fn within(
-    s: &[Vec<f64>; 9],
+    s: &[Vec<f64>; 3],
     k0: usize,
     k1: usize,
     o: [f64; 3],
@@ -489,7 +530,8 @@ fn within(
 #[inline(always)]
 fn stokeslet_row(
     table: &RadialTable,
-    s: &[Vec<f64>; 9],
+    s: &[Vec<f64>; 3],
+    q: &[Vec<f64>; 6],
     k0: usize,
     k1: usize,
     o: [f64; 3],
@@ -500,7 +542,7 @@ fn stokeslet_row(
     u: &mut [f64; 3],
 ) {
     let n = within(s, k0, k1, o, rc2, buf);
-    let (xs, ys, zs, f0, f1, f2) = (&s[0], &s[1], &s[2], &s[3], &s[4], &s[5]);
+    let (xs, ys, zs, f0, f1, f2) = (&s[0], &s[1], &s[2], &q[0], &q[1], &q[2]);
     for &k in &buf[..n] {
         let k = k as usize;
         let r = [o[0] - xs[k], o[1] - ys[k], o[2] - zs[k]];
@@ -528,7 +570,8 @@ fn stokeslet_row(
 #[inline(always)]
 fn stresslet_row(
     table: &RadialTable,
-    s: &[Vec<f64>; 9],
+    s: &[Vec<f64>; 3],
+    q: &[Vec<f64>; 6],
     k0: usize,
     k1: usize,
     o: [f64; 3],
@@ -545,8 +588,8 @@ fn stresslet_row(
         if r2 <= thr2 {
             continue;
         }
-        let f = [s[3][k], s[4][k], s[5][k]];
-        let nv = [s[6][k], s[7][k], s[8][k]];
+        let f = [q[0][k], q[1][k], q[2][k]];
+        let nv = [q[3][k], q[4][k], q[5][k]];
         let rn = r2.sqrt();
         let ir = 1.0 / rn;
         let (ct, d) = table.eval(rn);

@@ -159,6 +159,15 @@ impl PointWeights {
     pub fn is_empty(&self) -> bool {
         self.order.is_empty()
     }
+
+    /// Bytes held.
+    pub fn bytes(&self) -> usize {
+        self.base.capacity() * 12
+            + self.w.capacity() * 8
+            + self.order.capacity() * 4
+            + self.slab_start.capacity() * 8
+            + self.keys.capacity() * 16
+    }
 }
 
 /// Spreads the sorted strengths `q` (one component) onto the padded grid `grid`, which is zeroed first.
