@@ -4,8 +4,15 @@
 Usage: fmm3d_compare.py --kernel stokeslet|stresslet --n N --eps TOL [--seed S]
 Uniform random points in the unit cube with random strengths (normals for the stresslet), potential at
 the sources only (ifppreg=1), threads from OMP_NUM_THREADS. Prints `time <seconds>` of the stfmm3d call.
+
+With the environment variable FMM3D_DRIVER set to the executable built from `fmm3d_st_time.f90` against
+an FMM3D library compiled from source with OpenMP (fmm/README.md), that executable is timed instead of
+the fmm3dpy wheel (which is built without OpenMP and AVX); its points come from gfortran's generator,
+the same distribution.
 """
 import argparse
+import os
+import subprocess
 import sys
 import time
 
@@ -19,6 +26,16 @@ def main():
     ap.add_argument("--eps", type=float, required=True)
     ap.add_argument("--seed", type=int, default=1)
     a = ap.parse_args()
+    driver = os.environ.get("FMM3D_DRIVER")
+    if driver:
+        kern = "1" if a.kernel == "stokeslet" else "2"
+        r = subprocess.run([driver, str(a.n), repr(a.eps), kern], capture_output=True, text=True)
+        line = next((l for l in r.stdout.splitlines() if l.startswith("time ")), None)
+        if r.returncode != 0 or line is None or " ier 0 " not in line + " ":
+            print(f"FMM3D driver failed: {r.stdout} {r.stderr}", file=sys.stderr)
+            return 4
+        print("time " + line.split()[1])
+        return 0
     try:
         import fmm3dpy
     except ImportError:

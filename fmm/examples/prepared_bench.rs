@@ -94,6 +94,22 @@ fn main() {
         plan.timings().weights,
         prep.memory_bytes() >> 20
     );
+    let (t, c) = (Instant::now(), cpu());
+    for _ in 0..reps {
+        plan.apply_prepared_part(
+            hemobim_fmm::direct::EwaldPart::Real,
+            &prep,
+            &f,
+            normals,
+            &mut out,
+        )
+        .unwrap();
+    }
+    println!(
+        "real part only {:.4} s (cpu {:.3} s) per apply",
+        t.elapsed().as_secs_f64() / reps as f64,
+        (cpu() - c) / reps as f64
+    );
     for _ in 0..reps {
         let (t, c) = (Instant::now(), cpu());
         plan.apply_prepared(&prep, &f, normals, &mut out).unwrap();
