@@ -19,6 +19,8 @@
 //! time from the registry) into `runs-quick/`, in seconds, with its report there.
 
 pub mod error;
+pub mod flux;
+pub mod jeffery;
 pub mod reference;
 pub mod registry;
 pub mod report;
@@ -33,8 +35,11 @@ pub use error::{Result, ValidateError};
 pub use registry::{Case, Check, Registry};
 pub use stability_map::{MapEntry, MapLaw, stable_step, stable_step_map};
 
-use crate::config::parse_scene;
+use crate::config::physics::{BubbleDriveConfig, ObjectPhysics};
+use crate::config::run::FlowConfig;
 use crate::config::run::Stop;
+use crate::config::{SceneConfig, parse_scene};
+use crate::scene::drive::{DriveForm, PrescribedDrive};
 use crate::scene::run::{RunOptions, run_scene};
 use reference::{ReferenceValue, load_references};
 use series::{Series, max_abs, read_column, steady_value};
@@ -321,7 +326,12 @@ fn write_file(path: &Path, text: &str) -> Result<()> {
 }
 
 /// Evaluates a case's check on its run folder.
-fn evaluate(case: &Case, folder: &Path, references: &[ReferenceValue]) -> Result<CaseOutcome> {
+fn evaluate(
+    case: &Case,
+    folder: &Path,
+    references: &[ReferenceValue],
+    scene: &SceneConfig,
+) -> Result<CaseOutcome> {
     let mut out = CaseOutcome {
         name: case.name.clone(),
         title: case.title.clone(),
@@ -420,6 +430,81 @@ fn evaluate(case: &Case, folder: &Path, references: &[ReferenceValue]) -> Result
                 }
             }
         }
+        Check::BubbleFlux {
+            object, tolerance, ..
+        } => {
+            let c = bubble_flux(case, scene, object, &s)?;
+            out.value = Some(c.ratio);
+            out.tolerance = Some(*tolerance);
+            out.reference = Some(exact_reference(
+                "exact_periodic_bubble_flux",
+                "ratio of the bubble's volume change to the exact one",
+                "dV/dt = Phi = Q (1 - V/V_box): V_box - V = (V_box - V0) exp(-(V_p - V0)/V_box)",
+                1.0,
+                "exact: the flux balance of eq. (3.5) with the compensating sink of a net flux \
+                 (module hemobim::bim::periodic; issue 5: surface average of u.n = Q (1 - phi_b)/(4 pi R^2))",
+            ));
+            out.verdict = if (c.ratio - 1.0).abs() <= *tolerance {
+                Verdict::Pass
+            } else {
+                Verdict::Fail
+            };
+            out.note = format!(
+                "volume change / exact = {:.5} ({:+.3} %, allowed {:.2} %); largest pointwise deviation \
+                 {:.3} % of the amplitude; volume change / prescribed = {:.5} against 1 - phi_b = {:.5} \
+                 (phi_b = {:.4}; Phi = Q without the sink would give 1)",
+                c.ratio,
+                100.0 * (c.ratio - 1.0),
+                100.0 * tolerance,
+                100.0 * c.max_deviation,
+                c.ratio_to_prescribed,
+                1.0 - c.phi_b,
+                c.phi_b
+            );
+        }
+        Check::JefferyQuarterTurn {
+            aspect_ratio,
+            tolerance,
+            ..
+        } => {
+            let rate = match scene.run.flow {
+                Some(FlowConfig::Shear { rate }) => rate / scene.units.time_s,
+                _ => {
+                    return Err(ValidateError::BadValue {
+                        field: format!("case {}: [flow]", case.name),
+                        value: "not a shear flow".into(),
+                        allowed: "kind = \"shear\" for a jeffery_quarter_turn check".into(),
+                    });
+                }
+            };
+            let q = jeffery::quarter_turn(&s.time, &s.value, *aspect_ratio, rate)?;
+            let err = (q.time - q.jeffery_time) / q.jeffery_time;
+            out.value = Some(q.time);
+            out.tolerance = Some(*tolerance);
+            out.reference = Some(exact_reference(
+                "jeffery_quarter_period",
+                "time for the spheroid's axis to turn from the flow direction to across it, s",
+                "T/4 = (pi/(2 gamma)) (r + 1/r)",
+                q.jeffery_time,
+                "G. B. Jeffery, The motion of ellipsoidal particles immersed in a viscous fluid, \
+                 Proc. R. Soc. Lond. A 102 (1922) 161-179",
+            ));
+            out.verdict = if err.abs() <= *tolerance {
+                Verdict::Pass
+            } else {
+                Verdict::Fail
+            };
+            out.note = format!(
+                "quarter turn at t = {:.4e} s ({:+.2} % from Jeffery's T/4 = {:.4e} s, r = {aspect_ratio}, \
+                 allowed {:.1} %); largest deviation of the turned angle from Jeffery's orbit before it \
+                 {:.3} rad",
+                q.time,
+                100.0 * err,
+                q.jeffery_time,
+                100.0 * tolerance,
+                q.max_orbit_deviation
+            );
+        }
     }
     if let Some(f) = failure {
         let t = s.time.last().copied().unwrap_or(0.0);
@@ -432,6 +517,82 @@ fn evaluate(case: &Case, folder: &Path, references: &[ReferenceValue]) -> Result
     }
     out.series = Some(s);
     Ok(out)
+}
+
+/// A reference value that is a closed form evaluated for the case (not a table of `validation/reference/`).
+fn exact_reference(
+    name: &str,
+    quantity: &str,
+    formula: &str,
+    value: f64,
+    citation: &str,
+) -> ReferenceValue {
+    ReferenceValue {
+        name: name.into(),
+        quantity: quantity.into(),
+        formula: formula.into(),
+        parameters: toml::Table::new(),
+        value,
+        citation: citation.into(),
+    }
+}
+
+/// The `bubble_flux` comparison of a case (module [`flux`]): the drive of bubble `object` rebuilt from the
+/// scene as the run builds it (rest volume the initial mesh volume), times and volumes in internal units.
+fn bubble_flux(
+    case: &Case,
+    scene: &SceneConfig,
+    object: &str,
+    volume: &Series,
+) -> Result<flux::FluxComparison> {
+    let bad = |value: String, allowed: &str| ValidateError::BadValue {
+        field: format!("case {}: check.object", case.name),
+        value,
+        allowed: allowed.into(),
+    };
+    let Some(lengths) = scene.domain.lengths() else {
+        return Err(bad(
+            object.into(),
+            "a bubble in a periodic box ([domain] kind = \"periodic\")",
+        ));
+    };
+    let o = scene
+        .objects
+        .iter()
+        .find(|o| o.name == object)
+        .ok_or_else(|| bad(object.into(), "the name of an object of the scene"))?;
+    let Some(ObjectPhysics::Bubble {
+        drive:
+            BubbleDriveConfig::Prescribed {
+                amplitude,
+                radius_form,
+                window,
+            },
+        ..
+    }) = &o.physics
+    else {
+        return Err(bad(
+            object.into(),
+            "a bubble with drive kind = \"prescribed\"",
+        ));
+    };
+    let phase = window
+        .phase()
+        .map_err(|e| bad(object.into(), &e.to_string()))?;
+    // Internal units: lengths in units.length_m, times in units.time_s; the CSV is in um and s.
+    let um3 = (1e-6 / scene.units.length_m).powi(3);
+    let v: Vec<f64> = volume.value.iter().map(|x| x * um3).collect();
+    let t: Vec<f64> = volume.time.iter().map(|x| x / scene.units.time_s).collect();
+    let form = if *radius_form {
+        DriveForm::Radius
+    } else {
+        DriveForm::Volume
+    };
+    let drive = PrescribedDrive::new(v.first().copied().unwrap_or(0.0), *amplitude, phase, form)
+        .map_err(|e| bad(object.into(), &e.to_string()))?;
+    flux::compare_bubble_volume(&t, &v, lengths[0] * lengths[1] * lengths[2], |s| {
+        drive.volume(s)
+    })
 }
 
 /// Runs the selected cases (module docs), evaluates every case of the registry and writes the report.
@@ -527,7 +688,7 @@ pub fn validate(options: &ValidateOptions) -> Result<Validation> {
                 },
             }
         } else {
-            let mut o = evaluate(case, &folder, &references)?;
+            let mut o = evaluate(case, &folder, &references, &scene)?;
             o.provenance = provenance;
             if options.quick && o.verdict != Verdict::NoResult {
                 // A coarse, short run is a test of the machinery, not of the physics.

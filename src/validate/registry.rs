@@ -13,6 +13,9 @@
 //! check = { kind = "steady", column = "drop_taylor_d", reference = "taylor_drop_ca005",
 //!           tolerance = 0.05, window = 0.2, steady_tolerance = 0.005 }
 //! # or check = { kind = "max_abs", column = "rbc_volume_drift", limit = 1e-3 }
+//! # or check = { kind = "bubble_flux", column = "bubble_volume", object = "bubble", tolerance = 5e-3 }
+//! # or check = { kind = "jeffery_quarter_turn", column = "capsule_inclination", aspect_ratio = 2.0,
+//! #              tolerance = 0.05 }
 //!
 //! [[convergence]]
 //! name = "capsule_ca02"                  # a study of one observable over mesh levels
@@ -123,13 +126,37 @@ pub enum Check {
         #[serde(default)]
         limit: Option<f64>,
     },
+    /// A bubble with a prescribed volume drive in a periodic box: its volume `column` against the exact
+    /// solution of `dV/dt = Q (1 - V/V_box)` (module [`super::flux`]); passes when the least-squares ratio
+    /// of the volume changes is 1 to the relative `tolerance`.
+    BubbleFlux {
+        /// The bubble's volume column (`<name>_volume`).
+        column: String,
+        /// The bubble object's name in the scene.
+        object: String,
+        /// Allowed relative deviation of the ratio from 1.
+        tolerance: f64,
+    },
+    /// A stiff spheroid tumbling in shear: the time its inclination `column` takes to turn by pi/2 from
+    /// the flow direction against Jeffery's `T/4` (module [`super::jeffery`]), to the relative `tolerance`.
+    JefferyQuarterTurn {
+        /// The inclination column (`<name>_inclination`).
+        column: String,
+        /// The spheroid's aspect ratio `r` (axis over diameter).
+        aspect_ratio: f64,
+        /// Allowed relative deviation from `T/4`.
+        tolerance: f64,
+    },
 }
 
 impl Check {
     /// The observables column the check reads.
     pub fn column(&self) -> &str {
         match self {
-            Check::Steady { column, .. } | Check::MaxAbs { column, .. } => column,
+            Check::Steady { column, .. }
+            | Check::MaxAbs { column, .. }
+            | Check::BubbleFlux { column, .. }
+            | Check::JefferyQuarterTurn { column, .. } => column,
         }
     }
 }
@@ -261,6 +288,25 @@ impl Registry {
                         "a relative tolerance > 0",
                     ));
                 }
+            }
+            if let Check::BubbleFlux { tolerance, .. } | Check::JefferyQuarterTurn { tolerance, .. } =
+                &c.check
+                && (tolerance.is_nan() || *tolerance <= 0.0)
+            {
+                return Err(bad(
+                    format!("case[{i}].check.tolerance"),
+                    tolerance.to_string(),
+                    "a relative tolerance > 0",
+                ));
+            }
+            if let Check::JefferyQuarterTurn { aspect_ratio, .. } = &c.check
+                && !(aspect_ratio.is_finite() && *aspect_ratio > 0.0)
+            {
+                return Err(bad(
+                    format!("case[{i}].check.aspect_ratio"),
+                    aspect_ratio.to_string(),
+                    "the spheroid's axis over its diameter, > 0",
+                ));
             }
             if !c.enabled && c.reason.is_none() {
                 return Err(bad(
