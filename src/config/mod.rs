@@ -33,6 +33,9 @@
 //! orientation = { axis = [1.0, 0.0, 0.0], angle_deg = 90.0 }  # optional, right-handed, about the centroid
 //! # or orientation = { euler_zyz_deg = [alpha, beta, gamma] }: R = Rz(alpha) Ry(beta) Rz(gamma)
 //! scale = 1.0                 # optional uniform factor about the centroid
+//! mesh_motion = "material"    # optional: "material" (vertices move with the fluid; RBC, capsule, rigid:
+//! #   the default and the only choice) or "normal_relaxed" (normal velocity plus tangential mesh
+//! #   relaxation; the default for drop, vesicle, bubble), see crate::scene::mesh_motion
 //!
 //! [[walls]]                   # any number
 //! kind = "channel"            # rectangular duct, periodic along `axis` with the box length as period

@@ -651,6 +651,51 @@ fn refuse_fields(path: &str, kind: &str, given: &[(&str, bool)]) -> Result<()> {
     Ok(())
 }
 
+/// Validates `mesh_motion` of object `path` (`objects[2]`) against its physics and gives the default by type
+/// ([`crate::scene::mesh_motion`]): `"normal_relaxed"` for drops, vesicles and bubbles (no reference
+/// state: the normal velocity plus a tangential mesh relaxation keeps the mesh regular), `"material"` for
+/// RBCs, capsules and rigid particles, which it must be (elastic energies are referenced to material points;
+/// a rigid particle moves rigidly). An object without `type` is geometry only and stays `"material"`.
+pub fn mesh_motion(
+    path: &str,
+    spec: &ObjectSpec,
+    physics: Option<&ObjectPhysics>,
+) -> Result<crate::scene::mesh_motion::MeshMotion> {
+    use crate::scene::mesh_motion::MeshMotion;
+    let field = format!("{path}.mesh_motion");
+    let free = matches!(
+        physics,
+        Some(ObjectPhysics::Drop { .. } | ObjectPhysics::Vesicle { .. } | ObjectPhysics::Bubble { .. })
+    );
+    let given = match spec.mesh_motion.as_deref() {
+        None => None,
+        Some("material") => Some(MeshMotion::Material),
+        Some("normal_relaxed") => Some(MeshMotion::NormalRelaxed),
+        Some(other) => {
+            return Err(ConfigError::invalid(
+                field,
+                format!("{other:?}"),
+                "\"material\" (vertices move with the fluid) or \"normal_relaxed\" (normal velocity plus a \
+                 tangential mesh relaxation; drops, vesicles and bubbles only)",
+            ));
+        }
+    };
+    match (given, free) {
+        (None, true) => Ok(MeshMotion::NormalRelaxed),
+        (None, false) => Ok(MeshMotion::Material),
+        (Some(MeshMotion::NormalRelaxed), false) => Err(ConfigError::invalid(
+            field,
+            "\"normal_relaxed\"",
+            format!(
+                "only \"material\" for type = \"{}\": its force law is referenced to material points \
+                 (elastic membranes) or it moves rigidly; \"normal_relaxed\" is for drops, vesicles and bubbles",
+                physics.map_or("(none)", ObjectPhysics::type_name)
+            ),
+        )),
+        (Some(m), _) => Ok(m),
+    }
+}
+
 /// Validates `type`, `viscosity_ratio` and `membrane` of object `path` (`objects[2]`); `None` when the
 /// object has no `type` (geometry only: `hemobim check` and `mesh` accept it, `hemobim run` refuses it).
 pub fn object_physics(

@@ -109,6 +109,8 @@ pub struct ObjectConfig {
     pub mesh: TriMesh,
     /// The object's physics ([`super::physics`]); `None` for geometry only.
     pub physics: Option<super::physics::ObjectPhysics>,
+    /// How the vertices move in a run ([`crate::scene::mesh_motion`]).
+    pub mesh_motion: crate::scene::mesh_motion::MeshMotion,
 }
 
 /// The geometry of a wall (dimensionless lengths).

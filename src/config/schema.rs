@@ -109,6 +109,9 @@ pub struct ObjectSpec {
     pub motion: Option<toml::Value>,
     /// The volume drive of a bubble (`type = "bubble"`), validated by [`super::physics`].
     pub drive: Option<toml::Value>,
+    /// How the vertices move, `"material"` or `"normal_relaxed"` ([`crate::scene::mesh_motion`]); default
+    /// by type, validated by [`super::physics::mesh_motion`].
+    pub mesh_motion: Option<String>,
 }
 
 /// The kind of an object's shape.

@@ -295,6 +295,7 @@ fn unique_names<'a>(names: impl Iterator<Item = (String, &'a str)>) -> Result<()
 fn object(i: usize, spec: &ObjectSpec, units: &Units, base_dir: &Path) -> Result<ObjectConfig> {
     let path = format!("objects[{i}]");
     let physics = super::physics::object_physics(&path, spec, units)?;
+    let mesh_motion = super::physics::mesh_motion(&path, spec, physics.as_ref())?;
     let name = checked_name(&format!("{path}.name"), &spec.name, format!("object{i}"))?;
     let shape = shape(&format!("{path}.shape"), &spec.shape, units, base_dir)?;
     let level = match (&shape, &spec.mesh) {
@@ -365,6 +366,7 @@ fn object(i: usize, spec: &ObjectSpec, units: &Units, base_dir: &Path) -> Result
         scale,
         mesh: m,
         physics,
+        mesh_motion,
     })
 }
 

@@ -5,6 +5,7 @@
 //!   scalar degrees of freedom) and the arithmetic it needs ([`OdeVector`]).
 //! - [`integrate`]: explicit Euler, midpoint and Heun RK2, RK4, and the embedded Heun-Euler 2(1) and
 //!   Bogacki-Shampine 3(2) pairs with an adaptive step bounded by the force laws' stability limits.
+//! - [`mesh_motion`]: material vertices, or the normal velocity plus a tangential mesh relaxation.
 //! - [`stability`]: the stability limits of explicit steps for bending, in-plane elasticity and tension.
 //! - [`checks`]: failure checks after each step (non-finite values, inverted faces, an intersection hook).
 //! - [`observables`]: centroid, velocity, Taylor deformation and inclination, drifts, equivalent radius,
@@ -72,6 +73,7 @@ pub mod drive;
 pub mod error;
 pub mod free_space;
 pub mod integrate;
+pub mod mesh_motion;
 pub mod observables;
 pub mod restart;
 pub mod run;

@@ -59,7 +59,7 @@ use crate::config::physics::{
 use crate::config::run::{
     FlowConfig, FrameFormat, Integrator, OutputConfig, Stop, TimeConfig, TimeStep,
 };
-use crate::config::{Domain, SceneConfig};
+use crate::config::{Domain, ObjectConfig, SceneConfig};
 use crate::io::checkpoint::{
     Checkpoint, CheckpointError, ControllerRecord, read_checkpoint, write_checkpoint,
 };
@@ -78,6 +78,7 @@ use crate::scene::checks::{IntersectionCheck, StepGuard};
 use crate::scene::drive::{DriveForm, GasPressureBubble, PrescribedDrive};
 use crate::scene::free_space::FreeSpaceDirect;
 use crate::scene::integrate::{AdaptiveSettings, ControllerState, Method, adaptive_step, rk_step};
+use crate::scene::mesh_motion::{MeshMotion, normal_relaxed_velocity, one_rings, relaxation_rate};
 use crate::scene::observables::{
     ObjectObservables, ReferenceMeasures, ShearPlane, particle_stresslet,
 };
@@ -230,6 +231,10 @@ struct ObjectModel {
     /// The period `1/f` of an oscillating bubble's drive.
     drive_period: Option<f64>,
     reference: ReferenceMeasures,
+    /// How the vertices move ([`crate::scene::mesh_motion`]).
+    mesh_motion: MeshMotion,
+    /// One-rings of the vertices, for the tangential relaxation of [`MeshMotion::NormalRelaxed`].
+    rings: Vec<Vec<usize>>,
 }
 
 /// The forces on one object and the fields for output.
@@ -245,7 +250,11 @@ struct ObjectForces {
 
 /// One evaluation of the right-hand side at a state.
 struct Evaluation {
+    /// The fluid velocity at the vertices (outputs, observables).
     velocity: SceneState,
+    /// The velocity the vertices move with: the fluid velocity for material vertices, the normal velocity
+    /// plus the tangential relaxation for [`MeshMotion::NormalRelaxed`] (the integrator's right-hand side).
+    mesh_velocity: SceneState,
     forces: Vec<ObjectForces>,
     gmres_iterations: usize,
 }
@@ -264,8 +273,7 @@ fn volume_radius(v: f64) -> f64 {
 }
 
 impl ObjectModel {
-    fn new(k: usize, scene: &SceneConfig) -> Result<Self> {
-        let o = &scene.objects[k];
+    fn new(k: usize, o: &ObjectConfig) -> Result<Self> {
         let Some(physics) = &o.physics else {
             return Err(RunError::BadScene {
                 field: format!("objects[{k}].type"),
@@ -296,6 +304,11 @@ impl ObjectModel {
                 field: format!("objects[{k}].shape"),
                 message: e.to_string(),
             })?,
+            mesh_motion: o.mesh_motion,
+            rings: match o.mesh_motion {
+                MeshMotion::Material => Vec::new(),
+                MeshMotion::NormalRelaxed => one_rings(m.vertices.len(), &m.faces),
+            },
         };
         let bending = |kb: f64, h0: f64| -> Result<CotangentStrongBending> {
             Ok(CotangentStrongBending::new(
@@ -547,6 +560,66 @@ impl ObjectModel {
         Ok(out)
     }
 
+    fn scene_err(&self, k: usize) -> impl Fn(SceneError) -> RunError + '_ {
+        move |e: SceneError| RunError::Step {
+            step: 0,
+            time_s: 0.0,
+            message: format!("stability limit of object {k} ({}): {e}", self.name),
+        }
+    }
+
+    /// The stability limits of the membrane force laws alone (module [`crate::scene::stability`]): in-plane
+    /// elasticity, bending, tension and the vesicle's area penalty, for `method` at `safety`.
+    fn law_limits(&self, k: usize, mesh: &TriMesh, method: Method, safety: f64) -> Result<Vec<f64>> {
+        let scene_err = self.scene_err(k);
+        let c = StabilityConstants::from_mode_analysis(method, self.viscosity_ratio, safety)
+            .map_err(&scene_err)?;
+        let h = shortest_edge(mesh).map_err(&scene_err)?;
+        let mut limits = Vec::new();
+        if let Some(ks) = self.in_plane_modulus {
+            limits.push(shear_time_step(c.shear, 1.0, h, ks).map_err(&scene_err)?);
+        }
+        if let Some(b) = &self.bending {
+            limits.push(bending_time_step(c.bending, 1.0, h, b.params.kappa_b).map_err(&scene_err)?);
+        }
+        if let Some((sigma, _)) = &self.tension
+            && *sigma > 0.0
+        {
+            limits.push(tension_time_step(c.tension, 1.0, h, *sigma).map_err(&scene_err)?);
+        }
+        if let Some((k_a, a0)) = self.area_penalty {
+            // The penalty is the uniform tension sigma_p = k_A (A - A0)/A0: its grid-scale limit, and the
+            // global mode (sigma_p relaxes A at the rate k_A/(mu R)), bounded like a tension on the scale R.
+            let sigma_p = k_a * ((mesh.area() - a0) / a0).abs();
+            if sigma_p > 0.0 {
+                limits.push(tension_time_step(c.tension, 1.0, h, sigma_p).map_err(&scene_err)?);
+            }
+            let r = area_radius(a0);
+            limits.push(tension_time_step(c.tension, 1.0, r, k_a).map_err(&scene_err)?);
+        }
+        Ok(limits)
+    }
+
+    /// The fastest relaxation rate `omega_max` (1/internal time) of the force laws on `mesh` by the mode
+    /// analysis: `beta/dt` for Euler (`beta = 2`) at safety 1; 0 when no law acts.
+    fn fastest_rate(&self, k: usize, mesh: &TriMesh) -> Result<f64> {
+        let limits = self.law_limits(k, mesh, Method::Euler, 1.0)?;
+        let dt = combined_time_step(&limits).map_err(self.scene_err(k))?;
+        Ok(Method::Euler.real_stability_interval() / dt)
+    }
+
+    /// The velocity the vertices move with for the fluid velocity `fluid` at them (module
+    /// [`crate::scene::mesh_motion`]).
+    fn mesh_velocity(&self, k: usize, mesh: &TriMesh, fluid: &[[f64; 3]]) -> Result<Vec<[f64; 3]>> {
+        match self.mesh_motion {
+            MeshMotion::Material => Ok(fluid.to_vec()),
+            MeshMotion::NormalRelaxed => {
+                let c = relaxation_rate(self.fastest_rate(k, mesh)?);
+                Ok(normal_relaxed_velocity(mesh, fluid, &self.rings, c))
+            }
+        }
+    }
+
     /// The stability limit of this object's laws (internal time), viscosity 1 (the reference viscosity);
     /// infinite when no law bounds the step (a rigid particle).
     fn stable_step(
@@ -557,43 +630,15 @@ impl ObjectModel {
         safety: f64,
         t: f64,
     ) -> Result<f64> {
-        let scene_err = |e: SceneError| RunError::Step {
-            step: 0,
-            time_s: 0.0,
-            message: format!("stability limit of object {k} ({}): {e}", self.name),
-        };
-        let c = StabilityConstants::from_mode_analysis(method, self.viscosity_ratio, safety)
-            .map_err(scene_err)?;
-        let h = shortest_edge(mesh).map_err(scene_err)?;
-        let mut limits = Vec::new();
-        if let Some(ks) = self.in_plane_modulus {
-            limits.push(shear_time_step(c.shear, 1.0, h, ks).map_err(scene_err)?);
-        }
-        if let Some(b) = &self.bending {
-            limits.push(bending_time_step(c.bending, 1.0, h, b.params.kappa_b).map_err(scene_err)?);
-        }
-        if let Some((sigma, _)) = &self.tension
-            && *sigma > 0.0
-        {
-            limits.push(tension_time_step(c.tension, 1.0, h, *sigma).map_err(scene_err)?);
-        }
-        if let Some((k_a, a0)) = self.area_penalty {
-            // The penalty is the uniform tension sigma_p = k_A (A - A0)/A0: its grid-scale limit, and the
-            // global mode (sigma_p relaxes A at the rate k_A/(mu R)), bounded like a tension on the scale R.
-            let sigma_p = k_a * ((mesh.area() - a0) / a0).abs();
-            if sigma_p > 0.0 {
-                limits.push(tension_time_step(c.tension, 1.0, h, sigma_p).map_err(scene_err)?);
-            }
-            let r = area_radius(a0);
-            limits.push(tension_time_step(c.tension, 1.0, r, k_a).map_err(scene_err)?);
-        }
+        let scene_err = self.scene_err(k);
+        let mut limits = self.law_limits(k, mesh, method, safety)?;
         if let Motion::Bubble(BubbleDrive::Gas(g)) = &self.motion {
             // The radius ODE R' = F(t, R) is stiff through the gas pressure: |dF/dR| by central differences
             // at the current radius; explicit steps are stable for dt |dF/dR| below the real stability
             // interval of the method.
             let r = volume_radius(mesh.volume());
             let d = 1e-6 * r;
-            let rate = |x: f64| g.radius_rate(t, x).map_err(scene_err);
+            let rate = |x: f64| g.radius_rate(t, x).map_err(&scene_err);
             let lambda = ((rate(r + d)? - rate(r - d)?) / (2.0 * d)).abs();
             if lambda > 0.0 {
                 limits.push(safety * method.real_stability_interval() / lambda);
@@ -605,7 +650,7 @@ impl ObjectModel {
         if limits.is_empty() {
             return Ok(f64::INFINITY);
         }
-        combined_time_step(&limits).map_err(scene_err)
+        combined_time_step(&limits).map_err(&scene_err)
     }
 }
 
@@ -750,6 +795,13 @@ impl Simulation<'_> {
         let n_objects = self.models.len();
         let mut velocity = solution.velocity;
         velocity.truncate(n_objects);
+        let mesh_velocity = meshes
+            .iter()
+            .zip(&self.models)
+            .zip(&velocity)
+            .enumerate()
+            .map(|(k, ((mesh, model), u))| model.mesh_velocity(k, mesh, u))
+            .collect::<Result<Vec<_>>>()?;
         // A rigid particle's traction is the solver's unknown: report the solved one.
         for (k, model) in self.models.iter().enumerate() {
             if let Motion::Rigid(_) = model.motion {
@@ -759,6 +811,10 @@ impl Simulation<'_> {
         Ok(Evaluation {
             velocity: SceneState {
                 objects: velocity,
+                scalars: Vec::new(),
+            },
+            mesh_velocity: SceneState {
+                objects: mesh_velocity,
                 scalars: Vec::new(),
             },
             forces,
@@ -817,8 +873,9 @@ impl Simulation<'_> {
         }
     }
 
+    /// The integrator's right-hand side: the velocity the vertices move with.
     fn velocity(&self, t: f64, state: &SceneState) -> Result<SceneState> {
-        Ok(self.evaluate(t, state)?.velocity)
+        Ok(self.evaluate(t, state)?.mesh_velocity)
     }
 }
 
@@ -1179,6 +1236,65 @@ fn flow_and_domain(scene: &SceneConfig) -> Result<(BackgroundFlow, BimDomain)> {
     }
 }
 
+/// The smallest icosphere level of a deformable object in a run.
+pub const MIN_DYNAMIC_LEVEL: u32 = 1;
+
+/// Refuses deformable objects on the level-0 icosahedron (12 vertices). Its shape is far from a discrete
+/// equilibrium of the force laws, so the linear mode analysis behind the adaptive step does not hold: the
+/// measured stable step of bending and tension there is 1/3.8 to 1/1.5 of what the limits give (the stable
+/// step map, validation/REPORT.md), while from level 1 on the limits are below the stable step. Rigid
+/// particles have no force law and may use level 0.
+fn refuse_coarse_meshes(scene: &SceneConfig) -> Result<()> {
+    for (k, o) in scene.objects.iter().enumerate() {
+        let deformable = !matches!(o.physics, Some(ObjectPhysics::Rigid { .. }) | None);
+        if let Some(level) = o.level
+            && deformable
+            && level < MIN_DYNAMIC_LEVEL
+        {
+            return Err(RunError::BadScene {
+                field: format!("objects[{k}].mesh.level = {level}"),
+                message: format!(
+                    "`hemobim run` needs level >= {MIN_DYNAMIC_LEVEL} (42 vertices or more) for a deformable \
+                     object: on the 12-vertex icosahedron the stability limits of the force laws overestimate \
+                     the stable step by up to 3.8x; rigid particles may use level 0"
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The adaptive time step (internal time `T0`) that `hemobim run` takes for object `object` of a scene
+/// whose vertices are at `vertices` (internal lengths) at time `t`: the stability limits of its active
+/// force laws by the mode analysis of [`crate::scene::stability`] (shear `mu h/kappa_S`, bending
+/// `mu h^3/kappa_B`, tension `mu h/gamma`, the vesicle's area penalty), combined as `1/sum(1/dt_l)`, with
+/// `h` the shortest edge and the constants for `method` at `safety` in (0, 1]; bubbles add 32 steps per
+/// drive period and the stiffness of the gas-pressure law. `index` is the object's index in the scene
+/// (for messages). Infinite for a rigid particle. The reference state of the elastic laws is
+/// `object.mesh`, as in a run.
+pub fn stable_step(
+    index: usize,
+    object: &ObjectConfig,
+    vertices: &[[f64; 3]],
+    method: Method,
+    safety: f64,
+    t: f64,
+) -> Result<f64> {
+    let model = ObjectModel::new(index, object)?;
+    if vertices.len() != object.mesh.vertices.len() {
+        return Err(RunError::BadScene {
+            field: format!("objects[{index}] vertices"),
+            message: format!(
+                "{} positions given, the object's mesh has {} vertices",
+                vertices.len(),
+                object.mesh.vertices.len()
+            ),
+        });
+    }
+    let mesh = TriMesh::new(vertices.to_vec(), object.mesh.faces.clone());
+    model.stable_step(index, &mesh, method, safety, t)
+}
+
 /// Runs `scene` to its end, writing frames, observables and checkpoints (module docs).
 pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunSummary> {
     // Everything a run needs, checked before any computation.
@@ -1217,8 +1333,12 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunSummary
         }
     };
     let (background, domain) = flow_and_domain(scene)?;
-    let models = (0..scene.objects.len())
-        .map(|k| ObjectModel::new(k, scene))
+    refuse_coarse_meshes(scene)?;
+    let models = scene
+        .objects
+        .iter()
+        .enumerate()
+        .map(|(k, o)| ObjectModel::new(k, o))
         .collect::<Result<Vec<_>>>()?;
     let sim = Simulation {
         scene,
@@ -1520,7 +1640,7 @@ fn integrate(
         };
         let mut velocity = |t: f64, s: &SceneState| sim.velocity(t, s);
         let stepped = match &embedded {
-            None => rk_step(method, t, &y, dt, Some(&eval.velocity), &mut velocity).map(|s| {
+            None => rk_step(method, t, &y, dt, Some(&eval.mesh_velocity), &mut velocity).map(|s| {
                 ctrl = ControllerState {
                     dt,
                     accepted: step + 1,
@@ -1543,7 +1663,7 @@ fn integrate(
                     &y,
                     horizon,
                     dt,
-                    Some(&eval.velocity),
+                    Some(&eval.mesh_velocity),
                     &mut velocity,
                 )
                 .map(|a| (a.y, a.dt))
