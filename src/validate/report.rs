@@ -336,6 +336,18 @@ pub fn write_report(v: &Validation, options: &ValidateOptions) -> Result<()> {
             m.command,
             opt(m.wall_time_s, |w| format!(" in {w:.0} s wall"))
         );
+        let _ = match super::stability_map::level_zero_answer() {
+            Err(e) => writeln!(
+                s,
+                "Level 0 (the 12-vertex icosahedron) is not in the map: `hemobim run` refuses it for \
+                 deformable objects before any computation (`hemobim::validate::stability_map::\
+                 level_zero_answer`, a neo-Hookean capsule at level 0): \"{e}\".\n"
+            ),
+            Ok(()) => writeln!(
+                s,
+                "**`hemobim run` accepts a deformable object at level 0: the map must cover level 0.**\n"
+            ),
+        };
         let _ = writeln!(
             s,
             "| law | integrator | level | h | dt_stable | dt_unstable | dt_mode | dt_stable/dt_mode | dt_adaptive | adaptive <= stable |\n|---|---|---|---|---|---|---|---|---|---|"

@@ -371,3 +371,53 @@ pub fn stable_step_map(levels: &[u32], steps: usize, bisections: usize) -> Resul
     }
     Ok(out)
 }
+
+/// The scene of [`level_zero_answer`]: a neo-Hookean capsule on the level-0 icosahedron.
+const LEVEL_ZERO_SCENE: &str = r#"
+[domain]
+kind = "free_space"
+[flow]
+kind = "shear"
+shear_rate_per_s = 100.0
+[time]
+integrator = "rk2"
+t_end_s = 1e-3
+[[objects]]
+name = "capsule"
+type = "capsule"
+shape = { kind = "sphere", radius = 2.0 }
+mesh = { level = 0 }
+position = [0.0, 0.0, 0.0]
+viscosity_ratio = 1.0
+membrane = { law = "neo_hookean", shear_modulus_n_per_m = 1e-6 }
+"#;
+
+/// What `hemobim run` answers for a deformable object (a neo-Hookean capsule) on the level-0 icosahedron:
+/// `Err` with its refusal, which it gives before any computation, or `Ok` if it would run it (then the map
+/// must cover level 0). The output goes to a scratch folder under the system's temporary directory.
+pub fn level_zero_answer() -> std::result::Result<(), String> {
+    let origin = std::path::Path::new("<level-0 probe>");
+    let scene = crate::config::parse_scene(LEVEL_ZERO_SCENE, origin, std::path::Path::new("."))
+        .map_err(|e| e.to_string())?;
+    let out = std::env::temp_dir().join("hemobim-level0-probe");
+    let ran = crate::scene::run::run_scene(
+        &scene,
+        &crate::scene::run::RunOptions {
+            out: Some(out.clone()),
+            resume: None,
+            progress: false,
+        },
+    );
+    let _ = std::fs::remove_dir_all(&out);
+    ran.map(|_| ()).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod level_zero_tests {
+    /// `hemobim run` refuses level 0 for a deformable object, so the map starts at level 1.
+    #[test]
+    fn run_refuses_level_zero() {
+        let e = super::level_zero_answer().unwrap_err();
+        assert!(e.contains("level >= 1"), "{e}");
+    }
+}
