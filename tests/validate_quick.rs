@@ -10,7 +10,7 @@
 
 use std::path::PathBuf;
 
-use hemobim::validate::{Provenance, Selection, ValidateOptions, Verdict, validate};
+use hemobim::validate::{Check, Provenance, Selection, ValidateOptions, Verdict, validate};
 
 #[test]
 fn quick_validation_runs_every_case_and_the_stable_step_map() {
@@ -38,8 +38,11 @@ fn quick_validation_runs_every_case_and_the_stable_step_map() {
             .expect("every case is in the outcome");
         assert_eq!(o.provenance, Provenance::RunNow, "{}", c.name);
         assert_eq!(o.verdict, Verdict::Reported, "{}: {}", c.name, o.note);
-        let value = o.value.expect("a value");
-        assert!(value.is_finite(), "{}: {value}", c.name);
+        // Jeffery's quarter turn needs the full run (4 shear times); a coarse run has no value.
+        if !matches!(c.check, Check::JefferyQuarterTurn { .. }) {
+            let value = o.value.expect("a value");
+            assert!(value.is_finite(), "{}: {value}", c.name);
+        }
         let series = o.series.as_ref().expect("the checked column");
         assert!(series.time.len() >= 2);
         let t_end = *series.time.last().expect("rows");

@@ -477,7 +477,23 @@ fn evaluate(
                     });
                 }
             };
-            let q = jeffery::quarter_turn(&s.time, &s.value, *aspect_ratio, rate)?;
+            let q = match jeffery::quarter_turn(&s.time, &s.value, *aspect_ratio, rate) {
+                Ok(q) => q,
+                // A run too short to reach the quarter turn (a coarse --quick run, or one that stopped)
+                // is a result without a value, not an error of the registry.
+                Err(e) => {
+                    out.verdict = Verdict::Fail;
+                    out.tolerance = Some(*tolerance);
+                    out.note = match &failure {
+                        Some(f) => {
+                            format!("RUN STOPPED: {}; no quarter turn in the run: {e}", f.trim())
+                        }
+                        None => format!("no quarter turn in the run: {e}"),
+                    };
+                    out.series = Some(s);
+                    return Ok(out);
+                }
+            };
             let err = (q.time - q.jeffery_time) / q.jeffery_time;
             out.value = Some(q.time);
             out.tolerance = Some(*tolerance);
