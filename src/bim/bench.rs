@@ -16,6 +16,7 @@
 //! `--csv PATH` writes the same rows as CSV.
 
 use super::error::{BimError, Result};
+use super::fast::{FastProfile, FastSetup};
 use super::geometry::Geometry;
 use super::operator::LayerOperator;
 use super::reference::{DenseSolver, FastSolver};
@@ -42,6 +43,8 @@ pub struct BenchConfig {
     pub tolerances: Vec<f64>,
     /// Largest scene (vertices) also solved with the Dense backend for the error column.
     pub dense_max_vertices: usize,
+    /// Inexact GMRES on or off ([`SolverOptions::relaxation`]); one row each.
+    pub relaxation: Vec<bool>,
 }
 
 impl Default for BenchConfig {
@@ -53,6 +56,7 @@ impl Default for BenchConfig {
             viscosity_ratios: vec![5.0],
             tolerances: vec![1e-6],
             dense_max_vertices: 1400,
+            relaxation: vec![true],
         }
     }
 }
@@ -97,6 +101,20 @@ pub struct BenchRow {
     pub error_vs_dense: Option<f64>,
     /// Peak resident memory of the process so far (VmHWM), MiB, where the OS reports it.
     pub peak_memory_mib: Option<f64>,
+    /// Whether GMRES relaxed the product accuracy.
+    pub relaxation: bool,
+    /// Final true relative residual of the Fast solve (a full-accuracy product).
+    pub residual: f64,
+    /// Phases of the Fast setup.
+    pub setup: FastSetup,
+    /// Phases of the timed double-layer apply.
+    pub apply_profile: FastProfile,
+    /// Phases of all applies of the Fast solve.
+    pub solve_profile: FastProfile,
+    /// 1-minute load average at the end of the row (`/proc/loadavg`), where the OS reports it.
+    pub load_average: Option<f64>,
+    /// Rayon threads.
+    pub threads: usize,
 }
 
 /// Discocytes of rim radius 1 on a lattice in a cube sized for the hematocrit, lying flat (axes along z).
@@ -163,9 +181,11 @@ pub fn run(config: &BenchConfig) -> Result<Vec<BenchRow>> {
         for &level in &config.levels {
             for &lambda in &config.viscosity_ratios {
                 for &tol in &config.tolerances {
-                    let row = run_one(n, level, config.hematocrit, lambda, tol, config)?;
-                    tracing::info!(?row, "bim bench row");
-                    rows.push(row);
+                    for &relax in &config.relaxation {
+                        let row = run_one(n, level, config.hematocrit, lambda, tol, relax, config)?;
+                        tracing::info!(?row, "bim bench row");
+                        rows.push(row);
+                    }
                 }
             }
         }
@@ -179,10 +199,12 @@ fn run_one(
     hematocrit: f64,
     lambda: f64,
     tolerance: f64,
+    relaxation: bool,
     config: &BenchConfig,
 ) -> Result<BenchRow> {
     let opts = SolverOptions {
         tolerance,
+        relaxation,
         ..Default::default()
     };
     let (meshes, bx) = rbc_lattice(n, level, hematocrit)?;
@@ -225,15 +247,20 @@ fn run_one(
     let t = Instant::now();
     fast.fast.single_layer(&x, &w, &mut out);
     let single_apply_s = t.elapsed().as_secs_f64();
+    fast.fast.reset_profile();
     let (t, c) = (Instant::now(), cpu_seconds());
     fast.fast.double_layer(&x, &w, &mut out);
     let double_apply_s = t.elapsed().as_secs_f64();
     let double_apply_cpu_s = cpu_seconds().zip(c).map(|(b, a)| b - a);
+    let apply_profile = fast.fast.profile();
+    fast.fast.reset_profile();
     let (t, c) = (Instant::now(), cpu_seconds());
     let sol = fast.solve(&scene, &opts)?;
     let fast_solve_s = t.elapsed().as_secs_f64();
     let fast_solve_cpu_s = cpu_seconds().zip(c).map(|(b, a)| b - a);
+    let solve_profile = fast.fast.profile();
     let iterations = sol.gmres.as_ref().map_or(0, |r| r.iterations);
+    let residual = sol.gmres.as_ref().map_or(0.0, |r| r.residual);
     let (mut dense_assembly_s, mut dense_solve_s, mut error_vs_dense) = (None, None, None);
     if nv <= config.dense_max_vertices {
         let t = Instant::now();
@@ -275,11 +302,21 @@ fn run_one(
         dense_solve_s,
         error_vs_dense,
         peak_memory_mib: peak_memory_mib(),
+        relaxation,
+        residual,
+        setup: fast.fast.setup_timings(),
+        apply_profile,
+        solve_profile,
+        load_average: load_average(),
+        threads: rayon::current_num_threads(),
     })
 }
 
-/// Column names of [`format_rows`] and [`csv_rows`], in order.
-pub const COLUMNS: [&str; 19] = [
+/// Column names of [`format_rows`] and [`csv_rows`], in order. `fast_solve_s` is one solve with the
+/// operator built (the right-hand side's single-layer apply and GMRES); `fast_setup_s` (Ewald plans,
+/// near-field corrections, double-layer diagonal) is paid again whenever the geometry changes, so
+/// `fast_total_s = fast_setup_s + fast_solve_s` is the cost of a time step's solve.
+pub const COLUMNS: [&str; 22] = [
     "cells",
     "vertices",
     "level",
@@ -299,9 +336,12 @@ pub const COLUMNS: [&str; 19] = [
     "fast_total_s",
     "dl_apply_cpu_s",
     "fast_solve_cpu_s",
+    "relax",
+    "residual",
+    "load",
 ];
 
-fn fields(r: &BenchRow) -> [String; 19] {
+fn fields(r: &BenchRow) -> [String; 22] {
     let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$e}"));
     [
         r.cells.to_string(),
@@ -324,7 +364,91 @@ fn fields(r: &BenchRow) -> [String; 19] {
         r.double_apply_cpu_s
             .map_or("-".into(), |c| format!("{c:.2}")),
         r.fast_solve_cpu_s.map_or("-".into(), |c| format!("{c:.2}")),
+        if r.relaxation { "on" } else { "off" }.to_string(),
+        format!("{:.2e}", r.residual),
+        r.load_average.map_or("-".into(), |l| format!("{l:.1}")),
     ]
+}
+
+/// Column names of the phase split ([`split_rows`]), in order.
+pub const SPLIT_COLUMNS: [&str; 24] = [
+    "cells",
+    "relax",
+    "threads",
+    "setup_plans_s",
+    "setup_corrections_s",
+    "setup_dl_diagonal_s",
+    "apply_interp_s",
+    "apply_real_s",
+    "apply_weights_s",
+    "apply_spread_s",
+    "apply_fft_s",
+    "apply_kspace_s",
+    "apply_gather_s",
+    "apply_corr_s",
+    "solve_applies",
+    "solve_relaxed",
+    "solve_interp_s",
+    "solve_real_s",
+    "solve_weights_s",
+    "solve_spread_s",
+    "solve_fft_s",
+    "solve_kspace_s",
+    "solve_gather_s",
+    "solve_corr_s",
+];
+
+fn split_fields(r: &BenchRow) -> Vec<String> {
+    let f = |x: f64| format!("{x:.3}");
+    let mut v = vec![
+        r.cells.to_string(),
+        if r.relaxation { "on" } else { "off" }.to_string(),
+        r.threads.to_string(),
+        f(r.setup.plans_s),
+        f(r.setup.corrections_s),
+        f(r.setup.double_layer_diagonal_s),
+    ];
+    for p in [&r.apply_profile, &r.solve_profile] {
+        if std::ptr::eq(p, &r.solve_profile) {
+            v.push((p.single_applies + p.double_applies).to_string());
+            v.push(p.relaxed_applies.to_string());
+        }
+        let e = &p.ewald;
+        v.extend(
+            [
+                p.interpolation_s,
+                e.real_space,
+                e.weights,
+                e.spreading,
+                e.fft,
+                e.kspace,
+                e.gathering,
+                p.corrections_s,
+            ]
+            .map(f),
+        );
+    }
+    v
+}
+
+/// The phase split of each row, wall-clock seconds: the setup (Ewald plans, correction rows, double-layer
+/// diagonal), the timed double-layer apply (interpolation to the quadrature sources, the Ewald phases of
+/// hemobim-fmm: real space with its cell list, window weights, spreading, FFTs, k-space scaling,
+/// gathering; the near-field corrections with the diagonal) and the same summed over all applies of the
+/// solve, with the number of applies and how many used a relaxed plan. What the solve spends outside
+/// its applies is the GMRES overhead (Arnoldi, preconditioner, right-hand side assembly).
+pub fn split_rows(rows: &[BenchRow]) -> String {
+    let mut s = "# fast_solve_s is one solve with the operator built (right-hand side and GMRES); \
+                 fast_setup_s (plans, corrections, double-layer diagonal) is paid again whenever the \
+                 geometry changes, fast_total_s is both\n"
+        .to_string();
+    s += "# split (wall s): setup | one double-layer apply | all applies of the solve\n";
+    s += &("# ".to_string() + &SPLIT_COLUMNS.join(" ") + " gmres_overhead_s\n");
+    for r in rows {
+        let overhead = r.fast_solve_s - r.solve_profile.total_s;
+        s += &format!("# {} {overhead:.3}\n", split_fields(r).join(" "));
+    }
+    s
 }
 
 /// Format rows as a whitespace-separated table with a header line ([`COLUMNS`]), then, where both
@@ -352,12 +476,13 @@ pub fn format_rows(rows: &[BenchRow]) -> String {
     s
 }
 
-/// The rows as CSV with a header line ([`COLUMNS`]); missing values are empty.
+/// The rows as CSV with a header line ([`COLUMNS`], then the split of [`SPLIT_COLUMNS`] after its first
+/// two); missing values are empty.
 pub fn csv_rows(rows: &[BenchRow]) -> String {
-    let mut s = COLUMNS.join(",") + "\n";
+    let mut s = COLUMNS.join(",") + "," + &SPLIT_COLUMNS[2..].join(",") + "\n";
     for r in rows {
         let f = fields(r).map(|v| if v == "-" { String::new() } else { v });
-        s += &(f.join(",") + "\n");
+        s += &(f.join(",") + "," + &split_fields(r)[2..].join(",") + "\n");
     }
     s
 }
@@ -372,6 +497,12 @@ pub fn cpu_seconds() -> Option<f64> {
     let utime: f64 = f.get(11)?.parse().ok()?;
     let stime: f64 = f.get(12)?.parse().ok()?;
     Some((utime + stime) / 100.0)
+}
+
+/// The 1-minute load average from `/proc/loadavg`; `None` where unavailable.
+pub fn load_average() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/loadavg").ok()?;
+    s.split_whitespace().next()?.parse().ok()
 }
 
 /// Peak resident set size (VmHWM) from `/proc/self/status`, MiB; `None` where unavailable.

@@ -41,6 +41,14 @@
 //! section 3). The singularity subtraction needs `I(x0) = int_{own surface} T^per n dS` with the same
 //! quadrature: it is obtained from three fast sums with `u = e_i` on every closed surface, minus the other
 //! surfaces' exact contribution `8 pi V_q/V delta_ij` (the periodic divergence identity of [`super::periodic`]).
+//!
+//! **Inexact products.** Besides the plans at the requested tolerance `tol`, the double layer is planned at
+//! `10 tol`, `100 tol` and `1000 tol` (levels above 1e-2 are left out; the single layer's looser plans are
+//! made on first use, since only walls apply it inside GMRES). A product asked for a relative accuracy
+//! `eps` ([`LayerOperator::double_layer_relaxed`], from [`super::gmres::gmres_relaxed`]) uses the loosest
+//! plan whose tolerance is at most `eps`. Only the Ewald error is loosened: the sources, the 7-point rule
+//! and the near-field corrections are the same, so the far-field quadrature error (which is not random
+//! and would not be damped by GMRES) stays at the requested tolerance.
 
 use super::error::{BimError, Result};
 use super::geometry::Geometry;
@@ -50,10 +58,11 @@ use super::quadrature::{NearField, point};
 use super::rules::TriangleRule;
 use crate::mesh::vec3::{add, dist, sub};
 use hemobim_fmm::direct::EwaldPart;
-use hemobim_fmm::{EwaldOptions, EwaldPlan, KernelKind, PeriodicBox};
+use hemobim_fmm::{EwaldOptions, EwaldPlan, KernelKind, PeriodicBox, PhaseTimings};
 use rayon::prelude::*;
 use std::f64::consts::PI;
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
+use std::time::Instant;
 
 /// One quadrature-point source of the fast sums.
 #[derive(Clone, Copy, Debug)]
@@ -116,6 +125,61 @@ impl Corrections {
     }
 }
 
+/// Looser tolerances of the relaxed Ewald plans, as multiples of the requested one (module docs,
+/// "Inexact products"); levels above [`super::system::MAX_RELAXED_ACCURACY`] are not planned.
+const RELAXED_FACTORS: [f64; 3] = [10.0, 100.0, 1000.0];
+
+/// Ewald plans at one looser tolerance, for relaxed products.
+struct RelaxedPlans {
+    tolerance: f64,
+    /// Planned on first use (only scenes with walls apply the single layer inside GMRES).
+    sl: OnceLock<Option<Mutex<EwaldPlan>>>,
+    dl: Option<Mutex<EwaldPlan>>,
+}
+
+/// Wall-clock seconds of the phases of [`Fast::new`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FastSetup {
+    /// Quadrature sources and the Ewald plans (full accuracy and the relaxed levels).
+    pub plans_s: f64,
+    /// Near-field correction rows (accurate minus 7-point free-space integrals), in parallel over targets.
+    pub corrections_s: f64,
+    /// Singularity-subtraction blocks of the double layer: three full double-layer applies.
+    pub double_layer_diagonal_s: f64,
+}
+
+/// Cumulative wall-clock seconds of the phases of the Fast applies since [`Fast::reset_profile`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FastProfile {
+    /// Single-layer applies.
+    pub single_applies: usize,
+    /// Double-layer applies.
+    pub double_applies: usize,
+    /// Applies that used a relaxed (looser) Ewald plan.
+    pub relaxed_applies: usize,
+    /// Interpolation of the density to the quadrature-point sources.
+    pub interpolation_s: f64,
+    /// The Ewald sums, by phase (summed over applies).
+    pub ewald: PhaseTimings,
+    /// Near-field corrections and the double layer's diagonal (singularity subtraction).
+    pub corrections_s: f64,
+    /// Whole applies.
+    pub total_s: f64,
+}
+
+impl FastProfile {
+    fn add_ewald(&mut self, t: &PhaseTimings) {
+        let e = &mut self.ewald;
+        e.real_space += t.real_space;
+        e.weights += t.weights;
+        e.spreading += t.spreading;
+        e.fft += t.fft;
+        e.kspace += t.kspace;
+        e.gathering += t.gathering;
+        e.total += t.total;
+    }
+}
+
 /// Scratch buffers reused by every apply.
 #[derive(Debug, Default)]
 struct Scratch {
@@ -137,6 +201,11 @@ pub struct Fast {
     zone: Vec<f64>,
     dl_diag: Vec<Mat3>,
     scratch: Mutex<Scratch>,
+    relaxed: Vec<RelaxedPlans>,
+    bx: PeriodicBox,
+    opts: EwaldOptions,
+    profile: Mutex<FastProfile>,
+    setup: FastSetup,
 }
 
 /// The correction radius `D_q` of each object for a tolerance (module docs).
@@ -172,6 +241,7 @@ impl Fast {
         tolerance: f64,
         double_layer: &[bool],
     ) -> Result<Self> {
+        let t_plans = Instant::now();
         let rule = TriangleRule::radon7();
         let mut q_pos = Vec::new();
         let mut q = Vec::new();
@@ -197,11 +267,34 @@ impl Fast {
         let any_dl = double_layer.iter().any(|d| *d);
         let dl_plan = if any_dl {
             Some(Mutex::new(
-                EwaldPlan::new(&bx, KernelKind::Stresslet, opts).map_err(fmm_err)?,
+                EwaldPlan::new(&bx, KernelKind::Stresslet, opts.clone()).map_err(fmm_err)?,
             ))
         } else {
             None
         };
+        let mut relaxed = Vec::new();
+        for factor in RELAXED_FACTORS {
+            let t = factor * tolerance;
+            if t > super::system::MAX_RELAXED_ACCURACY {
+                break;
+            }
+            let mut o = opts.clone();
+            o.tolerance = t;
+            let dl = if any_dl {
+                Some(Mutex::new(
+                    EwaldPlan::new(&bx, KernelKind::Stresslet, o).map_err(fmm_err)?,
+                ))
+            } else {
+                None
+            };
+            relaxed.push(RelaxedPlans {
+                tolerance: t,
+                sl: OnceLock::new(),
+                dl,
+            });
+        }
+        let plans_s = t_plans.elapsed().as_secs_f64();
+        let t_corr = Instant::now();
         let n = geometry.n_vertices();
         if u32::try_from(n).is_err() {
             return Err(BimError::invalid(
@@ -239,6 +332,7 @@ impl Fast {
             }
             corr.offsets.push(corr.sources.len());
         }
+        let corrections_s = t_corr.elapsed().as_secs_f64();
         let mut fast = Self {
             n,
             object_of,
@@ -251,10 +345,22 @@ impl Fast {
             zone,
             dl_diag: vec![[[0.0; 3]; 3]; n],
             scratch: Mutex::new(Scratch::default()),
+            relaxed,
+            bx,
+            opts,
+            profile: Mutex::new(FastProfile::default()),
+            setup: FastSetup {
+                plans_s,
+                corrections_s,
+                double_layer_diagonal_s: 0.0,
+            },
         };
         if any_dl {
+            let t = Instant::now();
             fast.build_dl_diag(geometry, &bx, double_layer)?;
+            fast.setup.double_layer_diagonal_s = t.elapsed().as_secs_f64();
         }
+        fast.reset_profile();
         Ok(fast)
     }
 
@@ -312,6 +418,31 @@ impl Fast {
         Ok(())
     }
 
+    /// Wall-clock seconds of the phases of [`Fast::new`].
+    pub fn setup_timings(&self) -> FastSetup {
+        self.setup
+    }
+
+    /// The phases of the applies since the last [`Fast::reset_profile`], summed.
+    pub fn profile(&self) -> FastProfile {
+        *self.profile.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Zero the apply profile.
+    pub fn reset_profile(&self) {
+        *self.profile.lock().unwrap_or_else(|e| e.into_inner()) = FastProfile::default();
+    }
+
+    /// The tolerances of the relaxed Ewald plans (ascending), used for products asked for a looser accuracy.
+    pub fn relaxed_tolerances(&self) -> Vec<f64> {
+        self.relaxed.iter().map(|r| r.tolerance).collect()
+    }
+
+    /// The loosest relaxed level whose tolerance is at most `accuracy`, if any.
+    fn relaxed_level(&self, accuracy: f64) -> Option<&RelaxedPlans> {
+        self.relaxed.iter().rev().find(|r| r.tolerance <= accuracy)
+    }
+
     /// Number of quadrature-point sources.
     pub fn n_sources(&self) -> usize {
         self.q.len()
@@ -330,12 +461,16 @@ impl Fast {
 
     /// Bytes held by the correction rows, the sources and the Ewald plans' grids.
     pub fn memory_bytes(&self) -> usize {
-        let plans = self.sl_plan.lock().map(|p| p.memory_bytes()).unwrap_or(0)
-            + self
-                .dl_plan
-                .as_ref()
-                .and_then(|p| p.lock().ok().map(|p| p.memory_bytes()))
-                .unwrap_or(0);
+        let bytes = |p: &Mutex<EwaldPlan>| p.lock().map(|p| p.memory_bytes()).unwrap_or(0);
+        let relaxed: usize = self
+            .relaxed
+            .iter()
+            .map(|r| {
+                r.dl.as_ref().map_or(0, bytes)
+                    + r.sl.get().and_then(|p| p.as_ref()).map_or(0, bytes)
+            })
+            .sum();
+        let plans = bytes(&self.sl_plan) + self.dl_plan.as_ref().map_or(0, bytes) + relaxed;
         self.corr.bytes()
             + self.q.capacity() * std::mem::size_of::<QPoint>()
             + self.q_pos.capacity() * 24
@@ -392,16 +527,22 @@ impl Fast {
     }
 }
 
-impl LayerOperator for Fast {
-    fn n_vertices(&self) -> usize {
-        self.n
-    }
-
-    fn single_layer(&self, f: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
+impl Fast {
+    /// The single layer with Ewald plan `plan` (full or relaxed).
+    fn single_layer_with(
+        &self,
+        plan: &Mutex<EwaldPlan>,
+        relaxed: bool,
+        f: &[[f64; 3]],
+        weights: &[f64],
+        out: &mut [[f64; 3]],
+    ) {
+        let t0 = Instant::now();
         let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
         let s = &mut *guard;
         self.interpolate(f, weights, s, false);
-        let mut plan = self.sl_plan.lock().unwrap_or_else(|e| e.into_inner());
+        let t_interp = t0.elapsed().as_secs_f64();
+        let mut plan = plan.lock().unwrap_or_else(|e| e.into_inner());
         // Inputs are finite and sized by construction; an error here is a bug in this module.
         if let Err(e) = plan.apply_part(
             EwaldPart::Total,
@@ -415,17 +556,34 @@ impl LayerOperator for Fast {
             out.fill([f64::NAN; 3]);
             return;
         }
+        let ewald = plan.timings();
+        drop(plan);
+        let t1 = Instant::now();
         self.add_corrections(false, f, weights, out);
+        let t_corr = t1.elapsed().as_secs_f64();
+        let mut p = self.profile.lock().unwrap_or_else(|e| e.into_inner());
+        p.single_applies += 1;
+        p.relaxed_applies += usize::from(relaxed);
+        p.interpolation_s += t_interp;
+        p.add_ewald(&ewald);
+        p.corrections_s += t_corr;
+        p.total_s += t0.elapsed().as_secs_f64();
     }
 
-    fn double_layer(&self, u: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
-        let Some(plan) = &self.dl_plan else {
-            out.fill([0.0; 3]);
-            return;
-        };
+    /// The double layer with Ewald plan `plan` (full or relaxed).
+    fn double_layer_with(
+        &self,
+        plan: &Mutex<EwaldPlan>,
+        relaxed: bool,
+        u: &[[f64; 3]],
+        weights: &[f64],
+        out: &mut [[f64; 3]],
+    ) {
+        let t0 = Instant::now();
         let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
         let s = &mut *guard;
         self.interpolate(u, weights, s, true);
+        let t_interp = t0.elapsed().as_secs_f64();
         let mut plan = plan.lock().unwrap_or_else(|e| e.into_inner());
         if let Err(e) = plan.apply_stresslet(
             &self.q_pos,
@@ -438,18 +596,85 @@ impl LayerOperator for Fast {
             out.fill([f64::NAN; 3]);
             return;
         }
+        let ewald = plan.timings();
+        drop(plan);
+        let t1 = Instant::now();
         // K u = - (stresslet sum with r = x_t - x_s).
         out.par_iter_mut().for_each(|o| *o = o.map(|c| -c));
         self.add_corrections(true, u, weights, out);
-        for (t, o) in out.iter_mut().enumerate() {
+        out.par_iter_mut().enumerate().for_each(|(t, o)| {
             let w = weights[self.object_of[t]];
             if w == 0.0 {
-                continue;
+                return;
             }
             let m = &self.dl_diag[t];
             for j in 0..3 {
                 o[j] += w * (m[j][0] * u[t][0] + m[j][1] * u[t][1] + m[j][2] * u[t][2]);
             }
+        });
+        let t_corr = t1.elapsed().as_secs_f64();
+        let mut p = self.profile.lock().unwrap_or_else(|e| e.into_inner());
+        p.double_applies += 1;
+        p.relaxed_applies += usize::from(relaxed);
+        p.interpolation_s += t_interp;
+        p.add_ewald(&ewald);
+        p.corrections_s += t_corr;
+        p.total_s += t0.elapsed().as_secs_f64();
+    }
+}
+
+impl LayerOperator for Fast {
+    fn n_vertices(&self) -> usize {
+        self.n
+    }
+
+    fn single_layer(&self, f: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
+        self.single_layer_with(&self.sl_plan, false, f, weights, out);
+    }
+
+    fn double_layer(&self, u: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
+        let Some(plan) = &self.dl_plan else {
+            out.fill([0.0; 3]);
+            return;
+        };
+        self.double_layer_with(plan, false, u, weights, out);
+    }
+
+    /// A looser Ewald plan (module docs, "Inexact products") when `accuracy` allows one; the near-field
+    /// corrections and the 7-point far-field rule are those of the full-accuracy product.
+    fn single_layer_relaxed(
+        &self,
+        f: &[[f64; 3]],
+        weights: &[f64],
+        out: &mut [[f64; 3]],
+        accuracy: f64,
+    ) {
+        let plan = self.relaxed_level(accuracy).and_then(|r| {
+            r.sl.get_or_init(|| {
+                let mut o = self.opts.clone();
+                o.tolerance = r.tolerance;
+                EwaldPlan::new(&self.bx, KernelKind::Stokeslet, o)
+                    .ok()
+                    .map(Mutex::new)
+            })
+            .as_ref()
+        });
+        match plan {
+            Some(p) => self.single_layer_with(p, true, f, weights, out),
+            None => self.single_layer(f, weights, out),
+        }
+    }
+
+    fn double_layer_relaxed(
+        &self,
+        u: &[[f64; 3]],
+        weights: &[f64],
+        out: &mut [[f64; 3]],
+        accuracy: f64,
+    ) {
+        match self.relaxed_level(accuracy).and_then(|r| r.dl.as_ref()) {
+            Some(p) => self.double_layer_with(p, true, u, weights, out),
+            None => self.double_layer(u, weights, out),
         }
     }
 }

@@ -4,6 +4,15 @@
 //! `A M^{-1}` with Arnoldi (modified Gram-Schmidt) and Givens rotations. Right preconditioning keeps the
 //! monitored residual the true one. Convergence is declared when `|b - A x| <= tol |b|`; after each restart
 //! the true residual is recomputed.
+//!
+//! **Inexact (relaxed) products** ([`gmres_relaxed`]). Simoncini and Szyld (2003, SIAM J. Sci. Comput. 25,
+//! 454) and Bouras and Fraysse (2005, SIAM J. Matrix Anal. Appl. 26, 660) show that the product of step `k`
+//! may carry a relative error `eps_k ~ tol/|r_{k-1}|` (with `|r_{k-1}|` the relative residual estimate
+//! before the step) while the attainable residual stays at `tol`: errors committed once the residual is small
+//! are damped by the small component of the solution that the later Krylov vectors carry. The operator is
+//! asked for `eps_k = min(max_accuracy, tol/|r_{k-1}|)`. Convergence is never declared on the inexact
+//! estimate: every restart (and the final check) recomputes the true residual `b - A x` with a full-accuracy
+//! product (`accuracy = 0`), and only that is compared with `tol` and reported.
 
 use super::error::{BimError, Result};
 
@@ -35,8 +44,18 @@ pub struct GmresReport {
     pub iterations: usize,
     /// Relative residual estimate after each iteration (true residual at restarts).
     pub residuals: Vec<f64>,
-    /// Final true relative residual.
+    /// Final true relative residual (full-accuracy product).
     pub residual: f64,
+    /// Relative accuracy requested for the product of each inner iteration (0: full accuracy); all zero
+    /// without relaxation.
+    pub accuracies: Vec<f64>,
+}
+
+/// Relaxation of the product accuracy in [`gmres_relaxed`] (module docs).
+#[derive(Clone, Copy, Debug)]
+pub struct Relaxation {
+    /// Largest relative accuracy ever requested of the operator.
+    pub max_accuracy: f64,
 }
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
@@ -51,13 +70,31 @@ fn norm(a: &[f64]) -> f64 {
 /// `out = M^{-1} v`. Returns an error naming the residual if the iteration limit is hit.
 pub fn gmres<A, P>(
     mut apply: A,
-    mut precond: P,
+    precond: P,
     b: &[f64],
     x: &mut [f64],
     options: &GmresOptions,
 ) -> Result<GmresReport>
 where
     A: FnMut(&[f64], &mut [f64]),
+    P: FnMut(&[f64], &mut [f64]),
+{
+    gmres_relaxed(|v, out, _| apply(v, out), precond, b, x, options, None)
+}
+
+/// [`gmres`] with inexact products: `apply(v, out, eps)` sets `out = A v` to a relative accuracy `eps`
+/// (`eps = 0`: full accuracy). With `relaxation = None` every product is asked for full accuracy. The
+/// convergence test and the reported residual use full-accuracy products only (module docs).
+pub fn gmres_relaxed<A, P>(
+    mut apply: A,
+    mut precond: P,
+    b: &[f64],
+    x: &mut [f64],
+    options: &GmresOptions,
+    relaxation: Option<Relaxation>,
+) -> Result<GmresReport>
+where
+    A: FnMut(&[f64], &mut [f64], f64),
     P: FnMut(&[f64], &mut [f64]),
 {
     let n = b.len();
@@ -78,12 +115,14 @@ where
     }
     let bnorm = norm(b);
     let mut residuals = Vec::new();
+    let mut accuracies = Vec::new();
     if bnorm == 0.0 {
         x.iter_mut().for_each(|v| *v = 0.0);
         return Ok(GmresReport {
             iterations: 0,
             residuals,
             residual: 0.0,
+            accuracies,
         });
     }
     let m = o.restart.min(n.max(1));
@@ -97,8 +136,8 @@ where
     let mut r = vec![0.0; n];
     let mut iterations = 0;
     loop {
-        // True residual r = b - A x.
-        apply(x, &mut r);
+        // True residual r = b - A x, full accuracy.
+        apply(x, &mut r, 0.0);
         for (ri, bi) in r.iter_mut().zip(b) {
             *ri = bi - *ri;
         }
@@ -118,6 +157,7 @@ where
                 iterations,
                 residuals,
                 residual: rel,
+                accuracies,
             });
         }
         if iterations >= o.max_iterations {
@@ -135,8 +175,15 @@ where
         g[0] = beta;
         let mut k_used = 0;
         for k in 0..m {
+            // The residual estimate before this step (relative), for the relaxed accuracy.
+            let before = g[k].abs() / bnorm;
+            let eps = match relaxation {
+                Some(rl) => (o.tolerance / before.max(o.tolerance)).min(rl.max_accuracy),
+                None => 0.0,
+            };
+            accuracies.push(eps);
             precond(&v[k], &mut z);
-            apply(&z, &mut w);
+            apply(&z, &mut w, eps);
             iterations += 1;
             for i in 0..=k {
                 let hik = dot(&w, &v[i]);
@@ -245,6 +292,59 @@ mod tests {
             .fold(0.0, f64::max);
         // cond(A) <= (1 + 0.5 sqrt(3)... ) / (1 - ...): a few; 1e-8 leaves a wide margin.
         assert!(err < 1e-8, "error {err}");
+    }
+
+    #[test]
+    fn relaxed_products_still_reach_the_true_residual() {
+        // The same well-conditioned system, but every product A v is perturbed by a random vector of
+        // relative size eps (the accuracy GMRES asked for). The relaxation theory (module docs) bounds the
+        // residual gap by about tol; the reported residual is a full-accuracy one and must meet tol, and the
+        // later products must indeed have been relaxed (eps grows as the residual falls).
+        let n = 157;
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let a: Vec<f64> = (0..n * n)
+            .map(|k| {
+                let d = if k / n == k % n { 1.0 } else { 0.0 };
+                d + 0.5 * rng.gen_range(-1.0..1.0) / (n as f64).sqrt()
+            })
+            .collect();
+        let b: Vec<f64> = (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect();
+        let mut x = vec![0.0; n];
+        let opts = GmresOptions {
+            tolerance: 1e-9,
+            restart: 40,
+            max_iterations: 500,
+        };
+        let mut noise = ChaCha8Rng::seed_from_u64(12);
+        let rep = gmres_relaxed(
+            |v, out, eps| {
+                for i in 0..n {
+                    out[i] = (0..n).map(|j| a[i * n + j] * v[j]).sum();
+                }
+                let scale = eps * norm(v) / (n as f64).sqrt();
+                for o in out.iter_mut() {
+                    *o += scale * noise.gen_range(-1.0..1.0);
+                }
+            },
+            |v, out| out.copy_from_slice(v),
+            &b,
+            &mut x,
+            &opts,
+            Some(Relaxation { max_accuracy: 1e-2 }),
+        )
+        .unwrap();
+        assert!(rep.residual <= 1e-9, "true residual {}", rep.residual);
+        let mut r = b.clone();
+        for i in 0..n {
+            r[i] -= (0..n).map(|j| a[i * n + j] * x[j]).sum::<f64>();
+        }
+        assert!(norm(&r) / norm(&b) <= 1e-9);
+        let loosest = rep.accuracies.iter().fold(0.0, |m: f64, e| m.max(*e));
+        assert!(
+            loosest >= 1e-4,
+            "products were not relaxed: {:?}",
+            rep.accuracies
+        );
     }
 
     #[test]

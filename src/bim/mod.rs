@@ -72,7 +72,7 @@ pub use evaluate::{double_layer_identity, layers_at, velocity_at_points};
 pub use fast::Fast;
 pub use flow::BackgroundFlow;
 pub use geometry::Geometry;
-pub use gmres::{GmresOptions, GmresReport, gmres};
+pub use gmres::{GmresOptions, GmresReport, Relaxation, gmres, gmres_relaxed};
 pub use green::{FreeSpace, GreensFunction};
 pub use operator::LayerOperator;
 pub use periodic::{Periodic, PointwisePeriodic};

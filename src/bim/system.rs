@@ -38,7 +38,7 @@
 use super::error::{BimError, Result};
 use super::flow::{BackgroundFlow, plus};
 use super::geometry::Geometry;
-use super::gmres::{GmresOptions, GmresReport, gmres};
+use super::gmres::{GmresOptions, GmresReport, Relaxation, gmres_relaxed};
 use super::operator::LayerOperator;
 use crate::mesh::TriMesh;
 use crate::mesh::vec3::{add_scaled, scale, sub};
@@ -352,6 +352,9 @@ pub struct Solution {
 /// 1e-13): the residual understates the error on the first-kind wall rows, see `solve_with`.
 pub const GMRES_RESIDUAL_FRACTION: f64 = 0.1;
 
+/// Loosest relative accuracy that relaxed GMRES asks of a product ([`SolverOptions::relaxation`]).
+pub const MAX_RELAXED_ACCURACY: f64 = 1e-2;
+
 /// Options of the solve.
 #[derive(Clone, Copy, Debug)]
 pub struct SolverOptions {
@@ -364,6 +367,11 @@ pub struct SolverOptions {
     /// Largest wall block (unknowns) factorised by LU for the block-diagonal preconditioner; larger wall
     /// blocks get 3x3 vertex-block Jacobi.
     pub max_lu_block: usize,
+    /// Inexact GMRES ([`super::gmres::gmres_relaxed`]): the products of later iterations are asked for a
+    /// looser accuracy `min(1e-2, tol_gmres/|r|)`, which the Fast backend meets with cheaper Ewald plans;
+    /// the reported residual is always a full-accuracy one. Backends without a cheaper far field (Dense)
+    /// are unaffected.
+    pub relaxation: bool,
 }
 
 impl Default for SolverOptions {
@@ -373,6 +381,7 @@ impl Default for SolverOptions {
             restart: 80,
             max_iterations: 2000,
             max_lu_block: 4000,
+            relaxation: true,
         }
     }
 }
@@ -779,16 +788,30 @@ impl<'o, O: LayerOperator> System<'o, O> {
 
     /// `y = A x` for the unknowns `x` (velocity on capsules and bubbles, traction on walls), per vertex.
     pub fn apply(&self, x: &[[f64; 3]], y: &mut [[f64; 3]], scratch: &mut [[f64; 3]]) {
+        self.apply_relaxed(x, y, scratch, 0.0);
+    }
+
+    /// [`System::apply`] with the layer products asked for a relative accuracy `accuracy` (0: full; see
+    /// [`LayerOperator::double_layer_relaxed`]).
+    pub fn apply_relaxed(
+        &self,
+        x: &[[f64; 3]],
+        y: &mut [[f64; 3]],
+        scratch: &mut [[f64; 3]],
+        accuracy: f64,
+    ) {
         let g = self.geometry;
         let mu = self.viscosity;
         // y <- sum_q (1 - lb_q) K_q u ; scratch <- sum_walls N_q f.
         if self.any_double_layer() {
-            self.operator.double_layer(x, &self.dl_weight, y);
+            self.operator
+                .double_layer_relaxed(x, &self.dl_weight, y, accuracy);
         } else {
             y.iter_mut().for_each(|v| *v = [0.0; 3]);
         }
         if self.any_wall() {
-            self.operator.single_layer(x, &self.wall_weight, scratch);
+            self.operator
+                .single_layer_relaxed(x, &self.wall_weight, scratch, accuracy);
         } else {
             scratch.iter_mut().for_each(|v| *v = [0.0; 3]);
         }
@@ -1093,23 +1116,32 @@ pub fn solve_with<O: LayerOperator>(
     };
     let flat_b: Vec<f64> = b.as_flattened().to_vec();
     let mut y: Vec<f64> = x.as_flattened().to_vec();
-    let report = gmres(
-        |v, out| {
+    let relaxation = options.relaxation.then_some(Relaxation {
+        max_accuracy: MAX_RELAXED_ACCURACY,
+    });
+    let report = gmres_relaxed(
+        |v, out, eps| {
             let vin: &[[f64; 3]] = as_vec3(v);
             let vout: &mut [[f64; 3]] = as_vec3_mut(out);
-            system.apply(vin, vout, &mut scratch);
+            system.apply_relaxed(vin, vout, &mut scratch, eps);
         },
         |v, out| precond.apply(v, out),
         &flat_b,
         &mut y,
         &gopts,
+        relaxation,
     )?;
     // GMRES updates the unknowns themselves (x += M^{-1} V y), so `y` holds the solution.
     x.as_flattened_mut().copy_from_slice(&y);
     tracing::info!(
         iterations = report.iterations,
         residual = report.residual,
-        "bim: GMRES converged"
+        relaxed = report
+            .accuracies
+            .iter()
+            .filter(|e| **e > options.tolerance)
+            .count(),
+        "bim: GMRES converged (residual from a full-accuracy product)"
     );
     let (velocity, traction_jump) = split(&x);
     Ok(Solution {

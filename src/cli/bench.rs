@@ -67,6 +67,14 @@ pub struct BenchBimArgs {
     /// Largest scene, in vertices, that is also solved with the Dense backend for the error column.
     #[arg(long, default_value_t = 1400)]
     pub dense_max_vertices: usize,
+    /// Inexact GMRES (relaxed Ewald accuracy in later iterations): `true`, `false` or both.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_name = "BOOL,..",
+        default_value = "true"
+    )]
+    pub relax: Vec<bool>,
     /// Also write the rows to this CSV file.
     #[arg(long, value_name = "PATH")]
     pub csv: Option<PathBuf>,
@@ -218,6 +226,7 @@ fn run_bench_bim(args: &BenchBimArgs) -> Result<()> {
         viscosity_ratios: args.viscosity_ratio.clone(),
         tolerances: args.tol.clone(),
         dense_max_vertices: args.dense_max_vertices,
+        relaxation: args.relax.clone(),
     };
     let rows = crate::bim::bench::run(&cfg).map_err(|e| match e {
         BimError::InvalidParameter { .. } | BimError::InvalidField { .. } => {
@@ -226,6 +235,7 @@ fn run_bench_bim(args: &BenchBimArgs) -> Result<()> {
         other => CliError::Internal(other.to_string()),
     })?;
     print!("{}", crate::bim::bench::format_rows(&rows));
+    print!("{}", crate::bim::bench::split_rows(&rows));
     if let Some(path) = &args.csv {
         std::fs::write(path, crate::bim::bench::csv_rows(&rows)).map_err(|source| {
             CliError::Output {
