@@ -10,8 +10,9 @@
 //! - scaling: `--cells 2,10,50,100,200 --dense-max-vertices 0`;
 //! - Fast against Dense and the crossover: `--cells 2,4 --level 2,3 --dense-max-vertices 3000`;
 //! - GMRES iterations against lambda and resolution: `--cells 2 --lambda 0.2,1,5,20 --level 2,3`;
-//! - error against Dense against time: `--cells 2 --level 2 --tol 1e-3,1e-4,1e-5,1e-6,1e-7,1e-8`
-//!   (the dense periodic table grows quickly below 1e-6).
+//! - error against Dense against time: `--cells 2 --level 2 --tol 1e-3,1e-4,1e-5,1e-6`, and below 1e-6
+//!   (where the dense periodic table grows too large) `--cells 2 --level 1 --tol 1e-5,1e-6,1e-7,1e-8
+//!   --pointwise-reference` (the reference assembled with pointwise lattice sums).
 //!
 //! `--csv PATH` writes the same rows as CSV.
 
@@ -20,7 +21,10 @@ use super::fast::{FastProfile, FastSetup};
 use super::geometry::Geometry;
 use super::operator::LayerOperator;
 use super::reference::{DenseSolver, FastSolver};
-use super::system::{Domain, Object, ObjectKind, Scene, SolverOptions};
+use super::dense::Dense;
+use super::periodic::PointwisePeriodic;
+use super::quadrature::NearField;
+use super::system::{Domain, Object, ObjectKind, Scene, SolverOptions, solve_with};
 use crate::mesh::TriMesh;
 use crate::mesh::discocyte;
 use std::time::Instant;
@@ -45,6 +49,10 @@ pub struct BenchConfig {
     pub dense_max_vertices: usize,
     /// Inexact GMRES on or off ([`SolverOptions::relaxation`]); one row each.
     pub relaxation: Vec<bool>,
+    /// The Dense reference with pointwise lattice sums ([`PointwisePeriodic`], ~1e-13) instead of the
+    /// tabulated periodic kernel: for tolerances below 1e-6, whose tables grow too large; affordable on
+    /// coarse meshes only (level 1 or 2).
+    pub pointwise_reference: bool,
 }
 
 impl Default for BenchConfig {
@@ -57,6 +65,7 @@ impl Default for BenchConfig {
             tolerances: vec![1e-6],
             dense_max_vertices: 1400,
             relaxation: vec![true],
+            pointwise_reference: false,
         }
     }
 }
@@ -264,11 +273,25 @@ fn run_one(
     let (mut dense_assembly_s, mut dense_solve_s, mut error_vs_dense) = (None, None, None);
     if nv <= config.dense_max_vertices {
         let t = Instant::now();
-        let dense = DenseSolver::new(&scene, &opts)?;
-        dense_assembly_s = Some(t.elapsed().as_secs_f64());
-        let t = Instant::now();
-        let d = dense.solve(&scene, &opts)?;
-        dense_solve_s = Some(t.elapsed().as_secs_f64());
+        let d = if config.pointwise_reference {
+            let g = &fast.geometry;
+            let near = NearField::from_tolerance(tolerance)?;
+            let green = PointwisePeriodic::new(bx)?;
+            let dense = Dense::assemble(g, &green, &near, &fast.double_layer)?;
+            dense_assembly_s = Some(t.elapsed().as_secs_f64());
+            let t = Instant::now();
+            // No walls in this scene: no preconditioner block is asked for.
+            let d = solve_with(&scene, g, &dense, &opts, |_| None)?;
+            dense_solve_s = Some(t.elapsed().as_secs_f64());
+            d
+        } else {
+            let dense = DenseSolver::new(&scene, &opts)?;
+            dense_assembly_s = Some(t.elapsed().as_secs_f64());
+            let t = Instant::now();
+            let d = dense.solve(&scene, &opts)?;
+            dense_solve_s = Some(t.elapsed().as_secs_f64());
+            d
+        };
         let (mut num, mut den) = (0.0, 0.0);
         for (a, b) in sol
             .velocity

@@ -125,6 +125,51 @@ impl Corrections {
     }
 }
 
+/// Parameters chosen by [`hemobim_fmm::ewald::params::select`] for `(box, kernel, options)`, kept for the
+/// life of the process: the search over `xi`, grids and windows costs about as much as the plan's tables,
+/// and a time-stepping run plans the same box, kernel, tolerance and point counts at every step.
+type ParamCache = Vec<(PeriodicBox, KernelKind, EwaldOptions, hemobim_fmm::EwaldParams)>;
+
+static PARAM_CACHE: Mutex<ParamCache> = Mutex::new(Vec::new());
+
+/// Entries kept in [`PARAM_CACHE`] (oldest dropped first).
+const PARAM_CACHE_LEN: usize = 32;
+
+/// An [`EwaldPlan`] for `(bx, kind, opts)`, with the parameters of an earlier identical request given as
+/// overrides (so that the parameter search is skipped; the plan is the same).
+fn cached_plan(
+    bx: &PeriodicBox,
+    kind: KernelKind,
+    opts: EwaldOptions,
+) -> hemobim_fmm::Result<EwaldPlan> {
+    let hit = PARAM_CACHE
+        .lock()
+        .ok()
+        .and_then(|c| {
+            c.iter()
+                .find(|(b, k, o, _)| b == bx && *k == kind && *o == opts)
+                .map(|e| e.3.clone())
+        });
+    if let Some(p) = hit {
+        let mut o = opts.clone();
+        o.xi = Some(p.xi);
+        o.r_c = Some(p.r_c);
+        o.grid = Some(p.grid);
+        o.support = Some(p.support);
+        o.beta = Some(p.beta);
+        o.window = p.window;
+        return EwaldPlan::new(bx, kind, o);
+    }
+    let plan = EwaldPlan::new(bx, kind, opts.clone())?;
+    if let Ok(mut c) = PARAM_CACHE.lock() {
+        if c.len() >= PARAM_CACHE_LEN {
+            c.remove(0);
+        }
+        c.push((*bx, kind, opts, plan.params().clone()));
+    }
+    Ok(plan)
+}
+
 /// Looser tolerances of the relaxed Ewald plans, as multiples of the requested one (module docs,
 /// "Inexact products"); levels above [`super::system::MAX_RELAXED_ACCURACY`] are not planned.
 const RELAXED_FACTORS: [f64; 3] = [10.0, 100.0, 1000.0];
@@ -263,12 +308,19 @@ impl Fast {
             |e: hemobim_fmm::FmmError| BimError::invalid("fast layer", "EwaldPlan", e.to_string());
         let mut opts = EwaldOptions::new(tolerance, q_pos.len());
         opts.n_targets_hint = Some(geometry.n_vertices());
-        let sl_plan = EwaldPlan::new(&bx, KernelKind::Stokeslet, opts.clone()).map_err(fmm_err)?;
+        let plan = |kind: KernelKind, o: EwaldOptions| -> Result<EwaldPlan> {
+            let t = Instant::now();
+            let p = cached_plan(&bx, kind, o).map_err(fmm_err)?;
+            let q = p.params();
+            tracing::debug!(kernel = ?kind, tolerance = p.options().tolerance, xi = q.xi, r_c = q.r_c,
+                grid = ?q.grid, support = q.support, seconds = t.elapsed().as_secs_f64(),
+                "bim fast: Ewald plan");
+            Ok(p)
+        };
+        let sl_plan = plan(KernelKind::Stokeslet, opts.clone())?;
         let any_dl = double_layer.iter().any(|d| *d);
         let dl_plan = if any_dl {
-            Some(Mutex::new(
-                EwaldPlan::new(&bx, KernelKind::Stresslet, opts.clone()).map_err(fmm_err)?,
-            ))
+            Some(Mutex::new(plan(KernelKind::Stresslet, opts.clone())?))
         } else {
             None
         };
@@ -281,9 +333,7 @@ impl Fast {
             let mut o = opts.clone();
             o.tolerance = t;
             let dl = if any_dl {
-                Some(Mutex::new(
-                    EwaldPlan::new(&bx, KernelKind::Stresslet, o).map_err(fmm_err)?,
-                ))
+                Some(Mutex::new(plan(KernelKind::Stresslet, o)?))
             } else {
                 None
             };

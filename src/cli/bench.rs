@@ -75,6 +75,10 @@ pub struct BenchBimArgs {
         default_value = "true"
     )]
     pub relax: Vec<bool>,
+    /// Assemble the Dense reference with pointwise lattice sums (~1e-13) instead of the tabulated periodic
+    /// kernel: for tolerances below 1e-6, on coarse meshes (level 1 or 2).
+    #[arg(long)]
+    pub pointwise_reference: bool,
     /// Also write the rows to this CSV file.
     #[arg(long, value_name = "PATH")]
     pub csv: Option<PathBuf>,
@@ -227,6 +231,7 @@ fn run_bench_bim(args: &BenchBimArgs) -> Result<()> {
         tolerances: args.tol.clone(),
         dense_max_vertices: args.dense_max_vertices,
         relaxation: args.relax.clone(),
+        pointwise_reference: args.pointwise_reference,
     };
     let rows = crate::bim::bench::run(&cfg).map_err(|e| match e {
         BimError::InvalidParameter { .. } | BimError::InvalidField { .. } => {
