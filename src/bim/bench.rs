@@ -16,14 +16,14 @@
 //!
 //! `--csv PATH` writes the same rows as CSV.
 
+use super::dense::Dense;
 use super::error::{BimError, Result};
 use super::fast::{FastProfile, FastSetup};
 use super::geometry::Geometry;
 use super::operator::LayerOperator;
-use super::reference::{DenseSolver, FastSolver};
-use super::dense::Dense;
 use super::periodic::PointwisePeriodic;
 use super::quadrature::NearField;
+use super::reference::{DenseSolver, FastSolver};
 use super::system::{Domain, Object, ObjectKind, Scene, SolverOptions, solve_with};
 use crate::mesh::TriMesh;
 use crate::mesh::discocyte;

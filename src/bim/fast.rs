@@ -42,6 +42,17 @@
 //! quadrature: it is obtained from three fast sums with `u = e_i` on every closed surface, minus the other
 //! surfaces' exact contribution `8 pi V_q/V delta_ij` (the periodic divergence identity of [`super::periodic`]).
 //!
+//! **Where the time goes** (`hemobim -q bench bim --cells 10,50,100 --dense-max-vertices 0`, 642-vertex
+//! RBCs, lambda 5, tol 1e-6, 2 threads, 2026-12-13 on a machine at load 15-20, so wall times are ~3-4 times
+//! the idle ones; the CPU seconds divided by 2 are the load-independent figure). One double-layer apply at
+//! 10 cells: real-space sum 40 %, spreading 29 %, FFTs 12 %, k-space scaling 8 %, window weights 7 %,
+//! gathering 2 %, interpolation to the sources and the near-field corrections below 1 % together. The apply
+//! is the Ewald sum of 14 sources per vertex (7 points on ~2 triangles). One solve is 16 applies at 13
+//! iterations (the initial and final true residuals, the right-hand side) and < 1 % GMRES overhead. The setup
+//! is correction rows ~45 %, the double-layer diagonal (three full applies) ~35 %, the plans ~20 %. CPU
+//! seconds of one double-layer apply / one solve with the operator built: 0.81 / 9.3 (10 cells), 3.65 / 38.6
+//! (50), 8.69 / 97 (100): idle 2-thread estimates 0.4 / 4.7, 1.8 / 19, 4.3 / 48 s, about linear in `N`.
+//!
 //! **Inexact products.** Besides the plans at the requested tolerance `tol`, the double layer is planned at
 //! `10 tol`, `100 tol` and `1000 tol` (levels above 1e-2 are left out; the single layer's looser plans are
 //! made on first use, since only walls apply it inside GMRES). A product asked for a relative accuracy
@@ -57,8 +68,7 @@ use super::operator::LayerOperator;
 use super::quadrature::{NearField, point};
 use super::rules::TriangleRule;
 use crate::mesh::vec3::{add, dist, sub};
-use hemobim_fmm::direct::EwaldPart;
-use hemobim_fmm::{EwaldOptions, EwaldPlan, KernelKind, PeriodicBox, PhaseTimings};
+use hemobim_fmm::{EwaldOptions, EwaldPlan, KernelKind, PeriodicBox, PhaseTimings, PreparedPoints};
 use rayon::prelude::*;
 use std::f64::consts::PI;
 use std::sync::{Mutex, OnceLock};
@@ -128,7 +138,12 @@ impl Corrections {
 /// Parameters chosen by [`hemobim_fmm::ewald::params::select`] for `(box, kernel, options)`, kept for the
 /// life of the process: the search over `xi`, grids and windows costs about as much as the plan's tables,
 /// and a time-stepping run plans the same box, kernel, tolerance and point counts at every step.
-type ParamCache = Vec<(PeriodicBox, KernelKind, EwaldOptions, hemobim_fmm::EwaldParams)>;
+type ParamCache = Vec<(
+    PeriodicBox,
+    KernelKind,
+    EwaldOptions,
+    hemobim_fmm::EwaldParams,
+)>;
 
 static PARAM_CACHE: Mutex<ParamCache> = Mutex::new(Vec::new());
 
@@ -142,14 +157,11 @@ fn cached_plan(
     kind: KernelKind,
     opts: EwaldOptions,
 ) -> hemobim_fmm::Result<EwaldPlan> {
-    let hit = PARAM_CACHE
-        .lock()
-        .ok()
-        .and_then(|c| {
-            c.iter()
-                .find(|(b, k, o, _)| b == bx && *k == kind && *o == opts)
-                .map(|e| e.3.clone())
-        });
+    let hit = PARAM_CACHE.lock().ok().and_then(|c| {
+        c.iter()
+            .find(|(b, k, o, _)| b == bx && *k == kind && *o == opts)
+            .map(|e| e.3.clone())
+    });
     if let Some(p) = hit {
         let mut o = opts.clone();
         o.xi = Some(p.xi);
@@ -174,12 +186,34 @@ fn cached_plan(
 /// "Inexact products"); levels above [`super::system::MAX_RELAXED_ACCURACY`] are not planned.
 const RELAXED_FACTORS: [f64; 3] = [10.0, 100.0, 1000.0];
 
+/// An Ewald plan with the quadrature sources and the vertex targets prepared once (cell lists and window
+/// weights, hemobim-fmm's [`PreparedPoints`]): an apply only loads the strengths and sums.
+struct Planned {
+    plan: EwaldPlan,
+    prep: PreparedPoints,
+}
+
+impl Planned {
+    fn new(
+        mut plan: EwaldPlan,
+        sources: &[[f64; 3]],
+        targets: &[[f64; 3]],
+    ) -> hemobim_fmm::Result<Self> {
+        let prep = plan.prepare(sources, Some(targets))?;
+        Ok(Self { plan, prep })
+    }
+
+    fn bytes(&self) -> usize {
+        self.plan.memory_bytes() + self.prep.memory_bytes()
+    }
+}
+
 /// Ewald plans at one looser tolerance, for relaxed products.
 struct RelaxedPlans {
     tolerance: f64,
     /// Planned on first use (only scenes with walls apply the single layer inside GMRES).
-    sl: OnceLock<Option<Mutex<EwaldPlan>>>,
-    dl: Option<Mutex<EwaldPlan>>,
+    sl: OnceLock<Option<Mutex<Planned>>>,
+    dl: Option<Mutex<Planned>>,
 }
 
 /// Wall-clock seconds of the phases of [`Fast::new`].
@@ -240,8 +274,8 @@ pub struct Fast {
     targets: Vec<[f64; 3]>,
     q_pos: Vec<[f64; 3]>,
     q: Vec<QPoint>,
-    sl_plan: Mutex<EwaldPlan>,
-    dl_plan: Option<Mutex<EwaldPlan>>,
+    sl_plan: Mutex<Planned>,
+    dl_plan: Option<Mutex<Planned>>,
     corr: Corrections,
     zone: Vec<f64>,
     dl_diag: Vec<Mat3>,
@@ -308,13 +342,14 @@ impl Fast {
             |e: hemobim_fmm::FmmError| BimError::invalid("fast layer", "EwaldPlan", e.to_string());
         let mut opts = EwaldOptions::new(tolerance, q_pos.len());
         opts.n_targets_hint = Some(geometry.n_vertices());
-        let plan = |kind: KernelKind, o: EwaldOptions| -> Result<EwaldPlan> {
+        let plan = |kind: KernelKind, o: EwaldOptions| -> Result<Planned> {
             let t = Instant::now();
             let p = cached_plan(&bx, kind, o).map_err(fmm_err)?;
-            let q = p.params();
-            tracing::debug!(kernel = ?kind, tolerance = p.options().tolerance, xi = q.xi, r_c = q.r_c,
-                grid = ?q.grid, support = q.support, seconds = t.elapsed().as_secs_f64(),
-                "bim fast: Ewald plan");
+            let p = Planned::new(p, &q_pos, &geometry.positions).map_err(fmm_err)?;
+            let q = p.plan.params();
+            tracing::debug!(kernel = ?kind, tolerance = p.plan.options().tolerance, xi = q.xi,
+                r_c = q.r_c, grid = ?q.grid, support = q.support,
+                seconds = t.elapsed().as_secs_f64(), "bim fast: Ewald plan, points prepared");
             Ok(p)
         };
         let sl_plan = plan(KernelKind::Stokeslet, opts.clone())?;
@@ -511,7 +546,7 @@ impl Fast {
 
     /// Bytes held by the correction rows, the sources and the Ewald plans' grids.
     pub fn memory_bytes(&self) -> usize {
-        let bytes = |p: &Mutex<EwaldPlan>| p.lock().map(|p| p.memory_bytes()).unwrap_or(0);
+        let bytes = |p: &Mutex<Planned>| p.lock().map(|p| p.bytes()).unwrap_or(0);
         let relaxed: usize = self
             .relaxed
             .iter()
@@ -533,7 +568,7 @@ impl Fast {
         let p = self
             .sl_plan
             .lock()
-            .map(|p| (p.xi(), p.r_c(), p.params().grid));
+            .map(|p| (p.plan.xi(), p.plan.r_c(), p.plan.params().grid));
         p.unwrap_or((0.0, 0.0, [0; 3]))
     }
 
@@ -581,7 +616,7 @@ impl Fast {
     /// The single layer with Ewald plan `plan` (full or relaxed).
     fn single_layer_with(
         &self,
-        plan: &Mutex<EwaldPlan>,
+        plan: &Mutex<Planned>,
         relaxed: bool,
         f: &[[f64; 3]],
         weights: &[f64],
@@ -592,22 +627,16 @@ impl Fast {
         let s = &mut *guard;
         self.interpolate(f, weights, s, false);
         let t_interp = t0.elapsed().as_secs_f64();
-        let mut plan = plan.lock().unwrap_or_else(|e| e.into_inner());
+        let mut guard = plan.lock().unwrap_or_else(|e| e.into_inner());
+        let Planned { plan, prep } = &mut *guard;
         // Inputs are finite and sized by construction; an error here is a bug in this module.
-        if let Err(e) = plan.apply_part(
-            EwaldPart::Total,
-            &self.q_pos,
-            &s.strength,
-            None,
-            Some(&self.targets),
-            out,
-        ) {
+        if let Err(e) = plan.apply_prepared(prep, &s.strength, None, out) {
             tracing::error!("fast single layer: {e}");
             out.fill([f64::NAN; 3]);
             return;
         }
         let ewald = plan.timings();
-        drop(plan);
+        drop(guard);
         let t1 = Instant::now();
         self.add_corrections(false, f, weights, out);
         let t_corr = t1.elapsed().as_secs_f64();
@@ -623,7 +652,7 @@ impl Fast {
     /// The double layer with Ewald plan `plan` (full or relaxed).
     fn double_layer_with(
         &self,
-        plan: &Mutex<EwaldPlan>,
+        plan: &Mutex<Planned>,
         relaxed: bool,
         u: &[[f64; 3]],
         weights: &[f64],
@@ -634,20 +663,15 @@ impl Fast {
         let s = &mut *guard;
         self.interpolate(u, weights, s, true);
         let t_interp = t0.elapsed().as_secs_f64();
-        let mut plan = plan.lock().unwrap_or_else(|e| e.into_inner());
-        if let Err(e) = plan.apply_stresslet(
-            &self.q_pos,
-            &s.strength,
-            &s.normals,
-            Some(&self.targets),
-            out,
-        ) {
+        let mut guard = plan.lock().unwrap_or_else(|e| e.into_inner());
+        let Planned { plan, prep } = &mut *guard;
+        if let Err(e) = plan.apply_prepared(prep, &s.strength, Some(&s.normals), out) {
             tracing::error!("fast double layer: {e}");
             out.fill([f64::NAN; 3]);
             return;
         }
         let ewald = plan.timings();
-        drop(plan);
+        drop(guard);
         let t1 = Instant::now();
         // K u = - (stresslet sum with r = x_t - x_s).
         out.par_iter_mut().for_each(|o| *o = o.map(|c| -c));
@@ -703,7 +727,8 @@ impl LayerOperator for Fast {
             r.sl.get_or_init(|| {
                 let mut o = self.opts.clone();
                 o.tolerance = r.tolerance;
-                EwaldPlan::new(&self.bx, KernelKind::Stokeslet, o)
+                cached_plan(&self.bx, KernelKind::Stokeslet, o)
+                    .and_then(|p| Planned::new(p, &self.q_pos, &self.targets))
                     .ok()
                     .map(Mutex::new)
             })
