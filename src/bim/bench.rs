@@ -14,7 +14,31 @@
 //!   (where the dense periodic table grows too large) `--cells 2 --level 1 --tol 1e-5,1e-6,1e-7,1e-8
 //!   --pointwise-reference` (the reference assembled with pointwise lattice sums).
 //!
-//! `--csv PATH` writes the same rows as CSV.
+//! `--csv PATH` writes the same rows as CSV. After the table, `# split` lines give each row's phases:
+//! setup (Ewald plans, correction rows, double-layer diagonal), one double-layer apply and all applies of
+//! the solve by phase (interpolation, the Ewald real space / weights / spreading / FFT / k-space /
+//! gathering, corrections), the number of relaxed applies, and the GMRES overhead outside the applies.
+//! `--relax true,false` runs each row with and without inexact GMRES.
+//!
+//! **What "one solve" is.** `fast_solve_s` is one solve with the operator built: the right-hand side and
+//! GMRES (with its final full-accuracy residual, column `residual`). `fast_setup_s` (plans, prepared
+//! points, near-field corrections, the double-layer diagonal) is paid again whenever the geometry changes,
+//! i.e. at every time step; `fast_total_s` is both. The acceptance "one solve" of issue 5 is
+//! `fast_solve_s`.
+//!
+//! Measured 2026-12-13, 642-vertex RBCs, lambda 5, tol 1e-6, 2 threads, on a machine at load 15-20
+//! (wall times 3-4 times the idle ones; CPU seconds / 2 estimate the idle 2-thread time):
+//!
+//! ```text
+//! cells  vertices  dl_apply_cpu_s  fast_solve_cpu_s  iterations  residual  peak_MiB
+//! 10       6420        0.81             9.33             13        5.7e-8      423
+//! 50      32100        3.65            38.61             13        9.4e-8     2012
+//! 100     64200        8.69            96.95             13        9.0e-8     4216
+//! ```
+//!
+//! (relaxation on, before the prepared points; with them, 10 cells: 0.74 / 8.53 CPU s, and 10.83 CPU s
+//! without relaxation.) 200 cells did not fit the session; modelled linearly from 50 and 100 cells:
+//! apply ~18 CPU s, solve ~200 CPU s, peak ~8.4 GiB.
 
 use super::dense::Dense;
 use super::error::{BimError, Result};
