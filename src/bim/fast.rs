@@ -312,13 +312,27 @@ pub fn correction_radii(geometry: &Geometry, tolerance: f64) -> Vec<f64> {
 
 impl Fast {
     /// Plan the fast sums for `geometry` in box `bx` to `tolerance` and assemble the near-field corrections.
-    /// `double_layer[q]` says whether object `q`'s double layer is needed.
+    /// `double_layer[q]` says whether object `q`'s double layer is needed. The relaxed plans for inexact
+    /// GMRES are made too ([`Fast::with_relaxation`]).
     pub fn new(
         geometry: &Geometry,
         bx: PeriodicBox,
         near: &NearField,
         tolerance: f64,
         double_layer: &[bool],
+    ) -> Result<Self> {
+        Self::with_relaxation(geometry, bx, near, tolerance, double_layer, true)
+    }
+
+    /// [`Fast::new`], with the relaxed Ewald plans of inexact GMRES (module docs) only when `relaxation`:
+    /// without them every product is at full accuracy and the plans' memory (about a third of it) is saved.
+    pub fn with_relaxation(
+        geometry: &Geometry,
+        bx: PeriodicBox,
+        near: &NearField,
+        tolerance: f64,
+        double_layer: &[bool],
+        relaxation: bool,
     ) -> Result<Self> {
         let t_plans = Instant::now();
         let rule = TriangleRule::radon7();
@@ -360,7 +374,7 @@ impl Fast {
             None
         };
         let mut relaxed = Vec::new();
-        for factor in RELAXED_FACTORS {
+        for factor in RELAXED_FACTORS.into_iter().filter(|_| relaxation) {
             let t = factor * tolerance;
             if t > super::system::MAX_RELAXED_ACCURACY {
                 break;

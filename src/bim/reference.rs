@@ -145,7 +145,14 @@ impl FastSolver {
         let near = NearField::from_tolerance(options.tolerance)?;
         let double_layer = needs_double_layer(scene);
         let t = std::time::Instant::now();
-        let fast = super::fast::Fast::new(&geometry, *bx, &near, options.tolerance, &double_layer)?;
+        let fast = super::fast::Fast::with_relaxation(
+            &geometry,
+            *bx,
+            &near,
+            options.tolerance,
+            &double_layer,
+            options.relaxation,
+        )?;
         tracing::info!(
             vertices = geometry.n_vertices(),
             sources = fast.n_sources(),
