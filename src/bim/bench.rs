@@ -39,6 +39,11 @@
 //! (relaxation on, before the prepared points; with them, 10 cells: 0.74 / 8.53 CPU s, and 10.83 CPU s
 //! without relaxation.) 200 cells did not fit the session; modelled linearly from 50 and 100 cells:
 //! apply ~18 CPU s, solve ~200 CPU s, peak ~8.4 GiB.
+//!
+//! GMRES iterations against resolution (2 cells, lambda 5, 1e-6): 10, 9, 9 at levels 2, 3, 4 (324, 1284,
+//! 5124 vertices). Fast against the pointwise Dense reference (2 cells, level 1, `--pointwise-reference`):
+//! RMS error 4.8e-6, 2.9e-7, 2.0e-7, 2.0e-7 at tol 1e-5, 1e-6, 1e-7, 1e-8 (12-15 iterations): within
+//! 10 tol down to 1e-7, and a floor of 2e-7 at 1e-8 that was not traced in the session.
 
 use super::dense::Dense;
 use super::error::{BimError, Result};
