@@ -41,6 +41,25 @@
 //! section 3). The singularity subtraction needs `I(x0) = int_{own surface} T^per n dS` with the same
 //! quadrature: it is obtained from three fast sums with `u = e_i` on every closed surface, minus the other
 //! surfaces' exact contribution `8 pi V_q/V delta_ij` (the periodic divergence identity of [`super::periodic`]).
+//!
+//! **Where the time goes** (`hemobim -q bench bim --cells 10,50,100 --dense-max-vertices 0`, 642-vertex
+//! RBCs, lambda 5, tol 1e-6, 2 threads, 2026-12-13 on a machine at load 15-20, so wall times are ~3-4 times
+//! the idle ones; the CPU seconds divided by 2 are the load-independent figure). One double-layer apply at
+//! 10 cells: real-space sum 40 %, spreading 29 %, FFTs 12 %, k-space scaling 8 %, window weights 7 %,
+//! gathering 2 %, interpolation to the sources and the near-field corrections below 1 % together. The apply
+//! is the Ewald sum of 14 sources per vertex (7 points on ~2 triangles). One solve is 16 applies at 13
+//! iterations (the initial and final true residuals, the right-hand side) and < 1 % GMRES overhead. The setup
+//! is correction rows ~45 %, the double-layer diagonal (three full applies) ~35 %, the plans ~20 %. CPU
+//! seconds of one double-layer apply / one solve with the operator built: 0.81 / 9.3 (10 cells), 3.65 / 38.6
+//! (50), 8.69 / 97 (100): idle 2-thread estimates 0.4 / 4.7, 1.8 / 19, 4.3 / 48 s, about linear in `N`.
+//!
+//! **Inexact products.** Besides the plans at the requested tolerance `tol`, the double layer is planned at
+//! `10 tol`, `100 tol` and `1000 tol` (levels above 1e-2 are left out; the single layer's looser plans are
+//! made on first use, since only walls apply it inside GMRES). A product asked for a relative accuracy
+//! `eps` ([`LayerOperator::double_layer_relaxed`], from [`super::gmres::gmres_relaxed`]) uses the loosest
+//! plan whose tolerance is at most `eps`. Only the Ewald error is loosened: the sources, the 7-point rule
+//! and the near-field corrections are the same, so the far-field quadrature error (which is not random
+//! and would not be damped by GMRES) stays at the requested tolerance.
 
 use super::error::{BimError, Result};
 use super::geometry::Geometry;
@@ -49,11 +68,11 @@ use super::operator::LayerOperator;
 use super::quadrature::{NearField, point};
 use super::rules::TriangleRule;
 use crate::mesh::vec3::{add, dist, sub};
-use hemobim_fmm::direct::EwaldPart;
-use hemobim_fmm::{EwaldOptions, EwaldPlan, KernelKind, PeriodicBox};
+use hemobim_fmm::{EwaldOptions, EwaldPlan, KernelKind, PeriodicBox, PhaseTimings, PreparedPoints};
 use rayon::prelude::*;
 use std::f64::consts::PI;
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
+use std::time::Instant;
 
 /// One quadrature-point source of the fast sums.
 #[derive(Clone, Copy, Debug)]
@@ -116,6 +135,130 @@ impl Corrections {
     }
 }
 
+/// Parameters chosen by [`hemobim_fmm::ewald::params::select`] for `(box, kernel, options)`, kept for the
+/// life of the process: the search over `xi`, grids and windows costs about as much as the plan's tables,
+/// and a time-stepping run plans the same box, kernel, tolerance and point counts at every step.
+type ParamCache = Vec<(
+    PeriodicBox,
+    KernelKind,
+    EwaldOptions,
+    hemobim_fmm::EwaldParams,
+)>;
+
+static PARAM_CACHE: Mutex<ParamCache> = Mutex::new(Vec::new());
+
+/// Entries kept in [`PARAM_CACHE`] (oldest dropped first).
+const PARAM_CACHE_LEN: usize = 32;
+
+/// An [`EwaldPlan`] for `(bx, kind, opts)`, with the parameters of an earlier identical request given as
+/// overrides (so that the parameter search is skipped; the plan is the same).
+fn cached_plan(
+    bx: &PeriodicBox,
+    kind: KernelKind,
+    opts: EwaldOptions,
+) -> hemobim_fmm::Result<EwaldPlan> {
+    let hit = PARAM_CACHE.lock().ok().and_then(|c| {
+        c.iter()
+            .find(|(b, k, o, _)| b == bx && *k == kind && *o == opts)
+            .map(|e| e.3.clone())
+    });
+    if let Some(p) = hit {
+        let mut o = opts.clone();
+        o.xi = Some(p.xi);
+        o.r_c = Some(p.r_c);
+        o.grid = Some(p.grid);
+        o.support = Some(p.support);
+        o.beta = Some(p.beta);
+        o.window = p.window;
+        return EwaldPlan::new(bx, kind, o);
+    }
+    let plan = EwaldPlan::new(bx, kind, opts.clone())?;
+    if let Ok(mut c) = PARAM_CACHE.lock() {
+        if c.len() >= PARAM_CACHE_LEN {
+            c.remove(0);
+        }
+        c.push((*bx, kind, opts, plan.params().clone()));
+    }
+    Ok(plan)
+}
+
+/// Looser tolerances of the relaxed Ewald plans, as multiples of the requested one (module docs,
+/// "Inexact products"); levels above [`super::system::MAX_RELAXED_ACCURACY`] are not planned.
+const RELAXED_FACTORS: [f64; 3] = [10.0, 100.0, 1000.0];
+
+/// An Ewald plan with the quadrature sources and the vertex targets prepared once (cell lists and window
+/// weights, hemobim-fmm's [`PreparedPoints`]): an apply only loads the strengths and sums.
+struct Planned {
+    plan: EwaldPlan,
+    prep: PreparedPoints,
+}
+
+impl Planned {
+    fn new(
+        mut plan: EwaldPlan,
+        sources: &[[f64; 3]],
+        targets: &[[f64; 3]],
+    ) -> hemobim_fmm::Result<Self> {
+        let prep = plan.prepare(sources, Some(targets))?;
+        Ok(Self { plan, prep })
+    }
+
+    fn bytes(&self) -> usize {
+        self.plan.memory_bytes() + self.prep.memory_bytes()
+    }
+}
+
+/// Ewald plans at one looser tolerance, for relaxed products.
+struct RelaxedPlans {
+    tolerance: f64,
+    /// Planned on first use (only scenes with walls apply the single layer inside GMRES).
+    sl: OnceLock<Option<Mutex<Planned>>>,
+    dl: Option<Mutex<Planned>>,
+}
+
+/// Wall-clock seconds of the phases of [`Fast::new`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FastSetup {
+    /// Quadrature sources and the Ewald plans (full accuracy and the relaxed levels).
+    pub plans_s: f64,
+    /// Near-field correction rows (accurate minus 7-point free-space integrals), in parallel over targets.
+    pub corrections_s: f64,
+    /// Singularity-subtraction blocks of the double layer: three full double-layer applies.
+    pub double_layer_diagonal_s: f64,
+}
+
+/// Cumulative wall-clock seconds of the phases of the Fast applies since [`Fast::reset_profile`].
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FastProfile {
+    /// Single-layer applies.
+    pub single_applies: usize,
+    /// Double-layer applies.
+    pub double_applies: usize,
+    /// Applies that used a relaxed (looser) Ewald plan.
+    pub relaxed_applies: usize,
+    /// Interpolation of the density to the quadrature-point sources.
+    pub interpolation_s: f64,
+    /// The Ewald sums, by phase (summed over applies).
+    pub ewald: PhaseTimings,
+    /// Near-field corrections and the double layer's diagonal (singularity subtraction).
+    pub corrections_s: f64,
+    /// Whole applies.
+    pub total_s: f64,
+}
+
+impl FastProfile {
+    fn add_ewald(&mut self, t: &PhaseTimings) {
+        let e = &mut self.ewald;
+        e.real_space += t.real_space;
+        e.weights += t.weights;
+        e.spreading += t.spreading;
+        e.fft += t.fft;
+        e.kspace += t.kspace;
+        e.gathering += t.gathering;
+        e.total += t.total;
+    }
+}
+
 /// Scratch buffers reused by every apply.
 #[derive(Debug, Default)]
 struct Scratch {
@@ -131,12 +274,17 @@ pub struct Fast {
     targets: Vec<[f64; 3]>,
     q_pos: Vec<[f64; 3]>,
     q: Vec<QPoint>,
-    sl_plan: Mutex<EwaldPlan>,
-    dl_plan: Option<Mutex<EwaldPlan>>,
+    sl_plan: Mutex<Planned>,
+    dl_plan: Option<Mutex<Planned>>,
     corr: Corrections,
     zone: Vec<f64>,
     dl_diag: Vec<Mat3>,
     scratch: Mutex<Scratch>,
+    relaxed: Vec<RelaxedPlans>,
+    bx: PeriodicBox,
+    opts: EwaldOptions,
+    profile: Mutex<FastProfile>,
+    setup: FastSetup,
 }
 
 /// The correction radius `D_q` of each object for a tolerance (module docs).
@@ -164,7 +312,8 @@ pub fn correction_radii(geometry: &Geometry, tolerance: f64) -> Vec<f64> {
 
 impl Fast {
     /// Plan the fast sums for `geometry` in box `bx` to `tolerance` and assemble the near-field corrections.
-    /// `double_layer[q]` says whether object `q`'s double layer is needed.
+    /// `double_layer[q]` says whether object `q`'s double layer is needed. The relaxed plans for inexact
+    /// GMRES are made too ([`Fast::with_relaxation`]).
     pub fn new(
         geometry: &Geometry,
         bx: PeriodicBox,
@@ -172,6 +321,20 @@ impl Fast {
         tolerance: f64,
         double_layer: &[bool],
     ) -> Result<Self> {
+        Self::with_relaxation(geometry, bx, near, tolerance, double_layer, true)
+    }
+
+    /// [`Fast::new`], with the relaxed Ewald plans of inexact GMRES (module docs) only when `relaxation`:
+    /// without them every product is at full accuracy and the plans' memory (about a third of it) is saved.
+    pub fn with_relaxation(
+        geometry: &Geometry,
+        bx: PeriodicBox,
+        near: &NearField,
+        tolerance: f64,
+        double_layer: &[bool],
+        relaxation: bool,
+    ) -> Result<Self> {
+        let t_plans = Instant::now();
         let rule = TriangleRule::radon7();
         let mut q_pos = Vec::new();
         let mut q = Vec::new();
@@ -193,15 +356,44 @@ impl Fast {
             |e: hemobim_fmm::FmmError| BimError::invalid("fast layer", "EwaldPlan", e.to_string());
         let mut opts = EwaldOptions::new(tolerance, q_pos.len());
         opts.n_targets_hint = Some(geometry.n_vertices());
-        let sl_plan = EwaldPlan::new(&bx, KernelKind::Stokeslet, opts.clone()).map_err(fmm_err)?;
+        let plan = |kind: KernelKind, o: EwaldOptions| -> Result<Planned> {
+            let t = Instant::now();
+            let p = cached_plan(&bx, kind, o).map_err(fmm_err)?;
+            let p = Planned::new(p, &q_pos, &geometry.positions).map_err(fmm_err)?;
+            let q = p.plan.params();
+            tracing::debug!(kernel = ?kind, tolerance = p.plan.options().tolerance, xi = q.xi,
+                r_c = q.r_c, grid = ?q.grid, support = q.support,
+                seconds = t.elapsed().as_secs_f64(), "bim fast: Ewald plan, points prepared");
+            Ok(p)
+        };
+        let sl_plan = plan(KernelKind::Stokeslet, opts.clone())?;
         let any_dl = double_layer.iter().any(|d| *d);
         let dl_plan = if any_dl {
-            Some(Mutex::new(
-                EwaldPlan::new(&bx, KernelKind::Stresslet, opts).map_err(fmm_err)?,
-            ))
+            Some(Mutex::new(plan(KernelKind::Stresslet, opts.clone())?))
         } else {
             None
         };
+        let mut relaxed = Vec::new();
+        for factor in RELAXED_FACTORS.into_iter().filter(|_| relaxation) {
+            let t = factor * tolerance;
+            if t > super::system::MAX_RELAXED_ACCURACY {
+                break;
+            }
+            let mut o = opts.clone();
+            o.tolerance = t;
+            let dl = if any_dl {
+                Some(Mutex::new(plan(KernelKind::Stresslet, o)?))
+            } else {
+                None
+            };
+            relaxed.push(RelaxedPlans {
+                tolerance: t,
+                sl: OnceLock::new(),
+                dl,
+            });
+        }
+        let plans_s = t_plans.elapsed().as_secs_f64();
+        let t_corr = Instant::now();
         let n = geometry.n_vertices();
         if u32::try_from(n).is_err() {
             return Err(BimError::invalid(
@@ -239,6 +431,7 @@ impl Fast {
             }
             corr.offsets.push(corr.sources.len());
         }
+        let corrections_s = t_corr.elapsed().as_secs_f64();
         let mut fast = Self {
             n,
             object_of,
@@ -251,10 +444,22 @@ impl Fast {
             zone,
             dl_diag: vec![[[0.0; 3]; 3]; n],
             scratch: Mutex::new(Scratch::default()),
+            relaxed,
+            bx,
+            opts,
+            profile: Mutex::new(FastProfile::default()),
+            setup: FastSetup {
+                plans_s,
+                corrections_s,
+                double_layer_diagonal_s: 0.0,
+            },
         };
         if any_dl {
+            let t = Instant::now();
             fast.build_dl_diag(geometry, &bx, double_layer)?;
+            fast.setup.double_layer_diagonal_s = t.elapsed().as_secs_f64();
         }
+        fast.reset_profile();
         Ok(fast)
     }
 
@@ -312,6 +517,31 @@ impl Fast {
         Ok(())
     }
 
+    /// Wall-clock seconds of the phases of [`Fast::new`].
+    pub fn setup_timings(&self) -> FastSetup {
+        self.setup
+    }
+
+    /// The phases of the applies since the last [`Fast::reset_profile`], summed.
+    pub fn profile(&self) -> FastProfile {
+        *self.profile.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Zero the apply profile.
+    pub fn reset_profile(&self) {
+        *self.profile.lock().unwrap_or_else(|e| e.into_inner()) = FastProfile::default();
+    }
+
+    /// The tolerances of the relaxed Ewald plans (ascending), used for products asked for a looser accuracy.
+    pub fn relaxed_tolerances(&self) -> Vec<f64> {
+        self.relaxed.iter().map(|r| r.tolerance).collect()
+    }
+
+    /// The loosest relaxed level whose tolerance is at most `accuracy`, if any.
+    fn relaxed_level(&self, accuracy: f64) -> Option<&RelaxedPlans> {
+        self.relaxed.iter().rev().find(|r| r.tolerance <= accuracy)
+    }
+
     /// Number of quadrature-point sources.
     pub fn n_sources(&self) -> usize {
         self.q.len()
@@ -330,12 +560,16 @@ impl Fast {
 
     /// Bytes held by the correction rows, the sources and the Ewald plans' grids.
     pub fn memory_bytes(&self) -> usize {
-        let plans = self.sl_plan.lock().map(|p| p.memory_bytes()).unwrap_or(0)
-            + self
-                .dl_plan
-                .as_ref()
-                .and_then(|p| p.lock().ok().map(|p| p.memory_bytes()))
-                .unwrap_or(0);
+        let bytes = |p: &Mutex<Planned>| p.lock().map(|p| p.bytes()).unwrap_or(0);
+        let relaxed: usize = self
+            .relaxed
+            .iter()
+            .map(|r| {
+                r.dl.as_ref().map_or(0, bytes)
+                    + r.sl.get().and_then(|p| p.as_ref()).map_or(0, bytes)
+            })
+            .sum();
+        let plans = bytes(&self.sl_plan) + self.dl_plan.as_ref().map_or(0, bytes) + relaxed;
         self.corr.bytes()
             + self.q.capacity() * std::mem::size_of::<QPoint>()
             + self.q_pos.capacity() * 24
@@ -348,7 +582,7 @@ impl Fast {
         let p = self
             .sl_plan
             .lock()
-            .map(|p| (p.xi(), p.r_c(), p.params().grid));
+            .map(|p| (p.plan.xi(), p.plan.r_c(), p.plan.params().grid));
         p.unwrap_or((0.0, 0.0, [0; 3]))
     }
 
@@ -392,30 +626,98 @@ impl Fast {
     }
 }
 
+impl Fast {
+    /// The single layer with Ewald plan `plan` (full or relaxed).
+    fn single_layer_with(
+        &self,
+        plan: &Mutex<Planned>,
+        relaxed: bool,
+        f: &[[f64; 3]],
+        weights: &[f64],
+        out: &mut [[f64; 3]],
+    ) {
+        let t0 = Instant::now();
+        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        let s = &mut *guard;
+        self.interpolate(f, weights, s, false);
+        let t_interp = t0.elapsed().as_secs_f64();
+        let mut guard = plan.lock().unwrap_or_else(|e| e.into_inner());
+        let Planned { plan, prep } = &mut *guard;
+        // Inputs are finite and sized by construction; an error here is a bug in this module.
+        if let Err(e) = plan.apply_prepared(prep, &s.strength, None, out) {
+            tracing::error!("fast single layer: {e}");
+            out.fill([f64::NAN; 3]);
+            return;
+        }
+        let ewald = plan.timings();
+        drop(guard);
+        let t1 = Instant::now();
+        self.add_corrections(false, f, weights, out);
+        let t_corr = t1.elapsed().as_secs_f64();
+        let mut p = self.profile.lock().unwrap_or_else(|e| e.into_inner());
+        p.single_applies += 1;
+        p.relaxed_applies += usize::from(relaxed);
+        p.interpolation_s += t_interp;
+        p.add_ewald(&ewald);
+        p.corrections_s += t_corr;
+        p.total_s += t0.elapsed().as_secs_f64();
+    }
+
+    /// The double layer with Ewald plan `plan` (full or relaxed).
+    fn double_layer_with(
+        &self,
+        plan: &Mutex<Planned>,
+        relaxed: bool,
+        u: &[[f64; 3]],
+        weights: &[f64],
+        out: &mut [[f64; 3]],
+    ) {
+        let t0 = Instant::now();
+        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        let s = &mut *guard;
+        self.interpolate(u, weights, s, true);
+        let t_interp = t0.elapsed().as_secs_f64();
+        let mut guard = plan.lock().unwrap_or_else(|e| e.into_inner());
+        let Planned { plan, prep } = &mut *guard;
+        if let Err(e) = plan.apply_prepared(prep, &s.strength, Some(&s.normals), out) {
+            tracing::error!("fast double layer: {e}");
+            out.fill([f64::NAN; 3]);
+            return;
+        }
+        let ewald = plan.timings();
+        drop(guard);
+        let t1 = Instant::now();
+        // K u = - (stresslet sum with r = x_t - x_s).
+        out.par_iter_mut().for_each(|o| *o = o.map(|c| -c));
+        self.add_corrections(true, u, weights, out);
+        out.par_iter_mut().enumerate().for_each(|(t, o)| {
+            let w = weights[self.object_of[t]];
+            if w == 0.0 {
+                return;
+            }
+            let m = &self.dl_diag[t];
+            for j in 0..3 {
+                o[j] += w * (m[j][0] * u[t][0] + m[j][1] * u[t][1] + m[j][2] * u[t][2]);
+            }
+        });
+        let t_corr = t1.elapsed().as_secs_f64();
+        let mut p = self.profile.lock().unwrap_or_else(|e| e.into_inner());
+        p.double_applies += 1;
+        p.relaxed_applies += usize::from(relaxed);
+        p.interpolation_s += t_interp;
+        p.add_ewald(&ewald);
+        p.corrections_s += t_corr;
+        p.total_s += t0.elapsed().as_secs_f64();
+    }
+}
+
 impl LayerOperator for Fast {
     fn n_vertices(&self) -> usize {
         self.n
     }
 
     fn single_layer(&self, f: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
-        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
-        let s = &mut *guard;
-        self.interpolate(f, weights, s, false);
-        let mut plan = self.sl_plan.lock().unwrap_or_else(|e| e.into_inner());
-        // Inputs are finite and sized by construction; an error here is a bug in this module.
-        if let Err(e) = plan.apply_part(
-            EwaldPart::Total,
-            &self.q_pos,
-            &s.strength,
-            None,
-            Some(&self.targets),
-            out,
-        ) {
-            tracing::error!("fast single layer: {e}");
-            out.fill([f64::NAN; 3]);
-            return;
-        }
-        self.add_corrections(false, f, weights, out);
+        self.single_layer_with(&self.sl_plan, false, f, weights, out);
     }
 
     fn double_layer(&self, u: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
@@ -423,33 +725,45 @@ impl LayerOperator for Fast {
             out.fill([0.0; 3]);
             return;
         };
-        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
-        let s = &mut *guard;
-        self.interpolate(u, weights, s, true);
-        let mut plan = plan.lock().unwrap_or_else(|e| e.into_inner());
-        if let Err(e) = plan.apply_stresslet(
-            &self.q_pos,
-            &s.strength,
-            &s.normals,
-            Some(&self.targets),
-            out,
-        ) {
-            tracing::error!("fast double layer: {e}");
-            out.fill([f64::NAN; 3]);
-            return;
+        self.double_layer_with(plan, false, u, weights, out);
+    }
+
+    /// A looser Ewald plan (module docs, "Inexact products") when `accuracy` allows one; the near-field
+    /// corrections and the 7-point far-field rule are those of the full-accuracy product.
+    fn single_layer_relaxed(
+        &self,
+        f: &[[f64; 3]],
+        weights: &[f64],
+        out: &mut [[f64; 3]],
+        accuracy: f64,
+    ) {
+        let plan = self.relaxed_level(accuracy).and_then(|r| {
+            r.sl.get_or_init(|| {
+                let mut o = self.opts.clone();
+                o.tolerance = r.tolerance;
+                cached_plan(&self.bx, KernelKind::Stokeslet, o)
+                    .and_then(|p| Planned::new(p, &self.q_pos, &self.targets))
+                    .ok()
+                    .map(Mutex::new)
+            })
+            .as_ref()
+        });
+        match plan {
+            Some(p) => self.single_layer_with(p, true, f, weights, out),
+            None => self.single_layer(f, weights, out),
         }
-        // K u = - (stresslet sum with r = x_t - x_s).
-        out.par_iter_mut().for_each(|o| *o = o.map(|c| -c));
-        self.add_corrections(true, u, weights, out);
-        for (t, o) in out.iter_mut().enumerate() {
-            let w = weights[self.object_of[t]];
-            if w == 0.0 {
-                continue;
-            }
-            let m = &self.dl_diag[t];
-            for j in 0..3 {
-                o[j] += w * (m[j][0] * u[t][0] + m[j][1] * u[t][1] + m[j][2] * u[t][2]);
-            }
+    }
+
+    fn double_layer_relaxed(
+        &self,
+        u: &[[f64; 3]],
+        weights: &[f64],
+        out: &mut [[f64; 3]],
+        accuracy: f64,
+    ) {
+        match self.relaxed_level(accuracy).and_then(|r| r.dl.as_ref()) {
+            Some(p) => self.double_layer_with(p, true, u, weights, out),
+            None => self.double_layer(u, weights, out),
         }
     }
 }
