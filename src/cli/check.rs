@@ -178,9 +178,9 @@ pub fn summary(scene: &SceneConfig) -> String {
     s
 }
 
-/// What `hemobim run` would compute for this scene, in one line: the physics of each object, the flow,
-/// and the solver path (explicit when every viscosity ratio is 1, GMRES otherwise), or that the scene is
-/// geometry only.
+/// What `hemobim run` would compute for this scene, in one line, from the run's own plan
+/// ([`crate::scene::run::RunPlan`]): the physics of each object, the flow, the backend, the solver path and
+/// the mesh motion of each object; or that the scene is geometry only.
 fn would_compute(scene: &SceneConfig) -> String {
     let physics: Vec<_> = scene
         .objects
@@ -197,20 +197,28 @@ fn would_compute(scene: &SceneConfig) -> String {
     let mut kinds: Vec<&str> = physics.iter().map(|p| p.type_name()).collect();
     kinds.sort_unstable();
     kinds.dedup();
-    let explicit = physics.iter().all(|p| p.viscosity_ratio() == 1.0);
-    let flow = match &scene.run.flow {
-        Some(crate::config::run::FlowConfig::Shear { .. }) => "free-space simple shear",
-        _ => "no imposed flow",
+    let plan = match crate::scene::run::RunPlan::of(scene) {
+        Ok(p) => p,
+        Err(e) => return format!("would compute: nothing; `hemobim run` refuses the scene: {e}"),
     };
+    let motions: Vec<String> = scene
+        .objects
+        .iter()
+        .zip(&plan.mesh_motion)
+        .filter(|(o, _)| o.physics.is_some())
+        .map(|(o, m)| format!("{} {}", o.name, m.name()))
+        .collect();
     format!(
-        "would compute: `hemobim run` with {} object(s) with physics ({}), {flow}, dense boundary integral \
-         backend, {}.",
+        "would compute: `hemobim run` with {} object(s) with physics ({}), {}; backend: {}; {}; vertices: {}.",
         physics.len(),
         kinds.join(", "),
-        if explicit {
-            "explicit velocity (every viscosity ratio is 1, no GMRES)"
+        plan.flow,
+        plan.backend,
+        if plan.explicit {
+            "explicit velocity (every viscosity ratio is 1, no walls, bubbles or rigid particles; no GMRES)"
         } else {
             "a GMRES solve of eq. (3.5) per velocity evaluation"
-        }
+        },
+        motions.join(", ")
     )
 }

@@ -1236,6 +1236,93 @@ fn flow_and_domain(scene: &SceneConfig) -> Result<(BackgroundFlow, BimDomain)> {
     }
 }
 
+/// What `hemobim run` will use for a scene (`hemobim check` prints it): the backend, the imposed flow,
+/// whether the velocity is explicit or a GMRES solve, and how each object's vertices move.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunPlan {
+    /// The boundary integral backend, from the domain.
+    pub backend: Backend,
+    /// The imposed flow in words (free-space background flow, or the periodic box's mean velocity).
+    pub flow: String,
+    /// Whether the velocity is explicit, `u = u_inf - N Delta f/(8 pi mu)` (every object has
+    /// `lambda = 1`, and there are no walls, bubbles or rigid particles); otherwise GMRES on eq. (3.5).
+    pub explicit: bool,
+    /// The mesh motion of each object, in scene order.
+    pub mesh_motion: Vec<MeshMotion>,
+}
+
+impl RunPlan {
+    /// The plan of `scene`, with the same decisions as [`run_scene`]; errors as `run_scene` for a flow
+    /// the domain does not take.
+    pub fn of(scene: &SceneConfig) -> Result<Self> {
+        let (background, domain) = flow_and_domain(scene)?;
+        let backend = match domain {
+            BimDomain::FreeSpace => Backend::FreeSpaceDirect,
+            BimDomain::Periodic { .. } => Backend::PeriodicFast,
+        };
+        let v = scene.units.velocity_scale_m_per_s();
+        let flow = match (&domain, &background) {
+            (BimDomain::Periodic { mean_velocity, .. }, _) => {
+                if mean_velocity.iter().all(|c| *c == 0.0) {
+                    "periodic box with mean velocity <u> = 0 (fluid at rest on average)".to_string()
+                } else {
+                    format!(
+                        "periodic box with imposed mean velocity <u> = [{:e}, {:e}, {:e}] m/s",
+                        mean_velocity[0] * v,
+                        mean_velocity[1] * v,
+                        mean_velocity[2] * v
+                    )
+                }
+            }
+            (BimDomain::FreeSpace, _) => match scene.run.flow.unwrap_or(FlowConfig::None) {
+                FlowConfig::None => "free space, fluid at rest".to_string(),
+                FlowConfig::Shear { rate } => {
+                    format!("free-space simple shear at {:e} 1/s", rate / scene.units.time_s)
+                }
+                FlowConfig::Extensional { rate } => format!(
+                    "free-space uniaxial extension at {:e} 1/s",
+                    rate / scene.units.time_s
+                ),
+                FlowConfig::Quadratic {
+                    centreline_velocity,
+                    ..
+                } => format!(
+                    "free-space quadratic flow, centreline velocity {:e} m/s",
+                    centreline_velocity * v
+                ),
+                // Refused in free space by `flow_and_domain` above.
+                FlowConfig::MeanVelocity { .. } => "free space".to_string(),
+            },
+        };
+        let explicit = scene.walls.is_empty()
+            && scene.objects.iter().all(|o| match &o.physics {
+                Some(ObjectPhysics::Rigid { .. } | ObjectPhysics::Bubble { .. }) => false,
+                Some(p) => p.viscosity_ratio() == 1.0,
+                None => true,
+            });
+        Ok(Self {
+            backend,
+            flow,
+            explicit,
+            mesh_motion: scene.objects.iter().map(|o| o.mesh_motion).collect(),
+        })
+    }
+}
+
+impl std::fmt::Display for Backend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Backend::FreeSpaceDirect => {
+                "free space, matrix-free direct sums over quadrature points with near-field corrections \
+                 (FreeSpaceDirect, no dense matrix)"
+            }
+            Backend::PeriodicFast => {
+                "periodic box, spectral Ewald far field with near-field corrections (Fast backend)"
+            }
+        })
+    }
+}
+
 /// The smallest icosphere level of a deformable object in a run.
 pub const MIN_DYNAMIC_LEVEL: u32 = 1;
 
