@@ -132,4 +132,11 @@ pub fn traction_jump(nodal: &[[f64; 3]], mixed_areas: &[f64]) -> Result<Vec<[f64
 pub trait ForceLaw {
     /// Nodal force `F_i` on the fluid (and energy) for the deformed mesh `mesh`.
     fn forces(&self, mesh: &TriMesh) -> Result<SurfaceForce>;
+
+    /// The law's energy split over the vertices, `W_i` with `sum_i W_i = W` (for output), if the law has
+    /// a local energy; `None` (the default) for laws without one.
+    fn vertex_energies(&self, mesh: &TriMesh) -> Result<Option<Vec<f64>>> {
+        let _ = mesh;
+        Ok(None)
+    }
 }

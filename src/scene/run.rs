@@ -18,19 +18,24 @@
 //!    Ewald) with the imposed mean velocity `<u>`. With every `lambda = 1` and no walls, bubbles or rigid
 //!    particles the velocity is explicit, `u = u_inf - N Delta f/(8 pi mu)`; otherwise GMRES solves
 //!    eq. (3.5) at the scene's `tolerance`;
-//! 3. an explicit Runge-Kutta step ([`crate::scene::integrate::rk_step`]: Euler, Heun's RK2 or RK4) with a
+//! 3. the vertex velocity ([`crate::scene::mesh_motion`], scene option `mesh_motion` of each object): the
+//!    fluid velocity for material vertices (RBCs, capsules, rigid particles), or the normal velocity
+//!    `(u.n) n` plus a tangential mesh relaxation for laws without a reference state (drops, vesicles,
+//!    bubbles: the default);
+//! 4. an explicit Runge-Kutta step ([`crate::scene::integrate::rk_step`]: Euler, Heun's RK2 or RK4) with a
 //!    fixed step or the stability limit of the active laws ([`crate::scene::stability`]) times a safety
 //!    factor, recomputed from the shortest edge every step; or an embedded pair (Heun-Euler 2(1),
 //!    Bogacki-Shampine 3(2); [`crate::scene::integrate::adaptive_step`]) whose error-controlled step is also
 //!    bounded by the stability limits. Bubble drives bound the step to 32 steps per period, and the
 //!    gas-pressure law by its own stiffness `|dR'/dR|`;
-//! 4. the volume-drift correction ([`crate::mechanics::constraints::correct_volume`]) to each object's
+//! 5. the volume-drift correction ([`crate::mechanics::constraints::correct_volume`]) to each object's
 //!    initial volume (a prescribed bubble: to `V(t)`; rigid particles and gas-pressure bubbles are left
 //!    alone), if enabled, and the step checks: finite values, no inverted face, no surface intersection
 //!    (with the walls and periodic images; [`crate::mechanics::intersection`]).
 //!
 //! Outputs in the output folder: `frames/<object>_<frame>.vtp` (positions in um, point fields
-//! `velocity_m_per_s`, `traction_jump_pa`, `mean_curvature_per_um`) and `scene.pvd` (time in s) listing
+//! `velocity_m_per_s` (the fluid velocity), `traction_jump_pa`, `mean_curvature_per_um`, and the per-vertex
+//! energies `elastic_energy_j` and `bending_energy_j` in J, each summing to the object's energy) and `scene.pvd` (time in s) listing
 //! them, `observables.csv` (module [`crate::io::observables`]; units in the header), and `checkpoint.hcp`
 //! ([`crate::io::checkpoint`]) every `checkpoint_every` steps and at the end. On a failure the run stops with
 //! the diagnostic and writes the last good state to `failure.hcp`. With `[output] format = "hdf5"` (feature
@@ -620,6 +625,45 @@ impl ObjectModel {
         }
     }
 
+    /// Per-vertex energies `[elastic, bending]` (internal energy) for the frames: the elastic law's triangle
+    /// energies split equally over their vertices, plus the global penalties of a vesicle split by vertex
+    /// area `W A_i/A`; the Helfrich energy `2 kappa_B (H_i - H0)^2 A_i` with the method-C curvature and the
+    /// mixed area `A_i`. Each sums to the object's energy in the observables. Zero where a law is absent.
+    fn vertex_energies(&self, k: usize, mesh: &TriMesh) -> Result<[Vec<f64>; 2]> {
+        let err = mech(k, &self.name);
+        let n = mesh.vertices.len();
+        let mut elastic = vec![0.0; n];
+        if let Some(law) = &self.elastic
+            && let Some(w) = law.vertex_energies(mesh).map_err(&err)?
+        {
+            elastic = w;
+        }
+        if !self.penalties.is_empty() {
+            let areas = mesh.mixed_areas();
+            let total: f64 = areas.iter().sum();
+            let mut w = 0.0;
+            for law in &self.penalties {
+                w += law.forces(mesh).map_err(&err)?.energy.unwrap_or(0.0);
+            }
+            for (e, a) in elastic.iter_mut().zip(&areas) {
+                *e += w * a / total;
+            }
+        }
+        let mut bending = vec![0.0; n];
+        if let Some(b) = &self.bending {
+            let r = b.evaluate(mesh).map_err(&err)?;
+            let h0 = b.params.h0;
+            for ((e, h), a) in bending
+                .iter_mut()
+                .zip(&r.fields.mean_curvature)
+                .zip(&r.fields.vertex_areas)
+            {
+                *e = 2.0 * b.params.kappa_b * (h - h0) * (h - h0) * a;
+            }
+        }
+        Ok([elastic, bending])
+    }
+
     /// The stability limit of this object's laws (internal time), viscosity 1 (the reference viscosity);
     /// infinite when no law bounds the step (a rigid particle).
     fn stable_step(
@@ -1029,9 +1073,14 @@ impl Outputs {
                 .map(|v| v.map(|c| c * u.stress_scale_pa()))
                 .collect();
             let h: Vec<f64> = f.mean_curvature.iter().map(|c| c / l_um).collect();
+            let tri = TriMesh::new(state.objects[k].clone(), model.faces.clone());
+            let [w_el, w_b] = model.vertex_energies(k, &tri)?;
+            let e_j = u.energy_scale_j();
+            let w_el: Vec<f64> = w_el.iter().map(|w| w * e_j).collect();
+            let w_b: Vec<f64> = w_b.iter().map(|w| w * e_j).collect();
             #[cfg(feature = "hdf5")]
             if self.h5.is_some() {
-                h5_parts.push((mesh, vel, tj, h));
+                h5_parts.push((mesh, vel, tj, h, w_el, w_b));
                 continue;
             }
             let file = format!("{}_{:05}.vtp", model.name, self.frames);
@@ -1043,6 +1092,8 @@ impl Outputs {
                     ("velocity_m_per_s", Field::Vector(&vel)),
                     ("traction_jump_pa", Field::Vector(&tj)),
                     ("mean_curvature_per_um", Field::Scalar(&h)),
+                    ("elastic_energy_j", Field::Scalar(&w_el)),
+                    ("bending_energy_j", Field::Scalar(&w_b)),
                 ],
             )
             .map_err(io_err(&path))?;
@@ -1829,9 +1880,17 @@ fn integrate(
     })
 }
 
-/// One object's frame for the HDF5 file: positions (um), velocity (m/s), traction jump (Pa), H (1/um).
+/// One object's frame for the HDF5 file: positions (um), velocity (m/s), traction jump (Pa), H (1/um),
+/// per-vertex elastic and bending energy (J).
 #[cfg(feature = "hdf5")]
-type Hdf5Part = (TriMesh, Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>);
+type Hdf5Part = (
+    TriMesh,
+    Vec<[f64; 3]>,
+    Vec<[f64; 3]>,
+    Vec<f64>,
+    Vec<f64>,
+    Vec<f64>,
+);
 
 /// The HDF5 frame file `frames.h5` of a run (feature `hdf5`, [`crate::io::hdf5`]): created, or on resume
 /// reopened with the frames after the checkpoint's time `t_s` dropped.
@@ -1870,13 +1929,15 @@ fn hdf5_frame(
     t_s: f64,
     parts: &[Hdf5Part],
 ) -> Result<()> {
-    let fields: Vec<[(&str, Field); 3]> = parts
+    let fields: Vec<[(&str, Field); 5]> = parts
         .iter()
-        .map(|(_, vel, tj, h)| {
+        .map(|(_, vel, tj, h, w_el, w_b)| {
             [
                 ("velocity_m_per_s", Field::Vector(vel)),
                 ("traction_jump_pa", Field::Vector(tj)),
                 ("mean_curvature_per_um", Field::Scalar(h)),
+                ("elastic_energy_j", Field::Scalar(w_el)),
+                ("bending_energy_j", Field::Scalar(w_b)),
             ]
         })
         .collect();

@@ -92,6 +92,17 @@ impl<L: StrainEnergy> ElasticMembrane<L> {
             .collect()
     }
 
+    /// Per-triangle strain energy `A_T^0 w(I_1, I_2)` of the deformed mesh (energy; their sum is `W`).
+    pub fn face_energies(&self, mesh: &TriMesh) -> Result<Vec<f64>> {
+        self.reference.check_deformed(mesh)?;
+        (0..mesh.faces.len())
+            .map(|t| {
+                self.triangle(mesh, t)
+                    .map(|k| self.reference.faces_data()[t].area * self.law.density(k.i1, k.i2))
+            })
+            .collect()
+    }
+
     fn triangle(&self, mesh: &TriMesh, t: usize) -> Result<TriangleKinematics> {
         let [a, b, c] = mesh.faces[t];
         let x0 = mesh.vertices[a];
@@ -164,6 +175,19 @@ impl<L: StrainEnergy> ForceLaw for ElasticMembrane<L> {
             nodal,
             energy: Some(energy),
         })
+    }
+
+    /// Each triangle's strain energy ([`ElasticMembrane::face_energies`]) split equally over its three
+    /// vertices, so that `sum_i W_i = W`.
+    fn vertex_energies(&self, mesh: &TriMesh) -> Result<Option<Vec<f64>>> {
+        let faces = self.face_energies(mesh)?;
+        let mut out = vec![0.0; mesh.vertices.len()];
+        for (face, w) in mesh.faces.iter().zip(faces) {
+            for &v in face {
+                out[v] += w / 3.0;
+            }
+        }
+        Ok(Some(out))
     }
 }
 
