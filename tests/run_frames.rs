@@ -67,7 +67,7 @@ fn per_vertex_energies_sum_to_the_observables() {
         .map(|h| h.split(' ').next().unwrap())
         .collect();
     let last: Vec<f64> = lines
-        .last()
+        .next_back()
         .unwrap()
         .split(',')
         .map(|v| v.parse().unwrap())

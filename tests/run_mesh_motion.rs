@@ -143,12 +143,20 @@ fn relaxed_and_material_drops_agree_while_the_mesh_is_regular() {
     // vertices, so their shapes may differ by the discretisation error, O((h/a)^2) with h the longest
     // edge of the level-2 mesh ((0.30)^2 = 0.09 relative), and no more. The volume is left uncorrected so
     // that its drift (the discrete single layer is not exactly divergence-free) is compared too.
-    let material = run("material", &scene(5e-4, false, "mesh_motion = \"material\""));
+    let material = run(
+        "material",
+        &scene(5e-4, false, "mesh_motion = \"material\""),
+    );
     let relaxed = run("relaxed", &scene(5e-4, false, ""));
     let (m, r) = (material.1.last().unwrap(), relaxed.1.last().unwrap());
     let h2 = 0.09;
     let d = (m["drop_taylor_d"], r["drop_taylor_d"]);
-    assert!((d.0 - d.1).abs() < h2 * d.0, "D material {} relaxed {}", d.0, d.1);
+    assert!(
+        (d.0 - d.1).abs() < h2 * d.0,
+        "D material {} relaxed {}",
+        d.0,
+        d.1
+    );
     let v = (m["drop_volume_drift"], r["drop_volume_drift"]);
     assert!(
         (v.0 - v.1).abs() < h2 * v.0.abs(),
@@ -190,7 +198,10 @@ membrane = { shear_modulus_n_per_m = 1e-5 }
     let e = parse_scene(&bad, Path::new("<t>"), Path::new("."))
         .unwrap_err()
         .to_string();
-    assert!(e.contains("objects[0].mesh_motion") && e.contains("lagrangian"), "{e}");
+    assert!(
+        e.contains("objects[0].mesh_motion") && e.contains("lagrangian"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -575,7 +575,13 @@ impl ObjectModel {
 
     /// The stability limits of the membrane force laws alone (module [`crate::scene::stability`]): in-plane
     /// elasticity, bending, tension and the vesicle's area penalty, for `method` at `safety`.
-    fn law_limits(&self, k: usize, mesh: &TriMesh, method: Method, safety: f64) -> Result<Vec<f64>> {
+    fn law_limits(
+        &self,
+        k: usize,
+        mesh: &TriMesh,
+        method: Method,
+        safety: f64,
+    ) -> Result<Vec<f64>> {
         let scene_err = self.scene_err(k);
         let c = StabilityConstants::from_mode_analysis(method, self.viscosity_ratio, safety)
             .map_err(&scene_err)?;
@@ -585,7 +591,8 @@ impl ObjectModel {
             limits.push(shear_time_step(c.shear, 1.0, h, ks).map_err(&scene_err)?);
         }
         if let Some(b) = &self.bending {
-            limits.push(bending_time_step(c.bending, 1.0, h, b.params.kappa_b).map_err(&scene_err)?);
+            limits
+                .push(bending_time_step(c.bending, 1.0, h, b.params.kappa_b).map_err(&scene_err)?);
         }
         if let Some((sigma, _)) = &self.tension
             && *sigma > 0.0
@@ -1328,7 +1335,10 @@ impl RunPlan {
             (BimDomain::FreeSpace, _) => match scene.run.flow.unwrap_or(FlowConfig::None) {
                 FlowConfig::None => "free space, fluid at rest".to_string(),
                 FlowConfig::Shear { rate } => {
-                    format!("free-space simple shear at {:e} 1/s", rate / scene.units.time_s)
+                    format!(
+                        "free-space simple shear at {:e} 1/s",
+                        rate / scene.units.time_s
+                    )
                 }
                 FlowConfig::Extensional { rate } => format!(
                     "free-space uniaxial extension at {:e} 1/s",
