@@ -665,3 +665,125 @@ pub fn wall_self_block(
         });
     Some(block)
 }
+
+/// Near-field correction rows of a contiguous range of targets only, for a distributed operator whose rank
+/// owns those targets (`crate::parallel`): the same rows as [`Fast::new`] assembles for them.
+pub(crate) struct OwnedCorrections {
+    corr: Corrections,
+}
+
+impl OwnedCorrections {
+    /// The rows of `targets` (global vertex numbers) with the zone radii `zone` of [`correction_radii`].
+    pub(crate) fn new(
+        geometry: &Geometry,
+        bx: &PeriodicBox,
+        near: &NearField,
+        zone: &[f64],
+        double_layer: &[bool],
+        targets: std::ops::Range<usize>,
+    ) -> Self {
+        let rule = TriangleRule::radon7();
+        let any_dl = double_layer.iter().any(|d| *d);
+        let reach = zone.iter().fold(0.0, |a: f64, b| a.max(*b));
+        let bins = FaceBins::new(geometry, bx, reach);
+        let rows: Vec<CorrectionRow> = targets
+            .into_par_iter()
+            .map(|t| corrections(geometry, bx, near, zone, &rule, &bins, double_layer, t))
+            .collect();
+        let mut corr = Corrections {
+            offsets: vec![0],
+            ..Default::default()
+        };
+        for row in rows {
+            for (s, sl, dl) in row {
+                corr.sources.push(s);
+                corr.single.push(sl);
+                if any_dl {
+                    corr.double.push(dl);
+                }
+            }
+            corr.offsets.push(corr.sources.len());
+        }
+        Self { corr }
+    }
+
+    /// Stored (target, source vertex) pairs.
+    pub(crate) fn n_pairs(&self) -> usize {
+        self.corr.sources.len()
+    }
+
+    /// Bytes held by the rows.
+    pub(crate) fn bytes(&self) -> usize {
+        self.corr.bytes()
+    }
+
+    /// `out[t - targets.start] += sum_s w_{q(s)} M_ts x_s` over the rows (single or double layer); `x` in the
+    /// global numbering, `out` over the owned targets.
+    pub(crate) fn add(
+        &self,
+        double: bool,
+        object_of: &[usize],
+        x: &[[f64; 3]],
+        weights: &[f64],
+        out: &mut [[f64; 3]],
+    ) {
+        let c = &self.corr;
+        let blocks = if double { &c.double } else { &c.single };
+        out.par_iter_mut().enumerate().for_each(|(t, o)| {
+            let row = c.offsets[t]..c.offsets[t + 1];
+            for (s, m) in c.sources[row.clone()].iter().zip(&blocks[row]) {
+                let s = *s as usize;
+                let w = weights[object_of[s]];
+                if w == 0.0 {
+                    continue;
+                }
+                let y = sym_apply(m, x[s]);
+                for j in 0..3 {
+                    o[j] += w * y[j];
+                }
+            }
+        });
+    }
+}
+
+/// The singularity-subtraction blocks `c I - I(x0)` of [`Fast`]'s double layer for the targets `targets`,
+/// from `cols[i]` = the raw double layer (no subtraction) of `u = e_i` on every closed surface at those
+/// targets (same formula as `Fast::build_dl_diag`; for the distributed operator of `crate::parallel`).
+pub(crate) fn dl_diag_blocks(
+    geometry: &Geometry,
+    bx: &PeriodicBox,
+    double_layer: &[bool],
+    cols: &[Vec<[f64; 3]>; 3],
+    targets: std::ops::Range<usize>,
+) -> Vec<Mat3> {
+    let v = bx.volume();
+    let total_other: Vec<f64> = (0..geometry.n_objects())
+        .map(|k| {
+            if geometry.closed[k] {
+                8.0 * PI * geometry.volumes[k] / v
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let sum_all: f64 = total_other.iter().sum();
+    let first = targets.start;
+    targets
+        .map(|t| {
+            let k = geometry.object_of(t);
+            let mut d = [[0.0; 3]; 3];
+            if !(double_layer[k] && geometry.closed[k]) {
+                return d;
+            }
+            let others = sum_all - total_other[k];
+            let c = -8.0 * PI * (0.5 - geometry.volumes[k] / v);
+            for (i, col) in cols.iter().enumerate() {
+                for j in 0..3 {
+                    let own = col[t - first][j] - if i == j { others } else { 0.0 };
+                    d[j][i] = -own + if i == j { c } else { 0.0 };
+                }
+            }
+            d
+        })
+        .collect()
+}
