@@ -13,5 +13,6 @@ pub mod config;
 pub mod io;
 pub mod mechanics;
 pub mod mesh;
+pub mod parallel;
 pub mod scene;
 pub mod validate;
