@@ -24,7 +24,9 @@ use hemobim_fmm::comm::{Comm, MpiComm};
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some(out) = args.first().cloned() else {
-        eprintln!("usage: mpi_solve_check OUT [--serial] [--nan-on-rank R] [--bad-viscosity-on-rank R] [--cells N]");
+        eprintln!(
+            "usage: mpi_solve_check OUT [--serial] [--nan-on-rank R] [--bad-viscosity-on-rank R] [--cells N]"
+        );
         std::process::exit(2);
     };
     let flag = |name: &str| args.iter().any(|a| a == name);
@@ -90,8 +92,8 @@ fn main() {
                 mean_velocity: [0.0; 3],
             },
         };
-        let result = DistSolver::new(&comm, &scene, &opts)
-            .and_then(|mut s| s.solve(&comm, &scene, &opts));
+        let result =
+            DistSolver::new(&comm, &scene, &opts).and_then(|mut s| s.solve(&comm, &scene, &opts));
         match result {
             Ok(sol) => {
                 if rank != 0 {
@@ -110,7 +112,13 @@ fn main() {
     };
     let mut f = std::io::BufWriter::new(std::fs::File::create(&out).expect("output file"));
     for v in velocity.iter().flatten() {
-        writeln!(f, "{:016x} {:016x} {:016x}", v[0].to_bits(), v[1].to_bits(), v[2].to_bits())
-            .expect("write");
+        writeln!(
+            f,
+            "{:016x} {:016x} {:016x}",
+            v[0].to_bits(),
+            v[1].to_bits(),
+            v[2].to_bits()
+        )
+        .expect("write");
     }
 }

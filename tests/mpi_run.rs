@@ -55,7 +55,9 @@ fn built() -> &'static PathBuf {
         if release {
             cmd.arg("--release");
         }
-        let st = cmd.status().expect("run cargo to build the example and the binary");
+        let st = cmd
+            .status()
+            .expect("run cargo to build the example and the binary");
         assert!(st.success(), "building mpi_solve_check and hemobim failed");
         dir
     })
@@ -129,7 +131,10 @@ fn mpirun(np: usize, threads: usize, program: &Path, args: &[&str]) -> Run {
         .arg(program)
         .args(args)
         .env("RAYON_NUM_THREADS", threads.to_string());
-    run(cmd, &format!("mpirun -np {np} {} {args:?}", program.display()))
+    run(
+        cmd,
+        &format!("mpirun -np {np} {} {args:?}", program.display()),
+    )
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -165,7 +170,9 @@ fn one_solve_matches_the_serial_solver_on_1_2_4_ranks() {
     let dir = scratch("solve");
     let serial = dir.join("serial.txt");
     let mut cmd = Command::new(example());
-    cmd.arg(&serial).arg("--serial").env("RAYON_NUM_THREADS", "2");
+    cmd.arg(&serial)
+        .arg("--serial")
+        .env("RAYON_NUM_THREADS", "2");
     let r = run(cmd, "mpi_solve_check --serial");
     assert_eq!(r.code, Some(0), "stderr:\n{}", r.stderr);
     let reference = read_bits(&serial);
@@ -174,7 +181,13 @@ fn one_solve_matches_the_serial_solver_on_1_2_4_ranks() {
     for np in [1, 2, 4] {
         let out = dir.join(format!("np{np}.txt"));
         let r = mpirun(np, 1, &example(), &[out.to_str().unwrap()]);
-        assert_eq!(r.code, Some(0), "np {np}\nstdout:\n{}\nstderr:\n{}", r.stdout, r.stderr);
+        assert_eq!(
+            r.code,
+            Some(0),
+            "np {np}\nstdout:\n{}\nstderr:\n{}",
+            r.stdout,
+            r.stderr
+        );
         let v = read_bits(&out);
         let e = rel_diff(&v, &reference);
         println!("np {np}: relative difference to the serial solve {e:e}");
@@ -192,7 +205,12 @@ fn one_solve_matches_the_serial_solver_on_1_2_4_ranks() {
 fn a_nan_in_one_ranks_forces_stops_all_ranks_with_one_message() {
     let dir = scratch("nan");
     let out = dir.join("x.txt");
-    let r = mpirun(2, 1, &example(), &[out.to_str().unwrap(), "--nan-on-rank", "1"]);
+    let r = mpirun(
+        2,
+        1,
+        &example(),
+        &[out.to_str().unwrap(), "--nan-on-rank", "1"],
+    );
     assert_eq!(r.code, Some(1), "stderr:\n{}", r.stderr);
     let lines = error_lines(&r.stderr, "mpi_solve_check: ");
     assert_eq!(lines.len(), 1, "stderr:\n{}", r.stderr);
@@ -210,12 +228,18 @@ fn a_nan_in_one_ranks_forces_stops_all_ranks_with_one_message() {
 fn a_bad_scene_on_one_rank_stops_all_ranks_with_one_message() {
     let dir = scratch("bad");
     let out = dir.join("x.txt");
-    let r = mpirun(4, 1, &example(), &[out.to_str().unwrap(), "--bad-viscosity-on-rank", "2"]);
+    let r = mpirun(
+        4,
+        1,
+        &example(),
+        &[out.to_str().unwrap(), "--bad-viscosity-on-rank", "2"],
+    );
     assert_eq!(r.code, Some(1), "stderr:\n{}", r.stderr);
     let lines = error_lines(&r.stderr, "mpi_solve_check: ");
     assert_eq!(lines.len(), 1, "stderr:\n{}", r.stderr);
     assert!(
-        lines[0].starts_with("mpi_solve_check: rank 2 of 4 failed: ") && lines[0].contains("viscosity"),
+        lines[0].starts_with("mpi_solve_check: rank 2 of 4 failed: ")
+            && lines[0].contains("viscosity"),
         "{}",
         lines[0]
     );

@@ -24,24 +24,42 @@ pub struct RunArgs {
 
 /// Runs the scene of `args`; prints where the outputs are. Exit code 2 for a bad scene or checkpoint, 1 for
 /// a failed run (after writing its last good state).
+///
+/// Started by an MPI launcher as several ranks (`mpirun -np N hemobim run scene.toml`): with feature `mpi`
+/// the run is distributed ([`crate::scene::run::run_scene_on`], [`crate::parallel`]); rank 0 logs, draws
+/// the progress bar, writes the outputs and prints the one error message if any rank fails. Without the
+/// feature a multi-rank launch is refused.
 pub fn run(args: &RunArgs) -> Result<()> {
-    if let Some(ranks) = launcher_ranks(|k| std::env::var(k).ok())
+    let ranks = launcher_ranks(|k| std::env::var(k).ok());
+    #[cfg(feature = "mpi")]
+    if ranks.is_some_and(|r| r > 1) {
+        return distributed::run(args);
+    }
+    #[cfg(not(feature = "mpi"))]
+    if let Some(ranks) = ranks
         && ranks > 1
     {
         return Err(CliError::BadArgument(format!(
-            "hemobim run was started as {ranks} MPI ranks (mpirun -np {ranks}), but the distributed solver \
-             is not implemented yet: every rank would run the whole scene and write the same output folder. \
-             Run with one rank (threads: --threads N); the distributed spectral Ewald sum exists in \
-             hemobim-fmm (feature mpi), the distributed run does not"
+            "hemobim run was started as {ranks} MPI ranks (mpirun -np {ranks}), but this hemobim was built \
+             without MPI: every rank would run the whole scene and write the same output folder. Build with \
+             `cargo build --release --features mpi` (needs libopenmpi-dev openmpi-bin libclang-dev) for the \
+             distributed run, or run with one rank (threads: --threads N)"
         )));
     }
+    #[cfg(feature = "mpi")]
+    let _ = ranks;
     let scene = load_scene(&args.scene)?;
     let options = RunOptions {
         out: args.out.clone(),
         resume: args.resume.clone(),
         progress: std::io::stderr().is_terminal(),
     };
-    match run_scene(&scene, &options) {
+    report(run_scene(&scene, &options))
+}
+
+/// Prints the summary of a finished run, or turns its error into the command's error.
+fn report(result: crate::scene::run::Result<crate::scene::run::RunSummary>) -> Result<()> {
+    match result {
         Ok(s) => {
             println!(
                 "hemobim run: {} steps to t = {:e} s, {} frames; outputs in {} (scene.pvd, observables.csv, \
@@ -55,6 +73,76 @@ pub fn run(args: &RunArgs) -> Result<()> {
         }
         Err(e) if e.is_bad_input() => Err(CliError::BadArgument(e.to_string())),
         Err(e) => Err(CliError::RunFailed(e.to_string())),
+    }
+}
+
+/// The distributed run (feature `mpi`).
+#[cfg(feature = "mpi")]
+mod distributed {
+    use std::io::IsTerminal;
+
+    use hemobim_fmm::comm::{Comm, MpiComm};
+
+    use super::{CliError, Result, RunArgs, report};
+    use crate::config::load_scene;
+    use crate::parallel::agreed;
+    use crate::scene::run::{RunOptions, run_scene_on};
+
+    /// Initialises MPI, checks that every rank has the same scene file (rank 0's bytes broadcast and
+    /// compared), runs the scene over the ranks, and lets rank 0 print the outcome. The other ranks exit
+    /// with the same code without printing (every failure of the run is agreed by all ranks).
+    pub(super) fn run(args: &RunArgs) -> Result<()> {
+        let comm = MpiComm::init().map_err(|e| CliError::RunFailed(e.to_string()))?;
+        let rank = comm.rank();
+        let result = run_on(&comm, args);
+        if rank == 0 {
+            return result;
+        }
+        let code = match &result {
+            Ok(()) => 0,
+            Err(e) => e.exit_code(),
+        };
+        drop(comm);
+        std::process::exit(i32::from(code));
+    }
+
+    fn run_on(comm: &MpiComm, args: &RunArgs) -> Result<()> {
+        let bad = |e: crate::parallel::ParallelError| CliError::BadArgument(e.to_string());
+        let text = std::fs::read(&args.scene)
+            .map_err(|e| format!("cannot read the scene file {}: {e}", args.scene.display()));
+        let mut mine = agreed(comm, text).map_err(bad)?;
+        let mut root = mine.clone();
+        comm.broadcast_bytes(0, &mut root)
+            .map_err(|e| CliError::RunFailed(e.to_string()))?;
+        let same = if root == mine {
+            Ok(())
+        } else {
+            Err(format!(
+                "the scene file {} differs from rank 0's: every rank must run the same scene",
+                args.scene.display()
+            ))
+        };
+        agreed(comm, same).map_err(bad)?;
+        mine.clear();
+        let scene = agreed(comm, load_scene(&args.scene)).map_err(bad)?;
+        let options = RunOptions {
+            out: args.out.clone(),
+            resume: args.resume.clone(),
+            progress: comm.rank() == 0 && std::io::stderr().is_terminal(),
+        };
+        if comm.rank() == 0 {
+            return report(run_scene_on(comm, &scene, &options));
+        }
+        // Logs, the summary and the error message on rank 0 only.
+        let result =
+            tracing::subscriber::with_default(tracing::subscriber::NoSubscriber::default(), || {
+                run_scene_on(comm, &scene, &options)
+            });
+        match result {
+            Ok(_) => Ok(()),
+            Err(e) if e.is_bad_input() => Err(CliError::BadArgument(e.to_string())),
+            Err(e) => Err(CliError::RunFailed(e.to_string())),
+        }
     }
 }
 

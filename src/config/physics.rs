@@ -665,7 +665,11 @@ pub fn mesh_motion(
     let field = format!("{path}.mesh_motion");
     let free = matches!(
         physics,
-        Some(ObjectPhysics::Drop { .. } | ObjectPhysics::Vesicle { .. } | ObjectPhysics::Bubble { .. })
+        Some(
+            ObjectPhysics::Drop { .. }
+                | ObjectPhysics::Vesicle { .. }
+                | ObjectPhysics::Bubble { .. }
+        )
     );
     let given = match spec.mesh_motion.as_deref() {
         None => None,

@@ -81,7 +81,12 @@ where
     let n = b.len();
     let o = options;
     if !(o.tolerance > 0.0 && o.tolerance < 1.0) {
-        return Err(BimError::invalid("gmres tolerance", o.tolerance, "a relative residual in (0, 1)").into());
+        return Err(BimError::invalid(
+            "gmres tolerance",
+            o.tolerance,
+            "a relative residual in (0, 1)",
+        )
+        .into());
     }
     if o.restart == 0 || o.max_iterations == 0 {
         return Err(BimError::invalid(

@@ -79,7 +79,8 @@ impl DistFast {
                 }
             }
         }
-        let n_sources: usize = geometry.faces.iter().map(|f| f.len()).sum::<usize>() * rule.weights.len();
+        let n_sources: usize =
+            geometry.faces.iter().map(|f| f.len()).sum::<usize>() * rule.weights.len();
         if u32::try_from(n).is_err() {
             return Err(BimError::invalid(
                 "vertices",
@@ -207,8 +208,13 @@ impl DistFast {
         out: &mut [[f64; 3]],
     ) -> Result<()> {
         self.interpolate(f, weights, false);
-        self.sl_plan
-            .apply_stokeslet(comm, &self.q_pos, &self.strength, Some(&self.targets), out)?;
+        self.sl_plan.apply_stokeslet(
+            comm,
+            &self.q_pos,
+            &self.strength,
+            Some(&self.targets),
+            out,
+        )?;
         let v = self.sl_plan.comm_volume();
         self.add_volume(v);
         self.corr.add(false, &self.object_of, f, weights, out);

@@ -140,9 +140,7 @@ pub fn all_gather_vertices(
         send.extend_from_slice(flat);
     }
     let send_counts = vec![mine; size];
-    let recv_counts: Vec<usize> = (0..size)
-        .map(|r| 3 * ownership.vertices(r).len())
-        .collect();
+    let recv_counts: Vec<usize> = (0..size).map(|r| 3 * ownership.vertices(r).len()).collect();
     comm.all_to_all_v_f64(&send, &send_counts, out.as_flattened_mut(), &recv_counts)?;
     Ok(())
 }

@@ -120,7 +120,10 @@ mod tests {
             if size <= 11 {
                 for r in 0..size {
                     let got = o.vertices(r).len() as f64;
-                    assert!((got - 7920.0 / size as f64).abs() <= 1500.0, "{size}: {got}");
+                    assert!(
+                        (got - 7920.0 / size as f64).abs() <= 1500.0,
+                        "{size}: {got}"
+                    );
                 }
             }
         }

@@ -44,7 +44,13 @@ impl Replay {
     }
 
     /// Stores `values` (owned rows `range`, zero elsewhere) as the layer for `weights`.
-    fn store(&self, double: bool, weights: &[f64], range: std::ops::Range<usize>, values: &[[f64; 3]]) {
+    fn store(
+        &self,
+        double: bool,
+        weights: &[f64],
+        range: std::ops::Range<usize>,
+        values: &[[f64; 3]],
+    ) {
         let slot = if double { &self.double } else { &self.single };
         let mut s = slot.lock().unwrap_or_else(|e| e.into_inner());
         s.0 = weights.to_vec();
@@ -58,7 +64,10 @@ impl Replay {
         if s.0 == weights && out.len() == s.1.len() {
             out.copy_from_slice(&s.1);
         } else {
-            tracing::error!(double, "parallel: a layer was asked for with weights that were not computed");
+            tracing::error!(
+                double,
+                "parallel: a layer was asked for with weights that were not computed"
+            );
             out.fill([f64::NAN; 3]);
         }
     }
@@ -94,10 +103,22 @@ pub struct DistSolver {
 fn system_weights(kinds: &[&ObjectKind]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
     let dl = kinds
         .iter()
-        .map(|k| if k.is_wall() { 0.0 } else { 1.0 - k.lambda_bar() })
+        .map(|k| {
+            if k.is_wall() {
+                0.0
+            } else {
+                1.0 - k.lambda_bar()
+            }
+        })
         .collect();
-    let wall = kinds.iter().map(|k| if k.is_wall() { 1.0 } else { 0.0 }).collect();
-    let known = kinds.iter().map(|k| if k.is_wall() { 0.0 } else { 1.0 }).collect();
+    let wall = kinds
+        .iter()
+        .map(|k| if k.is_wall() { 1.0 } else { 0.0 })
+        .collect();
+    let known = kinds
+        .iter()
+        .map(|k| if k.is_wall() { 0.0 } else { 1.0 })
+        .collect();
     (dl, wall, known)
 }
 
@@ -126,7 +147,15 @@ impl DistSolver {
         let near = agreed(comm, NearField::from_tolerance(options.tolerance))?;
         let double_layer = needs_double_layer(scene);
         let t = std::time::Instant::now();
-        let fast = DistFast::new(comm, &geometry, bx, &near, options.tolerance, &double_layer, &ownership)?;
+        let fast = DistFast::new(
+            comm,
+            &geometry,
+            bx,
+            &near,
+            options.tolerance,
+            &double_layer,
+            &ownership,
+        )?;
         tracing::info!(
             rank = comm.rank(),
             ranks = comm.size(),
@@ -147,14 +176,22 @@ impl DistSolver {
 
     /// Solves eq. (3.5) for `scene` (the meshes and box of planning; a collective). The returned
     /// [`Solution`] is the whole one, on every rank (the owned parts all-gathered).
-    pub fn solve(&mut self, comm: &dyn Comm, scene: &Scene<'_>, options: &SolverOptions) -> Result<Solution> {
+    pub fn solve(
+        &mut self,
+        comm: &dyn Comm,
+        scene: &Scene<'_>,
+        options: &SolverOptions,
+    ) -> Result<Solution> {
         agreed(comm, options.validate())?;
         let same_box = match &scene.domain {
             Domain::Periodic { bx, .. } if *bx == self.bx => Ok(()),
             _ => Err(ParallelError::Invalid {
                 field: "domain",
                 value: format!("{:?}", scene.domain),
-                allowed: format!("the periodic box {:?} the operators were planned for", self.bx.lengths),
+                allowed: format!(
+                    "the periodic box {:?} the operators were planned for",
+                    self.bx.lengths
+                ),
             }),
         };
         agreed(comm, same_box)?;
@@ -170,7 +207,8 @@ impl DistSolver {
                 Some(k) => Err(ParallelError::Invalid {
                     field: "objects",
                     value: format!("object {k} needs its double layer"),
-                    allowed: "the double layers planned at DistSolver::new; build a new DistSolver".into(),
+                    allowed: "the double layers planned at DistSolver::new; build a new DistSolver"
+                        .into(),
                 }),
             },
         )?;
@@ -189,8 +227,11 @@ impl DistSolver {
                 traction[g.ranges[k].clone()].copy_from_slice(&obj.traction_jump);
             }
         }
-        let mut background: Vec<[f64; 3]> =
-            g.positions.iter().map(|&x| scene.imposed_velocity(g, x)).collect();
+        let mut background: Vec<[f64; 3]> = g
+            .positions
+            .iter()
+            .map(|&x| scene.imposed_velocity(g, x))
+            .collect();
         let flux = NetFlux::new(scene, g);
         let mut owned_out = vec![[0.0; 3]; own.len()];
         if flux.sink != 0.0 {
@@ -203,7 +244,8 @@ impl DistSolver {
                 }
             }
             let ones = vec![1.0; g.n_objects()];
-            self.fast.double_layer(comm, &density, &ones, &mut owned_out)?;
+            self.fast
+                .double_layer(comm, &density, &ones, &mut owned_out)?;
             replay.store(true, &ones, own.clone(), &owned_out);
             let e = sink_velocity(&replay, g, flux.sink);
             for v in own.clone() {
@@ -238,9 +280,13 @@ impl DistSolver {
         };
         if !any_wall && !bubbles && !any_dl {
             let ones = vec![1.0; g.n_objects()];
-            self.fast.single_layer(comm, &traction, &ones, &mut owned_out)?;
+            self.fast
+                .single_layer(comm, &traction, &ones, &mut owned_out)?;
             for (i, u) in owned_out.iter_mut().enumerate() {
-                *u = plus(background[own.start + i], scale(*u, -1.0 / (8.0 * PI * scene.viscosity)));
+                *u = plus(
+                    background[own.start + i],
+                    scale(*u, -1.0 / (8.0 * PI * scene.viscosity)),
+                );
             }
             let u = gather(comm, &owned_out)?;
             let (velocity, traction_jump) = split(&u);
@@ -252,7 +298,8 @@ impl DistSolver {
             });
         }
         // Right-hand side: System::rhs reads the single layer of the known tractions.
-        self.fast.single_layer(comm, &traction, &known_w, &mut owned_out)?;
+        self.fast
+            .single_layer(comm, &traction, &known_w, &mut owned_out)?;
         replay.store(false, &known_w, own.clone(), &owned_out);
         let mut b = vec![[0.0; 3]; n];
         system.rhs(scene, &traction, &background, &mut b);

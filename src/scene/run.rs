@@ -115,6 +115,9 @@ pub enum RunError {
     /// The boundary integral solve failed.
     #[error("boundary integral solve: {0}")]
     Solver(#[from] BimError),
+    /// The distributed solve failed, or a step failed on some rank (the message names the rank).
+    #[error("{0}")]
+    Parallel(#[from] crate::parallel::ParallelError),
     /// A step failed (integrator, step check or stability limit).
     #[error("step {step} at t = {time_s:e} s: {message}")]
     Step {
@@ -570,7 +573,13 @@ impl ObjectModel {
 
     /// The stability limits of the membrane force laws alone (module [`crate::scene::stability`]): in-plane
     /// elasticity, bending, tension and the vesicle's area penalty, for `method` at `safety`.
-    fn law_limits(&self, k: usize, mesh: &TriMesh, method: Method, safety: f64) -> Result<Vec<f64>> {
+    fn law_limits(
+        &self,
+        k: usize,
+        mesh: &TriMesh,
+        method: Method,
+        safety: f64,
+    ) -> Result<Vec<f64>> {
         let scene_err = self.scene_err(k);
         let c = StabilityConstants::from_mode_analysis(method, self.viscosity_ratio, safety)
             .map_err(&scene_err)?;
@@ -580,7 +589,8 @@ impl ObjectModel {
             limits.push(shear_time_step(c.shear, 1.0, h, ks).map_err(&scene_err)?);
         }
         if let Some(b) = &self.bending {
-            limits.push(bending_time_step(c.bending, 1.0, h, b.params.kappa_b).map_err(&scene_err)?);
+            limits
+                .push(bending_time_step(c.bending, 1.0, h, b.params.kappa_b).map_err(&scene_err)?);
         }
         if let Some((sigma, _)) = &self.tension
             && *sigma > 0.0
@@ -697,6 +707,8 @@ struct Simulation<'a> {
     walls: Vec<TriMesh>,
     options: SolverOptions,
     evaluations: std::cell::Cell<usize>,
+    /// The ranks of a distributed run (`None`: this process alone); see [`run_scene_on`].
+    comm: Option<&'a dyn hemobim_fmm::comm::Comm>,
 }
 
 /// The boundary integral backend a run uses (chosen from the domain, logged at the first evaluation).
@@ -853,6 +865,24 @@ impl Simulation<'_> {
                 Ok(solve_with(scene, &geometry, &op, &self.options, |k| {
                     wall_self_block(scene.objects[k].mesh, &near, max_lu)
                 })?)
+            }
+            Backend::PeriodicFast if self.comm.is_some_and(|c| c.size() > 1) => {
+                let comm = self.comm.expect("checked in the guard");
+                let started = Instant::now();
+                let mut solver = crate::parallel::DistSolver::new(comm, scene, &self.options)?;
+                if log {
+                    let (xi, r_c, grid) = solver.fast.ewald_parameters();
+                    tracing::info!(
+                        vertices = solver.geometry.n_vertices(),
+                        ranks = comm.size(),
+                        xi,
+                        r_c,
+                        grid = ?grid,
+                        seconds = started.elapsed().as_secs_f64(),
+                        "run: periodic box, distributed Fast backend over MPI ranks (crate::parallel)"
+                    );
+                }
+                Ok(solver.solve(comm, scene, &self.options)?)
             }
             Backend::PeriodicFast => {
                 let started = Instant::now();
@@ -1297,6 +1327,37 @@ pub fn stable_step(
 
 /// Runs `scene` to its end, writing frames, observables and checkpoints (module docs).
 pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunSummary> {
+    run_scene_with(scene, options, None)
+}
+
+/// [`run_scene`] over the ranks of `comm` (a collective; every rank passes the same scene): the solve is
+/// distributed ([`crate::parallel`]) when there is more than one rank; the state is replicated and
+/// advanced identically on every rank; frames, observables and checkpoints are written by rank 0 only
+/// (its writes agreed with the other ranks, so that a failed write stops all). A periodic box is
+/// required on more than one rank.
+pub fn run_scene_on(
+    comm: &dyn hemobim_fmm::comm::Comm,
+    scene: &SceneConfig,
+    options: &RunOptions,
+) -> Result<RunSummary> {
+    if comm.size() > 1 && matches!(scene.domain, Domain::FreeSpace) {
+        return Err(RunError::BadScene {
+            field: "domain.kind".into(),
+            message: format!(
+                "\"free_space\" on {} MPI ranks: the distributed solver needs a periodic box (its far field \
+                 is the distributed spectral Ewald sum); run free-space scenes on one rank with threads",
+                comm.size()
+            ),
+        });
+    }
+    run_scene_with(scene, options, Some(comm))
+}
+
+fn run_scene_with(
+    scene: &SceneConfig,
+    options: &RunOptions,
+    comm: Option<&dyn hemobim_fmm::comm::Comm>,
+) -> Result<RunSummary> {
     // Everything a run needs, checked before any computation.
     if scene.objects.is_empty() {
         return Err(RunError::BadScene {
@@ -1351,8 +1412,18 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunSummary
             ..SolverOptions::default()
         },
         evaluations: std::cell::Cell::new(0),
+        comm,
     };
     integrate(&sim, &time, output, options)
+}
+
+/// `local` on one rank; over several, the outcome agreed by every rank (the same error on every rank when
+/// any failed, naming the ranks).
+fn agree_all<T>(comm: Option<&dyn hemobim_fmm::comm::Comm>, local: Result<T>) -> Result<T> {
+    match comm {
+        Some(c) if c.size() > 1 => Ok(crate::parallel::agreed(c, local)?),
+        _ => local,
+    }
 }
 
 /// The time loop.
@@ -1366,7 +1437,13 @@ fn integrate(
     let method = method_of(time.integrator);
     let t_scale = scene.units.time_s;
     let folder = output.folder.clone();
-    std::fs::create_dir_all(folder.join("frames")).map_err(io_err(&folder))?;
+    let root = sim.comm.is_none_or(|c| c.rank() == 0);
+    let made = if root {
+        std::fs::create_dir_all(folder.join("frames")).map_err(io_err(&folder))
+    } else {
+        Ok(())
+    };
+    agree_all(sim.comm, made)?;
     let shear_rate = match sim.background {
         BackgroundFlow::Linear { gradient }
             if gradient[0][1] != 0.0 && {
@@ -1436,42 +1513,47 @@ fn integrate(
             )
         }
     };
-    let observables = if resumed {
-        ObservablesWriter::resume(&obs_path, &columns, t * t_scale)?
-    } else {
-        ObservablesWriter::create(
-            &obs_path,
-            &columns,
-            &[&format!(
-                "hemobim run {}: observables; lengths in um, velocities in m/s, energies in J",
-                scene.origin.display()
-            )],
-        )?
-    };
-    let pvd = if resumed && output.format == FrameFormat::Vtk {
-        read_pvd(&folder.join("scene.pvd"), t * t_scale)?
-    } else {
-        Vec::new()
-    };
-    let n_parts = sim.models.len();
-    let frames = pvd.len() / n_parts.max(1);
-    #[cfg(feature = "hdf5")]
-    let h5 = match output.format {
-        FrameFormat::Vtk => None,
-        FrameFormat::Hdf5 => Some(hdf5_frames(&folder, resumed, t * t_scale, scene)?),
-    };
-    #[cfg(feature = "hdf5")]
-    let frames = h5.as_ref().map_or(frames, |h| h.frames());
-    let mut out = Outputs {
-        folder: folder.clone(),
-        frames,
+    // Rank 0 writes the outputs; its failure to open them is agreed with every rank.
+    let made = (|| -> Result<Outputs> {
+        let observables = if resumed {
+            ObservablesWriter::resume(&obs_path, &columns, t * t_scale)?
+        } else {
+            ObservablesWriter::create(
+                &obs_path,
+                &columns,
+                &[&format!(
+                    "hemobim run {}: observables; lengths in um, velocities in m/s, energies in J",
+                    scene.origin.display()
+                )],
+            )?
+        };
+        let pvd = if resumed && output.format == FrameFormat::Vtk {
+            read_pvd(&folder.join("scene.pvd"), t * t_scale)?
+        } else {
+            Vec::new()
+        };
+        let n_parts = sim.models.len();
+        let frames = pvd.len() / n_parts.max(1);
         #[cfg(feature = "hdf5")]
-        h5,
-        pvd,
-        observables,
-        config: output,
-        shear_rate,
-    };
+        let h5 = match output.format {
+            FrameFormat::Vtk => None,
+            FrameFormat::Hdf5 => Some(hdf5_frames(&folder, resumed, t * t_scale, scene)?),
+        };
+        #[cfg(feature = "hdf5")]
+        let frames = h5.as_ref().map_or(frames, |h| h.frames());
+        Ok(Outputs {
+            folder: folder.clone(),
+            frames,
+            #[cfg(feature = "hdf5")]
+            h5,
+            pvd,
+            observables,
+            config: output.clone(),
+            shear_rate,
+        })
+    })();
+    let made = if root { made.map(Some) } else { Ok(None) };
+    let mut out = agree_all(sim.comm, made)?;
 
     // Fixed steps: dt from the config, adjusted so that n equal steps reach t_end; time = step * dt.
     let (fixed_dt, total_steps) = match (time.step, time.stop) {
@@ -1513,7 +1595,7 @@ fn integrate(
         },
     }));
 
-    let bar = if options.progress {
+    let bar = if options.progress && root {
         match total_steps {
             Some(n) => indicatif::ProgressBar::new(n),
             None => indicatif::ProgressBar::new(1000),
@@ -1558,6 +1640,9 @@ fn integrate(
         // The controller as it was at (t, y), for the failure checkpoint.
         let ctrl_now = ctrl;
         let failure = |e: RunError, y: &SceneState| -> RunError {
+            if !root {
+                return e;
+            }
             let path = folder.join("failure.hcp");
             match write_checkpoint(&path, &checkpoint_of(t, step, last_dt, &ctrl_now, y)) {
                 Ok(()) => {
@@ -1583,7 +1668,13 @@ fn integrate(
             }
         };
         // Outputs due at this step (skipped on the first step of a resumed run: written before its checkpoint).
-        if !(resumed && first_iteration) {
+        let written = (|| -> Result<()> {
+            let Some(out) = out.as_mut() else {
+                return Ok(());
+            };
+            if resumed && first_iteration {
+                return Ok(());
+            }
             if step % out.config.frame_every == 0 || done {
                 out.frame(scene, &sim.models, t * t_scale, &y, &eval)?;
             }
@@ -1600,7 +1691,9 @@ fn integrate(
             if (step % out.config.checkpoint_every == 0 && step > 0) || done {
                 write_checkpoint(&ck_path, &checkpoint_of(t, step, last_dt, &ctrl, &y))?;
             }
-        }
+            Ok(())
+        })();
+        agree_all(sim.comm, written)?;
         first_iteration = false;
         if done {
             break;
@@ -1729,7 +1822,7 @@ fn integrate(
     tracing::info!(
         steps = step,
         time_s = t * t_scale,
-        frames = out.frames,
+        frames = out.as_ref().map_or(0, |o| o.frames),
         "run: done; outputs in {}",
         folder.display()
     );
@@ -1738,7 +1831,7 @@ fn integrate(
         steps: step,
         time_s: t * t_scale,
         positions: y.objects,
-        frames: out.frames,
+        frames: out.as_ref().map_or(0, |o| o.frames),
     })
 }
 
