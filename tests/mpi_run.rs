@@ -244,3 +244,233 @@ fn a_bad_scene_on_one_rank_stops_all_ranks_with_one_message() {
         lines[0]
     );
 }
+
+/// The observables table of a run folder: header names and rows of numbers.
+fn observables(dir: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(dir.join("observables.csv")).expect("observables.csv");
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header: Vec<String> = lines
+        .next()
+        .expect("header")
+        .split(',')
+        .map(|s| s.trim().to_string())
+        .collect();
+    let rows = lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.trim().parse::<f64>().expect("number"))
+                .collect()
+        })
+        .collect();
+    (header, rows)
+}
+
+/// The largest over columns (all but the wall time) of `max_rows |a - b| / max_rows |b|`: each observable
+/// compared relative to its own scale over the run (a centroid coordinate that starts at zero, or an
+/// energy, is compared to its size, not to its current value).
+fn observables_diff(a: &Path, b: &Path) -> f64 {
+    let (ha, ra) = observables(a);
+    let (hb, rb) = observables(b);
+    assert_eq!(ha, hb, "columns differ");
+    assert_eq!(ra.len(), rb.len(), "row counts differ");
+    let mut worst: f64 = 0.0;
+    for (c, name) in ha.iter().enumerate() {
+        if name.starts_with("step_wall_time") {
+            continue;
+        }
+        let scale = rb.iter().map(|r| r[c].abs()).fold(0.0, f64::max);
+        let diff = ra
+            .iter()
+            .zip(&rb)
+            .map(|(x, y)| (x[c] - y[c]).abs())
+            .fold(0.0, f64::max);
+        if scale > 0.0 {
+            worst = worst.max(diff / scale);
+        } else {
+            assert_eq!(diff, 0.0, "column {name}");
+        }
+    }
+    worst
+}
+
+/// The observables without the wall-time column, as text (for bit-identical comparisons).
+fn observables_bits(dir: &Path) -> Vec<Vec<u64>> {
+    let (h, rows) = observables(dir);
+    let wall = h.iter().position(|n| n.starts_with("step_wall_time"));
+    rows.iter()
+        .map(|r| {
+            r.iter()
+                .enumerate()
+                .filter(|(c, _)| Some(*c) != wall)
+                .map(|(_, v)| v.to_bits())
+                .collect()
+        })
+        .collect()
+}
+
+fn frame_files(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir.join("frames"))
+        .expect("frames/")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+fn scene_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(name)
+}
+
+/// `hemobim run scene --out dir` in this process's environment (one process: the serial path).
+fn serial_run(scene: &Path, out: &Path) {
+    let mut cmd = Command::new(binary());
+    cmd.args(["run"])
+        .arg(scene)
+        .arg("--out")
+        .arg(out)
+        .env("RAYON_NUM_THREADS", "2");
+    let r = run(cmd, "hemobim run (serial)");
+    assert_eq!(
+        r.code,
+        Some(0),
+        "stdout:\n{}\nstderr:\n{}",
+        r.stdout,
+        r.stderr
+    );
+}
+
+/// Runs `scene` serially and on each rank count, and checks the observables (1e-12 relative per column),
+/// the frame files and the checkpoint against the serial run.
+fn compare_runs(scene: &Path, name: &str, ranks: &[usize]) -> Vec<PathBuf> {
+    let dir = scratch(name);
+    let serial = dir.join("serial");
+    serial_run(scene, &serial);
+    let mut outs = Vec::new();
+    for &np in ranks {
+        let out = dir.join(format!("np{np}"));
+        let args = [
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        let r = mpirun(np, 1, &binary(), &args);
+        assert_eq!(
+            r.code,
+            Some(0),
+            "np {np}\nstdout:\n{}\nstderr:\n{}",
+            r.stdout,
+            r.stderr
+        );
+        assert_eq!(
+            r.stdout.matches("hemobim run: ").count(),
+            1,
+            "one summary: {}",
+            r.stdout
+        );
+        let e = observables_diff(&out, &serial);
+        println!(
+            "{name}, np {np}: observables differ from the serial run by {e:e} (relative, per column)"
+        );
+        assert!(e < 1e-12, "{name}, np {np}: {e:e}");
+        assert_eq!(
+            frame_files(&out),
+            frame_files(&serial),
+            "{name}, np {np}: frames"
+        );
+        assert!(out.join("checkpoint.hcp").exists() && out.join("scene.pvd").exists());
+        outs.push(out);
+    }
+    outs
+}
+
+#[test]
+fn ten_steps_of_two_rbcs_match_the_serial_run_on_1_2_4_ranks() {
+    let outs = compare_runs(
+        &scene_path("tests/mpi_scenes/two_rbc.toml"),
+        "two_rbc",
+        &[1, 2, 4],
+    );
+    // The same rank and thread counts again: the same bits (observables and checkpoint).
+    let again = outs[1].with_file_name("np2_again");
+    let scene = scene_path("tests/mpi_scenes/two_rbc.toml");
+    let args = [
+        "run",
+        scene.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+    ];
+    let r = mpirun(2, 1, &binary(), &args);
+    assert_eq!(r.code, Some(0), "stderr:\n{}", r.stderr);
+    assert_eq!(observables_bits(&again), observables_bits(&outs[1]));
+    assert_eq!(
+        std::fs::read(again.join("checkpoint.hcp")).unwrap(),
+        std::fs::read(outs[1].join("checkpoint.hcp")).unwrap()
+    );
+}
+
+#[test]
+fn ten_steps_of_bubbles_and_a_wall_match_the_serial_run_on_1_2_4_ranks() {
+    compare_runs(
+        &scene_path("tests/mpi_scenes/bubble_wall.toml"),
+        "bubble_wall",
+        &[1, 2, 4],
+    );
+}
+
+#[test]
+fn margination_matches_the_serial_run_on_2_ranks() {
+    // configs/margination.toml with its end time replaced by three steps (the full run is minutes).
+    let text = std::fs::read_to_string(scene_path("configs/margination.toml")).unwrap();
+    let short = text.replace(
+        "t_end_s = 2.0e-4            # one drive period",
+        "steps = 3",
+    );
+    assert_ne!(
+        short, text,
+        "the end time line of configs/margination.toml changed"
+    );
+    let dir = scratch("margination_scene");
+    let scene = dir.join("margination_short.toml");
+    std::fs::write(&scene, short).unwrap();
+    compare_runs(&scene, "margination", &[2]);
+}
+
+#[test]
+fn a_missing_scene_file_on_one_rank_stops_all_ranks_with_one_message() {
+    let dir = scratch("missing");
+    let good = scene_path("tests/mpi_scenes/two_rbc.toml");
+    let out = dir.join("out");
+    // MPMD: rank 0 gets the scene, rank 1 a file that does not exist.
+    let mut cmd = Command::new("mpirun");
+    cmd.args(["--bind-to", "none", "-np", "1"])
+        .arg(binary())
+        .args([
+            "run",
+            good.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args([":", "-np", "1"])
+        .arg(binary())
+        .args([
+            "run",
+            "/nonexistent/scene.toml",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .env("RAYON_NUM_THREADS", "1");
+    let r = run(cmd, "mpirun (MPMD, missing scene on rank 1)");
+    assert_eq!(r.code, Some(2), "stderr:\n{}", r.stderr);
+    let lines = error_lines(&r.stderr, "error: ");
+    assert_eq!(lines.len(), 1, "stderr:\n{}", r.stderr);
+    assert!(
+        lines[0].starts_with(
+            "error: rank 1 of 2 failed: cannot read the scene file /nonexistent/scene.toml"
+        ),
+        "{}",
+        lines[0]
+    );
+    assert!(!out.join("observables.csv").exists());
+}
