@@ -346,11 +346,13 @@ impl DistSolver {
         let fast = &mut self.fast;
         let ownership = &self.ownership;
         let o3 = 3 * own.start..3 * own.end;
+        let mut applies = 0usize;
         let report = gmres(
             &mut ip,
             |v, out| {
                 let (owned, _) = v.as_chunks::<3>();
                 all_gather_vertices(comm, ownership, owned, &mut full)?;
+                applies += 1;
                 if any_dl {
                     fast.double_layer(comm, &full, &dl_w, &mut owned_out)?;
                     replay.store(true, &dl_w, own.clone(), &owned_out);
@@ -375,10 +377,19 @@ impl DistSolver {
         )?;
         let (owned, _) = y.as_chunks::<3>();
         let x = gather(comm, owned)?;
+        // Bytes this rank sent: the fast sums (all applies since planning), the density all-gathers (one per
+        // apply plus the solution), and the inner products (n_objects values to every other rank each).
+        let ewald = self.fast.take_comm_volume();
+        let others = comm.size() - 1;
+        let gathers = 24 * own.len() * others * (applies + 1);
+        let inner = 8 * g.n_objects() * others * ip.reductions();
         tracing::info!(
             iterations = report.iterations,
             residual = report.residual,
             reductions = ip.reductions(),
+            ewald_bytes = ewald.total(),
+            gather_bytes = gathers,
+            inner_product_bytes = inner,
             "parallel: GMRES converged"
         );
         let (velocity, traction_jump) = split(&x);
