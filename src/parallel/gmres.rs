@@ -11,49 +11,64 @@ use super::Result;
 use crate::bim::{BimError, GmresOptions, GmresReport};
 
 /// The inner product of vectors over this rank's owned unknowns: per owned object the partial sum in
-/// unknown order, then, on every rank, the partials of all objects (all-reduced; each is non-zero on its
-/// owner only, so the reduction is exact) added in object order.
+/// unknown order; the partials of all objects all-gathered (pure data movement: each rank sends its owned
+/// objects' partials, `8 n_owned_objects (size - 1)` bytes) and added in global object order on every rank.
 pub struct ObjectInnerProduct<'c> {
     comm: &'c dyn Comm,
-    /// Per owned object: its global index and its unknowns in the local vector.
-    blocks: Vec<(usize, Range<usize>)>,
-    n_objects: usize,
+    /// Per owned object, in object order: its unknowns in the local vector.
+    blocks: Vec<Range<usize>>,
+    /// Objects owned by each rank (contiguous blocks in rank order).
+    per_rank: Vec<usize>,
+    send: Vec<f64>,
+    mine: Vec<f64>,
     partial: Vec<f64>,
     reductions: usize,
 }
 
 impl<'c> ObjectInnerProduct<'c> {
-    /// `blocks[i] = (k, r)`: the local unknowns `r` belong to global object `k`; `n_objects` in total.
-    pub fn new(comm: &'c dyn Comm, blocks: Vec<(usize, Range<usize>)>, n_objects: usize) -> Self {
+    /// `blocks[i]`: the local unknowns of this rank's `i`-th owned object (objects in global order);
+    /// `per_rank[r]`: the number of objects rank `r` owns (the same on every rank).
+    pub fn new(comm: &'c dyn Comm, blocks: Vec<Range<usize>>, per_rank: Vec<usize>) -> Self {
+        let n_objects = per_rank.iter().sum();
         Self {
             comm,
+            mine: vec![0.0; blocks.len()],
+            send: Vec::with_capacity(blocks.len() * comm.size()),
             blocks,
-            n_objects,
+            per_rank,
             partial: vec![0.0; n_objects],
             reductions: 0,
         }
     }
 
     /// `a . b` over all ranks (a collective).
-    pub fn dot(&mut self, a: &[f64], b: &[f64]) -> f64 {
-        self.partial.iter_mut().for_each(|p| *p = 0.0);
-        for (k, r) in &self.blocks {
-            self.partial[*k] = a[r.clone()]
+    pub fn dot(&mut self, a: &[f64], b: &[f64]) -> Result<f64> {
+        for (p, r) in self.mine.iter_mut().zip(&self.blocks) {
+            *p = a[r.clone()]
                 .iter()
                 .zip(&b[r.clone()])
                 .map(|(x, y)| x * y)
                 .sum();
         }
-        if self.comm.size() > 1 {
-            self.comm.all_reduce_sum(&mut self.partial);
+        let size = self.comm.size();
+        if size > 1 {
+            self.send.clear();
+            for _ in 0..size {
+                self.send.extend_from_slice(&self.mine);
+            }
+            let counts = vec![self.mine.len(); size];
+            self.comm
+                .all_to_all_v_f64(&self.send, &counts, &mut self.partial, &self.per_rank)?;
+        } else {
+            self.partial.copy_from_slice(&self.mine);
         }
         self.reductions += 1;
-        self.partial[..self.n_objects].iter().sum()
+        Ok(self.partial.iter().sum())
     }
 
     /// `|a|` over all ranks.
-    pub fn norm(&mut self, a: &[f64]) -> f64 {
-        self.dot(a, a).sqrt()
+    pub fn norm(&mut self, a: &[f64]) -> Result<f64> {
+        Ok(self.dot(a, a)?.sqrt())
     }
 
     /// Reductions (collectives) so far.
@@ -96,7 +111,7 @@ where
         )
         .into());
     }
-    let bnorm = ip.norm(b);
+    let bnorm = ip.norm(b)?;
     let mut residuals = Vec::new();
     if bnorm == 0.0 {
         x.iter_mut().for_each(|v| *v = 0.0);
@@ -128,7 +143,7 @@ where
         for (ri, bi) in r.iter_mut().zip(b) {
             *ri = bi - *ri;
         }
-        let beta = ip.norm(&r);
+        let beta = ip.norm(&r)?;
         let rel = beta / bnorm;
         residuals.push(rel);
         if !rel.is_finite() {
@@ -155,13 +170,13 @@ where
             apply(&z, &mut w)?;
             iterations += 1;
             for i in 0..=k {
-                let hik = ip.dot(&w, &v[i]);
+                let hik = ip.dot(&w, &v[i])?;
                 h[i][k] = hik;
                 for (wj, vj) in w.iter_mut().zip(&v[i]) {
                     *wj -= hik * vj;
                 }
             }
-            let hk1 = ip.norm(&w);
+            let hk1 = ip.norm(&w)?;
             h[k + 1][k] = hk1;
             if hk1 > 0.0 {
                 for (vj, wj) in v[k + 1].iter_mut().zip(&w) {
@@ -233,7 +248,7 @@ mod tests {
             .map(|i| (0..n).map(|j| a[i * n + j] * x_true[j]).sum())
             .collect();
         let comm = SerialComm::new();
-        let mut ip = ObjectInnerProduct::new(&comm, vec![(0, 0..50), (1, 50..51), (2, 51..n)], 3);
+        let mut ip = ObjectInnerProduct::new(&comm, vec![0..50, 50..51, 51..n], vec![3]);
         let mut x = vec![0.0; n];
         let opts = GmresOptions {
             tolerance: 1e-10,

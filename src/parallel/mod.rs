@@ -21,7 +21,7 @@
 //! The owned part of the density is all-gathered (`24 N_owned (size - 1)` bytes sent per rank), because
 //! the correction rows and the zero-mode term of eq. (3.5) read the density of other ranks' vertices; then
 //! the distributed Ewald sums exchange what [`hemobim_fmm::dist::CommVolume`] counts. Each GMRES inner
-//! product is one all-reduce of `n_objects` partial sums.
+//! product is one all-gather of the owned objects' partial sums (`8 n_owned_objects (size - 1)` bytes sent).
 //!
 //! ## Determinism
 //!

@@ -327,10 +327,13 @@ impl DistSolver {
             .clone()
             .map(|k| {
                 let r = g.ranges[k].clone();
-                (k, 3 * (r.start - own.start)..3 * (r.end - own.start))
+                3 * (r.start - own.start)..3 * (r.end - own.start)
             })
             .collect();
-        let mut ip = ObjectInnerProduct::new(comm, blocks, g.n_objects());
+        let per_rank = (0..comm.size())
+            .map(|r| self.ownership.objects(r).len())
+            .collect();
+        let mut ip = ObjectInnerProduct::new(comm, blocks, per_rank);
         let gopts = GmresOptions {
             tolerance: (GMRES_RESIDUAL_FRACTION * options.tolerance).max(1e-13),
             restart: options.restart,
@@ -382,7 +385,7 @@ impl DistSolver {
         let ewald = self.fast.take_comm_volume();
         let others = comm.size() - 1;
         let gathers = 24 * own.len() * others * (applies + 1);
-        let inner = 8 * g.n_objects() * others * ip.reductions();
+        let inner = 8 * owned_objects.len() * others * ip.reductions();
         tracing::info!(
             iterations = report.iterations,
             residual = report.residual,
