@@ -176,7 +176,8 @@ fn one_solve_matches_the_serial_solver_on_1_2_4_ranks() {
     let r = run(cmd, "mpi_solve_check --serial");
     assert_eq!(r.code, Some(0), "stderr:\n{}", r.stderr);
     let reference = read_bits(&serial);
-    assert!(reference.len() > 3 * 600, "{} values", reference.len());
+    // Three cells of 162 vertices.
+    assert_eq!(reference.len(), 3 * 3 * 162, "{} values", reference.len());
     let mut bits = Vec::new();
     for np in [1, 2, 4] {
         let out = dir.join(format!("np{np}.txt"));
