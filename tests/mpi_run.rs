@@ -267,20 +267,50 @@ fn observables(dir: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
     (header, rows)
 }
 
-/// The largest over columns (all but the wall time) of `max_rows |a - b| / max_rows |b|`: each observable
-/// compared relative to its own scale over the run (a centroid coordinate that starts at zero, or an
-/// energy, is compared to its size, not to its current value).
+/// The largest over columns (all but the wall time) of `max_rows |a - b| / scale`, each observable
+/// against its natural scale over the serial run `b`:
+/// - a component of a centroid or a velocity: the largest of the three components (a vector is compared
+///   to its size: a cross-stream velocity 1e-5 of the stream is not resolved to 1e-12 of itself);
+/// - a drift (`_drift`, already relative to the initial area or volume): 1;
+/// - the particle stresslet `S_xy`: the larger of `|S_xy|` and the object's stored energy (elastic +
+///   bending + surface), the size of the first moment of its membrane traction `int (x - c) Delta f dA`
+///   of which `S_xy` is a small remainder;
+/// - anything else: its own largest value.
 fn observables_diff(a: &Path, b: &Path) -> f64 {
     let (ha, ra) = observables(a);
     let (hb, rb) = observables(b);
     assert_eq!(ha, hb, "columns differ");
     assert_eq!(ra.len(), rb.len(), "row counts differ");
+    let col_max = |name: &str| -> Option<f64> {
+        let c = ha.iter().position(|n| n.split(' ').next() == Some(name))?;
+        Some(rb.iter().map(|r| r[c].abs()).fold(0.0, f64::max))
+    };
     let mut worst: f64 = 0.0;
-    for (c, name) in ha.iter().enumerate() {
+    for (c, full) in ha.iter().enumerate() {
+        let name = full.split(' ').next().unwrap_or("");
         if name.starts_with("step_wall_time") {
             continue;
         }
-        let scale = rb.iter().map(|r| r[c].abs()).fold(0.0, f64::max);
+        let own = rb.iter().map(|r| r[c].abs()).fold(0.0, f64::max);
+        let vector = ["_centroid_", "_velocity_"]
+            .iter()
+            .find_map(|tag| name.rfind(tag).map(|i| (&name[..i + tag.len()], name)));
+        let scale = if let Some((stem, _)) = vector {
+            ["x", "y", "z"]
+                .iter()
+                .filter_map(|d| col_max(&format!("{stem}{d}")))
+                .fold(own, f64::max)
+        } else if name.ends_with("_drift") {
+            1.0
+        } else if let Some(obj) = name.strip_suffix("_stresslet_xy") {
+            let energy: f64 = ["elastic_energy", "bending_energy", "surface_energy"]
+                .iter()
+                .filter_map(|e| col_max(&format!("{obj}_{e}")))
+                .sum();
+            own.max(energy)
+        } else {
+            own
+        };
         let diff = ra
             .iter()
             .zip(&rb)
@@ -289,7 +319,7 @@ fn observables_diff(a: &Path, b: &Path) -> f64 {
         if scale > 0.0 {
             worst = worst.max(diff / scale);
         } else {
-            assert_eq!(diff, 0.0, "column {name}");
+            assert_eq!(diff, 0.0, "column {full}");
         }
     }
     worst

@@ -30,7 +30,7 @@ impl Ownership {
         let n = vertex_counts.len();
         let mut first_object = vec![0; size + 1];
         let mut k = 0;
-        for r in 1..size {
+        for (r, first) in first_object.iter_mut().enumerate().take(size).skip(1) {
             let goal = total * r as f64 / size as f64;
             // Advance while taking the next object brings the cumulative count nearer to the goal.
             while k < n {
@@ -42,7 +42,7 @@ impl Ownership {
                     break;
                 }
             }
-            first_object[r] = k;
+            *first = k;
         }
         first_object[size] = n;
         Self {
