@@ -119,6 +119,7 @@ where
             iterations: 0,
             residuals,
             residual: 0.0,
+            accuracies: Vec::new(),
         });
     }
     // The Krylov dimension must not depend on the local length: use the restart length alone.
@@ -154,6 +155,8 @@ where
                 iterations,
                 residuals,
                 residual: rel,
+                // Exact products only (no relaxation in the distributed solver).
+                accuracies: vec![0.0; iterations],
             });
         }
         if iterations >= o.max_iterations {

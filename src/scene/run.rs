@@ -1548,8 +1548,11 @@ fn run_scene_with(
         background,
         domain,
         walls: scene.walls.iter().map(|w| w.mesh.clone()).collect(),
+        // Exact GMRES products in runs: the distributed solver (`crate::parallel`) has no relaxed Ewald
+        // plans yet, and a run must give the same result on any number of ranks to round-off (issue 7).
         options: SolverOptions {
             tolerance: scene.run.tolerance,
+            relaxation: false,
             ..SolverOptions::default()
         },
         evaluations: std::cell::Cell::new(0),
