@@ -56,8 +56,10 @@ fn main() {
             }
         })
         .collect();
+    // Exact GMRES products on both sides: the distributed solver has no relaxed (inexact) products.
     let opts = SolverOptions {
         tolerance: 1e-6,
+        relaxation: false,
         ..Default::default()
     };
     let mut viscosity = 1.0;
