@@ -23,6 +23,7 @@
 pub mod fft3d;
 pub mod gather;
 pub mod kspace;
+mod pair_sums;
 pub mod params;
 pub mod plan;
 pub mod realspace;

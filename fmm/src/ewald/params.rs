@@ -63,6 +63,9 @@ pub struct EwaldOptions {
     pub window: WindowKind,
     /// Zero-mode convention of the stresslet sum (ignored by the Stokeslet).
     pub zero_mode: StressletZeroMode,
+    /// Use the explicit SIMD (AVX-512) inner loops where the CPU has them (default `true`; `false`
+    /// runs the portable scalar code, which agrees to rounding: for A/B timings and tests).
+    pub simd: bool,
 }
 
 impl EwaldOptions {
@@ -79,6 +82,7 @@ impl EwaldOptions {
             beta: None,
             window: WindowKind::ExpSemicircle,
             zero_mode: StressletZeroMode::None,
+            simd: true,
         }
     }
 }

@@ -503,6 +503,7 @@ impl EwaldPlan {
                 &self.table,
                 xi,
                 st,
+                self.opts.simd,
                 &mut self.rscratch,
                 out,
             );

@@ -3,15 +3,18 @@
 //! blocks of target cells.
 //!
 //! The sources are sorted by cell once per apply (z fastest), with positions and strengths copied into
-//! contiguous arrays (structure of arrays). For a target, the cells within reach form rows along z whose
-//! sources are contiguous; each row is clipped to the part that can hold points within `r_c` of the
-//! target (rows whose nearest point in the (x, y) plane is beyond `r_c` are skipped). Each row is swept in
-//! two passes: the first collects, without branches, the sources within `r_c`; the second evaluates the
-//! kernel at them with the tabulated radial factors of [`crate::kernels::radial::RadialTable`] (no `erfc`
-//! or `exp` per pair).
+//! contiguous arrays (structure of arrays). For a target cell, the cells within reach of any point of it
+//! form rows along z whose sources are contiguous; each row is clipped to the part within `r_c` plus the
+//! cell's half-diagonal of the cell's centre, and the rows are staged, moved by their image shift, into
+//! one contiguous array ([`super::pair_sums::Stage`]). Each target of the cell then sweeps the staged
+//! array in two passes: a filter collecting, without branches, the sources within `r_c`, and the
+//! evaluation of the kernel at them with the tabulated radial factors of
+//! [`crate::kernels::radial::RadialTable`] (no `erfc` or `exp` per pair), in AVX-512 where the CPU has it
+//! ([`super::pair_sums`]).
 
 use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSliceMut};
 
+use super::pair_sums::{PairKernel, Stage, avx512_available};
 use crate::direct::COINCIDENT_FRACTION;
 use crate::kernels::radial::RadialTable;
 use crate::kernels::stokeslet;
@@ -177,7 +180,8 @@ impl CellList {
         let w = bx.wrap(x);
         let cc = l.cell3(&bx, &w);
         let rc2 = self.rc * self.rc;
-        for_each_row(&bx, &l, self.rc, w, cc, |s0, s1, o| {
+        for_each_row(&bx, &l, self.rc, w, cc, |s0, s1, shift| {
+            let o = [w[0] + shift[0], w[1] + shift[1], w[2] + shift[2]];
             for (k, p) in self.pos[self.start[s0]..self.start[s1]].iter().enumerate() {
                 let r = [o[0] - p[0], o[1] - p[1], o[2] - p[2]];
                 let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
@@ -231,9 +235,10 @@ impl CellList {
     }
 }
 
-/// Calls `f(c0, c1, o)` for every row of cells within reach of a target at wrapped position `w` in
+/// Calls `f(c0, c1, shift)` for every row of cells within reach of a target at wrapped position `w` in
 /// cell `cc` that can hold points within `rc`: the sorted entries `start[c0]..start[c1]` (consecutive
-/// cells along z), to be read with the target moved to `o` (the wrapped target plus the image shift).
+/// cells along z), whose images `x_s - shift` are the ones near the target (equivalently, the target
+/// moved to `w + shift` sees the sources as stored).
 #[inline]
 fn for_each_row(
     bx: &PeriodicBox,
@@ -241,38 +246,54 @@ fn for_each_row(
     rc: f64,
     w: [f64; 3],
     cc: [usize; 3],
+    f: impl FnMut(usize, usize, [f64; 3]),
+) {
+    for_each_row_box(bx, l, rc, [w, w], [cc, cc], f)
+}
+
+/// [`for_each_row`] for all targets in the box `tb = [lo, hi]` (wrapped coordinates) of the cells
+/// `cb[0]..=cb[1]`: every row that can hold points within `rc` of some point of the box.
+#[inline]
+fn for_each_row_box(
+    bx: &PeriodicBox,
+    l: &CellLayout,
+    rc: f64,
+    tb: [[f64; 3]; 2],
+    cb: [[usize; 3]; 2],
     mut f: impl FnMut(usize, usize, [f64; 3]),
 ) {
+    let len = bx.lengths;
     let rc2 = rc * rc;
     let side: [f64; 3] = std::array::from_fn(|d| bx.lengths[d] / l.cells[d] as f64);
     let inv_side2 = 1.0 / side[2];
     let reach = l.reach.map(|r| r as i64);
     let ncell = l.cells.map(|c| c as i64);
-    let cci = cc.map(|c| c as i64);
-    // distance from the target to the slab of unwrapped cell index i along dimension d
+    let [clo, chi] = cb.map(|c| c.map(|v| v as i64));
+    let [lo, hi] = tb;
+    // distance from the target box to the slab of unwrapped cell index i along dimension d
     let gap = |d: usize, i: i64| -> f64 {
-        let lo = i as f64 * side[d];
-        (lo - w[d]).max(w[d] - (lo + side[d])).max(0.0)
+        let a = i as f64 * side[d];
+        (a - hi[d]).max(lo[d] - (a + side[d])).max(0.0)
     };
-    for ix in cci[0] - reach[0]..=cci[0] + reach[0] {
+    for ix in clo[0] - reach[0]..=chi[0] + reach[0] {
         let gx = gap(0, ix);
         let gx2 = gx * gx;
         if gx2 >= rc2 {
             continue;
         }
         let (cx, sx) = wrap_cell(ix, ncell[0]);
-        let ox = w[0] + sx * bx.lengths[0];
-        for iy in cci[1] - reach[1]..=cci[1] + reach[1] {
+        let ox = sx * len[0];
+        for iy in clo[1] - reach[1]..=chi[1] + reach[1] {
             let gy = gap(1, iy);
             let g2 = gx2 + gy * gy;
             if g2 >= rc2 {
                 continue;
             }
             let (cy, sy) = wrap_cell(iy, ncell[1]);
-            let oy = w[1] + sy * bx.lengths[1];
+            let oy = sy * len[1];
             let ext = (rc2 - g2).sqrt();
-            let z0 = floor_i64((w[2] - ext) * inv_side2).max(cci[2] - reach[2]);
-            let z1 = floor_i64((w[2] + ext) * inv_side2).min(cci[2] + reach[2]);
+            let z0 = floor_i64((lo[2] - ext) * inv_side2).max(clo[2] - reach[2]);
+            let z1 = floor_i64((hi[2] + ext) * inv_side2).min(chi[2] + reach[2]);
             let row = (cx as usize * l.cells[1] + cy as usize) * l.cells[2];
             // split [z0, z1] into pieces of one image shift each
             let mut a = z0;
@@ -280,7 +301,7 @@ fn for_each_row(
                 let (wa, sz) = wrap_cell(a, ncell[2]);
                 let b = z1.min(a + (ncell[2] - 1 - wa));
                 let wb = wa + (b - a);
-                let oz = w[2] + sz * bx.lengths[2];
+                let oz = sz * len[2];
                 f(row + wa as usize, row + wb as usize + 1, [ox, oy, oz]);
                 a = b + 1;
             }
@@ -373,7 +394,7 @@ const TARGETS_PER_TASK: usize = 1024;
 /// Adds the real-space part at every target to `out` (same order as the targets; `None`: the
 /// sources), with the self term of the Stokeslet at coincident pairs. `targets` were sorted into the
 /// cells of `list` by [`TargetCells::build`]. `table` holds the radial factors of the kernel at `xi` up
-/// to the list's cutoff.
+/// to the list's cutoff. `simd`: use the AVX-512 pair sums when the CPU has them (else the scalar ones).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn real_space_sum(
     list: &CellList,
@@ -381,6 +402,7 @@ pub(crate) fn real_space_sum(
     table: &RadialTable,
     xi: f64,
     strengths: Strengths<'_>,
+    simd: bool,
     scratch: &mut RealScratch,
     out: &mut [[f64; 3]],
 ) {
@@ -388,7 +410,6 @@ pub(crate) fn real_space_sum(
         return;
     };
     list.load_strengths(strengths, &mut scratch.strengths);
-    let nc = layout.len();
     // targets sorted by cell: the sources' own order, or sorted before
     let (tpos, tstart, tindex): SortedTargets<'_> = match targets {
         None => (&list.pos, &list.start, None),
@@ -396,21 +417,27 @@ pub(crate) fn real_space_sum(
     };
     let nt = tpos.len();
     scratch.res.resize(nt, [0.0; 3]);
+    let stresslet = matches!(strengths, Strengths::Stresslet(..));
     let ctx = RowContext {
         bx,
         layout,
         rc: list.rc,
-        thr2: (COINCIDENT_FRACTION * bx.min_length()).powi(2),
-        selfc: stokeslet::self_coefficient(xi),
-        table,
+        kernel: PairKernel {
+            table,
+            rc2: list.rc * list.rc,
+            thr2: (COINCIDENT_FRACTION * bx.min_length()).powi(2),
+            selfc: stokeslet::self_coefficient(xi),
+            stresslet,
+            simd: simd && avx512_available(),
+        },
+        ncomp: if stresslet { 6 } else { 3 },
         soa: &list.soa,
         str: &scratch.strengths,
         start: &list.start,
         tpos,
         tstart,
-        stresslet: matches!(strengths, Strengths::Stresslet(..)),
     };
-    ctx.cells(0, nc, &mut scratch.res);
+    ctx.planes(0, layout.cells[0].div_ceil(BLOCK_CELLS), &mut scratch.res);
     // back to the targets' order (a scatter: a few ms at N = 1e6)
     let res = &scratch.res;
     match tindex {
@@ -434,7 +461,7 @@ pub(crate) fn real_space_sum(
 }
 
 thread_local! {
-    static ROW_BUF: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
+    static STAGE: std::cell::RefCell<Stage> = std::cell::RefCell::new(Stage::default());
 }
 
 /// What the sum over target cells reads.
@@ -442,165 +469,192 @@ struct RowContext<'a> {
     bx: PeriodicBox,
     layout: CellLayout,
     rc: f64,
-    thr2: f64,
-    selfc: f64,
-    table: &'a RadialTable,
+    kernel: PairKernel<'a>,
+    ncomp: usize,
     soa: &'a [Vec<f64>; 3],
     str: &'a [Vec<f64>; 6],
     start: &'a [usize],
     tpos: &'a [[f64; 3]],
     tstart: &'a [usize],
-    stresslet: bool,
 }
 
+/// Target cells per block (per dimension) that share one staging of their neighbourhood.
+const BLOCK_CELLS: usize = 2;
+
 impl RowContext<'_> {
-    /// The sums at the targets of cells `c0..c1` into `res` (their sorted results), split in halves
-    /// in parallel down to about [`TARGETS_PER_TASK`] targets.
-    fn cells(&self, c0: usize, c1: usize, res: &mut [[f64; 3]]) {
-        if c1 - c0 > 1 && res.len() > TARGETS_PER_TASK {
-            let cm = (c0 + c1) / 2;
-            let (lo, hi) = res.split_at_mut(self.tstart[cm] - self.tstart[c0]);
-            rayon::join(|| self.cells(c0, cm, lo), || self.cells(cm, c1, hi));
+    /// The sums at the targets of the x-planes of cells `BLOCK_CELLS * b0 .. BLOCK_CELLS * b1` into
+    /// `res` (their sorted results), split in halves in parallel down to about [`TARGETS_PER_TASK`]
+    /// targets.
+    fn planes(&self, b0: usize, b1: usize, res: &mut [[f64; 3]]) {
+        let l = &self.layout;
+        let first = |b: usize| self.tstart[l.linear([(BLOCK_CELLS * b).min(l.cells[0]), 0, 0])];
+        if b1 - b0 > 1 && res.len() > TARGETS_PER_TASK {
+            let bm = (b0 + b1) / 2;
+            let (lo, hi) = res.split_at_mut(first(bm) - first(b0));
+            rayon::join(|| self.planes(b0, bm, lo), || self.planes(bm, b1, hi));
             return;
         }
-        let l = &self.layout;
-        let base = self.tstart[c0];
-        let rc2 = self.rc * self.rc;
-        ROW_BUF.with(|b| {
-            let buf = &mut *b.borrow_mut();
-            for c in c0..c1 {
-                let cc = [
-                    c / (l.cells[1] * l.cells[2]),
-                    (c / l.cells[2]) % l.cells[1],
-                    c % l.cells[2],
-                ];
-                for t in self.tstart[c]..self.tstart[c + 1] {
-                    let mut u = [0.0; 3];
-                    for_each_row(&self.bx, l, self.rc, self.tpos[t], cc, |r0, r1, o| {
-                        let (k0, k1) = (self.start[r0], self.start[r1]);
-                        if self.stresslet {
-                            stresslet_row(
-                                self.table, self.soa, self.str, k0, k1, o, rc2, self.thr2, buf,
-                                &mut u,
-                            )
-                        } else {
-                            stokeslet_row(
-                                self.table, self.soa, self.str, k0, k1, o, rc2, self.thr2,
-                                self.selfc, buf, &mut u,
-                            )
-                        }
-                    });
-                    res[t - base] = u;
+        let base = first(b0);
+        let nb = l.cells.map(|c| c.div_ceil(BLOCK_CELLS));
+        STAGE.with(|b| {
+            let st = &mut *b.borrow_mut();
+            for bx in b0..b1 {
+                for by in 0..nb[1] {
+                    for bz in 0..nb[2] {
+                        self.block([bx, by, bz], st, base, res);
+                    }
                 }
             }
         });
     }
-}
 
-/// Collects into `buf` the entries `k0..k1` within `rc2` of `o` (no branch per entry); returns their count.
-#[inline(always)]
-fn within(
-    s: &[Vec<f64>; 3],
-    k0: usize,
-    k1: usize,
-    o: [f64; 3],
-    rc2: f64,
-    buf: &mut Vec<u32>,
-) -> usize {
-    let len = k1 - k0;
-    if buf.len() < len + 1 {
-        buf.resize(len + 1, 0);
-    }
-    let (xs, ys, zs) = (&s[0][k0..k1], &s[1][k0..k1], &s[2][k0..k1]);
-    let b = &mut buf[..len + 1];
-    let mut n = 0;
-    for k in 0..len {
-        let rx = o[0] - xs[k];
-        let ry = o[1] - ys[k];
-        let rz = o[2] - zs[k];
-        let r2 = rx * rx + ry * ry + rz * rz;
-        b[n] = (k0 + k) as u32;
-        n += (r2 < rc2) as usize;
-    }
-    n
-}
-
-/// The Stokeslet's real-space sum over one row (module docs).
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn stokeslet_row(
-    table: &RadialTable,
-    s: &[Vec<f64>; 3],
-    q: &[Vec<f64>; 6],
-    k0: usize,
-    k1: usize,
-    o: [f64; 3],
-    rc2: f64,
-    thr2: f64,
-    selfc: f64,
-    buf: &mut Vec<u32>,
-    u: &mut [f64; 3],
-) {
-    let n = within(s, k0, k1, o, rc2, buf);
-    let (xs, ys, zs, f0, f1, f2) = (&s[0], &s[1], &s[2], &q[0], &q[1], &q[2]);
-    for &k in &buf[..n] {
-        let k = k as usize;
-        let r = [o[0] - xs[k], o[1] - ys[k], o[2] - zs[k]];
-        let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-        let f = [f0[k], f1[k], f2[k]];
-        if r2 <= thr2 {
-            u[0] += selfc * f[0];
-            u[1] += selfc * f[1];
-            u[2] += selfc * f[2];
-            continue;
+    /// The sums at the targets of block `b` (cells `BLOCK_CELLS b .. BLOCK_CELLS (b + 1)` per
+    /// dimension, clipped to the grid of cells): stages the sources near the block's targets once, then
+    /// sums for each target; `res[t - base]` is target `t`'s result.
+    fn block(&self, b: [usize; 3], st: &mut Stage, base: usize, res: &mut [[f64; 3]]) {
+        let l = &self.layout;
+        let c0 = b.map(|v| BLOCK_CELLS * v);
+        let c1: [usize; 3] = std::array::from_fn(|d| (c0[d] + BLOCK_CELLS).min(l.cells[d]) - 1);
+        // the bounding box of the block's targets
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        let mut any = false;
+        for ix in c0[0]..=c1[0] {
+            for iy in c0[1]..=c1[1] {
+                let (t0, t1) = (
+                    self.tstart[l.linear([ix, iy, c0[2]])],
+                    self.tstart[l.linear([ix, iy, c1[2]]) + 1],
+                );
+                for p in &self.tpos[t0..t1] {
+                    for d in 0..3 {
+                        lo[d] = lo[d].min(p[d]);
+                        hi[d] = hi[d].max(p[d]);
+                    }
+                }
+                any |= t1 > t0;
+            }
         }
-        let rn = r2.sqrt();
-        let ir = 1.0 / rn;
-        let (a, b) = table.eval(rn);
-        let al = a * ir;
-        let rf = b * ir * ir * ir * (r[0] * f[0] + r[1] * f[1] + r[2] * f[2]);
-        u[0] += al * f[0] + rf * r[0];
-        u[1] += al * f[1] + rf * r[1];
-        u[2] += al * f[2] + rf * r[2];
+        if !any {
+            return;
+        }
+        st.clear();
+        for_each_row_box(&self.bx, l, self.rc, [lo, hi], [c0, c1], |r0, r1, shift| {
+            st.push_row(
+                self.soa,
+                self.str,
+                self.ncomp,
+                self.start[r0],
+                self.start[r1],
+                shift,
+            );
+        });
+        st.finish(self.ncomp);
+        for ix in c0[0]..=c1[0] {
+            for iy in c0[1]..=c1[1] {
+                let (t0, t1) = (
+                    self.tstart[l.linear([ix, iy, c0[2]])],
+                    self.tstart[l.linear([ix, iy, c1[2]]) + 1],
+                );
+                for t in t0..t1 {
+                    res[t - base] = self.kernel.target(st, self.tpos[t]);
+                }
+            }
+        }
     }
 }
 
-/// The stresslet's real-space sum over one row (module docs); coincident pairs contribute nothing.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn stresslet_row(
-    table: &RadialTable,
-    s: &[Vec<f64>; 3],
-    q: &[Vec<f64>; 6],
-    k0: usize,
-    k1: usize,
-    o: [f64; 3],
-    rc2: f64,
-    thr2: f64,
-    buf: &mut Vec<u32>,
-    u: &mut [f64; 3],
-) {
-    let n = within(s, k0, k1, o, rc2, buf);
-    for &k in &buf[..n] {
-        let k = k as usize;
-        let r = [o[0] - s[0][k], o[1] - s[1][k], o[2] - s[2][k]];
-        let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-        if r2 <= thr2 {
-            continue;
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernels::{stokeslet, stresslet};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn points(rng: &mut ChaCha8Rng, n: usize, l: [f64; 3]) -> Vec<[f64; 3]> {
+        (0..n)
+            .map(|_| std::array::from_fn(|d| rng.r#gen::<f64>() * l[d]))
+            .collect()
+    }
+
+    /// The AVX-512 and the scalar pair sums against each other and against the exact kernel
+    /// (`erfc`/`exp` per pair through `for_each_neighbour`), for both kernels, targets = sources (with
+    /// a duplicated point: a coincident pair) and separate targets, in a 1 x 2 x 3 box. Bounds, per
+    /// target and component, relative to `scale = sum over pairs of |term|`: SIMD against scalar
+    /// `1e-14` (the same terms, up to a few roundings each from fused multiply-adds and the order of
+    /// 8 partial sums: `~ n_pairs^(1/2) 1e-16`, about `1e-15` for 100 pairs, with a margin); both
+    /// against the exact kernel `1e-13` (the tables are within `1e-14` of each radial factor,
+    /// `tables_match_formulas`, plus the same rounding).
+    #[test]
+    fn simd_matches_scalar() {
+        let l = [1.0, 2.0, 3.0];
+        let bx = PeriodicBox::new(l).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut src = points(&mut rng, 3000, l);
+        src[17] = src[3];
+        let f = points(&mut rng, 3000, [1.0; 3]);
+        let nr = points(&mut rng, 3000, [1.0; 3]);
+        let tg = points(&mut rng, 700, l);
+        let (xi, rc) = (9.0, 0.37);
+        let thr2 = (COINCIDENT_FRACTION * bx.min_length()).powi(2);
+        let mut list = CellList::default();
+        list.build(&bx, rc, &src);
+        let mut tcells = TargetCells::default();
+        tcells.build(&list, &tg);
+        let simd_checked = crate::ewald::pair_sums::avx512_available();
+        for stress in [false, true] {
+            let table = if stress {
+                RadialTable::stresslet(xi, rc)
+            } else {
+                RadialTable::stokeslet(xi, rc)
+            };
+            let st = if stress {
+                Strengths::Stresslet(&f, &nr)
+            } else {
+                Strengths::Stokeslet(&f)
+            };
+            for separate in [false, true] {
+                let targets: &[[f64; 3]] = if separate { &tg } else { &src };
+                let tc = separate.then_some(&tcells);
+                let run = |simd: bool| {
+                    let mut out = vec![[0.0; 3]; targets.len()];
+                    let mut scratch = RealScratch::default();
+                    real_space_sum(&list, tc, &table, xi, st, simd, &mut scratch, &mut out);
+                    out
+                };
+                let (a, b) = (run(false), run(true));
+                for (t, x) in targets.iter().enumerate() {
+                    let (mut exact, mut scale) = ([0.0; 3], 0.0f64);
+                    list.for_each_neighbour(*x, |j, r, r2| {
+                        let v = if r2 <= thr2 {
+                            if stress {
+                                [0.0; 3]
+                            } else {
+                                f[j].map(|c| c * stokeslet::self_coefficient(xi))
+                            }
+                        } else if stress {
+                            stresslet::real_space_apply(r, xi, f[j], nr[j])
+                        } else {
+                            stokeslet::real_space_apply(r, xi, f[j])
+                        };
+                        for d in 0..3 {
+                            exact[d] += v[d];
+                            scale += v[d].abs();
+                        }
+                    });
+                    for d in 0..3 {
+                        assert!(
+                            (a[t][d] - b[t][d]).abs() <= 1e-14 * scale,
+                            "stresslet {stress}, separate {separate}, target {t}: {} {}",
+                            a[t][d],
+                            b[t][d]
+                        );
+                        assert!((a[t][d] - exact[d]).abs() <= 1e-13 * scale);
+                        assert!((b[t][d] - exact[d]).abs() <= 1e-13 * scale);
+                    }
+                }
+            }
         }
-        let f = [q[0][k], q[1][k], q[2][k]];
-        let nv = [q[3][k], q[4][k], q[5][k]];
-        let rn = r2.sqrt();
-        let ir = 1.0 / rn;
-        let (ct, d) = table.eval(rn);
-        let ir2 = ir * ir;
-        let c = ct * ir2 * ir2 * ir;
-        let rf = r[0] * f[0] + r[1] * f[1] + r[2] * f[2];
-        let rnn = r[0] * nv[0] + r[1] * nv[1] + r[2] * nv[2];
-        let fnn = f[0] * nv[0] + f[1] * nv[1] + f[2] * nv[2];
-        let a = c * rf * rnn + d * fnn;
-        u[0] += a * r[0] + d * (f[0] * rnn + nv[0] * rf);
-        u[1] += a * r[1] + d * (f[1] * rnn + nv[1] * rf);
-        u[2] += a * r[2] + d * (f[2] * rnn + nv[2] * rf);
+        // on a CPU without AVX-512 both runs are the scalar code and the test checks only that
+        eprintln!("AVX-512 pair sums tested: {simd_checked}");
     }
 }

@@ -108,6 +108,13 @@ impl RadialTable {
         })
     }
 
+    /// The table as stored, for vectorised evaluation: the coefficients of all intervals flattened
+    /// (`2 (DEGREE + 1)` per interval, interleaved as in [`Self::eval`], length `(last + 1) 2 (DEGREE + 1)`),
+    /// `1/width` of an interval in `r`, and the largest interval index `last`.
+    pub fn raw(&self) -> (&[f64], f64, usize) {
+        (self.coef.as_flattened(), self.inv_h, self.last)
+    }
+
     /// Both factors at `r` in `[0, r_max]` (beyond, the last interval is extrapolated).
     #[inline(always)]
     pub fn eval(&self, r: f64) -> (f64, f64) {

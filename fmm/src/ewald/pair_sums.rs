@@ -1,0 +1,500 @@
+//! The inner loops of the real-space sum: the sources near one target cell staged in contiguous arrays,
+//! then, per target, a filter collecting the staged sources within `r_c` and an evaluation of the
+//! tabulated real-space kernel ([`crate::kernels::radial::RadialTable`]) at them.
+//!
+//! Two implementations of the filter and the evaluation: portable scalar code, and AVX-512 (8 lanes,
+//! `vcompresspd` for the filter, `vgatherdpd` for the strengths and the table coefficients, fused
+//! multiply-adds for the Horner steps) chosen at run time by `is_x86_feature_detected!`. They add the same
+//! terms in a different order (8 partial sums instead of one) and with fused multiply-adds, so they agree
+//! to rounding, about `1e-16` times the sum of the magnitudes of the terms, not bit for bit; the test
+//! `simd_matches_scalar` holds them to `1e-14` of that sum.
+
+use crate::kernels::radial::RadialTable;
+
+/// Padding of the staged arrays and of the pair buffers, one SIMD vector of `f64`.
+pub(crate) const LANES: usize = 8;
+
+/// Staged entries filtered and evaluated per block (bounds the pair buffers and the staged indices).
+const BLOCK: usize = 4096;
+
+/// A staged source far from every target (its squared distance is about `1e60`, beyond any cutoff).
+const FAR: f64 = 1e30;
+
+/// Staged sources (positions moved by their image shift, strengths) and the pair buffers of one target.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Stage {
+    /// Staged positions `x_s - shift`, padded with [`FAR`] to a multiple of [`LANES`].
+    pub(crate) pos: [Vec<f64>; 3],
+    /// Staged strengths, `f1, f2, f3` (Stokeslet) and `n1, n2, n3` (stresslet), padded with 0.
+    pub(crate) q: [Vec<f64>; 6],
+    /// Separations `r = x_t - x_s` of the pairs within the cutoff in one block (length
+    /// `BLOCK + LANES`).
+    r: [Vec<f64>; 3],
+    /// `|r|^2` of the pairs.
+    r2: Vec<f64>,
+    /// Staged index of each pair's source, relative to the block's start.
+    idx: Vec<i32>,
+}
+
+impl Stage {
+    /// Empties the staged sources.
+    pub(crate) fn clear(&mut self) {
+        self.pos.iter_mut().for_each(Vec::clear);
+        self.q.iter_mut().for_each(Vec::clear);
+    }
+
+    /// Stages the sources `k0..k1` of the sorted arrays `soa` (positions) and `str` (`ncomp` strength
+    /// components), moved by `-shift`.
+    #[inline]
+    pub(crate) fn push_row(
+        &mut self,
+        soa: &[Vec<f64>; 3],
+        strengths: &[Vec<f64>; 6],
+        ncomp: usize,
+        k0: usize,
+        k1: usize,
+        shift: [f64; 3],
+    ) {
+        for d in 0..3 {
+            let s = shift[d];
+            self.pos[d].extend(soa[d][k0..k1].iter().map(|&x| x - s));
+        }
+        for c in 0..ncomp {
+            self.q[c].extend_from_slice(&strengths[c][k0..k1]);
+        }
+    }
+
+    /// Pads the staged arrays to a multiple of [`LANES`] and sizes the pair buffers.
+    pub(crate) fn finish(&mut self, ncomp: usize) {
+        let n = self.pos[0].len();
+        let np = n.div_ceil(LANES) * LANES;
+        for d in 0..3 {
+            self.pos[d].resize(np, FAR);
+        }
+        for c in 0..ncomp {
+            self.q[c].resize(np, 0.0);
+        }
+        if self.r2.len() < BLOCK + LANES {
+            for d in 0..3 {
+                self.r[d].resize(BLOCK + LANES, 0.0);
+            }
+            self.r2.resize(BLOCK + LANES, 0.0);
+            self.idx.resize(BLOCK + LANES, 0);
+        }
+    }
+
+    /// Number of staged entries, padding included.
+    #[inline]
+    fn len(&self) -> usize {
+        self.pos[0].len()
+    }
+}
+
+/// What the evaluation of one target needs besides the staged sources.
+#[derive(Clone, Copy)]
+pub(crate) struct PairKernel<'a> {
+    /// Radial factors of the kernel.
+    pub(crate) table: &'a RadialTable,
+    /// Squared cutoff.
+    pub(crate) rc2: f64,
+    /// Squared distance at or below which a pair is coincident.
+    pub(crate) thr2: f64,
+    /// The Stokeslet's self coefficient, added times `f` at coincident pairs.
+    pub(crate) selfc: f64,
+    /// Whether the kernel is the stresslet (else the Stokeslet).
+    pub(crate) stresslet: bool,
+    /// Whether to use the AVX-512 code (checked by [`avx512_available`]).
+    pub(crate) simd: bool,
+}
+
+/// Whether the running CPU has the AVX-512F and FMA instructions that [`PairKernel::simd`] needs.
+pub(crate) fn avx512_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+impl PairKernel<'_> {
+    /// The real-space sum at target `t` over the staged sources (module docs).
+    #[inline]
+    pub(crate) fn target(&self, st: &mut Stage, t: [f64; 3]) -> [f64; 3] {
+        let mut u = [0.0; 3];
+        let len = st.len();
+        let mut k0 = 0;
+        while k0 < len {
+            let k1 = (k0 + BLOCK).min(len);
+            let v = self.block(st, t, k0, k1);
+            for d in 0..3 {
+                u[d] += v[d];
+            }
+            k0 = k1;
+        }
+        u
+    }
+
+    /// The sum at `t` over the staged block `k0..k1` (`k0` and `k1` multiples of [`LANES`]).
+    #[inline]
+    fn block(&self, st: &mut Stage, t: [f64; 3], k0: usize, k1: usize) -> [f64; 3] {
+        #[cfg(target_arch = "x86_64")]
+        if self.simd {
+            // SAFETY: `simd` is only set when `avx512_available()` returned true on this CPU, so the
+            // target features of the called functions are present; their memory accesses are proved
+            // in bounds at each access inside (from `Stage::finish`'s padding and lengths).
+            unsafe {
+                let n = avx512::filter(st, t, self.rc2, k0, k1);
+                return if self.stresslet {
+                    avx512::stresslet(st, t, n, k0, self)
+                } else {
+                    avx512::stokeslet(st, t, n, k0, self)
+                };
+            }
+        }
+        let n = filter_scalar(st, t, self.rc2, k0, k1);
+        if self.stresslet {
+            stresslet_scalar(st, n, k0, self)
+        } else {
+            stokeslet_scalar(st, n, k0, self)
+        }
+    }
+}
+
+/// Collects the staged sources `k0..k1` within `rc2` of `t` into the pair buffers (no branch per
+/// entry, indices relative to `k0`); returns their count.
+fn filter_scalar(st: &mut Stage, t: [f64; 3], rc2: f64, k0: usize, k1: usize) -> usize {
+    let n = k1 - k0;
+    let (xs, ys, zs) = (&st.pos[0][k0..k1], &st.pos[1][k0..k1], &st.pos[2][k0..k1]);
+    let [bx, by, bz] = &mut st.r;
+    let (bx, by, bz) = (&mut bx[..n + 1], &mut by[..n + 1], &mut bz[..n + 1]);
+    let (b2, bi) = (&mut st.r2[..n + 1], &mut st.idx[..n + 1]);
+    let mut m = 0;
+    for k in 0..n {
+        let rx = t[0] - xs[k];
+        let ry = t[1] - ys[k];
+        let rz = t[2] - zs[k];
+        let r2 = rx * rx + ry * ry + rz * rz;
+        bx[m] = rx;
+        by[m] = ry;
+        bz[m] = rz;
+        b2[m] = r2;
+        bi[m] = k as i32;
+        m += (r2 < rc2) as usize;
+    }
+    m
+}
+
+/// The Stokeslet `S^R f` summed over the first `n` pairs of the block at `k0` (scalar).
+fn stokeslet_scalar(st: &Stage, n: usize, k0: usize, k: &PairKernel<'_>) -> [f64; 3] {
+    let mut u = [0.0; 3];
+    for p in 0..n {
+        let j = k0 + st.idx[p] as usize;
+        let r = [st.r[0][p], st.r[1][p], st.r[2][p]];
+        let r2 = st.r2[p];
+        let f = [st.q[0][j], st.q[1][j], st.q[2][j]];
+        if r2 <= k.thr2 {
+            for d in 0..3 {
+                u[d] += k.selfc * f[d];
+            }
+            continue;
+        }
+        let rn = r2.sqrt();
+        let ir = 1.0 / rn;
+        let (a, b) = k.table.eval(rn);
+        let al = a * ir;
+        let rf = b * ir * ir * ir * (r[0] * f[0] + r[1] * f[1] + r[2] * f[2]);
+        for d in 0..3 {
+            u[d] += al * f[d] + rf * r[d];
+        }
+    }
+    u
+}
+
+/// The stresslet `T^R : f n` summed over the first `n` pairs of the block at `k0` (scalar);
+/// coincident pairs add nothing.
+fn stresslet_scalar(st: &Stage, n: usize, k0: usize, k: &PairKernel<'_>) -> [f64; 3] {
+    let mut u = [0.0; 3];
+    for p in 0..n {
+        let r2 = st.r2[p];
+        if r2 <= k.thr2 {
+            continue;
+        }
+        let j = k0 + st.idx[p] as usize;
+        let r = [st.r[0][p], st.r[1][p], st.r[2][p]];
+        let f = [st.q[0][j], st.q[1][j], st.q[2][j]];
+        let nv = [st.q[3][j], st.q[4][j], st.q[5][j]];
+        let rn = r2.sqrt();
+        let ir = 1.0 / rn;
+        let (ct, d) = k.table.eval(rn);
+        let ir2 = ir * ir;
+        let c = ct * ir2 * ir2 * ir;
+        let rf = r[0] * f[0] + r[1] * f[1] + r[2] * f[2];
+        let rnn = r[0] * nv[0] + r[1] * nv[1] + r[2] * nv[2];
+        let fnn = f[0] * nv[0] + f[1] * nv[1] + f[2] * nv[2];
+        let a = c * rf * rnn + d * fnn;
+        for e in 0..3 {
+            u[e] += a * r[e] + d * (f[e] * rnn + nv[e] * rf);
+        }
+    }
+    u
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    //! AVX-512F versions of the filter and the evaluations (module docs of the parent).
+
+    use std::arch::x86_64::*;
+
+    use super::{LANES, PairKernel, Stage};
+    use crate::kernels::radial::DEGREE;
+
+    /// Coefficients per table interval (both factors interleaved).
+    const NCOEF: i32 = 2 * (DEGREE as i32 + 1);
+
+    /// [`super::filter_scalar`] with 8 lanes.
+    ///
+    /// # Safety
+    /// The CPU must support AVX-512F. `st` must have been made by [`Stage::finish`].
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    pub(super) unsafe fn filter(
+        st: &mut Stage,
+        t: [f64; 3],
+        rc2: f64,
+        k0: usize,
+        k1: usize,
+    ) -> usize {
+        debug_assert!(k0 % LANES == 0 && k1 % LANES == 0 && k1 - k0 <= super::BLOCK);
+        debug_assert!(k1 <= st.len() && st.r2.len() >= super::BLOCK + LANES);
+        let (tx, ty, tz) = (
+            _mm512_set1_pd(t[0]),
+            _mm512_set1_pd(t[1]),
+            _mm512_set1_pd(t[2]),
+        );
+        let vrc2 = _mm512_set1_pd(rc2);
+        let (xs, ys, zs) = (st.pos[0].as_ptr(), st.pos[1].as_ptr(), st.pos[2].as_ptr());
+        let bi = st.idx.as_mut_ptr();
+        let mut ramp = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 0, 0, 0, 0, 0, 0, 0, 0);
+        let eight = _mm512_set1_epi32(LANES as i32);
+        let mut m = 0usize;
+        let mut k = k0;
+        while k < k1 {
+            // SAFETY: k + 8 <= k1 <= the staged length (k0, k1 multiples of 8 within it, `block`),
+            // so the 8-lane loads at k are in bounds; m <= k - k0 (at most 8 accepted per 8
+            // entries), so the 8-lane store at m ends at m + 8 <= BLOCK + 8 = the index buffer's
+            // length (Stage::finish).
+            unsafe {
+                let rx = _mm512_sub_pd(tx, _mm512_loadu_pd(xs.add(k)));
+                let ry = _mm512_sub_pd(ty, _mm512_loadu_pd(ys.add(k)));
+                let rz = _mm512_sub_pd(tz, _mm512_loadu_pd(zs.add(k)));
+                let r2 = _mm512_fmadd_pd(rz, rz, _mm512_fmadd_pd(ry, ry, _mm512_mul_pd(rx, rx)));
+                let mask = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, vrc2);
+                let ci = _mm512_maskz_compress_epi32(mask as __mmask16, ramp);
+                _mm256_storeu_si256(bi.add(m) as *mut __m256i, _mm512_castsi512_si256(ci));
+                m += mask.count_ones() as usize;
+            }
+            ramp = _mm512_add_epi32(ramp, eight);
+            k += LANES;
+        }
+        m
+    }
+
+    /// The pair block at `p` (lanes `p..p + 8`, those at or beyond `n` masked out) of target `t`
+    /// and the staged block at `k0`: `(valid lanes, r components, r^2, staged indices)`.
+    ///
+    /// # Safety
+    /// AVX-512F; `p < n <=` the filled length of the index buffer (length `>= p + 8`), whose
+    /// entries are below the staged length minus `k0`.
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    #[inline]
+    unsafe fn load_pairs(
+        st: &Stage,
+        t: [f64; 3],
+        k0: usize,
+        p: usize,
+        n: usize,
+    ) -> (__mmask8, [__m512d; 3], __m512d, __m256i) {
+        let valid: __mmask8 = if n - p >= LANES {
+            0xff
+        } else {
+            (1u8 << (n - p)) - 1
+        };
+        // SAFETY: the masked load touches only the lanes below n (filled by the filter); invalid
+        // lanes read index 0, a staged entry (n > 0 here), so every gathered index is below the
+        // staged length minus k0.
+        unsafe {
+            let idx = _mm512_castsi512_si256(_mm512_maskz_loadu_epi32(
+                valid as __mmask16,
+                st.idx.as_ptr().add(p),
+            ));
+            let g = |d: usize| {
+                _mm512_sub_pd(
+                    _mm512_set1_pd(t[d]),
+                    _mm512_i32gather_pd::<8>(idx, st.pos[d].as_ptr().add(k0)),
+                )
+            };
+            let r = [g(0), g(1), g(2)];
+            let r2 = _mm512_fmadd_pd(
+                r[2],
+                r[2],
+                _mm512_fmadd_pd(r[1], r[1], _mm512_mul_pd(r[0], r[0])),
+            );
+            (valid, r, r2, idx)
+        }
+    }
+
+    /// `(1/|r|, f0(|r|), f1(|r|))` of the table at `r2 = |r|^2` (lanes with `r2 = 0` give `1/0` and
+    /// are masked out by the caller).
+    ///
+    /// # Safety
+    /// AVX-512F.
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    #[inline]
+    unsafe fn radial(k: &PairKernel<'_>, r2: __m512d) -> (__m512d, __m512d, __m512d) {
+        let (coef, inv_h, last) = k.table.raw();
+        let rn = _mm512_sqrt_pd(r2);
+        let ir = _mm512_div_pd(_mm512_set1_pd(1.0), rn);
+        let t = _mm512_mul_pd(rn, _mm512_set1_pd(inv_h));
+        // interval index clamped to [0, last] (t >= 0; a conversion out of range gives i32::MIN)
+        let i = _mm256_max_epi32(
+            _mm256_min_epi32(_mm512_cvttpd_epi32(t), _mm256_set1_epi32(last as i32)),
+            _mm256_setzero_si256(),
+        );
+        let fi = _mm512_cvtepi32_pd(i);
+        let u = _mm512_sub_pd(
+            _mm512_add_pd(t, t),
+            _mm512_add_pd(_mm512_add_pd(fi, fi), _mm512_set1_pd(1.0)),
+        );
+        let base = _mm256_mullo_epi32(i, _mm256_set1_epi32(NCOEF));
+        // SAFETY: 0 <= i <= last, so base + c <= last * NCOEF + NCOEF - 1 < coef.len() for every
+        // c < NCOEF read below (`RadialTable::raw`: `coef.len() == (last + 1) * NCOEF`).
+        unsafe {
+            let g = |c: i32| {
+                _mm512_i32gather_pd::<8>(
+                    _mm256_add_epi32(base, _mm256_set1_epi32(c)),
+                    coef.as_ptr(),
+                )
+            };
+            let mut p0 = g(2 * DEGREE as i32);
+            let mut p1 = g(2 * DEGREE as i32 + 1);
+            for c in (0..DEGREE as i32).rev() {
+                p0 = _mm512_fmadd_pd(p0, u, g(2 * c));
+                p1 = _mm512_fmadd_pd(p1, u, g(2 * c + 1));
+            }
+            (ir, p0, p1)
+        }
+    }
+
+    /// Horizontal sums of three accumulators.
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    #[inline]
+    unsafe fn sums(acc: [__m512d; 3]) -> [f64; 3] {
+        [
+            _mm512_reduce_add_pd(acc[0]),
+            _mm512_reduce_add_pd(acc[1]),
+            _mm512_reduce_add_pd(acc[2]),
+        ]
+    }
+
+    /// [`super::stokeslet_scalar`] with 8 lanes.
+    ///
+    /// # Safety
+    /// AVX-512F and FMA; `n` pairs filled by [`filter`] on `st`.
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    pub(super) unsafe fn stokeslet(
+        st: &Stage,
+        t: [f64; 3],
+        n: usize,
+        k0: usize,
+        k: &PairKernel<'_>,
+    ) -> [f64; 3] {
+        let mut acc = [_mm512_setzero_pd(); 3];
+        let thr2 = _mm512_set1_pd(k.thr2);
+        let selfc = _mm512_set1_pd(k.selfc);
+        let mut p = 0;
+        while p < n {
+            // SAFETY: p < n; each valid lane's index is below k1 - k0 (the filter's ramp) and the
+            // invalid lanes' is 0, so the gathers at base k0 stay below k1 <= the staged length.
+            unsafe {
+                let (valid, r, r2, idx) = load_pairs(st, t, k0, p, n);
+                let f = [
+                    _mm512_i32gather_pd::<8>(idx, st.q[0].as_ptr().add(k0)),
+                    _mm512_i32gather_pd::<8>(idx, st.q[1].as_ptr().add(k0)),
+                    _mm512_i32gather_pd::<8>(idx, st.q[2].as_ptr().add(k0)),
+                ];
+                let coinc = _mm512_mask_cmp_pd_mask::<_CMP_LE_OQ>(valid, r2, thr2);
+                let pair = valid & !coinc;
+                let (ir, a, b) = radial(k, r2);
+                let al = _mm512_mul_pd(a, ir);
+                let rf = _mm512_fmadd_pd(
+                    r[2],
+                    f[2],
+                    _mm512_fmadd_pd(r[1], f[1], _mm512_mul_pd(r[0], f[0])),
+                );
+                let rf = _mm512_mul_pd(
+                    _mm512_mul_pd(b, _mm512_mul_pd(ir, _mm512_mul_pd(ir, ir))),
+                    rf,
+                );
+                for d in 0..3 {
+                    let v = _mm512_fmadd_pd(al, f[d], _mm512_mul_pd(rf, r[d]));
+                    acc[d] = _mm512_mask_add_pd(acc[d], pair, acc[d], v);
+                    acc[d] = _mm512_mask3_fmadd_pd(f[d], selfc, acc[d], coinc);
+                }
+            }
+            p += LANES;
+        }
+        // SAFETY: AVX-512F (this function's target features).
+        unsafe { sums(acc) }
+    }
+
+    /// [`super::stresslet_scalar`] with 8 lanes.
+    ///
+    /// # Safety
+    /// AVX-512F and FMA; `n` pairs filled by [`filter`] on `st`, six staged strength components.
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    pub(super) unsafe fn stresslet(
+        st: &Stage,
+        t: [f64; 3],
+        n: usize,
+        k0: usize,
+        k: &PairKernel<'_>,
+    ) -> [f64; 3] {
+        let mut acc = [_mm512_setzero_pd(); 3];
+        let thr2 = _mm512_set1_pd(k.thr2);
+        let mut p = 0;
+        while p < n {
+            // SAFETY: as in `stokeslet`; the six strength arrays have the staged length.
+            unsafe {
+                let (valid, r, r2, idx) = load_pairs(st, t, k0, p, n);
+                let g = |c: usize| _mm512_i32gather_pd::<8>(idx, st.q[c].as_ptr().add(k0));
+                let f = [g(0), g(1), g(2)];
+                let nv = [g(3), g(4), g(5)];
+                let pair = _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(valid, r2, thr2);
+                let (ir, ct, d) = radial(k, r2);
+                let ir2 = _mm512_mul_pd(ir, ir);
+                let c = _mm512_mul_pd(ct, _mm512_mul_pd(_mm512_mul_pd(ir2, ir2), ir));
+                let dot = |a: &[__m512d; 3], b: &[__m512d; 3]| {
+                    _mm512_fmadd_pd(
+                        a[2],
+                        b[2],
+                        _mm512_fmadd_pd(a[1], b[1], _mm512_mul_pd(a[0], b[0])),
+                    )
+                };
+                let rf = dot(&r, &f);
+                let rnn = dot(&r, &nv);
+                let fnn = dot(&f, &nv);
+                let a = _mm512_fmadd_pd(_mm512_mul_pd(c, rf), rnn, _mm512_mul_pd(d, fnn));
+                for e in 0..3 {
+                    let s = _mm512_fmadd_pd(f[e], rnn, _mm512_mul_pd(nv[e], rf));
+                    let v = _mm512_fmadd_pd(a, r[e], _mm512_mul_pd(d, s));
+                    acc[e] = _mm512_mask_add_pd(acc[e], pair, acc[e], v);
+                }
+            }
+            p += LANES;
+        }
+        // SAFETY: AVX-512F (this function's target features).
+        unsafe { sums(acc) }
+    }
+}
