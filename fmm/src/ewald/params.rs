@@ -142,20 +142,21 @@ const BETA_PER_P_GAUSSIAN: [f64; 7] = [0.8, 1.0, 1.2, 1.4, 1.6, 1.8, 2.0];
 const SAFETY: f64 = 0.5;
 
 /// Model constants (ns on one core; only their ratios matter to the choice): a real-space pair within
-/// the cutoff (with its share of the candidates of the clipped rows, `COST_CANDIDATE` per candidate cell
-/// volume), one grid update of spreading or gathering per component, one FFT point per log2 and per
+/// the cutoff (with its share of the candidates of the staged blocks, `COST_CANDIDATE` per candidate
+/// cell volume), one grid update of spreading or gathering per component, one FFT point per log2 and per
 /// transform, one pass over a grid point per component (zeroing, folding, unfolding), the window weights
-/// and sort of one point. Calibrated by the ratios of the phase timings of one run
-/// (`examples/bench_table`, N = 1e5, tolerance 1e-6, uniform, 2 threads, 2026-12-13 under load; they
-/// agree within 10 % with the ratios of the quiet-machine run in the README): a pair costs about 80 FFT
-/// point-logs, 50 grid updates and 1/15 of a point's weights. The stresslet's pair costs 1.3 Stokeslet
-/// pairs (1.32 in the same run).
-const COST_PAIR: f64 = 45.0;
-const COST_CANDIDATE: f64 = 0.3;
-const COST_GRID_UPDATE: f64 = 0.9;
+/// and sort of one point. Recalibrated after the AVX-512 real-space sums and the 512-bit spreading and
+/// gathering loops by the ratios of the phase timings to the FFT's in one run (`examples/bench_table`,
+/// N = 1e6, tolerance 1e-6, uniform, 2 threads, 2026-12-14 01:25 UTC, load average 20: real space 4.5 s,
+/// spreading + gathering 4.5 s, FFT 7.7 s, weights 1.65 s, grid 320^3, P = 8): a pair costs about 37 FFT
+/// point-logs (was 80 before the SIMD code), a grid update 1.0 (was 1.6). The stresslet's pair costs
+/// 1.3 Stokeslet pairs.
+const COST_PAIR: f64 = 20.0;
+const COST_CANDIDATE: f64 = 0.14;
+const COST_GRID_UPDATE: f64 = 0.55;
 const COST_FFT: f64 = 0.55;
 const COST_GRID_PASS: f64 = 1.0;
-const COST_WINDOW_POINT: f64 = 700.0;
+const COST_WINDOW_POINT: f64 = 300.0;
 
 fn invalid(name: &'static str, value: impl std::fmt::Display, allowed: &str) -> FmmError {
     FmmError::InvalidParameter {

@@ -189,6 +189,7 @@ fn spread_p<const P: usize>(g: &GridGeometry, pw: &PointWeights, q: &[f64], grid
     let m3p = g.mp[2];
     let w = g.slab;
     let ns = g.slabs();
+    let wide = wide_available();
     for phase in 0..2 {
         let region = &mut grid[phase * w * plane..];
         region
@@ -199,29 +200,87 @@ fn spread_p<const P: usize>(g: &GridGeometry, pw: &PointWeights, q: &[f64], grid
                 if s >= ns {
                     return;
                 }
+                let range = pw.slab_start[s]..pw.slab_start[s + 1];
                 let x0 = s * w;
-                for i in pw.slab_start[s]..pw.slab_start[s + 1] {
-                    let b = pw.base[i];
-                    let ws = &pw.w[i * 3 * P..(i + 1) * 3 * P];
-                    let wx: &[f64; P] = ws[..P].try_into().unwrap();
-                    let wy: &[f64; P] = ws[P..2 * P].try_into().unwrap();
-                    let wz: &[f64; P] = ws[2 * P..].try_into().unwrap();
-                    let qi = q[i];
-                    let start = (b[0] as usize - x0) * plane + b[1] as usize * m3p + b[2] as usize;
-                    for a in 0..P {
-                        let ca = qi * wx[a];
-                        let pa = start + a * plane;
-                        for bb in 0..P {
-                            let c = ca * wy[bb];
-                            let o = pa + bb * m3p;
-                            let row: &mut [f64; P] = (&mut chunk[o..o + P]).try_into().unwrap();
-                            for k in 0..P {
-                                row[k] += c * wz[k];
-                            }
-                        }
-                    }
+                #[cfg(target_arch = "x86_64")]
+                if wide {
+                    // SAFETY: `wide` is true only when the CPU has AVX-512F, AVX2 and FMA
+                    // (`wide_available`), the target features of `spread_slab_wide`, whose body is safe
+                    // code.
+                    unsafe { spread_slab_wide::<P>(pw, q, chunk, range, x0, plane, m3p) };
+                    return;
                 }
+                let _ = wide;
+                spread_slab::<P>(pw, q, chunk, range, x0, plane, m3p);
             });
+    }
+}
+
+/// Whether the CPU has AVX-512F, AVX2 and FMA: the spreading and gathering loops are then compiled for
+/// 512-bit vectors (the same arithmetic, element by element, as the portable build).
+pub(crate) fn wide_available() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f")
+            && std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// [`spread_slab`] compiled for AVX-512.
+///
+/// # Safety
+/// The CPU must support AVX-512F, AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn spread_slab_wide<const P: usize>(
+    pw: &PointWeights,
+    q: &[f64],
+    chunk: &mut [f64],
+    range: std::ops::Range<usize>,
+    x0: usize,
+    plane: usize,
+    m3p: usize,
+) {
+    spread_slab::<P>(pw, q, chunk, range, x0, plane, m3p)
+}
+
+/// Spreads the sorted points `range` of one slab starting at padded x-plane `x0` into `chunk` (the
+/// slab's planes).
+#[inline(always)]
+fn spread_slab<const P: usize>(
+    pw: &PointWeights,
+    q: &[f64],
+    chunk: &mut [f64],
+    range: std::ops::Range<usize>,
+    x0: usize,
+    plane: usize,
+    m3p: usize,
+) {
+    for i in range {
+        let b = pw.base[i];
+        let ws = &pw.w[i * 3 * P..(i + 1) * 3 * P];
+        let wx: &[f64; P] = ws[..P].try_into().unwrap();
+        let wy: &[f64; P] = ws[P..2 * P].try_into().unwrap();
+        let wz: &[f64; P] = ws[2 * P..].try_into().unwrap();
+        let qi = q[i];
+        let start = (b[0] as usize - x0) * plane + b[1] as usize * m3p + b[2] as usize;
+        for a in 0..P {
+            let ca = qi * wx[a];
+            let pa = start + a * plane;
+            for bb in 0..P {
+                let c = ca * wy[bb];
+                let o = pa + bb * m3p;
+                let row: &mut [f64; P] = (&mut chunk[o..o + P]).try_into().unwrap();
+                for k in 0..P {
+                    row[k] += c * wz[k];
+                }
+            }
+        }
     }
 }
 
