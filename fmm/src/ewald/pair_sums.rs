@@ -246,7 +246,17 @@ fn stresslet_scalar(st: &Stage, n: usize, k0: usize, k: &PairKernel<'_>) -> [f64
 mod avx512 {
     //! AVX-512F versions of the filter and the evaluations (module docs of the parent).
 
-    use std::arch::x86_64::*;
+    use std::arch::x86_64::{
+        __m256i, __m512d, __mmask8, __mmask16, _CMP_GT_OQ, _CMP_LE_OQ, _CMP_LT_OQ,
+        _mm256_add_epi32, _mm256_max_epi32, _mm256_min_epi32, _mm256_mullo_epi32,
+        _mm256_set1_epi32, _mm256_setzero_si256, _mm256_storeu_si256, _mm512_add_epi32,
+        _mm512_add_pd, _mm512_castsi512_si256, _mm512_cmp_pd_mask, _mm512_cvtepi32_pd,
+        _mm512_cvttpd_epi32, _mm512_div_pd, _mm512_fmadd_pd, _mm512_i32gather_pd, _mm512_loadu_pd,
+        _mm512_mask_add_pd, _mm512_mask_cmp_pd_mask, _mm512_mask3_fmadd_pd,
+        _mm512_maskz_compress_epi32, _mm512_maskz_loadu_epi32, _mm512_mul_pd, _mm512_reduce_add_pd,
+        _mm512_set1_epi32, _mm512_set1_pd, _mm512_setr_epi32, _mm512_setzero_pd, _mm512_sqrt_pd,
+        _mm512_sub_pd,
+    };
 
     use super::{LANES, PairKernel, Stage};
     use crate::kernels::radial::DEGREE;
@@ -266,7 +276,9 @@ mod avx512 {
         k0: usize,
         k1: usize,
     ) -> usize {
-        debug_assert!(k0 % LANES == 0 && k1 % LANES == 0 && k1 - k0 <= super::BLOCK);
+        debug_assert!(
+            k0.is_multiple_of(LANES) && k1.is_multiple_of(LANES) && k1 - k0 <= super::BLOCK
+        );
         debug_assert!(k1 <= st.len() && st.r2.len() >= super::BLOCK + LANES);
         let (tx, ty, tz) = (
             _mm512_set1_pd(t[0]),
