@@ -3,9 +3,9 @@
 //! plots written to a scratch folder.
 //!
 //! What is held to independent truth here is the stable-step map: the step `hemobim run` picks adaptively
-//! (mode-analysis limit times the default safety 0.5) must not exceed the largest stable fixed step found by
-//! bisection on the actual discrete operators, for every force law and integrator at level 1 (42
-//! vertices). The coarse cases check the machinery end to end (scene, run, observables, checks, report);
+//! (`hemobim::scene::run::stable_step` at the default safety 0.5) must not exceed the largest stable fixed
+//! step found by bisection on the actual discrete operators, for every force law and integrator at level 1
+//! (42 vertices; the full map adds level 2). The coarse cases check the machinery end to end (scene, run, observables, checks, report);
 //! their physics verdicts come from the full runs of `hemobim validate --all`.
 
 use std::path::PathBuf;
@@ -81,4 +81,33 @@ fn quick_validation_runs_every_case_and_the_stable_step_map() {
     let svg =
         std::fs::read_to_string(scratch.join("plots").join("drop_shear.svg")).expect("a plot");
     assert!(svg.starts_with("<svg") && svg.contains("<polyline"));
+}
+
+#[test]
+fn the_run_takes_the_mode_analysis_step() {
+    // The map's dt_adaptive comes from `hemobim::scene::run::stable_step` (the run's own rule) on objects
+    // that carry one law each (module docs of hemobim::validate::stability_map); on the unperturbed sphere
+    // it must be the mode-analysis formula of the map, c mu h/modulus (c mu h^3/kappa_B for bending), at
+    // safety 0.5: equal up to the negligible shear law of the bending object (1e-12 relative) and round-off.
+    use hemobim::mesh::icosphere;
+    use hemobim::scene::stability::{DEFAULT_SAFETY, shortest_edge};
+    use hemobim::validate::MapLaw;
+    use hemobim::validate::stability_map::{MAP_METHODS, adaptive_step, run_adaptive_step};
+    for level in [1, 2] {
+        let sphere = icosphere(level, 1.0).unwrap();
+        let h = shortest_edge(&sphere).unwrap();
+        for law in MapLaw::ALL {
+            for method in MAP_METHODS {
+                let run = run_adaptive_step(law, method, level, &sphere.vertices, DEFAULT_SAFETY)
+                    .unwrap();
+                let map = adaptive_step(law, method, h, DEFAULT_SAFETY).unwrap();
+                assert!(
+                    (run / map - 1.0).abs() < 1e-9,
+                    "{} {} level {level}: run {run:e}, map {map:e}",
+                    law.name(),
+                    method.name()
+                );
+            }
+        }
+    }
 }

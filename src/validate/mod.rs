@@ -435,7 +435,7 @@ fn evaluate(
         } => {
             let c = bubble_flux(case, scene, object, &s)?;
             out.value = Some(c.ratio);
-            out.tolerance = Some(*tolerance);
+            out.tolerance = *tolerance;
             out.reference = Some(exact_reference(
                 "exact_periodic_bubble_flux",
                 "ratio of the bubble's volume change to the exact one",
@@ -444,18 +444,21 @@ fn evaluate(
                 "exact: the flux balance of eq. (3.5) with the compensating sink of a net flux \
                  (module hemobim::bim::periodic; issue 5: surface average of u.n = Q (1 - phi_b)/(4 pi R^2))",
             ));
-            out.verdict = if (c.ratio - 1.0).abs() <= *tolerance {
-                Verdict::Pass
-            } else {
-                Verdict::Fail
+            out.verdict = match tolerance {
+                Some(t) if (c.ratio - 1.0).abs() <= *t => Verdict::Pass,
+                Some(_) => Verdict::Fail,
+                None => Verdict::Reported,
+            };
+            let allowed = match tolerance {
+                Some(t) => format!("allowed {:.2} %", 100.0 * t),
+                None => "reported".into(),
             };
             out.note = format!(
-                "volume change / exact = {:.5} ({:+.3} %, allowed {:.2} %); largest pointwise deviation \
+                "volume change / exact = {:.5} ({:+.3} %, {allowed}); largest pointwise deviation \
                  {:.3} % of the amplitude; volume change / prescribed = {:.5} against 1 - phi_b = {:.5} \
                  (phi_b = {:.4}; Phi = Q without the sink would give 1)",
                 c.ratio,
                 100.0 * (c.ratio - 1.0),
-                100.0 * tolerance,
                 100.0 * c.max_deviation,
                 c.ratio_to_prescribed,
                 1.0 - c.phi_b,

@@ -128,14 +128,16 @@ pub enum Check {
     },
     /// A bubble with a prescribed volume drive in a periodic box: its volume `column` against the exact
     /// solution of `dV/dt = Q (1 - V/V_box)` (module [`super::flux`]); passes when the least-squares ratio
-    /// of the volume changes is 1 to the relative `tolerance`.
+    /// of the volume changes is 1 to the relative `tolerance` (reported only without one: the coarse levels
+    /// of a convergence study).
     BubbleFlux {
         /// The bubble's volume column (`<name>_volume`).
         column: String,
         /// The bubble object's name in the scene.
         object: String,
-        /// Allowed relative deviation of the ratio from 1.
-        tolerance: f64,
+        /// Allowed relative deviation of the ratio from 1, or none (reported only).
+        #[serde(default)]
+        tolerance: Option<f64>,
     },
     /// A stiff spheroid tumbling in shear: the time its inclination `column` takes to turn by pi/2 from
     /// the flow direction against Jeffery's `T/4` (module [`super::jeffery`]), to the relative `tolerance`.
@@ -161,7 +163,7 @@ impl Check {
     }
 }
 
-/// A study of one case's steady value over mesh levels.
+/// A study of one case's value (steady value, or bubble volume change over the exact one) over mesh levels.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Convergence {
@@ -169,7 +171,7 @@ pub struct Convergence {
     pub name: String,
     /// A one-line title.
     pub title: String,
-    /// The cases, coarse to fine (each with a `steady` check).
+    /// The cases, coarse to fine (each with a `steady` or a `bubble_flux` check).
     pub cases: Vec<String>,
     /// Their mesh levels.
     pub levels: Vec<u32>,
@@ -289,9 +291,15 @@ impl Registry {
                     ));
                 }
             }
-            if let Check::BubbleFlux { tolerance, .. } | Check::JefferyQuarterTurn { tolerance, .. } =
-                &c.check
-                && (tolerance.is_nan() || *tolerance <= 0.0)
+            let fixed_tolerance = match &c.check {
+                Check::BubbleFlux {
+                    tolerance: Some(t), ..
+                }
+                | Check::JefferyQuarterTurn { tolerance: t, .. } => Some(*t),
+                _ => None,
+            };
+            if let Some(tolerance) = fixed_tolerance
+                && (tolerance.is_nan() || tolerance <= 0.0)
             {
                 return Err(bad(
                     format!("case[{i}].check.tolerance"),
@@ -327,14 +335,14 @@ impl Registry {
             for c in &s.cases {
                 match self.case(c) {
                     Some(Case {
-                        check: Check::Steady { .. },
+                        check: Check::Steady { .. } | Check::BubbleFlux { .. },
                         ..
                     }) => {}
                     _ => {
                         return Err(bad(
                             format!("convergence[{i}].cases"),
                             c.clone(),
-                            "names of cases with a `steady` check",
+                            "names of cases with a `steady` or a `bubble_flux` check",
                         ));
                     }
                 }

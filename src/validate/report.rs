@@ -259,7 +259,7 @@ pub fn write_report(v: &Validation, options: &ValidateOptions) -> Result<()> {
             let _ = writeln!(s, "### {}\n\n{}\n", study.name, study.title);
             let _ = writeln!(
                 s,
-                "| level | case | steady value | change from the level before | verdict |\n|---|---|---|---|---|"
+                "| level | case | value | change from the level before | verdict |\n|---|---|---|---|---|"
             );
             let mut prev: Option<f64> = None;
             let mut points = Vec::new();
@@ -309,9 +309,9 @@ pub fn write_report(v: &Validation, options: &ValidateOptions) -> Result<()> {
         }
         if !curves.is_empty() {
             let plot = LinePlot {
-                title: "steady value against mesh level".into(),
+                title: "value against mesh level".into(),
                 x_label: "icosphere level".into(),
-                y_label: "steady value".into(),
+                y_label: "value".into(),
                 curves,
                 hlines: Vec::new(),
                 log_x: false,

@@ -25,9 +25,13 @@
 //!
 //! # The adaptive step
 //!
-//! `dt_adaptive` is what `hemobim run` uses for that law: the mode-analysis limit with the scene's safety
-//! factor ([`DEFAULT_SAFETY`]) and the same effective in-plane moduli as `crate::scene::run` (neo-Hookean
-//! `2 G_s`, Skalak `G_s (1 + C)`). The map shows `dt_adaptive <= dt_stable`.
+//! `dt_adaptive` is what `hemobim run` takes for that law: [`crate::scene::run::stable_step`] at the scene's
+//! default safety ([`DEFAULT_SAFETY`]) for an object of the run's schema carrying that law on the trial's
+//! perturbed sphere ([`run_adaptive_step`]): a capsule (Skalak or neo-Hookean, `G_s = 1`), a capsule with
+//! bending `kappa_B = 1` and a negligible shear modulus (`1e-12`: its limit, `1e12` times the bending one at
+//! level 2, moves the combined step by `1e-12` relative), and a drop of tension 1; every one with
+//! `lambda = 1`. It agrees with the mode-analysis formula [`adaptive_step`] (`tests/validate_quick.rs` holds
+//! it to 1e-9 on the unperturbed sphere). The map shows `dt_adaptive <= dt_stable`.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -286,6 +290,66 @@ pub fn adaptive_step(law: MapLaw, method: Method, h: f64, safety: f64) -> Result
     dt.map_err(|e| fail(&what, e))
 }
 
+/// The shear modulus of the bending-only object of [`run_adaptive_step`] (internal units): `hemobim run`
+/// has no object with bending alone, so the map takes a capsule whose in-plane law is negligible.
+pub const NEGLIGIBLE_SHEAR_MODULUS: f64 = 1e-12;
+
+/// The adaptive step (internal time, `mu a/modulus`) that `hemobim run` takes,
+/// [`crate::scene::run::stable_step`] at `safety`, for an object of radius 1 at icosphere `level` with
+/// modulus 1 of `law` and `lambda = 1` (module docs), whose vertices are at `vertices` (those of
+/// `icosphere(level, 1)`, or a perturbation of them).
+pub fn run_adaptive_step(
+    law: MapLaw,
+    method: Method,
+    level: u32,
+    vertices: &[[f64; 3]],
+    safety: f64,
+) -> Result<f64> {
+    use crate::config::physics::{CapsuleLaw, ObjectPhysics};
+    use crate::config::scene::{ObjectConfig, Shape};
+    let what = format!(
+        "{} {} level {level} (hemobim run)",
+        law.name(),
+        method.name()
+    );
+    let capsule = |law: CapsuleLaw, shear_modulus: f64, bending_modulus: Option<f64>| {
+        ObjectPhysics::Capsule {
+            law,
+            shear_modulus,
+            bending_modulus,
+            viscosity_ratio: 1.0,
+        }
+    };
+    let physics = match law {
+        MapLaw::Skalak => capsule(
+            CapsuleLaw::Skalak {
+                area_ratio: SKALAK_AREA_RATIO,
+            },
+            1.0,
+            None,
+        ),
+        MapLaw::NeoHookean => capsule(CapsuleLaw::NeoHookean, 1.0, None),
+        MapLaw::Bending => capsule(CapsuleLaw::NeoHookean, NEGLIGIBLE_SHEAR_MODULUS, Some(1.0)),
+        MapLaw::Tension => ObjectPhysics::Drop {
+            surface_tension: 1.0,
+            viscosity_ratio: 1.0,
+        },
+    };
+    let object = ObjectConfig {
+        name: law.name().into(),
+        shape: Shape::Sphere { radius: 1.0 },
+        level: Some(level),
+        position: [0.0; 3],
+        rotation: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        scale: 1.0,
+        mesh: icosphere(level, 1.0).map_err(|e| fail(&what, e))?,
+        physics: Some(physics),
+        mesh_motion: crate::scene::mesh_motion::MeshMotion::Material,
+    };
+    crate::scene::run::stable_step(0, &object, vertices, method, safety, 0.0)
+        .map_err(|e| fail(&what, e))
+}
+
 /// The largest stable fixed step of `law` with `method` at icosphere `level` (module docs).
 pub fn stable_step(
     law: MapLaw,
@@ -345,7 +409,7 @@ pub fn stable_step(
         dt_stable: lo,
         dt_unstable: hi,
         dt_mode,
-        dt_adaptive: adaptive_step(law, method, h, DEFAULT_SAFETY)?,
+        dt_adaptive: run_adaptive_step(law, method, level, &trial.start, DEFAULT_SAFETY)?,
     })
 }
 
