@@ -111,3 +111,79 @@ fn the_run_takes_the_mode_analysis_step() {
         }
     }
 }
+
+/// The flat-triangle flux `oint u.n dS` (exact for the P1 velocity that moves a material mesh, so the rate
+/// of the mesh volume) of one solve for a bubble of radius 2 at the centre of a periodic cube of side 6
+/// (phi_b = 0.155, the scene of `validation/cases/bubble_periodic_flux_l*.toml`), Fast backend at
+/// tolerance 1e-4, viscosity 1: (a) flux Q = 1 and no tension, against the exact `Q (1 - V/V_box)`
+/// (relative error returned); (b) tension 1 (the shell's discrete area-gradient force) and Q = 0, whose
+/// exact flux is 0 (returned in units of `sigma R^2/mu`).
+fn single_solve_flux(level: u32) -> (f64, f64) {
+    use hemobim::bim::{
+        BackgroundFlow, Domain, FastSolver, Geometry, Object, ObjectKind, Scene, SolverOptions,
+    };
+    use hemobim::mechanics::shell::{BubbleShell, TensionLaw};
+    use hemobim::mesh::icosphere;
+    use hemobim_fmm::PeriodicBox;
+    let (r, side) = (2.0, 6.0);
+    let mut mesh = icosphere(level, r).unwrap();
+    for v in &mut mesh.vertices {
+        for c in v.iter_mut() {
+            *c += 0.5 * side;
+        }
+    }
+    let flux = |q: f64, sigma: f64| {
+        let force = BubbleShell::new(TensionLaw::Constant(sigma), 0.0)
+            .unwrap()
+            .evaluate(&mesh, 0.0)
+            .unwrap()
+            .force;
+        let scene = Scene {
+            objects: vec![Object {
+                mesh: &mesh,
+                kind: ObjectKind::Bubble { flux: q },
+                traction_jump: force.traction_jump(&mesh.mixed_areas()).unwrap(),
+            }],
+            viscosity: 1.0,
+            background: BackgroundFlow::None,
+            domain: Domain::Periodic {
+                bx: PeriodicBox::cube(side).unwrap(),
+                mean_velocity: [0.0; 3],
+            },
+        };
+        let o = SolverOptions {
+            tolerance: 1e-4,
+            ..Default::default()
+        };
+        let sol = FastSolver::new(&scene, &o)
+            .unwrap()
+            .solve(&scene, &o)
+            .unwrap();
+        let g = Geometry::new(&[&mesh]).unwrap();
+        (g.flux(0, &sol.velocity[0]), g.volumes[0])
+    };
+    let (phi_q, volume) = flux(1.0, 0.0);
+    let exact = 1.0 - volume / side.powi(3);
+    let (phi_sigma, _) = flux(0.0, 1.0);
+    (phi_q / exact - 1.0, phi_sigma / (r * r))
+}
+
+#[test]
+#[ignore = "about 30 s in release on the loaded machine; run with `cargo test --release --test validate_quick -- --ignored`"]
+fn bubble_surface_flux_of_one_solve_converges_as_h_squared() {
+    // Measured (December 2026): flux error for Q of -3.43e-2, -8.31e-3, -2.03e-3 at levels 2, 3, 4 (ratios
+    // 4.13, 4.09: order 2.0); tension-driven flux -2.69e-2, -3.65e-3, -5.14e-4 sigma R^2/mu (ratios 7.4, 7.1:
+    // order 2.9). The continuum system carries Q (1 - phi_b) exactly (module docs of hemobim::bim::periodic);
+    // on flat triangles the double-layer flux identity and the collocation hold to O(h^2), so the error must
+    // fall by about 4 a level (asserted > 3; the GMRES/quadrature tolerance 1e-4 is 20 times below the
+    // level-4 error) and be below issue 5's 0.5 % at level 4. A sphere under uniform tension drives no flow
+    // in the continuum; on the polyhedron the discrete curvature error drives a shape flow whose flux must
+    // fall faster than h^2 (asserted: ratio > 4 a level).
+    let e: Vec<(f64, f64)> = (2..=4).map(single_solve_flux).collect();
+    eprintln!("single-solve flux errors (Q, tension) at levels 2, 3, 4: {e:?}");
+    for w in e.windows(2) {
+        assert!(w[0].0 / w[1].0 > 3.0, "{e:?}");
+        assert!(w[0].1 / w[1].1 > 4.0, "{e:?}");
+    }
+    assert!(e[2].0.abs() < 5e-3, "{e:?}");
+}
