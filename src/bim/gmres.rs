@@ -58,12 +58,43 @@ pub struct Relaxation {
     pub max_accuracy: f64,
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+/// The inner product of GMRES's Krylov vectors, and the reduction it needs across a distributed vector:
+/// [`SerialDot`] on one process; the distributed solver's per-object partial sums across ranks
+/// (`crate::parallel::gmres::ObjectInnerProduct`) over each rank's owned unknowns. Every Arnoldi
+/// coefficient, norm and residual of [`gmres_with`] goes through it, so the same iteration runs serially
+/// and over ranks.
+pub trait InnerProduct {
+    /// The error of a failed reduction (and of GMRES itself, which reports [`BimError`]s through it).
+    type Error: From<BimError>;
+
+    /// `sum_i a_i b_i` over the whole (possibly distributed) vector; `a` and `b` are this process's parts.
+    fn dot(&mut self, a: &[f64], b: &[f64]) -> std::result::Result<f64, Self::Error>;
+
+    /// The Euclidean norm `sqrt(dot(a, a))`.
+    fn norm(&mut self, a: &[f64]) -> std::result::Result<f64, Self::Error> {
+        Ok(self.dot(a, a)?.sqrt())
+    }
+
+    /// The largest Krylov dimension worth building for a local part of length `n_local`: the restart
+    /// length is capped by it (a Krylov space of a dimension-`n` system has at most `n` directions). The
+    /// serial product caps at `max(n_local, 1)`; a distributed one must give the same cap on every rank.
+    fn krylov_cap(&self, n_local: usize) -> usize;
 }
 
-fn norm(a: &[f64]) -> f64 {
-    dot(a, a).sqrt()
+/// The serial inner product: `sum_i a_i b_i` in index order.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SerialDot;
+
+impl InnerProduct for SerialDot {
+    type Error = BimError;
+
+    fn dot(&mut self, a: &[f64], b: &[f64]) -> Result<f64> {
+        Ok(a.iter().zip(b).map(|(x, y)| x * y).sum())
+    }
+
+    fn krylov_cap(&self, n_local: usize) -> usize {
+        n_local.max(1)
+    }
 }
 
 /// Solve `A x = b` from the initial guess in `x`. `apply(v, out)` sets `out = A v`; `precond(v, out)` sets
@@ -97,6 +128,44 @@ where
     A: FnMut(&[f64], &mut [f64], f64),
     P: FnMut(&[f64], &mut [f64]),
 {
+    gmres_with(
+        &mut SerialDot,
+        |v, out, eps| {
+            apply(v, out, eps);
+            Ok(())
+        },
+        |v, out| {
+            precond(v, out);
+            Ok(())
+        },
+        b,
+        x,
+        options,
+        relaxation,
+    )
+}
+
+/// Restarted GMRES over the inner product `ip` (module docs): solves `apply(x) = b` with right
+/// preconditioner `precond`, the operator asked for the relative accuracy of each product as in
+/// [`gmres_relaxed`] (`0`: full accuracy; always `0` without `relaxation`). `b` and `x` are this process's
+/// parts of the vectors; `apply` and `precond` map local parts to local parts (a distributed operator
+/// communicates inside them) and may fail with `ip`'s error, which stops the solve. With [`SerialDot`] this
+/// is [`gmres_relaxed`].
+#[allow(clippy::too_many_arguments)]
+pub fn gmres_with<I, A, P>(
+    ip: &mut I,
+    mut apply: A,
+    mut precond: P,
+    b: &[f64],
+    x: &mut [f64],
+    options: &GmresOptions,
+    relaxation: Option<Relaxation>,
+) -> std::result::Result<GmresReport, I::Error>
+where
+    I: InnerProduct,
+    A: FnMut(&[f64], &mut [f64], f64) -> std::result::Result<(), I::Error>,
+    P: FnMut(&[f64], &mut [f64]) -> std::result::Result<(), I::Error>,
+{
     let n = b.len();
     let o = options;
     if !(o.tolerance > 0.0 && o.tolerance < 1.0) {
@@ -104,16 +173,18 @@ where
             "gmres tolerance",
             o.tolerance,
             "a relative residual in (0, 1)",
-        ));
+        )
+        .into());
     }
     if o.restart == 0 || o.max_iterations == 0 {
         return Err(BimError::invalid(
             "gmres restart/max_iterations",
             format!("{}/{}", o.restart, o.max_iterations),
             "both at least 1",
-        ));
+        )
+        .into());
     }
-    let bnorm = norm(b);
+    let bnorm = ip.norm(b)?;
     let mut residuals = Vec::new();
     let mut accuracies = Vec::new();
     if bnorm == 0.0 {
@@ -125,7 +196,7 @@ where
             accuracies,
         });
     }
-    let m = o.restart.min(n.max(1));
+    let m = o.restart.min(ip.krylov_cap(n));
     let mut v: Vec<Vec<f64>> = vec![vec![0.0; n]; m + 1];
     let mut h = vec![vec![0.0; m]; m + 1];
     let mut cs = vec![0.0; m];
@@ -137,11 +208,11 @@ where
     let mut iterations = 0;
     loop {
         // True residual r = b - A x, full accuracy.
-        apply(x, &mut r, 0.0);
+        apply(x, &mut r, 0.0)?;
         for (ri, bi) in r.iter_mut().zip(b) {
             *ri = bi - *ri;
         }
-        let beta = norm(&r);
+        let beta = ip.norm(&r)?;
         let rel = beta / bnorm;
         residuals.push(rel);
         if !rel.is_finite() {
@@ -150,7 +221,8 @@ where
                 residual: rel,
                 tolerance: o.tolerance,
                 max_iterations: o.max_iterations,
-            });
+            }
+            .into());
         }
         if rel <= o.tolerance {
             return Ok(GmresReport {
@@ -166,7 +238,8 @@ where
                 residual: rel,
                 tolerance: o.tolerance,
                 max_iterations: o.max_iterations,
-            });
+            }
+            .into());
         }
         for (vi, ri) in v[0].iter_mut().zip(&r) {
             *vi = ri / beta;
@@ -182,17 +255,17 @@ where
                 None => 0.0,
             };
             accuracies.push(eps);
-            precond(&v[k], &mut z);
-            apply(&z, &mut w, eps);
+            precond(&v[k], &mut z)?;
+            apply(&z, &mut w, eps)?;
             iterations += 1;
             for i in 0..=k {
-                let hik = dot(&w, &v[i]);
+                let hik = ip.dot(&w, &v[i])?;
                 h[i][k] = hik;
                 for (wj, vj) in w.iter_mut().zip(&v[i]) {
                     *wj -= hik * vj;
                 }
             }
-            let hk1 = norm(&w);
+            let hk1 = ip.norm(&w)?;
             h[k + 1][k] = hk1;
             if hk1 > 0.0 {
                 for (vj, wj) in v[k + 1].iter_mut().zip(&w) {
@@ -234,7 +307,7 @@ where
                 *wj += yi * vj;
             }
         }
-        precond(&w, &mut z);
+        precond(&w, &mut z)?;
         for (xi, zi) in x.iter_mut().zip(&z) {
             *xi += zi;
         }
@@ -248,6 +321,10 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
+
+    fn norm(a: &[f64]) -> f64 {
+        a.iter().map(|x| x * x).sum::<f64>().sqrt()
+    }
 
     #[test]
     fn solves_a_nonsymmetric_system_with_restarts() {

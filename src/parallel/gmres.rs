@@ -1,14 +1,15 @@
-//! Restarted GMRES with distributed vectors: the algorithm of [`crate::bim::gmres`] (Saad and Schultz
-//! 1986; Arnoldi with modified Gram-Schmidt, Givens rotations, right preconditioning) over each rank's owned
-//! unknowns, with every inner product reduced across ranks as per-object partial sums added in global
-//! object order ([`ObjectInnerProduct`]), so that the iteration does not depend on the partition.
+//! The inner product of the distributed GMRES: [`crate::bim::gmres::gmres_with`] (Saad and Schultz 1986;
+//! Arnoldi with modified Gram-Schmidt, Givens rotations, right preconditioning; one implementation for the
+//! serial and the distributed solver) runs over each rank's owned unknowns, with every inner product
+//! reduced across ranks as per-object partial sums added in global object order ([`ObjectInnerProduct`]),
+//! so that the iteration does not depend on the partition.
 
 use std::ops::Range;
 
 use hemobim_fmm::comm::Comm;
 
-use super::Result;
-use crate::bim::{BimError, GmresOptions, GmresReport};
+use super::{ParallelError, Result};
+use crate::bim::gmres::InnerProduct;
 
 /// The inner product of vectors over this rank's owned unknowns: per owned object the partial sum in
 /// unknown order; the partials of all objects all-gathered (pure data movement: each rank sends its owned
@@ -77,159 +78,25 @@ impl<'c> ObjectInnerProduct<'c> {
     }
 }
 
-/// Solves `A x = b` from the initial guess in `x` (owned unknowns; a collective: every rank calls it with
-/// its part). `apply(v, out)` sets `out = A v` and `precond(v, out)` `out = M^{-1} v` (both collectives;
-/// their errors stop the solve on every rank). Convergence when `|b - A x| <= tol |b|`, as
-/// [`crate::bim::gmres`]; every rank takes the same decisions, since the norms are the same on every rank.
-pub fn gmres<A, P>(
-    ip: &mut ObjectInnerProduct<'_>,
-    mut apply: A,
-    mut precond: P,
-    b: &[f64],
-    x: &mut [f64],
-    options: &GmresOptions,
-) -> Result<GmresReport>
-where
-    A: FnMut(&[f64], &mut [f64]) -> Result<()>,
-    P: FnMut(&[f64], &mut [f64]) -> Result<()>,
-{
-    let n = b.len();
-    let o = options;
-    if !(o.tolerance > 0.0 && o.tolerance < 1.0) {
-        return Err(BimError::invalid(
-            "gmres tolerance",
-            o.tolerance,
-            "a relative residual in (0, 1)",
-        )
-        .into());
+impl InnerProduct for ObjectInnerProduct<'_> {
+    type Error = ParallelError;
+
+    fn dot(&mut self, a: &[f64], b: &[f64]) -> Result<f64> {
+        ObjectInnerProduct::dot(self, a, b)
     }
-    if o.restart == 0 || o.max_iterations == 0 {
-        return Err(BimError::invalid(
-            "gmres restart/max_iterations",
-            format!("{}/{}", o.restart, o.max_iterations),
-            "both at least 1",
-        )
-        .into());
-    }
-    let bnorm = ip.norm(b)?;
-    let mut residuals = Vec::new();
-    if bnorm == 0.0 {
-        x.iter_mut().for_each(|v| *v = 0.0);
-        return Ok(GmresReport {
-            iterations: 0,
-            residuals,
-            residual: 0.0,
-            accuracies: Vec::new(),
-        });
-    }
-    // The Krylov dimension must not depend on the local length: use the restart length alone.
-    let m = o.restart;
-    let mut v: Vec<Vec<f64>> = vec![vec![0.0; n]; m + 1];
-    let mut h = vec![vec![0.0; m]; m + 1];
-    let mut cs = vec![0.0; m];
-    let mut sn = vec![0.0; m];
-    let mut g = vec![0.0; m + 1];
-    let mut z = vec![0.0; n];
-    let mut w = vec![0.0; n];
-    let mut r = vec![0.0; n];
-    let mut iterations = 0;
-    let not_converged = |iterations, residual| BimError::NotConverged {
-        iterations,
-        residual,
-        tolerance: o.tolerance,
-        max_iterations: o.max_iterations,
-    };
-    loop {
-        apply(x, &mut r)?;
-        for (ri, bi) in r.iter_mut().zip(b) {
-            *ri = bi - *ri;
-        }
-        let beta = ip.norm(&r)?;
-        let rel = beta / bnorm;
-        residuals.push(rel);
-        if !rel.is_finite() {
-            return Err(not_converged(iterations, rel).into());
-        }
-        if rel <= o.tolerance {
-            return Ok(GmresReport {
-                iterations,
-                residuals,
-                residual: rel,
-                // Exact products only (no relaxation in the distributed solver).
-                accuracies: vec![0.0; iterations],
-            });
-        }
-        if iterations >= o.max_iterations {
-            return Err(not_converged(iterations, rel).into());
-        }
-        for (vi, ri) in v[0].iter_mut().zip(&r) {
-            *vi = ri / beta;
-        }
-        g.iter_mut().for_each(|x| *x = 0.0);
-        g[0] = beta;
-        let mut k_used = 0;
-        for k in 0..m {
-            precond(&v[k], &mut z)?;
-            apply(&z, &mut w)?;
-            iterations += 1;
-            for i in 0..=k {
-                let hik = ip.dot(&w, &v[i])?;
-                h[i][k] = hik;
-                for (wj, vj) in w.iter_mut().zip(&v[i]) {
-                    *wj -= hik * vj;
-                }
-            }
-            let hk1 = ip.norm(&w)?;
-            h[k + 1][k] = hk1;
-            if hk1 > 0.0 {
-                for (vj, wj) in v[k + 1].iter_mut().zip(&w) {
-                    *vj = wj / hk1;
-                }
-            }
-            for i in 0..k {
-                let t = cs[i] * h[i][k] + sn[i] * h[i + 1][k];
-                h[i + 1][k] = -sn[i] * h[i][k] + cs[i] * h[i + 1][k];
-                h[i][k] = t;
-            }
-            let den = h[k][k].hypot(h[k + 1][k]);
-            cs[k] = if den == 0.0 { 1.0 } else { h[k][k] / den };
-            sn[k] = if den == 0.0 { 0.0 } else { h[k + 1][k] / den };
-            h[k][k] = den;
-            h[k + 1][k] = 0.0;
-            g[k + 1] = -sn[k] * g[k];
-            g[k] *= cs[k];
-            k_used = k + 1;
-            let est = g[k + 1].abs() / bnorm;
-            residuals.push(est);
-            if est <= o.tolerance || hk1 == 0.0 || iterations >= o.max_iterations {
-                break;
-            }
-        }
-        let mut y = vec![0.0; k_used];
-        for i in (0..k_used).rev() {
-            let mut s = g[i];
-            for j in i + 1..k_used {
-                s -= h[i][j] * y[j];
-            }
-            y[i] = if h[i][i] != 0.0 { s / h[i][i] } else { 0.0 };
-        }
-        w.iter_mut().for_each(|x| *x = 0.0);
-        for (yi, vi) in y.iter().zip(&v) {
-            for (wj, vj) in w.iter_mut().zip(vi) {
-                *wj += yi * vj;
-            }
-        }
-        precond(&w, &mut z)?;
-        for (xi, zi) in x.iter_mut().zip(&z) {
-            *xi += zi;
-        }
-        residuals.pop();
+
+    /// No cap from the local length (it differs between ranks, and the restart length must not): the
+    /// restart length as given.
+    fn krylov_cap(&self, _n_local: usize) -> usize {
+        usize::MAX
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bim::GmresOptions;
+    use crate::bim::gmres::gmres_with;
     use hemobim_fmm::comm::SerialComm;
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
@@ -258,9 +125,9 @@ mod tests {
             restart: 10,
             max_iterations: 500,
         };
-        let rep = gmres(
+        let rep = gmres_with(
             &mut ip,
-            |v, out| {
+            |v, out, _| {
                 for i in 0..n {
                     out[i] = (0..n).map(|j| a[i * n + j] * v[j]).sum();
                 }
@@ -273,6 +140,7 @@ mod tests {
             &b,
             &mut x,
             &opts,
+            None,
         )
         .unwrap();
         assert!(rep.residual <= 1e-10);

@@ -144,3 +144,43 @@ pub fn all_gather_vertices(
     comm.all_to_all_v_f64(&send, &send_counts, out.as_flattened_mut(), &recv_counts)?;
     Ok(())
 }
+
+/// All-gathers per-object payloads: object `k` has `sizes[k]` values (the same `sizes` on every rank);
+/// `owned` holds this rank's objects' payloads ([`Ownership::objects`]) concatenated in object order, and
+/// the result is every object's payload concatenated in global object order, on every rank. Pure data
+/// movement (an all-to-all-v), so the result is exact and does not depend on the partition. Used to share
+/// the force laws' results, which each object's owner computes (issue 7).
+pub fn all_gather_objects(
+    comm: &dyn Comm,
+    ownership: &Ownership,
+    sizes: &[usize],
+    owned: &[f64],
+) -> Result<Vec<f64>> {
+    let size = comm.size();
+    let per_rank: Vec<usize> = (0..size)
+        .map(|r| ownership.objects(r).map(|k| sizes[k]).sum())
+        .collect();
+    let mine = per_rank[comm.rank()];
+    if sizes.len() != ownership.n_objects() || owned.len() != mine {
+        return Err(ParallelError::Invalid {
+            field: "all_gather_objects lengths",
+            value: format!(
+                "{} sizes (expected {}), owned payload {} (expected {mine})",
+                sizes.len(),
+                ownership.n_objects(),
+                owned.len()
+            ),
+            allowed: "one size per object and this rank's objects' payloads".into(),
+        });
+    }
+    if size == 1 {
+        return Ok(owned.to_vec());
+    }
+    let mut send = Vec::with_capacity(mine * size);
+    for _ in 0..size {
+        send.extend_from_slice(owned);
+    }
+    let mut out = vec![0.0; per_rank.iter().sum()];
+    comm.all_to_all_v_f64(&send, &vec![mine; size], &mut out, &per_rank)?;
+    Ok(out)
+}

@@ -12,10 +12,11 @@ use std::sync::Mutex;
 use hemobim_fmm::PeriodicBox;
 use hemobim_fmm::comm::Comm;
 
-use super::gmres::{ObjectInnerProduct, gmres};
+use super::gmres::ObjectInnerProduct;
 use super::{DistFast, Ownership, ParallelError, Result, agreed, all_gather_vertices};
 use crate::bim::fast::wall_self_block;
 use crate::bim::flow::plus;
+use crate::bim::gmres::gmres_with;
 use crate::bim::system::{
     GMRES_RESIDUAL_FRACTION, NetFlux, System, needs_double_layer, sink_velocity, validate_scene,
 };
@@ -350,9 +351,9 @@ impl DistSolver {
         let ownership = &self.ownership;
         let o3 = 3 * own.start..3 * own.end;
         let mut applies = 0usize;
-        let report = gmres(
+        let report = gmres_with(
             &mut ip,
-            |v, out| {
+            |v, out, _exact| {
                 let (owned, _) = v.as_chunks::<3>();
                 all_gather_vertices(comm, ownership, owned, &mut full)?;
                 applies += 1;
@@ -377,6 +378,7 @@ impl DistSolver {
             &flat_b,
             &mut y,
             &gopts,
+            None,
         )?;
         let (owned, _) = y.as_chunks::<3>();
         let x = gather(comm, owned)?;

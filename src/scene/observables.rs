@@ -23,8 +23,18 @@
 //!   `L`, `B` the largest and smallest semi-axes, and in the shear plane (spanned by the flow direction `e1`
 //!   and the gradient direction `e2`, default x and y) with `L >= B` the semi-axes of the two ellipsoid axes
 //!   that lie closest to the plane (the axis most aligned with the vorticity direction `e1 x e2` is left out).
-//! - **Inclination** `theta`: the angle from `e1` towards `e2` of the in-plane projection of `L`'s axis,
-//!   folded into (-pi/2, pi/2] (an axis has no sign).
+//! - **Inclination** `theta`: the angle from `e1` towards `e2` of the major principal axis of the
+//!   shear-plane block `M2 = [[e1.M.e1, e1.M.e2], [e2.M.e1, e2.M.e2]]` of the second-moment tensor,
+//!   `theta = (1/2) atan2(2 M2_12, M2_11 - M2_22)`, folded into (-pi/2, pi/2] (an axis has no sign). For an
+//!   ellipsoid with one axis along the vorticity it is the angle of `L`'s axis. Its conditioning is set by
+//!   the **in-plane anisotropy** `alpha = (m1 - m2)/(m1 + m2)` of the eigenvalues `m1 >= m2` of `M2`
+//!   (reported beside it): a perturbation `dM2` turns the axis by at most `|dM2|/(m1 - m2)`, so a relative
+//!   round-off `eps` of `M` moves `theta` by about `eps/alpha` rad. The angle is meaningful only where
+//!   `alpha` is well above the noise of `M` (for an axisymmetric discocyte seen along its axis, `alpha = 0`
+//!   and `theta` is arbitrary). Up to session 3 the inclination was the angle of the 3-D ellipsoid's longest
+//!   axis; for a discocyte (two equal long axes) that axis is any direction of a degenerate plane, so
+//!   round-off could turn it by 1e-3 rad; the section's tensor has no such degeneracy unless the section
+//!   itself is isotropic.
 //! - **Area and volume drift** `(A - A_ref)/A_ref`, `(V - V_ref)/V_ref` against a reference.
 //! - **Equivalent radius** `R = (3 V/(4 pi))^(1/3)` (bubbles).
 //!
@@ -130,9 +140,12 @@ pub struct Deformation {
     pub taylor_3d: f64,
     /// `(L - B)/(L + B)` in the shear plane.
     pub taylor_plane: f64,
-    /// Inclination of `L` in the shear plane from the flow towards the gradient direction (rad), in
-    /// (-pi/2, pi/2].
+    /// Inclination of the major principal axis of the shear-plane block of the second-moment tensor, from
+    /// the flow towards the gradient direction (rad), in (-pi/2, pi/2] (module docs).
     pub inclination: f64,
+    /// In-plane anisotropy `(m1 - m2)/(m1 + m2)` of that block (dimensionless, in [0, 1]): the
+    /// inclination's round-off is about `eps/anisotropy` rad for a relative round-off `eps` of the moments.
+    pub plane_anisotropy: f64,
 }
 
 /// The equivalent ellipsoid, Taylor deformation and inclination of a closed, outward-oriented mesh in the
@@ -164,7 +177,22 @@ pub fn deformation(mesh: &TriMesh, plane: &ShearPlane) -> Result<Deformation> {
     let in_plane: Vec<usize> = (0..3).filter(|&k| k != out_of_plane).collect();
     let (l, b) = (in_plane[0], in_plane[1]);
     let taylor_plane = (semi_axes[l] - semi_axes[b]) / (semi_axes[l] + semi_axes[b]);
-    let mut inclination = dot(axes[l], plane.gradient).atan2(dot(axes[l], plane.flow));
+    // The shear-plane block of M: its major axis is at theta = atan2(2 m12, m11 - m22)/2.
+    let quad = |a: [f64; 3], b: [f64; 3]| -> f64 {
+        (0..3)
+            .map(|i| (0..3).map(|j| a[i] * m[i][j] * b[j]).sum::<f64>())
+            .sum()
+    };
+    let m11 = quad(plane.flow, plane.flow);
+    let m22 = quad(plane.gradient, plane.gradient);
+    let m12 = quad(plane.flow, plane.gradient);
+    let spread = (m11 - m22).hypot(2.0 * m12);
+    let plane_anisotropy = if m11 + m22 > 0.0 {
+        spread / (m11 + m22)
+    } else {
+        0.0
+    };
+    let mut inclination = 0.5 * (2.0 * m12).atan2(m11 - m22);
     let half_pi = std::f64::consts::FRAC_PI_2;
     if inclination > half_pi {
         inclination -= std::f64::consts::PI;
@@ -177,6 +205,7 @@ pub fn deformation(mesh: &TriMesh, plane: &ShearPlane) -> Result<Deformation> {
         taylor_3d,
         taylor_plane,
         inclination,
+        plane_anisotropy,
     })
 }
 
@@ -416,9 +445,12 @@ impl ObjectObservables {
     }
 
     /// Column names (with `prefix`, e.g. `"obj0_"`) and their unit dimension (`"L"`, `"L/T"`, `"L^2"`,
-    /// `"L^3"`, `"rad"`, `"1"`), in the order of [`ObjectObservables::values`].
+    /// `"L^3"`, `"rad"`, `"1"`), in the order of [`ObjectObservables::values`]. The names are stable;
+    /// `inclination` is the shear-plane section's major axis since session 4 (module docs), and
+    /// `inclination_anisotropy`, its conditioning, was added then as the last column (the others keep
+    /// their positions).
     pub fn columns(prefix: &str) -> Vec<(String, &'static str)> {
-        let names: [(&str, &'static str); 15] = [
+        let names: [(&str, &'static str); 16] = [
             ("centroid_x", "L"),
             ("centroid_y", "L"),
             ("centroid_z", "L"),
@@ -434,6 +466,7 @@ impl ObjectObservables {
             ("volume_drift", "1"),
             ("equivalent_radius", "L"),
             ("semi_axis_max", "L"),
+            ("inclination_anisotropy", "1"),
         ];
         names
             .iter()
@@ -462,6 +495,7 @@ impl ObjectObservables {
             self.volume_drift,
             self.equivalent_radius,
             d.semi_axes[0],
+            d.plane_anisotropy,
         ]
     }
 }

@@ -784,10 +784,7 @@ impl Simulation<'_> {
 
     fn evaluate(&self, t: f64, state: &SceneState) -> Result<Evaluation> {
         let meshes = self.meshes(state);
-        let mut forces = Vec::with_capacity(meshes.len());
-        for (k, (m, model)) in meshes.iter().zip(&self.models).enumerate() {
-            forces.push(model.forces(k, m, t)?);
-        }
+        let mut forces = self.object_forces(&meshes, t)?;
         let mut objects: Vec<Object<'_>> = meshes
             .iter()
             .zip(&self.models)
@@ -876,6 +873,80 @@ impl Simulation<'_> {
             forces,
             gmres_iterations: solution.gmres.map_or(0, |g| g.iterations),
         })
+    }
+
+    /// The force laws of every object at `meshes` (time `t`). On one process, computed here; over several
+    /// ranks, each rank computes those of the objects it owns ([`crate::parallel::Ownership`] over the
+    /// solver's numbering, the same blocks as the distributed solver's) and the results (traction jumps,
+    /// curvatures, energies, fluxes) are all-gathered, exactly, so that every rank holds the same bits as a
+    /// serial evaluation; a failure on any rank stops every rank with the same error.
+    fn object_forces(&self, meshes: &[TriMesh], t: f64) -> Result<Vec<ObjectForces>> {
+        let started = Instant::now();
+        let comm = match self.comm {
+            Some(c) if c.size() > 1 => c,
+            _ => {
+                let f = meshes
+                    .iter()
+                    .zip(&self.models)
+                    .enumerate()
+                    .map(|(k, (m, model))| model.forces(k, m, t))
+                    .collect::<Result<Vec<_>>>()?;
+                tracing::debug!(
+                    objects = f.len(),
+                    seconds = started.elapsed().as_secs_f64(),
+                    "run: force laws"
+                );
+                return Ok(f);
+            }
+        };
+        let counts: Vec<usize> = meshes
+            .iter()
+            .map(|m| m.vertices.len())
+            .chain(self.walls.iter().map(|w| w.vertices.len()))
+            .collect();
+        let ownership = crate::parallel::Ownership::balanced(&counts, comm.size());
+        let owned = ownership.objects(comm.rank());
+        let owned = owned.start.min(meshes.len())..owned.end.min(meshes.len());
+        let local = owned
+            .clone()
+            .map(|k| self.models[k].forces(k, &meshes[k], t))
+            .collect::<Result<Vec<_>>>();
+        let local = agree_all(self.comm, local)?;
+        let seconds = started.elapsed().as_secs_f64();
+        // Per object: traction jump (3 n), mean curvature (n), elastic, bending, surface energy, flux.
+        let sizes: Vec<usize> = counts
+            .iter()
+            .enumerate()
+            .map(|(k, n)| if k < meshes.len() { 4 * n + 4 } else { 0 })
+            .collect();
+        let mut send = Vec::with_capacity(owned.clone().map(|k| sizes[k]).sum());
+        for f in &local {
+            send.extend_from_slice(f.traction_jump.as_flattened());
+            send.extend_from_slice(&f.mean_curvature);
+            send.extend([f.elastic_energy, f.bending_energy, f.surface_energy, f.flux]);
+        }
+        let all = crate::parallel::all_gather_objects(comm, &ownership, &sizes, &send)?;
+        tracing::debug!(
+            objects = owned.len(),
+            seconds,
+            "run: force laws of the owned objects"
+        );
+        let mut at = 0;
+        Ok(counts[..meshes.len()]
+            .iter()
+            .map(|&n| {
+                let p = &all[at..at + 4 * n + 4];
+                at += 4 * n + 4;
+                ObjectForces {
+                    traction_jump: p[..3 * n].as_chunks::<3>().0.to_vec(),
+                    mean_curvature: p[3 * n..4 * n].to_vec(),
+                    elastic_energy: p[4 * n],
+                    bending_energy: p[4 * n + 1],
+                    surface_energy: p[4 * n + 2],
+                    flux: p[4 * n + 3],
+                }
+            })
+            .collect())
     }
 
     /// One solve of eq. (3.5) with the domain's matrix-free backend.
@@ -1191,6 +1262,7 @@ impl Outputs {
                 1.0,
                 l,
                 l,
+                1.0,
             ];
             values.extend(obs.values().iter().zip(scales).map(|(x, s)| x * s));
             let f = &eval.forces[k];
