@@ -22,6 +22,7 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 #[path = "../fmm/tests/support/mpirun.rs"]
+#[allow(dead_code)] // `build_example` is not used here (see `built`).
 mod support;
 
 use support::Run;
@@ -30,15 +31,17 @@ use support::Run;
 const TIMEOUT: Duration = Duration::from_secs(600);
 
 /// Builds (once per test run) the example and the binary with feature `mpi` in this test's profile, so
-/// the tests never run a stale one; returns `target/<profile>`.
+/// the tests never run a stale one; returns `target/<profile>`. One cargo command for both: an example
+/// activates the dev-dependencies, whose features unify with the library's dependencies, so building the
+/// binary alone would build a second variant of the library (`support::build_example` builds one example).
 fn built() -> &'static PathBuf {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
-        let example = support::build_example("hemobim", "mpi_solve_check");
-        let dir = example
+        let exe = std::env::current_exe().expect("test executable path");
+        let dir = exe
             .parent()
             .and_then(|d| d.parent())
-            .expect("target/<profile>/examples/<name>")
+            .expect("target/<profile>/deps/<test>")
             .to_path_buf();
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let mut cmd = Command::new(cargo);
@@ -48,14 +51,18 @@ fn built() -> &'static PathBuf {
             "hemobim",
             "--features",
             "mpi",
+            "--example",
+            "mpi_solve_check",
             "--bin",
             "hemobim",
         ]);
         if dir.file_name().is_some_and(|n| n == "release") {
             cmd.arg("--release");
         }
-        let st = cmd.status().expect("run cargo to build the binary");
-        assert!(st.success(), "building hemobim failed");
+        let st = cmd
+            .status()
+            .expect("run cargo to build the example and the binary");
+        assert!(st.success(), "building mpi_solve_check and hemobim failed");
         dir
     })
 }
