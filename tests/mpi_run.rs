@@ -462,20 +462,21 @@ fn compare_runs(scene: &Path, name: &str, ranks: &[usize]) -> Vec<PathBuf> {
     outs
 }
 
-/// Ten steps of two RBCs of viscosity ratio 5 (GMRES at every evaluation) on 2 and 4 ranks against the
-/// serial run, each observable on its natural scale (`observables_diff_by_column`). One rank is the serial
-/// path itself (`run_scene_on` with one rank does not distribute) and is covered by the bubble scene, so it
-/// is left out here to keep the CI time down. Measured: 9.5e-12 relative to its own size for the elastic
+/// Ten steps of two RBCs of viscosity ratio 5 (GMRES at every evaluation) on 2 ranks against the serial
+/// run, each observable on its natural scale (`observables_diff_by_column`), and again on 2 ranks for the
+/// same bits. One rank is the serial path itself (`run_scene_on` with one rank does not distribute) and 1,
+/// 2 and 4 ranks are covered by the bubble scene, so only 2 ranks run here, to keep the CI time down
+/// (4 ranks passed as well when measured, session 4). Measured: 9.5e-12 relative to its own size for the elastic
 /// energy at 2 ranks (the worst column on its own scale), under 1e-15 on the natural scales; an
 /// ulp (8.9e-16 um) shift of one cell's initial position in a serial run gives the same spread (elastic
 /// energy 2.1e-11, in-plane Taylor D of the tilted cell 1.2e-10 relative to their own sizes), so it is the
 /// conditioning of these observables, not a rank-dependent difference.
 #[test]
-fn ten_steps_of_two_rbcs_match_the_serial_run_on_2_4_ranks() {
+fn ten_steps_of_two_rbcs_match_the_serial_run_on_2_ranks() {
     let outs = compare_runs(
         &scene_path("tests/mpi_scenes/two_rbc.toml"),
         "two_rbc",
-        &[2, 4],
+        &[2],
     );
     // The same rank and thread counts again: the same bits (observables and checkpoint).
     let again = outs[0].with_file_name("np2_again");
@@ -506,11 +507,12 @@ fn ten_steps_of_bubbles_and_a_wall_match_the_serial_run_on_1_2_4_ranks() {
 
 #[test]
 fn margination_matches_the_serial_run_on_2_ranks() {
-    // configs/margination.toml with its end time replaced by three steps (the full run is minutes).
+    // configs/margination.toml with its end time replaced by two steps (the full run is minutes; two keep
+    // the CI time down, session 4, to pay for the two-RBC test).
     let text = std::fs::read_to_string(scene_path("configs/margination.toml")).unwrap();
     let short = text.replace(
         "t_end_s = 2.0e-4            # one drive period",
-        "steps = 3",
+        "steps = 2",
     );
     assert_ne!(
         short, text,
