@@ -21,6 +21,14 @@
 //! The result equals the dense backend's to its quadrature error, which the test `scene_free_space` holds
 //! to the tolerance. Setup is `O(N)` (the near-field corrections) plus the `O(N^2)` self integrals of the
 //! double layer; each apply is `O(N^2)` flops and `O(N)` memory.
+//!
+//! Cost. The direct sums are blocked ([`pair_sums`]): a task of [`TASK`] targets walks the sources in tiles
+//! of [`TILE`] points (structure of arrays, a few tens of kB, resident in L1/L2) and each tile is reused
+//! by all targets of the task, so the sources stream from memory `N/TASK` times instead of `N` times.
+//! Before this (one pass over 112-byte source records per target), the level-4 capsule apply took 2.7 s and
+//! the level-5 one 59 s on the loaded 2-core machine, 29-40 ns per target-source pair; the figures after
+//! are in the issue-6 notes of branch `run` (`hemobim run -v` logs the setup phases at debug level).
+//! Near-field blocks are merged per target by sorting (no linear search per face).
 
 use std::collections::HashMap;
 use std::f64::consts::PI;
@@ -36,10 +44,9 @@ use crate::mesh::vec3::{dist, sub};
 /// Sparse correction row of one target: `(source vertex, 3x3 block)`.
 type CorrectionRow = Vec<(usize, Mat3)>;
 
-/// One quadrature-point source of the far field.
+/// One quadrature-point source of the far field, without its position (kept apart for the sums).
 #[derive(Clone, Copy, Debug)]
 struct QPoint {
-    position: [f64; 3],
     object: usize,
     vertices: [usize; 3],
     phi: [f64; 3],
@@ -47,12 +54,21 @@ struct QPoint {
     normal: [f64; 3],
 }
 
+/// Targets per parallel task of the blocked direct sums.
+const TASK: usize = 64;
+/// Targets summed side by side in the innermost loop of the blocked direct sums.
+const LANES: usize = 4;
+/// Sources per tile of the blocked direct sums (`TILE x 48` bytes of positions and strengths).
+const TILE: usize = 512;
+
 /// Matrix-free free-space single and double layer (module docs).
 pub struct FreeSpaceDirect {
     n: usize,
     object_of: Vec<usize>,
     targets: Vec<[f64; 3]>,
     q: Vec<QPoint>,
+    /// Positions of the quadrature points, in the order of `q`.
+    q_pos: Vec<[f64; 3]>,
     sl_corr: Vec<CorrectionRow>,
     dl_corr: Vec<CorrectionRow>,
     /// Per target `-4 pi I - I(x0)` on objects whose double layer is wanted (zero elsewhere).
@@ -64,13 +80,15 @@ impl FreeSpaceDirect {
     /// The operator for `geometry` with quadrature policy `near`; `double_layer[q]` says whether object `q`'s
     /// double layer is needed (its columns are zero otherwise, as in [`crate::bim::Dense`]).
     pub fn new(geometry: &Geometry, near: &NearField, double_layer: &[bool]) -> Self {
+        let started = std::time::Instant::now();
         let rule = TriangleRule::radon7();
         let mut q = Vec::new();
+        let mut q_pos = Vec::new();
         for (k, faces) in geometry.faces.iter().enumerate() {
             for f in faces {
                 for (p, &w) in rule.points.iter().zip(&rule.weights) {
+                    q_pos.push(point(&f.corners, *p));
                     q.push(QPoint {
-                        position: point(&f.corners, *p),
                         object: k,
                         vertices: f.vertices,
                         phi: *p,
@@ -83,40 +101,52 @@ impl FreeSpaceDirect {
         let n = geometry.n_vertices();
         let object_of: Vec<usize> = (0..n).map(|v| geometry.object_of(v)).collect();
         let bins = FaceBins::new(geometry, near);
+        let t_bins = started.elapsed().as_secs_f64();
         let (sl_corr, dl_corr): (Vec<_>, Vec<_>) = (0..n)
             .into_par_iter()
             .map(|t| corrections(geometry, near, &rule, &bins, double_layer, t))
             .unzip();
+        let t_corr = started.elapsed().as_secs_f64();
         let any_dl = double_layer.iter().any(|d| *d);
         let mut op = Self {
             n,
             object_of,
             targets: geometry.positions.clone(),
             q,
+            q_pos,
             sl_corr,
             dl_corr,
             dl_diag: vec![[[0.0; 3]; 3]; n],
             any_dl,
         };
         if any_dl {
-            op.dl_diag = (0..n)
-                .into_par_iter()
-                .map(|t| {
-                    let k = op.object_of[t];
-                    if !(double_layer[k] && geometry.closed[k]) {
-                        return [[0.0; 3]; 3];
-                    }
-                    let own = op.own_dl_integral(t);
+            let own = op.own_dl_integrals(geometry, double_layer);
+            op.dl_diag = own
+                .iter()
+                .map(|m| {
                     let mut d = [[0.0; 3]; 3];
                     for i in 0..3 {
                         for j in 0..3 {
-                            d[i][j] = -own[i][j] + if i == j { -4.0 * PI } else { 0.0 };
+                            d[i][j] = -m[i][j] + if i == j { -4.0 * PI } else { 0.0 };
                         }
                     }
                     d
                 })
                 .collect();
+            for (t, d) in op.dl_diag.iter_mut().enumerate() {
+                let k = op.object_of[t];
+                if !(double_layer[k] && geometry.closed[k]) {
+                    *d = [[0.0; 3]; 3];
+                }
+            }
         }
+        tracing::debug!(
+            vertices = n,
+            bins_s = t_bins,
+            corrections_s = t_corr - t_bins,
+            dl_diagonal_s = started.elapsed().as_secs_f64() - t_corr,
+            "free-space operator setup phases"
+        );
         op
     }
 
@@ -133,30 +163,75 @@ impl FreeSpaceDirect {
         )
     }
 
-    /// `I(x0) = int_{own surface} T_ijk(x - x0) n_k dS` with the far rule plus the corrections.
-    fn own_dl_integral(&self, t: usize) -> Mat3 {
-        let k = self.object_of[t];
-        let x0 = self.targets[t];
-        let mut acc = [[0.0; 3]; 3];
-        for qp in self.q.iter().filter(|qp| qp.object == k) {
-            let r = sub(qp.position, x0);
-            let tn = stresslet_n_free(r, qp.normal);
-            for i in 0..3 {
-                for j in 0..3 {
-                    acc[i][j] += qp.weight * tn[i][j];
-                }
+    /// `I(x0) = int_{own surface} T_ijk(x - x0) n_k dS` for every target, with the far rule plus the
+    /// corrections (zero for targets whose object needs no double layer or is open).
+    fn own_dl_integrals(&self, geometry: &Geometry, double_layer: &[bool]) -> Vec<Mat3> {
+        let mut acc: Vec<Mat3> = vec![[[0.0; 3]; 3]; self.n];
+        for (k, range) in geometry.ranges.iter().enumerate() {
+            if !(double_layer[k] && geometry.closed[k]) {
+                continue;
             }
-        }
-        for (s, m) in &self.dl_corr[t] {
-            if self.object_of[*s] == k {
-                for i in 0..3 {
-                    for j in 0..3 {
-                        acc[i][j] += m[i][j];
+            let sel: Vec<usize> = (0..self.q.len())
+                .filter(|&i| self.q[i].object == k)
+                .collect();
+            let pos: Vec<[f64; 3]> = sel.iter().map(|&i| self.q_pos[i]).collect();
+            let data: Vec<[f64; 4]> = sel
+                .iter()
+                .map(|&i| {
+                    let qp = &self.q[i];
+                    [qp.normal[0], qp.normal[1], qp.normal[2], qp.weight]
+                })
+                .collect();
+            // T_ijk n_k = -6 r_i r_j (r . n)/r^5 with r = x_q - x0: symmetric, six entries.
+            let sums = pair_sums(
+                &self.targets[range.clone()],
+                &pos,
+                &data,
+                |r, d: &[f64; 4]| -> [f64; 6] {
+                    let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+                    let ri = if r2 > 0.0 { 1.0 / r2.sqrt() } else { 0.0 };
+                    let ri2 = ri * ri;
+                    let rn = r[0] * d[0] + r[1] * d[1] + r[2] * d[2];
+                    let c = -6.0 * d[3] * rn * ri2 * ri2 * ri;
+                    [
+                        c * r[0] * r[0],
+                        c * r[1] * r[1],
+                        c * r[2] * r[2],
+                        c * r[0] * r[1],
+                        c * r[0] * r[2],
+                        c * r[1] * r[2],
+                    ]
+                },
+            );
+            for (t, m) in range.clone().zip(&sums) {
+                let a = &mut acc[t];
+                *a = [[m[0], m[3], m[4]], [m[3], m[1], m[5]], [m[4], m[5], m[2]]];
+                for (s, blk) in &self.dl_corr[t] {
+                    if self.object_of[*s] == k {
+                        for i in 0..3 {
+                            for j in 0..3 {
+                                a[i][j] += blk[i][j];
+                            }
+                        }
                     }
                 }
             }
         }
         acc
+    }
+
+    /// Positions and strengths of the quadrature points whose object has a non-zero weight.
+    fn active_sources(&self, x: &[[f64; 3]], weights: &[f64]) -> (Vec<[f64; 3]>, Vec<[f64; 6]>) {
+        let st = self.strengths(x, weights);
+        let mut pos = Vec::with_capacity(st.len());
+        let mut data = Vec::with_capacity(st.len());
+        for ((qp, p), s) in self.q.iter().zip(&self.q_pos).zip(&st) {
+            if weights[qp.object] != 0.0 {
+                pos.push(*p);
+                data.push([s[0], s[1], s[2], qp.normal[0], qp.normal[1], qp.normal[2]]);
+            }
+        }
+        (pos, data)
     }
 
     /// Per quadrature point: `weights[object] w_q x(x_q)` interpolated linearly.
@@ -200,28 +275,20 @@ impl LayerOperator for FreeSpaceDirect {
     }
 
     fn single_layer(&self, f: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
-        let st = self.strengths(f, weights);
-        let active: Vec<usize> = (0..self.q.len())
-            .filter(|&i| weights[self.q[i].object] != 0.0)
-            .collect();
-        out.par_iter_mut().zip(&self.targets).for_each(|(o, &x0)| {
-            // S_ij(r) f_j = f_i/r + r_i (r . f)/r^3, r = x_q - x0.
-            let mut acc = [0.0; 3];
-            for &i in &active {
-                let r = sub(self.q[i].position, x0);
-                let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-                if r2 == 0.0 {
-                    continue;
-                }
-                let ri = 1.0 / r2.sqrt();
-                let s = st[i];
-                let rf = (r[0] * s[0] + r[1] * s[1] + r[2] * s[2]) * ri * ri * ri;
-                for d in 0..3 {
-                    acc[d] += s[d] * ri + r[d] * rf;
-                }
-            }
-            *o = acc;
+        let (pos, data) = self.active_sources(f, weights);
+        // S_ij(r) f_j = f_i/r + r_i (r . f)/r^3, r = x_q - x0.
+        let sums = pair_sums(&self.targets, &pos, &data, |r, s: &[f64; 6]| -> [f64; 3] {
+            // A coincident point (r = 0) contributes nothing; branch-free so that the lanes vectorise.
+            let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+            let ri = if r2 > 0.0 { 1.0 / r2.sqrt() } else { 0.0 };
+            let rf = (r[0] * s[0] + r[1] * s[1] + r[2] * s[2]) * ri * ri * ri;
+            [
+                s[0] * ri + r[0] * rf,
+                s[1] * ri + r[1] * rf,
+                s[2] * ri + r[2] * rf,
+            ]
         });
+        out.copy_from_slice(&sums);
         self.add_corrections(&self.sl_corr, f, weights, out);
     }
 
@@ -230,30 +297,18 @@ impl LayerOperator for FreeSpaceDirect {
             out.fill([0.0; 3]);
             return;
         }
-        let st = self.strengths(u, weights);
-        let active: Vec<usize> = (0..self.q.len())
-            .filter(|&i| weights[self.q[i].object] != 0.0)
-            .collect();
-        out.par_iter_mut().zip(&self.targets).for_each(|(o, &x0)| {
-            // u_i T_ijk n_k = -6 r_j (r . u)(r . n)/r^5, r = x_q - x0 (source minus target).
-            let mut acc = [0.0; 3];
-            for &i in &active {
-                let qp = &self.q[i];
-                let r = sub(qp.position, x0);
-                let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
-                if r2 == 0.0 {
-                    continue;
-                }
-                let s = st[i];
-                let ru = r[0] * s[0] + r[1] * s[1] + r[2] * s[2];
-                let rn = r[0] * qp.normal[0] + r[1] * qp.normal[1] + r[2] * qp.normal[2];
-                let c = -6.0 * ru * rn / (r2 * r2 * r2.sqrt());
-                for d in 0..3 {
-                    acc[d] += c * r[d];
-                }
-            }
-            *o = acc;
+        let (pos, data) = self.active_sources(u, weights);
+        // u_i T_ijk n_k = -6 r_j (r . u)(r . n)/r^5, r = x_q - x0 (source minus target).
+        let sums = pair_sums(&self.targets, &pos, &data, |r, s: &[f64; 6]| -> [f64; 3] {
+            let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+            let ri = if r2 > 0.0 { 1.0 / r2.sqrt() } else { 0.0 };
+            let ri2 = ri * ri;
+            let ru = r[0] * s[0] + r[1] * s[1] + r[2] * s[2];
+            let rn = r[0] * s[3] + r[1] * s[4] + r[2] * s[5];
+            let c = -6.0 * ru * rn * ri2 * ri2 * ri;
+            [c * r[0], c * r[1], c * r[2]]
         });
+        out.copy_from_slice(&sums);
         self.add_corrections(&self.dl_corr, u, weights, out);
         for (t, o) in out.iter_mut().enumerate() {
             let w = weights[self.object_of[t]];
@@ -266,6 +321,44 @@ impl LayerOperator for FreeSpaceDirect {
             }
         }
     }
+}
+
+/// `out[t] = sum_j kernel(x_j - y_t, data_j)` for every target `y_t`: the direct sum over point sources,
+/// blocked in tasks of [`TASK`] targets (parallel) times tiles of [`TILE`] sources so that each tile is read
+/// from memory once per task (module docs). The order of the additions per target is fixed (source order),
+/// so the result does not depend on the number of threads.
+fn pair_sums<D: Sync, const C: usize>(
+    targets: &[[f64; 3]],
+    sources: &[[f64; 3]],
+    data: &[D],
+    kernel: impl Fn([f64; 3], &D) -> [f64; C] + Sync,
+) -> Vec<[f64; C]> {
+    let mut out = vec![[0.0; C]; targets.len()];
+    out.par_chunks_mut(TASK)
+        .zip(targets.par_chunks(TASK))
+        .for_each(|(acc, ys)| {
+            for (tile_x, tile_d) in sources.chunks(TILE).zip(data.chunks(TILE)) {
+                for (a, y) in acc.chunks_mut(LANES).zip(ys.chunks(LANES)) {
+                    // LANES targets side by side (the last group padded with its first target, whose
+                    // extra sums are dropped): the lane loop below is independent per lane and vectorises.
+                    let mut yl = [y[0]; LANES];
+                    yl[..y.len()].copy_from_slice(y);
+                    let mut s = [[0.0; C]; LANES];
+                    s[..a.len()].copy_from_slice(a);
+                    for (x, d) in tile_x.iter().zip(tile_d) {
+                        for l in 0..LANES {
+                            let v = kernel([x[0] - yl[l][0], x[1] - yl[l][1], x[2] - yl[l][2]], d);
+                            for c in 0..C {
+                                s[l][c] += v[c];
+                            }
+                        }
+                    }
+                    let n = a.len();
+                    a.copy_from_slice(&s[..n]);
+                }
+            }
+        });
+    out
 }
 
 /// Face centroids hashed into cubic bins of the near-field reach `eta R_max`.
@@ -327,22 +420,9 @@ fn corrections(
 ) -> (CorrectionRow, CorrectionRow) {
     let x0 = geometry.positions[t];
     let k = geometry.object_of(t);
+    // Per near face and corner one entry; merged per source vertex by sorting at the end.
     let mut sl: CorrectionRow = Vec::new();
     let mut dl: CorrectionRow = Vec::new();
-    let acc = |list: &mut CorrectionRow, s: usize, m: &Mat3| {
-        let slot = match list.iter().position(|(v, _)| *v == s) {
-            Some(i) => i,
-            None => {
-                list.push((s, [[0.0; 3]; 3]));
-                list.len() - 1
-            }
-        };
-        for (a, b) in list[slot].1.iter_mut().zip(m) {
-            for (x, y) in a.iter_mut().zip(b) {
-                *x += y;
-            }
-        }
-    };
     bins.around(x0, |q, fi| {
         let face = &geometry.faces[q][fi];
         let vertex = if q == k {
@@ -381,7 +461,11 @@ fn corrections(
             }
             let r = sub(x, x0);
             let s = stokeslet_free(r);
-            let tn = stresslet_n_free(r, n);
+            let tn = if want_dl {
+                stresslet_n_free(r, n)
+            } else {
+                [[0.0; 3]; 3]
+            };
             let w = wq * face.area;
             for a in 0..3 {
                 for i in 0..3 {
@@ -395,11 +479,30 @@ fn corrections(
             }
         }
         for a in 0..3 {
-            acc(&mut sl, face.vertices[a], &s_blk[a]);
+            sl.push((face.vertices[a], s_blk[a]));
             if want_dl {
-                acc(&mut dl, face.vertices[a], &d_blk[a]);
+                dl.push((face.vertices[a], d_blk[a]));
             }
         }
     });
-    (sl, dl)
+    (merge(sl), merge(dl))
+}
+
+/// Sums the blocks of equal source vertex (stable sort: the summation order is the visiting order).
+fn merge(mut list: CorrectionRow) -> CorrectionRow {
+    list.sort_by_key(|(v, _)| *v);
+    let mut out: CorrectionRow = Vec::with_capacity(list.len() / 2);
+    for (v, m) in list {
+        match out.last_mut() {
+            Some((w, acc)) if *w == v => {
+                for (a, b) in acc.iter_mut().zip(&m) {
+                    for (x, y) in a.iter_mut().zip(b) {
+                        *x += y;
+                    }
+                }
+            }
+            _ => out.push((v, m)),
+        }
+    }
+    out
 }
