@@ -382,3 +382,34 @@ fn forces_do_not_depend_on_the_thread_count() {
     assert_eq!(c1, c3);
     assert_eq!(e1, e3);
 }
+
+/// The per-object contact force (what the owner of an object computes alone) is the all-pairs force on that
+/// object: the same pairs and the same terms, summed in another order, so equal to round-off (1e-12 of the
+/// largest nodal force).
+#[test]
+fn per_object_contact_force_equals_the_all_pairs_one() {
+    let (a, b, wall) = scene(11);
+    let c = translated(&icosphere(1, 1.0).unwrap(), [1.15, 2.25, 0.0]);
+    let law = ContactRepulsion::new(1.0, 0.4).unwrap();
+    let objects = [&a, &b, &c];
+    let all = law.forces(&objects, &[&wall]).unwrap();
+    let scale = all
+        .objects
+        .iter()
+        .flatten()
+        .flatten()
+        .fold(0.0f64, |m, f| m.max(f.abs()));
+    assert!(scale > 0.0, "the scene has pairs in range");
+    for k in 0..3 {
+        let one = law.forces_on(k, &objects, &[&wall]).unwrap();
+        for (f, g) in one.objects[k].iter().zip(&all.objects[k]) {
+            for d in 0..3 {
+                assert!(
+                    (f[d] - g[d]).abs() <= 1e-12 * scale,
+                    "object {k}: {f:?} vs {g:?}"
+                );
+            }
+        }
+    }
+    assert!(law.forces_on(3, &objects, &[&wall]).is_err());
+}

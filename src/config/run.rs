@@ -17,6 +17,11 @@
 //! safety = 0.5                # adaptive only: fraction of the mode-analysis stability limit (0, 1]
 //! t_end_s = 1e-2              # end time in s, or `steps = 100` (exactly one of the two)
 //! volume_correction = true    # restore every object's initial volume after each step (default true)
+//! contact = false             # short-range contact repulsion between objects and with walls (default false;
+//!                             # crate::mechanics::contact), with
+//! contact_range_edges = 0.5   # its cut-off r_c in mean edge lengths of the initial meshes (default 0.5)
+//! contact_strength_j = 1e-19  # its pair energy eps in J (optional; default from the stiffest force law,
+//!                             # see crate::scene::run: eps = k r_c^2/2 with k = mu h / tau_min)
 //!
 //! [output]
 //! folder = "out/quickstart"   # relative to the working directory; `hemobim run --out DIR` overrides it
@@ -154,7 +159,23 @@ pub struct TimeConfig {
     pub volume_correction: bool,
     /// The error control of an embedded pair (`Some` exactly for the embedded integrators).
     pub error_control: Option<ErrorControl>,
+    /// The contact repulsion (`time.contact = true`), `None` without.
+    pub contact: Option<ContactSettings>,
 }
+
+/// The contact repulsion of `[time]` (internal units).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactSettings {
+    /// Cut-off range `r_c` in mean edge lengths of the initial meshes.
+    pub range_edges: f64,
+    /// Pair energy `eps` (internal energy `mu0 L0^3/T0`); `None`: the run's default from its force laws.
+    pub strength: Option<f64>,
+}
+
+/// The default contact range in mean edge lengths: half an edge keeps the surfaces apart by more than the
+/// quadrature's near-singular zone needs to resolve, and below the distance at which coarse meshes
+/// interpenetrate between vertices (a vertex sees the triangles of the other surface, not its edges).
+pub const DEFAULT_CONTACT_RANGE_EDGES: f64 = 0.5;
 
 /// `[output]`, validated.
 #[derive(Clone, Debug, PartialEq)]
@@ -264,6 +285,9 @@ struct TimeSpec {
     t_end_s: Option<f64>,
     steps: Option<i64>,
     volume_correction: Option<bool>,
+    contact: Option<bool>,
+    contact_range_edges: Option<f64>,
+    contact_strength_j: Option<f64>,
     error_tolerance_um: Option<f64>,
     error_rtol: Option<f64>,
     dt_min_s: Option<f64>,
@@ -535,12 +559,43 @@ pub fn run_settings(
                     ));
                 }
             };
+            let contact = if s.contact.unwrap_or(false) {
+                let range_edges = positive(
+                    "time.contact_range_edges",
+                    s.contact_range_edges
+                        .unwrap_or(DEFAULT_CONTACT_RANGE_EDGES),
+                    "the contact range in mean edge lengths",
+                )?;
+                let strength = s
+                    .contact_strength_j
+                    .map(|e| positive("time.contact_strength_j", e, "the contact pair energy in J"))
+                    .transpose()?
+                    .map(|e| e / units.energy_scale_j());
+                Some(ContactSettings {
+                    range_edges,
+                    strength,
+                })
+            } else {
+                for (name, given) in [
+                    ("contact_range_edges", s.contact_range_edges.is_some()),
+                    ("contact_strength_j", s.contact_strength_j.is_some()),
+                ] {
+                    if given {
+                        return Err(ConfigError::conflict(
+                            format!("time.{name}"),
+                            "a parameter of the contact repulsion: set contact = true, or remove it",
+                        ));
+                    }
+                }
+                None
+            };
             Ok(TimeConfig {
                 integrator,
                 step,
                 stop,
                 volume_correction: s.volume_correction.unwrap_or(true),
                 error_control,
+                contact,
             })
         })
         .transpose()?;

@@ -164,6 +164,37 @@ impl ContactRepulsion {
     /// Errors on bad meshes, a vertex lying on a triangle of another surface (zero distance: the surfaces
     /// touch or intersect), and, in a periodic box, a range or triangle too large for the minimum image.
     pub fn forces(&self, objects: &[&TriMesh], walls: &[&TriMesh]) -> Result<ContactForces> {
+        self.forces_filtered(objects, walls, None)
+    }
+
+    /// The contact force on object `k` alone: the nodal forces on the fluid at its vertices from every pair
+    /// that involves it (its vertices near other surfaces, and other objects' vertices near its triangles),
+    /// equal to `forces(objects, walls).objects[k]` up to the order of the additions. This lets the owner of
+    /// object `k` compute its traction jump by itself; `energy`, `pairs` and `min_distance` count those pairs,
+    /// and only `objects[k]` is filled (the other force lists are zero).
+    pub fn forces_on(
+        &self,
+        k: usize,
+        objects: &[&TriMesh],
+        walls: &[&TriMesh],
+    ) -> Result<ContactForces> {
+        if k >= objects.len() {
+            return Err(MechanicsError::InvalidParameter {
+                name: "contact object index",
+                value: k as f64,
+                allowed: "must be below the number of objects",
+            });
+        }
+        self.forces_filtered(objects, walls, Some(k))
+    }
+
+    /// [`Self::forces`] over all pairs (`only = None`) or the pairs involving object `only`.
+    fn forces_filtered(
+        &self,
+        objects: &[&TriMesh],
+        walls: &[&TriMesh],
+        only: Option<usize>,
+    ) -> Result<ContactForces> {
         let surfaces: Vec<&TriMesh> = objects.iter().chain(walls).copied().collect();
         for m in &surfaces {
             check_indices_and_coordinates(m)?;
@@ -188,6 +219,8 @@ impl ContactRepulsion {
         // the result does not depend on the number of threads.
         let mut hits_per_vertex: Vec<Result<Vec<PairHit>>> = Vec::new();
         for (a, mesh) in objects.iter().enumerate() {
+            // With `only = Some(k)`: all triangles for k's own vertices, else only k's triangles.
+            let keep = move |b: usize| b != a && only.is_none_or(|k| a == k || b == k);
             let found: Vec<Result<Vec<PairHit>>> = mesh
                 .vertices
                 .par_iter()
@@ -196,7 +229,7 @@ impl ContactRepulsion {
                     || (hash.scratch(), Vec::new()),
                     |(scratch, candidates), (v, &x)| {
                         hash.grid().check_box(x, x, 1, || format!("vertex {v} of {}", id(a)))?;
-                        hash.candidates_into(x, x, 1, |b| b != a, scratch, candidates);
+                        hash.candidates_into(x, x, 1, keep, scratch, candidates);
                         let mut hits = Vec::new();
                         for &(b, t) in candidates.iter() {
                             let corners = face_corners(surfaces[b], t, periodic);
@@ -249,6 +282,13 @@ impl ContactRepulsion {
                 "contact force overflowed at a vertex-triangle distance of {min_distance:e}; the surfaces \
                  have (nearly) touched"
             )));
+        }
+        if let Some(k) = only {
+            for (i, list) in nodal.iter_mut().enumerate() {
+                if i != k {
+                    list.fill([0.0; 3]);
+                }
+            }
         }
         let walls_out = nodal.split_off(objects.len());
         Ok(ContactForces {

@@ -73,6 +73,7 @@ use crate::io::pvd::{PvdDataSet, write_pvd_parts};
 use crate::io::vtk::{Field, write_vtp};
 use crate::mechanics::bending::{BendingLaw, CotangentStrongBending, HelfrichParams};
 use crate::mechanics::constraints::{AreaPenalty, VolumePenalty, correct_volume};
+use crate::mechanics::contact::ContactRepulsion;
 use crate::mechanics::elastic::ElasticMembrane;
 use crate::mechanics::intersection::{IntersectionOptions, check_no_intersection};
 use crate::mechanics::shell::{BubbleShell, MarmottantShell, TensionLaw, area_radius};
@@ -753,6 +754,8 @@ struct Simulation<'a> {
     evaluations: std::cell::Cell<usize>,
     /// The ranks of a distributed run (`None`: this process alone); see [`run_scene_on`].
     comm: Option<&'a dyn hemobim_fmm::comm::Comm>,
+    /// The contact repulsion (`time.contact`), see [`contact_law`].
+    contact: Option<ContactRepulsion>,
 }
 
 /// The boundary integral backend a run uses (chosen from the domain, logged at the first evaluation).
@@ -786,7 +789,9 @@ impl Simulation<'_> {
         let meshes = self.meshes(state);
         let mut forces = Vec::with_capacity(meshes.len());
         for (k, (m, model)) in meshes.iter().zip(&self.models).enumerate() {
-            forces.push(model.forces(k, m, t)?);
+            let mut f = model.forces(k, m, t)?;
+            self.add_contact(k, &meshes, m, &mut f.traction_jump)?;
+            forces.push(f);
         }
         let mut objects: Vec<Object<'_>> = meshes
             .iter()
@@ -945,6 +950,33 @@ impl Simulation<'_> {
                 Ok(solver.solve(scene, &self.options)?)
             }
         }
+    }
+
+    /// Adds the contact repulsion on object `k` (its pairs with the other objects and the walls, periodic
+    /// images included) to its traction jump, `Delta f = -F/A` like the force laws
+    /// ([`crate::mechanics::traction_jump`]); computed per object so that its owner can compute it alone.
+    fn add_contact(
+        &self,
+        k: usize,
+        meshes: &[TriMesh],
+        mesh: &TriMesh,
+        traction_jump: &mut [[f64; 3]],
+    ) -> Result<()> {
+        let Some(law) = &self.contact else {
+            return Ok(());
+        };
+        let objects: Vec<&TriMesh> = meshes.iter().collect();
+        let walls: Vec<&TriMesh> = self.walls.iter().collect();
+        let err = mech(k, &self.models[k].name);
+        let c = law.forces_on(k, &objects, &walls).map_err(&err)?;
+        let dj =
+            crate::mechanics::traction_jump(&c.objects[k], &mesh.mixed_areas()).map_err(&err)?;
+        for (a, b) in traction_jump.iter_mut().zip(&dj) {
+            for d in 0..3 {
+                a[d] += b[d];
+            }
+        }
+        Ok(())
     }
 
     /// The integrator's right-hand side: the velocity the vertices move with.
@@ -1415,6 +1447,70 @@ pub const MIN_DYNAMIC_LEVEL: u32 = 1;
 /// measured stable step of bending and tension there is 1/3.8 to 1/1.5 of what the limits give (the stable
 /// step map, validation/REPORT.md), while from level 1 on the limits are below the stable step. Rigid
 /// particles have no force law and may use level 0.
+/// The contact repulsion of a run ([`crate::mechanics::contact`]), `None` without `time.contact`.
+///
+/// Range: `r_c = range_edges h`, `h` the mean edge length of the initial objects and walls
+/// (default `range_edges` = [`crate::config::run::DEFAULT_CONTACT_RANGE_EDGES`]). Strength: `contact_strength_j`
+/// if given; otherwise `eps = k r_c^2/2` with `k = mu h/tau_min`, `tau_min` the shortest relaxation time of
+/// all force laws at the initial state (the Euler stability limits of [`crate::scene::stability`]). The
+/// pair stiffness at the cut-off, `phi''(r_c) = 2 eps/r_c^2 = k`, is then that of the stiffest law, so
+/// contact does not by itself shorten the stable step until the gap falls well below `r_c`. This default is a
+/// scaling choice of this code, not a published value (the seed thesis gives none).
+fn contact_law(
+    scene: &SceneConfig,
+    sim: &Simulation<'_>,
+    settings: Option<crate::config::run::ContactSettings>,
+) -> Result<Option<ContactRepulsion>> {
+    let Some(settings) = settings else {
+        return Ok(None);
+    };
+    let bad = |e: MechanicsError| RunError::BadScene {
+        field: "time.contact".into(),
+        message: e.to_string(),
+    };
+    let meshes: Vec<&TriMesh> = scene
+        .objects
+        .iter()
+        .map(|o| &o.mesh)
+        .chain(&sim.walls)
+        .collect();
+    let periodic = match scene.domain {
+        crate::config::Domain::Periodic { lengths } => {
+            Some(crate::mechanics::spatial::PeriodicBox::new(lengths).map_err(bad)?)
+        }
+        crate::config::Domain::FreeSpace => None,
+    };
+    let h = crate::mechanics::spatial::mean_edge_length(&meshes, periodic.as_ref());
+    let strength = match settings.strength {
+        Some(e) => e,
+        None => {
+            let mut rate: f64 = 0.0;
+            for (k, (o, m)) in scene.objects.iter().zip(&sim.models).enumerate() {
+                rate = rate.max(m.fastest_rate(k, &o.mesh)?);
+            }
+            if !(rate.is_finite() && rate > 0.0) {
+                return Err(RunError::BadScene {
+                    field: "time.contact_strength_j".into(),
+                    message:
+                        "no force law sets a stiffness for the default contact strength; give \
+                              contact_strength_j (J)"
+                            .into(),
+                });
+            }
+            let r_c = settings.range_edges * h;
+            0.5 * rate * h * r_c * r_c
+        }
+    };
+    let law = ContactRepulsion::from_edge_length(strength, settings.range_edges, &meshes, periodic)
+        .map_err(bad)?;
+    tracing::info!(
+        range = law.range(),
+        strength = law.strength(),
+        "run: contact repulsion between objects and with walls"
+    );
+    Ok(Some(law))
+}
+
 fn refuse_coarse_meshes(scene: &SceneConfig) -> Result<()> {
     for (k, o) in scene.objects.iter().enumerate() {
         let deformable = !matches!(o.physics, Some(ObjectPhysics::Rigid { .. }) | None);
@@ -1557,7 +1653,10 @@ fn run_scene_with(
         },
         evaluations: std::cell::Cell::new(0),
         comm,
+        contact: None,
     };
+    let mut sim = sim;
+    sim.contact = contact_law(scene, &sim, time.contact)?;
     integrate(&sim, &time, output, options)
 }
 
