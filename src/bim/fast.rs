@@ -68,6 +68,7 @@ use super::operator::LayerOperator;
 use super::quadrature::{NearField, point};
 use super::rules::TriangleRule;
 use crate::mesh::vec3::{add, dist, sub};
+use hemobim_fmm::direct::EwaldPart;
 use hemobim_fmm::{EwaldOptions, EwaldPlan, KernelKind, PeriodicBox, PhaseTimings, PreparedPoints};
 use rayon::prelude::*;
 use std::f64::consts::PI;
@@ -281,6 +282,7 @@ pub struct Fast {
     dl_diag: Vec<Mat3>,
     scratch: Mutex<Scratch>,
     relaxed: Vec<RelaxedPlans>,
+    real: RealSpace,
     bx: PeriodicBox,
     opts: EwaldOptions,
     profile: Mutex<FastProfile>,
@@ -369,10 +371,15 @@ impl Fast {
         let sl_plan = plan(KernelKind::Stokeslet, opts.clone())?;
         let any_dl = double_layer.iter().any(|d| *d);
         let dl_plan = if any_dl {
-            Some(Mutex::new(plan(KernelKind::Stresslet, opts.clone())?))
+            Some(plan(KernelKind::Stresslet, opts.clone())?)
         } else {
             None
         };
+        let real = RealSpace {
+            sl: (sl_plan.plan.xi(), sl_plan.plan.r_c()),
+            dl: dl_plan.as_ref().map(|p| (p.plan.xi(), p.plan.r_c())),
+        };
+        let dl_plan = dl_plan.map(Mutex::new);
         let mut relaxed = Vec::new();
         for factor in RELAXED_FACTORS.into_iter().filter(|_| relaxation) {
             let t = factor * tolerance;
@@ -381,6 +388,8 @@ impl Fast {
             }
             let mut o = opts.clone();
             o.tolerance = t;
+            // Same splitting as the full plan: only its k-space part is used (module docs).
+            o.xi = real.dl.map(|d| d.0);
             let dl = if any_dl {
                 Some(Mutex::new(plan(KernelKind::Stresslet, o)?))
             } else {
@@ -404,11 +413,31 @@ impl Fast {
         }
         let object_of: Vec<usize> = (0..n).map(|v| geometry.object_of(v)).collect();
         let zone = correction_radii(geometry, tolerance);
-        let reach = zone.iter().fold(0.0, |a: f64, b| a.max(*b));
+        let reach = zone
+            .iter()
+            .fold(real.reach() + max_face_radius(geometry), |a: f64, b| {
+                a.max(*b)
+            });
         let bins = FaceBins::new(geometry, &bx, reach);
         let rows: Vec<CorrectionRow> = (0..n)
             .into_par_iter()
-            .map(|t| corrections(geometry, &bx, near, &zone, &rule, &bins, double_layer, t))
+            .map_init(
+                || vec![u32::MAX; n],
+                |slots, t| {
+                    corrections(
+                        geometry,
+                        &bx,
+                        near,
+                        &zone,
+                        &rule,
+                        &bins,
+                        double_layer,
+                        Some(&real),
+                        slots,
+                        t,
+                    )
+                },
+            )
             .collect();
         let mut corr = Corrections {
             offsets: Vec::with_capacity(n + 1),
@@ -445,6 +474,7 @@ impl Fast {
             dl_diag: vec![[[0.0; 3]; 3]; n],
             scratch: Mutex::new(Scratch::default()),
             relaxed,
+            real,
             bx,
             opts,
             profile: Mutex::new(FastProfile::default()),
@@ -644,7 +674,8 @@ impl Fast {
         let mut guard = plan.lock().unwrap_or_else(|e| e.into_inner());
         let Planned { plan, prep } = &mut *guard;
         // Inputs are finite and sized by construction; an error here is a bug in this module.
-        if let Err(e) = plan.apply_prepared(prep, &s.strength, None, out) {
+        // The k-space part only: the real-space part is in the correction rows (module docs).
+        if let Err(e) = plan.apply_prepared_part(EwaldPart::Fourier, prep, &s.strength, None, out) {
             tracing::error!("fast single layer: {e}");
             out.fill([f64::NAN; 3]);
             return;
@@ -679,7 +710,9 @@ impl Fast {
         let t_interp = t0.elapsed().as_secs_f64();
         let mut guard = plan.lock().unwrap_or_else(|e| e.into_inner());
         let Planned { plan, prep } = &mut *guard;
-        if let Err(e) = plan.apply_prepared(prep, &s.strength, Some(&s.normals), out) {
+        if let Err(e) =
+            plan.apply_prepared_part(EwaldPart::Fourier, prep, &s.strength, Some(&s.normals), out)
+        {
             tracing::error!("fast double layer: {e}");
             out.fill([f64::NAN; 3]);
             return;
@@ -741,6 +774,7 @@ impl LayerOperator for Fast {
             r.sl.get_or_init(|| {
                 let mut o = self.opts.clone();
                 o.tolerance = r.tolerance;
+                o.xi = Some(self.real.sl.0);
                 cached_plan(&self.bx, KernelKind::Stokeslet, o)
                     .and_then(|p| Planned::new(p, &self.q_pos, &self.targets))
                     .ok()
@@ -773,6 +807,8 @@ struct FaceBins {
     nb: [usize; 3],
     size: [f64; 3],
     bins: Vec<Vec<(usize, usize)>>,
+    /// The largest centroid-to-corner distance of the faces.
+    face_radius: f64,
 }
 
 impl FaceBins {
@@ -790,7 +826,12 @@ impl FaceBins {
                 bins[(b[0] * nb[1] + b[1]) * nb[2] + b[2]].push((k, i));
             }
         }
-        Self { nb, size, bins }
+        Self {
+            nb,
+            size,
+            bins,
+            face_radius: max_face_radius(geometry),
+        }
     }
 
     /// Faces whose centroid lies in the bins around `x` (all faces within one bin size of `x`).
@@ -823,8 +864,43 @@ impl FaceBins {
 /// Correction row of one target: `(source vertex, single-layer block, double-layer block)`.
 type CorrectionRow = Vec<(u32, Sym3, Sym3)>;
 
+/// The Ewald real-space parts folded into the correction rows (module docs, "Real space"): the splitting
+/// parameter `xi` and cutoff `r_c` of the Stokeslet plan and (when a double layer is needed) of the
+/// stresslet plan.
+#[derive(Clone, Copy, Debug)]
+struct RealSpace {
+    sl: (f64, f64),
+    dl: Option<(f64, f64)>,
+}
+
+impl RealSpace {
+    /// The largest cutoff.
+    fn reach(&self) -> f64 {
+        self.dl.map_or(self.sl.1, |d| d.1.max(self.sl.1))
+    }
+}
+
+/// The largest distance from a face centroid to its corners (so to any of its quadrature points).
+fn max_face_radius(geometry: &Geometry) -> f64 {
+    geometry
+        .faces
+        .iter()
+        .flatten()
+        .map(|f| {
+            f.corners
+                .iter()
+                .map(|c| dist(*c, f.centroid))
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max)
+}
+
 /// Near-field correction blocks of target `t`: per source vertex, accurate minus 7-point free-space
-/// integrals over the triangles within the correction radius `zone[q]` of their object (nearest image).
+/// integrals over the triangles within the correction radius `zone[q]` of their object (nearest image),
+/// plus, with `real`, the Ewald real-space part of the 7-point sources within the cutoffs (module docs,
+/// "Real space"). `bins` must reach the zones and, with `real`, the cutoffs plus the largest face radius.
+/// `slots` (one per vertex, `u32::MAX` on entry and on return) is the caller's scratch map from source
+/// vertex to row entry.
 #[allow(clippy::too_many_arguments)]
 fn corrections(
     geometry: &Geometry,
@@ -834,18 +910,26 @@ fn corrections(
     rule: &TriangleRule,
     bins: &FaceBins,
     double_layer: &[bool],
+    real: Option<&RealSpace>,
+    slots: &mut [u32],
     t: usize,
 ) -> CorrectionRow {
     let x0 = geometry.positions[t];
     let k = geometry.object_of(t);
+    let face_radius = if real.is_some() {
+        bins.face_radius
+    } else {
+        0.0
+    };
     let mut row: Vec<(usize, Mat3, Mat3)> = Vec::new();
     let mut acc = |s: usize, ms: &Mat3, md: &Mat3| {
-        let slot = match row.iter().position(|(v, _, _)| *v == s) {
-            Some(i) => i,
-            None => {
+        let slot = match slots[s] {
+            u32::MAX => {
+                slots[s] = row.len() as u32;
                 row.push((s, [[0.0; 3]; 3], [[0.0; 3]; 3]));
                 row.len() - 1
             }
+            i => i as usize,
         };
         let e = &mut row[slot];
         for i in 0..3 {
@@ -866,13 +950,27 @@ fn corrections(
         } else {
             None
         };
-        if vertex.is_none() && dist(centroid, x0) >= zone[q] {
+        let dc = dist(centroid, x0);
+        let is_near = vertex.is_some() || dc < zone[q];
+        let in_real = real.is_some_and(|r| dc < r.reach() + face_radius);
+        if !is_near && !in_real {
             return;
         }
         let want_dl = double_layer[q];
         let mut s_blk = [[[0.0; 3]; 3]; 3];
         let mut d_blk = [[[0.0; 3]; 3]; 3];
         let n = face.normal;
+        if let Some(rs) = real.filter(|_| in_real) {
+            real_space_blocks(
+                rs, &corners, face.area, n, x0, rule, want_dl, &mut s_blk, &mut d_blk,
+            );
+        }
+        if !is_near {
+            for a in 0..3 {
+                acc(face.vertices[a], &s_blk[a], &d_blk[a]);
+            }
+            return;
+        }
         near.visit(&corners, face.area, x0, vertex, &mut |x, phi, w| {
             let r = sub(x, x0);
             let s = stokeslet_free(r);
@@ -916,9 +1014,70 @@ fn corrections(
             acc(face.vertices[a], &s_blk[a], &d_blk[a]);
         }
     });
+    for e in &row {
+        slots[e.0] = u32::MAX;
+    }
+    // Ascending sources: the apply then reads the density in memory order.
+    row.sort_unstable_by_key(|e| e.0);
     row.into_iter()
         .map(|(s, ms, md)| (s as u32, sym_of(&ms), sym_of(&md)))
         .collect()
+}
+
+/// Adds the Ewald real-space part of the 7-point sources of one triangle (corners `corners` on the nearest
+/// image, area `area`, normal `n`) at target `x0` to the per-corner blocks: `S^R(x - x0)` within the
+/// Stokeslet cutoff and, with `want_dl`, `T^R_ijk(x - x0) n_k` within the stresslet cutoff (the double
+/// layer's `r = x - x0`, i.e. minus the fast layer's stresslet sum, module docs), weighted `w_q A phi_a`.
+/// This is term for term what the plan's real-space sum adds for these sources (same pairs, same kernel).
+#[allow(clippy::too_many_arguments)]
+fn real_space_blocks(
+    rs: &RealSpace,
+    corners: &[[f64; 3]; 3],
+    area: f64,
+    n: [f64; 3],
+    x0: [f64; 3],
+    rule: &TriangleRule,
+    want_dl: bool,
+    s_blk: &mut [Mat3; 3],
+    d_blk: &mut [Mat3; 3],
+) {
+    let (xi_s, rc_s) = rs.sl;
+    for (p, &wq) in rule.points.iter().zip(&rule.weights) {
+        let r = sub(point(corners, *p), x0);
+        let d = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+        if d == 0.0 {
+            continue;
+        }
+        let w = wq * area;
+        if d < rc_s {
+            let s = hemobim_fmm::kernels::stokeslet::real_space(r, xi_s);
+            for a in 0..3 {
+                for i in 0..3 {
+                    for j in 0..3 {
+                        s_blk[a][i][j] += w * p[a] * s[i][j];
+                    }
+                }
+            }
+        }
+        if let Some((xi_d, rc_d)) = rs.dl.filter(|_| want_dl) {
+            if d < rc_d {
+                let t = hemobim_fmm::kernels::stresslet::real_space(r, xi_d);
+                let mut tn = [[0.0; 3]; 3];
+                for (i, row) in tn.iter_mut().enumerate() {
+                    for (j, v) in row.iter_mut().enumerate() {
+                        *v = t[i][j][0] * n[0] + t[i][j][1] * n[1] + t[i][j][2] * n[2];
+                    }
+                }
+                for a in 0..3 {
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            d_blk[a][i][j] += w * p[a] * tn[i][j];
+                        }
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// The single-layer self block of wall `k` for the block preconditioner of the first-kind wall rows
@@ -1002,7 +1161,23 @@ impl OwnedCorrections {
         let bins = FaceBins::new(geometry, bx, reach);
         let rows: Vec<CorrectionRow> = targets
             .into_par_iter()
-            .map(|t| corrections(geometry, bx, near, zone, &rule, &bins, double_layer, t))
+            .map_init(
+                || vec![u32::MAX; geometry.n_vertices()],
+                |slots, t| {
+                    corrections(
+                        geometry,
+                        bx,
+                        near,
+                        zone,
+                        &rule,
+                        &bins,
+                        double_layer,
+                        None,
+                        slots,
+                        t,
+                    )
+                },
+            )
             .collect();
         let mut corr = Corrections {
             offsets: vec![0],
