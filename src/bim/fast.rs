@@ -32,6 +32,28 @@
 //! against ~125 KiB per vertex before. The periodic remainder `S^per - S` is carried by the fast sum at the 7
 //! points, as in the dense backend.
 //!
+//! **Real space.** The Ewald real-space part of the 7-point sources is folded into the same sparse rows at
+//! setup: for every triangle with a point within the plan's cutoff `r_c` of the target (nearest image, as
+//! the plan's cell list finds them), `w_q A_T phi_a S^R(x_q - x0)` (and `T^R_ijk(x_q - x0) n_k`, the double
+//! layer's `r = x - x0`) is added to the block of corner `a`: the same pairs and the same kernel
+//! (hemobim-fmm's `stokeslet::real_space` / `stresslet::real_space`) as the plan's real-space sum, so the
+//! result is unchanged up to round-off, and an apply runs only the plan's k-space part
+//! ([`EwaldPart::Fourier`]) plus one sparse 3x3-block product. The rows then hold every vertex within
+//! `r_c + R` (`R` the largest face radius): 134 per target on 10 RBCs at 1e-6 instead of 45, ~100 bytes
+//! each. Since the rows make real-space pairs free at apply time, `xi` is lowered to [`XI_FACTOR`] = 0.8
+//! times hemobim-fmm's choice (whose cost model prices those pairs): coarser grids, longer cutoff, more
+//! rows. The relaxed plans use the same `xi` (their real space is the full-accuracy rows').
+//! Measured on 10 / 50 RBCs at 1e-6, load ~21 (CPU s of one double-layer apply / one solve; before ->
+//! after folding, same run): 0.74 -> 0.42 / 7.97 -> 4.50 at 10 cells, 3.07 -> 1.60 / 29.6 -> 17.7 at
+//! 50 cells; `xi` factor 0.8 then takes 10 cells to 0.20 / 2.62 (load 28).
+//!
+//! **Other far-field rules, not taken.** A cheaper rule for the sources (3-point degree 2, 6-point degree
+//! 4) has a far-field error `c_p (h/D)^p (h/a)` (module docs above, with `p` the degree): at 1e-6 on
+//! 642-vertex RBCs (`h/a ~ 0.17`) degree 2 needs `D ~ 14 h` (25 times the correction pairs) and degree 4
+//! `D ~ 4 h` for 14 % fewer sources. A cheap rule for the k-space part only meets the same bound beyond
+//! `r_c ~ 3 h`, since there `S^k ~ S`; its smoothing scale `1/xi ~ 0.9 h` is no coarser than the mesh.
+//! Neither was built.
+//!
 //! **Storage.** Per target, the source vertices of its corrections (compressed rows, `u32` indices) and one
 //! symmetric 3x3 block per source for each layer (`S_ij` and `T_ijk n_k` are symmetric in `i, j`): 6 `f64`
 //! each, 100 bytes per (target, source) pair for both layers. Assembled once, in parallel over targets.
@@ -42,7 +64,7 @@
 //! quadrature: it is obtained from three fast sums with `u = e_i` on every closed surface, minus the other
 //! surfaces' exact contribution `8 pi V_q/V delta_ij` (the periodic divergence identity of [`super::periodic`]).
 //!
-//! **Where the time goes** (`hemobim -q bench bim --cells 10,50,100 --dense-max-vertices 0`, 642-vertex
+//! **Where the time went before the real space was folded** (`hemobim -q bench bim --cells 10,50,100 --dense-max-vertices 0`, 642-vertex
 //! RBCs, lambda 5, tol 1e-6, 2 threads, 2026-12-13 on a machine at load 15-20, so wall times are ~3-4 times
 //! the idle ones; the CPU seconds divided by 2 are the load-independent figure). One double-layer apply at
 //! 10 cells: real-space sum 40 %, spreading 29 %, FFTs 12 %, k-space scaling 8 %, window weights 7 %,
@@ -90,6 +112,9 @@ type Sym3 = [f64; 6];
 
 /// Fitted constant `c` of the far-field error model `c (h/D)^5 (h/a)` of the 7-point sources (module docs).
 const FAR_ERROR_CONSTANT: f64 = 3e-4;
+
+/// Targets whose correction rows are assembled at once (bounds the rows' transient copy).
+const ROW_CHUNK: usize = 2048;
 
 /// Smallest correction radius, in mean edge lengths.
 const MIN_ZONE_EDGES: f64 = 2.0;
@@ -151,37 +176,68 @@ static PARAM_CACHE: Mutex<ParamCache> = Mutex::new(Vec::new());
 /// Entries kept in [`PARAM_CACHE`] (oldest dropped first).
 const PARAM_CACHE_LEN: usize = 32;
 
-/// An [`EwaldPlan`] for `(bx, kind, opts)`, with the parameters of an earlier identical request given as
-/// overrides (so that the parameter search is skipped; the plan is the same).
+/// The parameters [`hemobim_fmm::ewald::params::select`] chooses for `(bx, kind, opts)`, from
+/// [`PARAM_CACHE`] when an identical request was made before.
+fn cached_params(
+    bx: &PeriodicBox,
+    kind: KernelKind,
+    opts: &EwaldOptions,
+) -> hemobim_fmm::Result<hemobim_fmm::EwaldParams> {
+    let hit = PARAM_CACHE.lock().ok().and_then(|c| {
+        c.iter()
+            .find(|(b, k, o, _)| b == bx && *k == kind && o == opts)
+            .map(|e| e.3.clone())
+    });
+    if let Some(p) = hit {
+        return Ok(p);
+    }
+    let p = hemobim_fmm::ewald::params::select(bx, kind, opts)?;
+    if let Ok(mut c) = PARAM_CACHE.lock() {
+        if c.len() >= PARAM_CACHE_LEN {
+            c.remove(0);
+        }
+        c.push((*bx, kind, opts.clone(), p.clone()));
+    }
+    Ok(p)
+}
+
+/// An [`EwaldPlan`] for `(bx, kind, opts)`, with the parameters of [`cached_params`] given as overrides (so
+/// that the parameter search is skipped on a repeated request; the plan is the same).
 fn cached_plan(
     bx: &PeriodicBox,
     kind: KernelKind,
     opts: EwaldOptions,
 ) -> hemobim_fmm::Result<EwaldPlan> {
-    let hit = PARAM_CACHE.lock().ok().and_then(|c| {
-        c.iter()
-            .find(|(b, k, o, _)| b == bx && *k == kind && *o == opts)
-            .map(|e| e.3.clone())
-    });
-    if let Some(p) = hit {
-        let mut o = opts.clone();
-        o.xi = Some(p.xi);
-        o.r_c = Some(p.r_c);
-        o.grid = Some(p.grid);
-        o.support = Some(p.support);
-        o.beta = Some(p.beta);
-        o.window = p.window;
-        return EwaldPlan::new(bx, kind, o);
-    }
-    let plan = EwaldPlan::new(bx, kind, opts.clone())?;
-    if let Ok(mut c) = PARAM_CACHE.lock() {
-        if c.len() >= PARAM_CACHE_LEN {
-            c.remove(0);
-        }
-        c.push((*bx, kind, opts, plan.params().clone()));
-    }
-    Ok(plan)
+    let p = cached_params(bx, kind, &opts)?;
+    let mut o = opts;
+    o.xi = Some(p.xi);
+    o.r_c = Some(p.r_c);
+    o.grid = Some(p.grid);
+    o.support = Some(p.support);
+    o.beta = Some(p.beta);
+    o.window = p.window;
+    EwaldPlan::new(bx, kind, o)
 }
+
+/// The options of the Fast backend's plan for `kind`: `xi` is [`XI_FACTOR`] times the one hemobim-fmm
+/// chooses for `opts` (module docs, "Real space": its cost model prices real-space pairs that the
+/// correction rows no longer pay at apply time, so a smaller `xi`, i.e. a coarser grid and a longer cutoff,
+/// is cheaper here).
+fn split_options(
+    bx: &PeriodicBox,
+    kind: KernelKind,
+    opts: &EwaldOptions,
+) -> hemobim_fmm::Result<EwaldOptions> {
+    let p = cached_params(bx, kind, opts)?;
+    let mut o = opts.clone();
+    o.xi = Some(XI_FACTOR * p.xi);
+    Ok(o)
+}
+
+/// Factor on hemobim-fmm's `xi` for the Fast backend's plans ([`split_options`]). Measured on 10 RBCs at
+/// 1e-6 (module docs, "Real space"): 1.0, 0.8, 0.65 give 3.29, 2.62, 1.93 CPU s per solve and 18.5, 25.0,
+/// 38.5 s of correction rows (machine at load 25); 0.8 trades a third more setup for a fifth off the solve.
+const XI_FACTOR: f64 = 0.8;
 
 /// Looser tolerances of the relaxed Ewald plans, as multiples of the requested one (module docs,
 /// "Inexact products"); levels above [`super::system::MAX_RELAXED_ACCURACY`] are not planned.
@@ -365,13 +421,21 @@ impl Fast {
             let q = p.plan.params();
             tracing::debug!(kernel = ?kind, tolerance = p.plan.options().tolerance, xi = q.xi,
                 r_c = q.r_c, grid = ?q.grid, support = q.support,
+                plan_mib = p.plan.memory_bytes() as f64 / 1048576.0,
+                points_mib = p.prep.memory_bytes() as f64 / 1048576.0,
                 seconds = t.elapsed().as_secs_f64(), "bim fast: Ewald plan, points prepared");
             Ok(p)
         };
-        let sl_plan = plan(KernelKind::Stokeslet, opts.clone())?;
+        let sl_plan = plan(
+            KernelKind::Stokeslet,
+            split_options(&bx, KernelKind::Stokeslet, &opts).map_err(fmm_err)?,
+        )?;
         let any_dl = double_layer.iter().any(|d| *d);
         let dl_plan = if any_dl {
-            Some(plan(KernelKind::Stresslet, opts.clone())?)
+            Some(plan(
+                KernelKind::Stresslet,
+                split_options(&bx, KernelKind::Stresslet, &opts).map_err(fmm_err)?,
+            )?)
         } else {
             None
         };
@@ -419,48 +483,54 @@ impl Fast {
                 a.max(*b)
             });
         let bins = FaceBins::new(geometry, &bx, reach);
-        let rows: Vec<CorrectionRow> = (0..n)
-            .into_par_iter()
-            .map_init(
-                || vec![u32::MAX; n],
-                |slots, t| {
-                    corrections(
-                        geometry,
-                        &bx,
-                        near,
-                        &zone,
-                        &rule,
-                        &bins,
-                        double_layer,
-                        Some(&real),
-                        slots,
-                        t,
-                    )
-                },
-            )
-            .collect();
         let mut corr = Corrections {
             offsets: Vec::with_capacity(n + 1),
             ..Default::default()
         };
-        let total: usize = rows.iter().map(|r| r.len()).sum();
-        corr.sources.reserve_exact(total);
-        corr.single.reserve_exact(total);
-        if any_dl {
-            corr.double.reserve_exact(total);
-        }
         corr.offsets.push(0);
-        for row in rows {
-            for (s, sl, dl) in row {
-                corr.sources.push(s);
-                corr.single.push(sl);
-                if any_dl {
-                    corr.double.push(dl);
+        // In chunks of targets, so that the rows are held twice (as rows and compressed) for one chunk only.
+        for chunk in (0..n).step_by(ROW_CHUNK) {
+            let rows: Vec<CorrectionRow> = (chunk..(chunk + ROW_CHUNK).min(n))
+                .into_par_iter()
+                .map_init(
+                    || vec![u32::MAX; n],
+                    |slots, t| {
+                        corrections(
+                            geometry,
+                            &bx,
+                            near,
+                            &zone,
+                            &rule,
+                            &bins,
+                            double_layer,
+                            Some(&real),
+                            slots,
+                            t,
+                        )
+                    },
+                )
+                .collect();
+            for row in rows {
+                for (s, sl, dl) in row {
+                    corr.sources.push(s);
+                    corr.single.push(sl);
+                    if any_dl {
+                        corr.double.push(dl);
+                    }
                 }
+                corr.offsets.push(corr.sources.len());
             }
-            corr.offsets.push(corr.sources.len());
         }
+        corr.sources.shrink_to_fit();
+        corr.single.shrink_to_fit();
+        corr.double.shrink_to_fit();
         let corrections_s = t_corr.elapsed().as_secs_f64();
+        tracing::debug!(
+            pairs = corr.sources.len(),
+            mib = corr.bytes() as f64 / 1048576.0,
+            seconds = corrections_s,
+            "bim fast: correction rows (near field and Ewald real space)"
+        );
         let mut fast = Self {
             n,
             object_of,
