@@ -1034,6 +1034,32 @@ fn corrections(
             real_space_blocks(
                 rs, &corners, face.area, n, x0, rule, want_dl, &mut s_blk, &mut d_blk,
             );
+            // In a box shorter than twice the reach, further images of the face lie within the cutoff
+            // too (the plan's real-space sum takes every image within r_c).
+            let lmin = bx.lengths.iter().cloned().fold(f64::MAX, f64::min);
+            let reach = rs.reach() + face_radius;
+            if reach > 0.5 * lmin {
+                let k: [i64; 3] =
+                    std::array::from_fn(|d| (reach / bx.lengths[d]).ceil() as i64 + 1);
+                for m0 in -k[0]..=k[0] {
+                    for m1 in -k[1]..=k[1] {
+                        for m2 in -k[2]..=k[2] {
+                            if (m0, m1, m2) == (0, 0, 0) {
+                                continue;
+                            }
+                            let m = [m0 as f64, m1 as f64, m2 as f64];
+                            let p: [f64; 3] = std::array::from_fn(|d| m[d] * bx.lengths[d]);
+                            if dist(add(centroid, p), x0) >= reach {
+                                continue;
+                            }
+                            let img = corners.map(|c| add(c, p));
+                            real_space_blocks(
+                                rs, &img, face.area, n, x0, rule, want_dl, &mut s_blk, &mut d_blk,
+                            );
+                        }
+                    }
+                }
+            }
         }
         if !is_near {
             for a in 0..3 {
@@ -1129,20 +1155,18 @@ fn real_space_blocks(
                 }
             }
         }
-        if let Some((xi_d, rc_d)) = rs.dl.filter(|_| want_dl) {
-            if d < rc_d {
-                let t = hemobim_fmm::kernels::stresslet::real_space(r, xi_d);
-                let mut tn = [[0.0; 3]; 3];
-                for (i, row) in tn.iter_mut().enumerate() {
-                    for (j, v) in row.iter_mut().enumerate() {
-                        *v = t[i][j][0] * n[0] + t[i][j][1] * n[1] + t[i][j][2] * n[2];
-                    }
+        if let Some((xi_d, _)) = rs.dl.filter(|&(_, rc)| want_dl && d < rc) {
+            let t = hemobim_fmm::kernels::stresslet::real_space(r, xi_d);
+            let mut tn = [[0.0; 3]; 3];
+            for (i, row) in tn.iter_mut().enumerate() {
+                for (j, v) in row.iter_mut().enumerate() {
+                    *v = t[i][j][0] * n[0] + t[i][j][1] * n[1] + t[i][j][2] * n[2];
                 }
-                for a in 0..3 {
-                    for i in 0..3 {
-                        for j in 0..3 {
-                            d_blk[a][i][j] += w * p[a] * tn[i][j];
-                        }
+            }
+            for a in 0..3 {
+                for i in 0..3 {
+                    for j in 0..3 {
+                        d_blk[a][i][j] += w * p[a] * tn[i][j];
                     }
                 }
             }
