@@ -62,6 +62,10 @@ impl std::fmt::Debug for Fft3d {
 /// Planes per parallel task in the inverse transpose (a cache line holds 4 complex numbers).
 const XB: usize = 4;
 
+/// x-lines per task in [`Fft3d::forward_x_visit`] (16 lines of 16 bytes per x: a contiguous read of
+/// 256 bytes from each x-row of the intermediate buffer).
+pub const LINES: usize = 16;
+
 impl Fft3d {
     /// Plans the transforms of an `m` grid.
     pub fn new(m: [usize; 3]) -> Self {
@@ -98,6 +102,30 @@ impl Fft3d {
         a: &mut [Complex64],
         b: &mut [Complex64],
     ) {
+        let [m1, m2, _] = self.m;
+        let mzc = self.mzc;
+        self.forward_zy(g, real, a);
+        let a = &*a;
+        b.par_chunks_mut(mzc * m1).enumerate().for_each(|(y, bc)| {
+            // tiles of XB x-rows: XB read streams, XB consecutive writes per kz
+            for x0 in (0..m1).step_by(XB) {
+                let nx = XB.min(m1 - x0);
+                for kz in 0..mzc {
+                    for i in 0..nx {
+                        bc[kz * m1 + x0 + i] = a[((x0 + i) * m2 + y) * mzc + kz];
+                    }
+                }
+            }
+        });
+        let fs = self.fx.get_inplace_scratch_len();
+        b.par_chunks_mut(m1 * 16).for_each(|c| {
+            with_scratch(0, fs, |_, scr| self.fx.process_with_scratch(c, scr));
+        });
+    }
+
+    /// The first two stages of [`Fft3d::forward`]: the z (real-to-complex) and y transforms of the main
+    /// region of the padded real grid (destroyed) into `a`, laid out `[x][y][kz]`.
+    pub fn forward_zy(&self, g: &GridGeometry, real: &mut [f64], a: &mut [Complex64]) {
         let [m1, m2, m3] = self.m;
         let mzc = self.mzc;
         let plane_p = g.plane();
@@ -124,22 +152,48 @@ impl Fft3d {
                     transpose::transpose(tmp, ap, m2, mzc);
                 });
             });
-        let a = &*a;
-        b.par_chunks_mut(mzc * m1).enumerate().for_each(|(y, bc)| {
-            // tiles of XB x-rows: XB read streams, XB consecutive writes per kz
-            for x0 in (0..m1).step_by(XB) {
-                let nx = XB.min(m1 - x0);
-                for kz in 0..mzc {
-                    for i in 0..nx {
-                        bc[kz * m1 + x0 + i] = a[((x0 + i) * m2 + y) * mzc + kz];
-                    }
-                }
-            }
-        });
+    }
+
+    /// The last stage of [`Fft3d::forward`] for several grids at once, without writing their spectra:
+    /// the x transforms of the lines `l = y mzc + kz` of each `zy[j]` (made by [`Fft3d::forward_zy`])
+    /// are done in a per-thread buffer, [`LINES`] lines at a time, and handed to
+    /// `visit(l0, lines, outs)`, where `lines[(j * n + i) * m1 + x]` is mode `x` of line `l0 + i` of
+    /// grid `j` (`n = outs[0].len() / m1` lines) and `outs` are the matching chunks of the three
+    /// spectra `out` (layout `[y][kz][x]`, as `forward`'s `b`).
+    pub fn forward_x_visit<F>(&self, zy: &[&[Complex64]], out: &mut [Vec<Complex64>], visit: F)
+    where
+        F: Fn(usize, &[Complex64], [&mut [Complex64]; 3]) + Sync,
+    {
+        let [m1, m2, _] = self.m;
+        let mzc = self.mzc;
+        let nl = m2 * mzc;
+        let k = zy.len();
         let fs = self.fx.get_inplace_scratch_len();
-        b.par_chunks_mut(m1 * 16).for_each(|c| {
-            with_scratch(0, fs, |_, scr| self.fx.process_with_scratch(c, scr));
-        });
+        let (o0, rest) = out.split_at_mut(1);
+        let (o1, o2) = rest.split_at_mut(1);
+        let cs = LINES * m1;
+        o0[0]
+            .par_chunks_mut(cs)
+            .zip(o1[0].par_chunks_mut(cs))
+            .zip(o2[0].par_chunks_mut(cs))
+            .enumerate()
+            .for_each(|(c, ((c0, c1), c2))| {
+                let l0 = c * LINES;
+                let n = c0.len() / m1;
+                with_scratch(k * n * m1, fs, |lines, scr| {
+                    for (j, src) in zy.iter().enumerate() {
+                        let dst = &mut lines[j * n * m1..(j + 1) * n * m1];
+                        for x in 0..m1 {
+                            let row = &src[x * nl + l0..x * nl + l0 + n];
+                            for (i, v) in row.iter().enumerate() {
+                                dst[i * m1 + x] = *v;
+                            }
+                        }
+                        self.fx.process_with_scratch(dst, scr);
+                    }
+                    visit(l0, lines, [c0, c1, c2]);
+                });
+            });
     }
 
     /// Inverse transform of the spectrum `b` (destroyed) into the main region of the padded real grid,

@@ -142,48 +142,63 @@ impl KSpace {
             });
     }
 
-    /// Adds the contribution of one symmetric dipole component `c` (layout `[xx, yy, zz, xy, xz, yz]`)
-    /// with spectrum `g` to the three velocity spectra `out` of the stresslet: the part of
-    /// [`Self::scale_stresslet`] that is linear in that component, so that summing over the six
-    /// components gives the same result with one work spectrum instead of six.
-    pub fn accumulate_stresslet(&self, c: usize, g: &[Complex64], out: &mut [Vec<Complex64>]) {
-        let [m1, _, _] = self.m;
+    /// The stresslet's velocity spectra on the x-lines `l0..l0 + n` (`l = y mzc + kz`) from the
+    /// spectra of the symmetric dipole components `comps` (layout `[xx, yy, zz, xy, xz, yz]`):
+    /// `lines[(j * n + i) * m1 + x]` is mode `x` of line `l0 + i` of component `comps[j]`, and `outs`
+    /// (three chunks of `n m1` modes) receive the part of [`Self::scale_stresslet`] that is linear in
+    /// those components, added to them, or written when `first`. Summed over a partition of the six
+    /// components it equals [`Self::scale_stresslet`] (the same linear map).
+    pub fn stresslet_lines(
+        &self,
+        comps: &[usize],
+        l0: usize,
+        lines: &[Complex64],
+        outs: [&mut [Complex64]; 3],
+        first: bool,
+    ) {
+        let m1 = self.m[0];
         let mzc = self.mzc;
-        let (o0, rest) = out.split_at_mut(1);
-        let (o1, o2) = rest.split_at_mut(1);
-        let cs = mzc * m1;
-        let mut unit = [0.0; 6];
-        unit[c] = 1.0;
-        g.par_chunks(cs)
-            .zip(o0[0].par_chunks_mut(cs))
-            .zip(o1[0].par_chunks_mut(cs))
-            .zip(o2[0].par_chunks_mut(cs))
-            .enumerate()
-            .for_each(|(y, (((gc, c0), c1), c2))| {
-                for z in 0..mzc {
-                    for x in 0..m1 {
-                        let i = z * m1 + x;
-                        let (cf, k, k2) = self.coef(x, y, z);
-                        // B(k) e_c, real; times i cf g
-                        let b = stresslet::fourier_sym_unscaled(k, k2, unit);
-                        let v = gc[i] * cf;
-                        let iv = Complex64::new(-v.im, v.re);
-                        c0[i] += iv * b[0];
-                        c1[i] += iv * b[1];
-                        c2[i] += iv * b[2];
-                    }
+        let [c0, c1, c2] = outs;
+        let n = c0.len() / m1;
+        for i in 0..n {
+            let l = l0 + i;
+            let (y, z) = (l / mzc, l % mzc);
+            for x in 0..m1 {
+                let (cf, k, k2) = self.coef(x, y, z);
+                let mut qr = [0.0; 6];
+                let mut qi = [0.0; 6];
+                for (j, &c) in comps.iter().enumerate() {
+                    let v = lines[(j * n + i) * m1 + x];
+                    qr[c] = v.re;
+                    qi[c] = v.im;
                 }
-            });
+                let re = stresslet::fourier_sym_unscaled(k, k2, qr);
+                let im = stresslet::fourier_sym_unscaled(k, k2, qi);
+                // i cf (re + i im) = cf (-im + i re)
+                let o = i * m1 + x;
+                let v = [0, 1, 2].map(|d| Complex64::new(-im[d] * cf, re[d] * cf));
+                if first {
+                    c0[o] = v[0];
+                    c1[o] = v[1];
+                    c2[o] = v[2];
+                } else {
+                    c0[o] += v[0];
+                    c1[o] += v[1];
+                    c2[o] += v[2];
+                }
+            }
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use super::super::fft3d::LINES;
     use rand::{Rng, SeedableRng};
 
-    /// Accumulating the six dipole components one at a time equals the all-at-once scaling (the same
-    /// linear map; round-off only).
+    /// Accumulating the six dipole components two at a time, line chunk by line chunk, equals the
+    /// all-at-once scaling (the same linear map; round-off only).
     #[test]
     fn accumulated_stresslet_equals_scaled() {
         let bx = PeriodicBox::new([1.0, 1.5, 2.0]).unwrap();
@@ -200,9 +215,27 @@ mod tests {
             .collect();
         let mut all = q.clone();
         ks.scale_stresslet(&mut all);
+        // the plan's order: components in pairs, lines in chunks of `LINES`, the first pair written
+        let m1 = m[0];
         let mut acc = vec![vec![Complex64::default(); len]; 3];
-        for (c, g) in q.iter().enumerate() {
-            ks.accumulate_stresslet(c, g, &mut acc);
+        for (p, pair) in [[0, 1], [2, 3], [4, 5]].iter().enumerate() {
+            let (a0, rest) = acc.split_at_mut(1);
+            let (a1, a2) = rest.split_at_mut(1);
+            let cs = LINES * m1;
+            for (c, ((o0, o1), o2)) in a0[0]
+                .chunks_mut(cs)
+                .zip(a1[0].chunks_mut(cs))
+                .zip(a2[0].chunks_mut(cs))
+                .enumerate()
+            {
+                let n = o0.len() / m1;
+                let l0 = c * LINES;
+                let mut lines = Vec::new();
+                for &comp in pair {
+                    lines.extend_from_slice(&q[comp][l0 * m1..(l0 + n) * m1]);
+                }
+                ks.stresslet_lines(pair, l0, &lines, [o0, o1, o2], p == 0);
+            }
         }
         let scale = all[..3]
             .iter()

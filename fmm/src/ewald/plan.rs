@@ -9,7 +9,6 @@
 
 use std::time::Instant;
 
-use rayon::prelude::{ParallelIterator, ParallelSliceMut};
 use rustfft::num_complex::Complex64;
 
 use super::StressletZeroMode;
@@ -143,7 +142,7 @@ impl EwaldPlan {
         let fft = Fft3d::new(params.grid);
         let ks = KSpace::new(bx, params.grid, params.xi, &window);
         // the Stokeslet's three force spectra are scaled in place; the stresslet's six dipole
-        // components go one at a time through a work spectrum into three velocity spectra
+        // components go two at a time through `a` and a fourth spectrum into three velocity spectra
         let ncomp = match kernel {
             KernelKind::Stokeslet => 3,
             KernelKind::Stresslet => 4,
@@ -543,51 +542,55 @@ impl EwaldPlan {
         let g = self.geom;
         let ns = src_w.len();
         self.qbuf.resize(ns, 0.0);
-        let ncomp = match normals {
-            None => 3,
-            Some(_) => 6,
-        };
-        if normals.is_some() {
-            for v in &mut self.b[..3] {
-                v.par_chunks_mut(1 << 16)
-                    .for_each(|c| c.fill(Complex64::default()));
-            }
-        }
-        for c in 0..ncomp {
-            let t = Instant::now();
-            let order = &src_w.order;
-            match normals {
-                None => {
-                    for (q, &o) in self.qbuf.iter_mut().zip(order) {
+        match normals {
+            None => {
+                for c in 0..3 {
+                    let t = Instant::now();
+                    for (q, &o) in self.qbuf.iter_mut().zip(&src_w.order) {
                         *q = forces[o as usize][c];
                     }
+                    spread(&g, src_w, &self.qbuf, &mut self.real);
+                    fold(&g, &mut self.real);
+                    tm.spreading += t.elapsed().as_secs_f64();
+                    let t = Instant::now();
+                    self.fft
+                        .forward(&g, &mut self.real, &mut self.a, &mut self.b[c]);
+                    tm.fft += t.elapsed().as_secs_f64();
                 }
-                Some(n) => {
-                    for (q, &o) in self.qbuf.iter_mut().zip(order) {
-                        let o = o as usize;
-                        *q = stresslet::symmetric_dipole(forces[o], n[o])[c];
-                    }
-                }
-            }
-            spread(&g, src_w, &self.qbuf, &mut self.real);
-            fold(&g, &mut self.real);
-            tm.spreading += t.elapsed().as_secs_f64();
-            let t = Instant::now();
-            let dst = if normals.is_some() { 3 } else { c };
-            self.fft
-                .forward(&g, &mut self.real, &mut self.a, &mut self.b[dst]);
-            tm.fft += t.elapsed().as_secs_f64();
-            if normals.is_some() {
                 let t = Instant::now();
-                let (out3, work) = self.b.split_at_mut(3);
-                self.ks.accumulate_stresslet(c, &work[0], out3);
+                self.ks.scale_stokeslet(&mut self.b);
                 tm.kspace += t.elapsed().as_secs_f64();
             }
-        }
-        if normals.is_none() {
-            let t = Instant::now();
-            self.ks.scale_stokeslet(&mut self.b);
-            tm.kspace += t.elapsed().as_secs_f64();
+            Some(n) => {
+                // the six dipole components two at a time: z and y transforms into `a` and `b[3]`,
+                // then the x transforms of both line by line chunk, scaled straight into the three
+                // velocity spectra `b[0..3]` (written by the first pair), so that no dipole spectrum
+                // is stored whole
+                for (p, pair) in [[0usize, 1], [2, 3], [4, 5]].iter().enumerate() {
+                    for (j, &c) in pair.iter().enumerate() {
+                        let t = Instant::now();
+                        for (q, &o) in self.qbuf.iter_mut().zip(&src_w.order) {
+                            let o = o as usize;
+                            *q = stresslet::symmetric_dipole(forces[o], n[o])[c];
+                        }
+                        spread(&g, src_w, &self.qbuf, &mut self.real);
+                        fold(&g, &mut self.real);
+                        tm.spreading += t.elapsed().as_secs_f64();
+                        let t = Instant::now();
+                        let zy = if j == 0 { &mut self.a } else { &mut self.b[3] };
+                        self.fft.forward_zy(&g, &mut self.real, zy);
+                        tm.fft += t.elapsed().as_secs_f64();
+                    }
+                    let t = Instant::now();
+                    let (out3, work) = self.b.split_at_mut(3);
+                    let ks = &self.ks;
+                    self.fft
+                        .forward_x_visit(&[&self.a, &work[0]], out3, |l0, lines, outs| {
+                            ks.stresslet_lines(pair, l0, lines, outs, p == 0)
+                        });
+                    tm.kspace += t.elapsed().as_secs_f64();
+                }
+            }
         }
         let pw = tgt_w.unwrap_or(src_w);
         self.gbuf.resize(pw.len(), 0.0);
