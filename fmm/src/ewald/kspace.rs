@@ -150,7 +150,89 @@ impl KSpace {
     /// components it equals [`Self::scale_stresslet`] (the same linear map).
     pub fn stresslet_lines(
         &self,
-        comps: &[usize],
+        comps: [usize; 2],
+        l0: usize,
+        lines: &[Complex64],
+        outs: [&mut [Complex64]; 3],
+        first: bool,
+    ) {
+        match comps {
+            [0, 1] => self.stresslet_lines_c::<0, 1>(l0, lines, outs, first),
+            [2, 3] => self.stresslet_lines_c::<2, 3>(l0, lines, outs, first),
+            [4, 5] => self.stresslet_lines_c::<4, 5>(l0, lines, outs, first),
+            [a, b] => {
+                // any other pair: the same map, by the general components
+                self.stresslet_lines_any(a, b, l0, lines, outs, first)
+            }
+        }
+    }
+
+    /// [`Self::stresslet_lines`] for the components `A`, `B` known at compile time (the zero entries
+    /// of the dipole fold away); the per-line factors are taken out of the x loop.
+    #[inline(always)]
+    fn stresslet_lines_c<const A: usize, const B: usize>(
+        &self,
+        l0: usize,
+        lines: &[Complex64],
+        outs: [&mut [Complex64]; 3],
+        first: bool,
+    ) {
+        let m1 = self.m[0];
+        let mzc = self.mzc;
+        let [c0, c1, c2] = outs;
+        let n = c0.len() / m1;
+        let f0 = 8.0 * std::f64::consts::PI * self.inv_v;
+        let i4x = 1.0 / (4.0 * self.xi * self.xi);
+        for i in 0..n {
+            let l = l0 + i;
+            let (y, z) = (l / mzc, l % mzc);
+            let (ky, kz) = (self.k[1][y], self.k[2][z]);
+            let kyz2 = ky * ky + kz * kz;
+            let eyz = f0 * self.e[1][y] * self.e[2][z];
+            let la = &lines[i * m1..(i + 1) * m1];
+            let lb = &lines[(n + i) * m1..(n + i + 1) * m1];
+            let o0 = &mut c0[i * m1..(i + 1) * m1];
+            let o1 = &mut c1[i * m1..(i + 1) * m1];
+            let o2 = &mut c2[i * m1..(i + 1) * m1];
+            for x in 0..m1 {
+                let kx = self.k[0][x];
+                let k2 = kx * kx + kyz2;
+                let cf = if k2 == 0.0 {
+                    0.0
+                } else {
+                    (1.0 + k2 * i4x) * eyz * self.e[0][x] / (k2 * k2)
+                };
+                let k = [kx, ky, kz];
+                let mut qr = [0.0; 6];
+                let mut qi = [0.0; 6];
+                qr[A] = la[x].re;
+                qi[A] = la[x].im;
+                qr[B] = lb[x].re;
+                qi[B] = lb[x].im;
+                let re = stresslet::fourier_sym_unscaled(k, k2, qr);
+                let im = stresslet::fourier_sym_unscaled(k, k2, qi);
+                // i cf (re + i im) = cf (-im + i re)
+                let v0 = Complex64::new(-im[0] * cf, re[0] * cf);
+                let v1 = Complex64::new(-im[1] * cf, re[1] * cf);
+                let v2 = Complex64::new(-im[2] * cf, re[2] * cf);
+                if first {
+                    o0[x] = v0;
+                    o1[x] = v1;
+                    o2[x] = v2;
+                } else {
+                    o0[x] += v0;
+                    o1[x] += v1;
+                    o2[x] += v2;
+                }
+            }
+        }
+    }
+
+    /// [`Self::stresslet_lines`] for any two components `a`, `b` (not used by the plan).
+    fn stresslet_lines_any(
+        &self,
+        a: usize,
+        b: usize,
         l0: usize,
         lines: &[Complex64],
         outs: [&mut [Complex64]; 3],
@@ -167,14 +249,13 @@ impl KSpace {
                 let (cf, k, k2) = self.coef(x, y, z);
                 let mut qr = [0.0; 6];
                 let mut qi = [0.0; 6];
-                for (j, &c) in comps.iter().enumerate() {
+                for (j, c) in [a, b].into_iter().enumerate() {
                     let v = lines[(j * n + i) * m1 + x];
-                    qr[c] = v.re;
-                    qi[c] = v.im;
+                    qr[c] += v.re;
+                    qi[c] += v.im;
                 }
                 let re = stresslet::fourier_sym_unscaled(k, k2, qr);
                 let im = stresslet::fourier_sym_unscaled(k, k2, qi);
-                // i cf (re + i im) = cf (-im + i re)
                 let o = i * m1 + x;
                 let v = [0, 1, 2].map(|d| Complex64::new(-im[d] * cf, re[d] * cf));
                 if first {
@@ -193,8 +274,8 @@ impl KSpace {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
     use super::super::fft3d::LINES;
+    use super::*;
     use rand::{Rng, SeedableRng};
 
     /// Accumulating the six dipole components two at a time, line chunk by line chunk, equals the
@@ -215,36 +296,39 @@ mod tests {
             .collect();
         let mut all = q.clone();
         ks.scale_stresslet(&mut all);
-        // the plan's order: components in pairs, lines in chunks of `LINES`, the first pair written
+        // the plan's order (components in pairs, lines in chunks of `LINES`, the first pair written),
+        // then a general pair order through `stresslet_lines_any`
         let m1 = m[0];
-        let mut acc = vec![vec![Complex64::default(); len]; 3];
-        for (p, pair) in [[0, 1], [2, 3], [4, 5]].iter().enumerate() {
-            let (a0, rest) = acc.split_at_mut(1);
-            let (a1, a2) = rest.split_at_mut(1);
-            let cs = LINES * m1;
-            for (c, ((o0, o1), o2)) in a0[0]
-                .chunks_mut(cs)
-                .zip(a1[0].chunks_mut(cs))
-                .zip(a2[0].chunks_mut(cs))
-                .enumerate()
-            {
-                let n = o0.len() / m1;
-                let l0 = c * LINES;
-                let mut lines = Vec::new();
-                for &comp in pair {
-                    lines.extend_from_slice(&q[comp][l0 * m1..(l0 + n) * m1]);
+        for order in [[[0, 1], [2, 3], [4, 5]], [[5, 0], [3, 1], [2, 4]]] {
+            let mut acc = vec![vec![Complex64::default(); len]; 3];
+            for (p, pair) in order.iter().enumerate() {
+                let (a0, rest) = acc.split_at_mut(1);
+                let (a1, a2) = rest.split_at_mut(1);
+                let cs = LINES * m1;
+                for (c, ((o0, o1), o2)) in a0[0]
+                    .chunks_mut(cs)
+                    .zip(a1[0].chunks_mut(cs))
+                    .zip(a2[0].chunks_mut(cs))
+                    .enumerate()
+                {
+                    let n = o0.len() / m1;
+                    let l0 = c * LINES;
+                    let mut lines = Vec::new();
+                    for &comp in pair {
+                        lines.extend_from_slice(&q[comp][l0 * m1..(l0 + n) * m1]);
+                    }
+                    ks.stresslet_lines(*pair, l0, &lines, [o0, o1, o2], p == 0);
                 }
-                ks.stresslet_lines(pair, l0, &lines, [o0, o1, o2], p == 0);
             }
-        }
-        let scale = all[..3]
-            .iter()
-            .flatten()
-            .map(|v| v.norm())
-            .fold(0.0, f64::max);
-        for j in 0..3 {
-            for i in 0..len {
-                assert!((all[j][i] - acc[j][i]).norm() <= 1e-13 * scale);
+            let scale = all[..3]
+                .iter()
+                .flatten()
+                .map(|v| v.norm())
+                .fold(0.0, f64::max);
+            for j in 0..3 {
+                for i in 0..len {
+                    assert!((all[j][i] - acc[j][i]).norm() <= 1e-13 * scale);
+                }
             }
         }
     }

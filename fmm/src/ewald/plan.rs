@@ -586,7 +586,7 @@ impl EwaldPlan {
                     let ks = &self.ks;
                     self.fft
                         .forward_x_visit(&[&self.a, &work[0]], out3, |l0, lines, outs| {
-                            ks.stresslet_lines(pair, l0, lines, outs, p == 0)
+                            ks.stresslet_lines(*pair, l0, lines, outs, p == 0)
                         });
                     tm.kspace += t.elapsed().as_secs_f64();
                 }
