@@ -34,9 +34,10 @@ pub struct PhaseTimings {
     pub weights: f64,
     /// Spreading and folding.
     pub spreading: f64,
-    /// Forward and inverse FFTs.
+    /// Forward and inverse FFTs (for the stresslet without the x transforms of the forward ones).
     pub fft: f64,
-    /// k-space scaling.
+    /// k-space scaling (for the stresslet it includes the x transforms of the forward FFTs, which are
+    /// fused with it, [`super::fft3d::Fft3d::forward_x_visit`]).
     pub kspace: f64,
     /// Unfolding and gathering.
     pub gathering: f64,
