@@ -150,8 +150,12 @@ const SAFETY: f64 = 0.5;
 /// N = 1e6, tolerance 1e-6, uniform, 2 threads, 2026-12-14 01:25 UTC, load average 20: real space 4.5 s,
 /// spreading + gathering 4.5 s, FFT 7.7 s, weights 1.65 s, grid 320^3, P = 8): a pair costs about 37 FFT
 /// point-logs (was 80 before the SIMD code), a grid update 1.0 (was 1.6). The stresslet's pair costs
-/// 1.3 Stokeslet pairs.
-const COST_PAIR: f64 = 20.0;
+/// 1.3 Stokeslet pairs. `COST_PAIR` was then tuned on an idle machine (2026-12-14 02:30 UTC, load 1.9, same
+/// command, 2 threads, Stokeslet / stresslet apply in s at N = 1e5 and 1e6):
+/// 20 -> 0.352 / 0.597, 3.44 / 5.61 (grid 320^3, peak 1865 MiB);
+/// 10 -> 0.358 / 0.481, 3.33 / 5.50 (grid 240^3, 978 MiB);
+/// 14 -> 0.345 / 0.493, 3.25 / 5.14 (grid 288^3, 1371 MiB), the fastest and kept.
+const COST_PAIR: f64 = 14.0;
 const COST_CANDIDATE: f64 = 0.14;
 const COST_GRID_UPDATE: f64 = 0.55;
 const COST_FFT: f64 = 0.55;
