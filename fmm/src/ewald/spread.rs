@@ -129,24 +129,40 @@ impl PointWeights {
         }
         self.base.resize(n, [0; 3]);
         self.w.resize(n * 3 * p, 0.0);
-        let half = 0.5 * p as f64;
         let order = &self.order;
+        let wide = wide_available();
         self.base
             .par_chunks_mut(1024)
             .zip(self.w.par_chunks_mut(1024 * 3 * p))
             .enumerate()
             .for_each(|(c, (bch, wch))| {
-                for (k, b) in bch.iter_mut().enumerate() {
-                    let x = points[order[c * 1024 + k] as usize];
-                    let ws = &mut wch[k * 3 * p..(k + 1) * 3 * p];
-                    for d in 0..3 {
-                        let (i0, t) = lo(x[d], d);
-                        b[d] = (i0 + g.off as i64) as u32;
-                        for j in 0..p {
-                            ws[d * p + j] = win.psi(((i0 + j as i64) as f64 - t) / half);
+                let ch = WeightChunk {
+                    bx,
+                    g,
+                    win,
+                    points,
+                    order: &order[c * 1024..c * 1024 + bch.len()],
+                };
+                macro_rules! dispatch {
+                    ($($p:literal),*) => {
+                        match p {
+                            $($p => {
+                                #[cfg(target_arch = "x86_64")]
+                                if wide {
+                                    // SAFETY: `wide` is true only when the CPU has AVX-512F, AVX2
+                                    // and FMA (`wide_available`), the target features of
+                                    // `weights_chunk_wide`, whose body is safe code.
+                                    unsafe { weights_chunk_wide::<$p>(&ch, bch, wch) };
+                                    return;
+                                }
+                                let _ = wide;
+                                weights_chunk::<$p>(&ch, bch, wch);
+                            })*
+                            _ => unreachable!("support checked at plan time"),
                         }
-                    }
+                    };
                 }
+                dispatch!(3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16);
             });
     }
 
@@ -167,6 +183,53 @@ impl PointWeights {
             + self.order.capacity() * 4
             + self.slab_start.capacity() * 8
             + self.keys.capacity() * 16
+    }
+}
+
+/// What the weights of one chunk of sorted points read.
+struct WeightChunk<'a> {
+    bx: &'a PeriodicBox,
+    g: &'a GridGeometry,
+    win: &'a Window,
+    points: &'a [[f64; 3]],
+    /// Original indices of the chunk's sorted points.
+    order: &'a [u32],
+}
+
+/// [`weights_chunk`] compiled for AVX-512.
+///
+/// # Safety
+/// The CPU must support AVX-512F, AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx2,fma")]
+unsafe fn weights_chunk_wide<const P: usize>(
+    ch: &WeightChunk<'_>,
+    base: &mut [[u32; 3]],
+    w: &mut [f64],
+) {
+    weights_chunk::<P>(ch, base, w)
+}
+
+/// The first support points `base` and the `3 P` weights `w` of the chunk's points: per dimension,
+/// the point at `t` grid spacings (wrapped into `[0, m)`) has its first support point at
+/// `i0 = ceil(t - P/2)` and the weights `psi((i0 + j - t)/(P/2))`, `j < P`
+/// ([`Window::weights_row`], vectorised over `j`).
+#[inline(always)]
+fn weights_chunk<const P: usize>(ch: &WeightChunk<'_>, base: &mut [[u32; 3]], w: &mut [f64]) {
+    let g = ch.g;
+    let half = 0.5 * P as f64;
+    for ((b, &o), ws) in base.iter_mut().zip(ch.order).zip(w.chunks_exact_mut(3 * P)) {
+        let x = ch.points[o as usize];
+        for d in 0..3 {
+            let mut t = x[d].rem_euclid(ch.bx.lengths[d]) / g.h[d];
+            if t >= g.m[d] as f64 {
+                t -= g.m[d] as f64;
+            }
+            let i0 = (t - half).ceil();
+            b[d] = (i0 as i64 + g.off as i64) as u32;
+            let row: &mut [f64; P] = (&mut ws[d * P..(d + 1) * P]).try_into().unwrap();
+            ch.win.weights_row::<P>(i0, t, row);
+        }
     }
 }
 
