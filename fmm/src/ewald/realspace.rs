@@ -484,7 +484,9 @@ const BLOCK_CELLS: usize = 2;
 impl RowContext<'_> {
     /// The sums at the targets of the x-planes of cells `BLOCK_CELLS * b0 .. BLOCK_CELLS * b1` into
     /// `res` (their sorted results), split in halves in parallel down to about [`TARGETS_PER_TASK`]
-    /// targets.
+    /// targets: over x-planes of blocks, then within one x-plane of blocks over its y-rows
+    /// ([`Self::rows`]), so that there are enough tasks to balance two or more threads at N = 1e5
+    /// (13 cells per dimension there: 7 x-planes of blocks alone bound 2 threads to 13/7 = 1.86x).
     fn planes(&self, b0: usize, b1: usize, res: &mut [[f64; 3]]) {
         let l = &self.layout;
         let first = |b: usize| self.tstart[l.linear([(BLOCK_CELLS * b).min(l.cells[0]), 0, 0])];
@@ -494,15 +496,60 @@ impl RowContext<'_> {
             rayon::join(|| self.planes(b0, bm, lo), || self.planes(bm, b1, hi));
             return;
         }
-        let base = first(b0);
-        let nb = l.cells.map(|c| c.div_ceil(BLOCK_CELLS));
+        let nb1 = l.cells[1].div_ceil(BLOCK_CELLS);
+        let mut rest = res;
+        for bx in b0..b1 {
+            // the block plane's two cell planes (the second empty when the cells are odd in number)
+            let ix = BLOCK_CELLS * bx;
+            let mid = self.row_start(ix + 1, 0) - self.row_start(ix, 0);
+            let end = first(bx + 1) - first(bx);
+            let (plane, tail) = rest.split_at_mut(end);
+            let (r0, r1) = plane.split_at_mut(mid);
+            self.rows(bx, 0, nb1, r0, r1);
+            rest = tail;
+        }
+    }
+
+    /// Sorted index of the first target of cell row `(ix, iy)` (clipped to the grid of cells: the end
+    /// of the plane or of the list).
+    fn row_start(&self, ix: usize, iy: usize) -> usize {
+        let l = &self.layout;
+        if ix >= l.cells[0] {
+            return self.tstart[l.linear([l.cells[0], 0, 0])];
+        }
+        self.tstart[l.linear([ix, iy.min(l.cells[1]), 0])]
+    }
+
+    /// The sums at the targets of the block rows `by0..by1` of block x-plane `bx`: `r0` and `r1` are
+    /// the results of those rows in the block's first and second cell x-plane. Split in halves in
+    /// parallel down to about [`TARGETS_PER_TASK`] targets.
+    fn rows(&self, bx: usize, by0: usize, by1: usize, r0: &mut [[f64; 3]], r1: &mut [[f64; 3]]) {
+        let ix = BLOCK_CELLS * bx;
+        if by1 - by0 > 1 && r0.len() + r1.len() > TARGETS_PER_TASK {
+            let bm = (by0 + by1) / 2;
+            let (lo0, hi0) = r0.split_at_mut(
+                self.row_start(ix, BLOCK_CELLS * bm) - self.row_start(ix, BLOCK_CELLS * by0),
+            );
+            let (lo1, hi1) = r1.split_at_mut(
+                self.row_start(ix + 1, BLOCK_CELLS * bm)
+                    - self.row_start(ix + 1, BLOCK_CELLS * by0),
+            );
+            rayon::join(
+                || self.rows(bx, by0, bm, lo0, lo1),
+                || self.rows(bx, bm, by1, hi0, hi1),
+            );
+            return;
+        }
+        let base = [
+            self.row_start(ix, BLOCK_CELLS * by0),
+            self.row_start(ix + 1, BLOCK_CELLS * by0),
+        ];
+        let nb2 = self.layout.cells[2].div_ceil(BLOCK_CELLS);
         STAGE.with(|b| {
             let st = &mut *b.borrow_mut();
-            for bx in b0..b1 {
-                for by in 0..nb[1] {
-                    for bz in 0..nb[2] {
-                        self.block([bx, by, bz], st, base, res);
-                    }
+            for by in by0..by1 {
+                for bz in 0..nb2 {
+                    self.block([bx, by, bz], st, base, [&mut *r0, &mut *r1]);
                 }
             }
         });
@@ -510,8 +557,9 @@ impl RowContext<'_> {
 
     /// The sums at the targets of block `b` (cells `BLOCK_CELLS b .. BLOCK_CELLS (b + 1)` per
     /// dimension, clipped to the grid of cells): stages the sources near the block's targets once, then
-    /// sums for each target; `res[t - base]` is target `t`'s result.
-    fn block(&self, b: [usize; 3], st: &mut Stage, base: usize, res: &mut [[f64; 3]]) {
+    /// sums for each target; `res[k][t - base[k]]` is the result of target `t` in the block's cell
+    /// x-plane `k` (0 or 1).
+    fn block(&self, b: [usize; 3], st: &mut Stage, base: [usize; 2], res: [&mut [[f64; 3]]; 2]) {
         let l = &self.layout;
         let c0 = b.map(|v| BLOCK_CELLS * v);
         let c1: [usize; 3] = std::array::from_fn(|d| (c0[d] + BLOCK_CELLS).min(l.cells[d]) - 1);
@@ -555,8 +603,9 @@ impl RowContext<'_> {
                     self.tstart[l.linear([ix, iy, c0[2]])],
                     self.tstart[l.linear([ix, iy, c1[2]]) + 1],
                 );
+                let k = ix - c0[0];
                 for t in t0..t1 {
-                    res[t - base] = self.kernel.target(st, self.tpos[t]);
+                    res[k][t - base[k]] = self.kernel.target(st, self.tpos[t]);
                 }
             }
         }
