@@ -9,6 +9,7 @@
 
 use std::time::Instant;
 
+use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSlice, ParallelSliceMut};
 use rustfft::num_complex::Complex64;
 
 use super::StressletZeroMode;
@@ -24,6 +25,9 @@ use crate::error::{FmmError, Result, check_finite, check_len};
 use crate::kernels::radial::RadialTable;
 use crate::kernels::{KernelKind, stokeslet, stresslet};
 use crate::periodic_box::PeriodicBox;
+
+/// Points per task of the parallel strength loads into the sorted order.
+const LOAD_CHUNK: usize = 4096;
 
 /// Wall-clock seconds of the phases of the last apply.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -542,15 +546,30 @@ impl EwaldPlan {
     ) {
         let g = self.geom;
         let ns = src_w.len();
-        self.qbuf.resize(ns, 0.0);
         match normals {
             None => {
+                // the three force components in the sorted order, loaded in one parallel pass
+                let t = Instant::now();
+                self.qbuf.resize(3 * ns, 0.0);
+                let (q0, rest) = self.qbuf.split_at_mut(ns);
+                let (q1, q2) = rest.split_at_mut(ns);
+                q0.par_chunks_mut(LOAD_CHUNK)
+                    .zip(q1.par_chunks_mut(LOAD_CHUNK))
+                    .zip(q2.par_chunks_mut(LOAD_CHUNK))
+                    .zip(src_w.order.par_chunks(LOAD_CHUNK))
+                    .for_each(|(((a, b), c), ord)| {
+                        for (k, &o) in ord.iter().enumerate() {
+                            let f = forces[o as usize];
+                            a[k] = f[0];
+                            b[k] = f[1];
+                            c[k] = f[2];
+                        }
+                    });
+                tm.spreading += t.elapsed().as_secs_f64();
                 for c in 0..3 {
                     let t = Instant::now();
-                    for (q, &o) in self.qbuf.iter_mut().zip(&src_w.order) {
-                        *q = forces[o as usize][c];
-                    }
-                    spread(&g, src_w, &self.qbuf, &mut self.real);
+                    let q = &self.qbuf[c * ns..(c + 1) * ns];
+                    spread(&g, src_w, q, &mut self.real);
                     fold(&g, &mut self.real);
                     tm.spreading += t.elapsed().as_secs_f64();
                     let t = Instant::now();
@@ -570,11 +589,17 @@ impl EwaldPlan {
                 for (p, pair) in [[0usize, 1], [2, 3], [4, 5]].iter().enumerate() {
                     for (j, &c) in pair.iter().enumerate() {
                         let t = Instant::now();
-                        for (q, &o) in self.qbuf.iter_mut().zip(&src_w.order) {
-                            let o = o as usize;
-                            *q = stresslet::symmetric_dipole(forces[o], n[o])[c];
-                        }
-                        spread(&g, src_w, &self.qbuf, &mut self.real);
+                        self.qbuf.resize(ns, 0.0);
+                        self.qbuf
+                            .par_chunks_mut(LOAD_CHUNK)
+                            .zip(src_w.order.par_chunks(LOAD_CHUNK))
+                            .for_each(|(q, ord)| {
+                                for (q, &o) in q.iter_mut().zip(ord) {
+                                    let o = o as usize;
+                                    *q = stresslet::symmetric_dipole(forces[o], n[o])[c];
+                                }
+                            });
+                        spread(&g, src_w, &self.qbuf[..ns], &mut self.real);
                         fold(&g, &mut self.real);
                         tm.spreading += t.elapsed().as_secs_f64();
                         let t = Instant::now();
@@ -594,7 +619,8 @@ impl EwaldPlan {
             }
         }
         let pw = tgt_w.unwrap_or(src_w);
-        self.gbuf.resize(pw.len(), 0.0);
+        let nt = pw.len();
+        self.gbuf.resize(3 * nt, 0.0);
         for j in 0..3 {
             let t = Instant::now();
             self.fft
@@ -602,11 +628,19 @@ impl EwaldPlan {
             tm.fft += t.elapsed().as_secs_f64();
             let t = Instant::now();
             unfold(&g, &mut self.real);
-            gather(&g, pw, &self.real, &mut self.gbuf);
-            for (v, &o) in self.gbuf.iter().zip(&pw.order) {
-                out[o as usize][j] += *v;
-            }
+            gather(&g, pw, &self.real, &mut self.gbuf[j * nt..(j + 1) * nt]);
             tm.gathering += t.elapsed().as_secs_f64();
         }
+        // back to the targets' order, the three components in one pass
+        let t = Instant::now();
+        let (g0, rest) = self.gbuf.split_at(nt);
+        let (g1, g2) = rest.split_at(nt);
+        for (k, &o) in pw.order.iter().enumerate() {
+            let u = &mut out[o as usize];
+            u[0] += g0[k];
+            u[1] += g1[k];
+            u[2] += g2[k];
+        }
+        tm.gathering += t.elapsed().as_secs_f64();
     }
 }
