@@ -6,7 +6,7 @@ Uniform random points in the unit cube with random strengths (normals for the st
 the sources only (ifppreg=1), threads from OMP_NUM_THREADS. Prints `time <seconds>` of the stfmm3d call.
 
 With the environment variable FMM3D_DRIVER set to the executable built from `fmm3d_st_time.f90` against
-an FMM3D library compiled from source with OpenMP (fmm/README.md), that executable is timed instead of
+an FMM3D library compiled from source with OpenMP and FAST_KER=ON (fmm/README.md), that executable is timed instead of
 the fmm3dpy wheel (which is built without OpenMP and AVX); its points come from gfortran's generator,
 the same distribution.
 """
