@@ -91,36 +91,50 @@ pub struct CellList {
     soa: [Vec<f64>; 3],
     /// `(cell, index)` sort keys (scratch).
     keys: Vec<(u32, u32)>,
+    /// Cell of each point in the given order (scratch of the sort).
+    cells: Vec<u32>,
 }
 
-/// Fills `start` (length `nc + 1`) from keys sorted by cell.
-fn cell_starts(keys: &[(u32, u32)], nc: usize, start: &mut Vec<usize>) {
+/// Sorts `(cell, index)` keys of `points` in `layout` (wrapped into `bx`) by a counting sort (stable:
+/// within a cell by index, the order a comparison sort of the pairs gives), and fills `start`
+/// (length `nc + 1`: `start[c]..start[c + 1]` are the keys of cell `c`). The cells are found in
+/// parallel into `cells` (scratch); the histogram and the scatter are serial (about 10 ms at N = 1e6,
+/// against 40 ms of wall time for the parallel sort they replace).
+fn sort_keys(
+    bx: &PeriodicBox,
+    layout: &CellLayout,
+    points: &[[f64; 3]],
+    cells: &mut Vec<u32>,
+    keys: &mut Vec<(u32, u32)>,
+    start: &mut Vec<usize>,
+) {
+    let nc = layout.len();
+    cells.resize(points.len(), 0);
+    cells.par_chunks_mut(4096).enumerate().for_each(|(c, ch)| {
+        for (k, cell) in ch.iter_mut().enumerate() {
+            let i = c * 4096 + k;
+            *cell = layout.linear(layout.cell3(bx, &bx.wrap(points[i]))) as u32;
+        }
+    });
     start.clear();
     start.resize(nc + 1, 0);
-    for &(c, _) in keys {
+    for &c in cells.iter() {
         start[c as usize + 1] += 1;
     }
     for c in 0..nc {
         start[c + 1] += start[c];
     }
-}
-
-/// Sorts `(cell, index)` keys of `points` in `layout` (wrapped into `bx`).
-fn sort_keys(
-    bx: &PeriodicBox,
-    layout: &CellLayout,
-    points: &[[f64; 3]],
-    keys: &mut Vec<(u32, u32)>,
-) {
+    // scatter with start[c] as the cursor of cell c; afterwards start[c] is the end of cell c
     keys.resize(points.len(), (0, 0));
-    keys.par_chunks_mut(4096).enumerate().for_each(|(c, ch)| {
-        for (k, key) in ch.iter_mut().enumerate() {
-            let i = c * 4096 + k;
-            let cell = layout.linear(layout.cell3(bx, &bx.wrap(points[i])));
-            *key = (cell as u32, i as u32);
-        }
-    });
-    keys.par_sort_unstable();
+    for (i, &c) in cells.iter().enumerate() {
+        let s = &mut start[c as usize];
+        keys[*s] = (c, i as u32);
+        *s += 1;
+    }
+    for c in (1..=nc).rev() {
+        start[c] = start[c - 1];
+    }
+    start[0] = 0;
 }
 
 impl CellList {
@@ -131,8 +145,14 @@ impl CellList {
         self.layout = Some(layout);
         self.rc = rc;
         let mut keys = std::mem::take(&mut self.keys);
-        sort_keys(bx, &layout, points, &mut keys);
-        cell_starts(&keys, layout.len(), &mut self.start);
+        sort_keys(
+            bx,
+            &layout,
+            points,
+            &mut self.cells,
+            &mut keys,
+            &mut self.start,
+        );
         let n = points.len();
         self.index.resize(n, 0);
         self.pos.resize(n, [0.0; 3]);
@@ -209,6 +229,7 @@ impl CellList {
             + self.pos.capacity() * 24
             + self.soa.iter().map(|v| v.capacity() * 8).sum::<usize>()
             + self.keys.capacity() * 8
+            + self.cells.capacity() * 4
     }
 
     /// Copies the strengths into cell order, into `soa` (`f1, f2, f3, n1, n2, n3`).
@@ -336,6 +357,8 @@ pub(crate) enum Strengths<'a> {
 #[derive(Clone, Debug, Default)]
 pub(crate) struct TargetCells {
     keys: Vec<(u32, u32)>,
+    /// Cell of each target in the given order (scratch of the sort).
+    cells: Vec<u32>,
     start: Vec<usize>,
     pos: Vec<[f64; 3]>,
 }
@@ -346,8 +369,14 @@ impl TargetCells {
         let (Some(bx), Some(layout)) = (list.bx, list.layout) else {
             return;
         };
-        sort_keys(&bx, &layout, tg, &mut self.keys);
-        cell_starts(&self.keys, layout.len(), &mut self.start);
+        sort_keys(
+            &bx,
+            &layout,
+            tg,
+            &mut self.cells,
+            &mut self.keys,
+            &mut self.start,
+        );
         self.pos.resize(tg.len(), [0.0; 3]);
         let keys = &self.keys;
         self.pos
@@ -362,7 +391,10 @@ impl TargetCells {
 
     /// Bytes held.
     pub(crate) fn bytes(&self) -> usize {
-        self.keys.capacity() * 8 + self.start.capacity() * 8 + self.pos.capacity() * 24
+        self.keys.capacity() * 8
+            + self.cells.capacity() * 4
+            + self.start.capacity() * 8
+            + self.pos.capacity() * 24
     }
 }
 
