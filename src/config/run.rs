@@ -14,6 +14,7 @@
 //!                             # error_tolerance_um (local error of vertex positions, um), optional
 //!                             # error_rtol (default 0) and dt_min_s (default 1e-12 s), and no dt_s
 //! dt_s = 1e-5                 # fixed step in s; omit it for the adaptive step from the stability limits
+//!                             # (a fixed step above the limit at safety 1 is refused before the run starts)
 //! safety = 0.5                # adaptive only: fraction of the mode-analysis stability limit (0, 1]
 //! t_end_s = 1e-2              # end time in s, or `steps = 100` (exactly one of the two)
 //! volume_correction = true    # restore every object's initial volume after each step (default true)

@@ -707,6 +707,66 @@ impl ObjectModel {
         }
         combined_time_step(&limits).map_err(&scene_err)
     }
+
+    /// The stability limit of this object's laws at safety 1 (internal time), without the accuracy bound of
+    /// a bubble drive: the flat-membrane mode-analysis limit of [`crate::scene::stability`], plus the stiff
+    /// gas-pressure ODE of a gas-law bubble. The stable-step map of `hemobim validate stable_step_map`
+    /// measured the true limit at or above this one for every law and integrator (issue 6), so a fixed
+    /// step at or below it is stable. Infinite when no law bounds the step.
+    fn stability_limit(&self, k: usize, mesh: &TriMesh, method: Method, t: f64) -> Result<f64> {
+        let scene_err = self.scene_err(k);
+        let mut limits = self.law_limits(k, mesh, method, 1.0)?;
+        if let Motion::Bubble(BubbleDrive::Gas(g)) = &self.motion {
+            let r = volume_radius(mesh.volume());
+            let d = 1e-6 * r;
+            let rate = |x: f64| g.radius_rate(t, x).map_err(&scene_err);
+            let lambda = ((rate(r + d)? - rate(r - d)?) / (2.0 * d)).abs();
+            if lambda > 0.0 {
+                limits.push(method.real_stability_interval() / lambda);
+            }
+        }
+        if limits.is_empty() {
+            return Ok(f64::INFINITY);
+        }
+        combined_time_step(&limits).map_err(&scene_err)
+    }
+}
+
+/// Refuses a fixed step `dt` (internal time) above the stability limit of any object's laws at the start
+/// state `meshes` (safety 1, [`ObjectModel::stability_limit`]): such a run would blow up after a few steps.
+/// The error names `time.dt_s`, its value, the limit and the object that sets it, in seconds.
+fn check_fixed_step(
+    models: &[ObjectModel],
+    meshes: &[TriMesh],
+    method: Method,
+    dt: f64,
+    t: f64,
+    t_scale: f64,
+) -> Result<()> {
+    let mut worst: Option<(f64, usize)> = None;
+    for (k, (m, model)) in meshes.iter().zip(models).enumerate() {
+        let limit = model.stability_limit(k, m, method, t)?;
+        if worst.is_none_or(|(l, _)| limit < l) {
+            worst = Some((limit, k));
+        }
+    }
+    match worst {
+        Some((limit, k)) if dt > limit => Err(RunError::BadScene {
+            field: "time.dt_s".into(),
+            message: format!(
+                "{:e} s is above the stability limit {:.4e} s of the force laws of object {k} ({}) for the \
+                 {} integrator (the mode analysis of scene::stability at safety 1; the measured stable step \
+                 of the stable-step map is at or above it): give dt_s at most {:.4e} s, or omit dt_s for \
+                 the adaptive step",
+                dt * t_scale,
+                limit * t_scale,
+                models[k].name,
+                method.name(),
+                limit * t_scale
+            ),
+        }),
+        _ => Ok(()),
+    }
 }
 
 /// The surface-intersection check of the step guard.
@@ -1756,6 +1816,21 @@ fn integrate(
     let t_scale = scene.units.time_s;
     let folder = output.folder.clone();
     let root = sim.comm.is_none_or(|c| c.rank() == 0);
+    // Fixed steps: dt from the config, adjusted so that n equal steps reach t_end; time = step * dt.
+    let (fixed_dt, total_steps) = match (time.step, time.stop) {
+        (TimeStep::Fixed(dt), Stop::Steps(n)) => (Some(dt), Some(n)),
+        (TimeStep::Fixed(dt), Stop::Time(t_end)) => {
+            let n = ((t_end / dt) - 1e-9).ceil().max(1.0) as u64;
+            (Some(t_end / n as f64), Some(n))
+        }
+        (TimeStep::Adaptive { .. }, Stop::Steps(n)) => (None, Some(n)),
+        (TimeStep::Adaptive { .. }, Stop::Time(_)) => (None, None),
+    };
+    if let Some(dt) = fixed_dt {
+        // Before any output or computation: a fixed step above the stability limit is bad input.
+        let meshes: Vec<TriMesh> = scene.objects.iter().map(|o| o.mesh.clone()).collect();
+        check_fixed_step(&sim.models, &meshes, method, dt, 0.0, t_scale)?;
+    }
     let made = if root {
         std::fs::create_dir_all(folder.join("frames")).map_err(io_err(&folder))
     } else {
@@ -1873,16 +1948,6 @@ fn integrate(
     let made = if root { made.map(Some) } else { Ok(None) };
     let mut out = agree_all(sim.comm, made)?;
 
-    // Fixed steps: dt from the config, adjusted so that n equal steps reach t_end; time = step * dt.
-    let (fixed_dt, total_steps) = match (time.step, time.stop) {
-        (TimeStep::Fixed(dt), Stop::Steps(n)) => (Some(dt), Some(n)),
-        (TimeStep::Fixed(dt), Stop::Time(t_end)) => {
-            let n = ((t_end / dt) - 1e-9).ceil().max(1.0) as u64;
-            (Some(t_end / n as f64), Some(n))
-        }
-        (TimeStep::Adaptive { .. }, Stop::Steps(n)) => (None, Some(n)),
-        (TimeStep::Adaptive { .. }, Stop::Time(_)) => (None, None),
-    };
     let t_end = match time.stop {
         Stop::Time(te) => Some(te),
         Stop::Steps(_) => None,
