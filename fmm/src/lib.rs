@@ -16,6 +16,7 @@ pub mod direct;
 pub mod dist;
 pub mod error;
 pub mod ewald;
+pub mod freespace;
 pub mod kernels;
 pub mod periodic_box;
 
