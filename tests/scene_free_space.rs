@@ -13,7 +13,7 @@ use hemobim::bim::{
     ObjectKind, Scene, SolvePath, SolverOptions, solve_dense,
 };
 use hemobim::mesh::{TriMesh, ellipsoid, icosphere};
-use hemobim::scene::free_space::FreeSpaceDirect;
+use hemobim::scene::free_space::{FAST_TOLERANCE_RATIO, FarField, FreeSpaceDirect};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
@@ -55,7 +55,7 @@ fn single_and_double_layer_equal_the_dense_backend() {
     let near = NearField::from_tolerance(1e-6).unwrap();
     let dl = [true, true];
     let dense = Dense::assemble(&geometry, &FreeSpace, &near, &dl).unwrap();
-    let direct = FreeSpaceDirect::new(&geometry, &near, &dl);
+    let direct = FreeSpaceDirect::with_far_field(&geometry, &near, &dl, FarField::Direct);
     let n = geometry.n_vertices();
     let x = random_field(n, 7);
     for weights in [[1.0, 1.0], [0.0, 1.0], [0.5, -2.0]] {
@@ -82,7 +82,7 @@ fn double_layer_of_a_uniform_density() {
     let geometry = Geometry::new(&[&a, &b]).unwrap();
     let tol = 1e-6;
     let near = NearField::from_tolerance(tol).unwrap();
-    let direct = FreeSpaceDirect::new(&geometry, &near, &[true, true]);
+    let direct = FreeSpaceDirect::with_far_field(&geometry, &near, &[true, true], FarField::Direct);
     let n = geometry.n_vertices();
     let u = vec![[0.3, -0.7, 0.2]; n];
     let mut own = vec![[0.0; 3]; n];
@@ -149,6 +149,50 @@ fn solve_with_the_matrix_free_operator_matches_the_dense_solve() {
             // has an error of the same order, 10 tol allows for its condition number.
             let e = max_rel(&sol.velocity[k], &reference.velocity[k]);
             assert!(e < 10.0 * tol, "lambda {lambda}, object {k}: {e:e}");
+        }
+    }
+}
+
+/// The fast far field (free-space spectral Ewald over the 7-point sources) against the direct one on a
+/// level-3 capsule (642 vertices, 8960 sources), with the near-field corrections of both: the single
+/// layers differ by the plan's error only, whose RMS relative value over the targets is at most the plan
+/// tolerance `FAST_TOLERANCE_RATIO x` the quadrature tolerance (the plan's bound, `fmm/tests/freespace.rs`;
+/// the corrections are identical, and they shrink the relative difference, never grow it, when the far
+/// sum is the larger part). Random and smooth (`f = (x^2, y z, 1)`) strengths, quadrature tolerances
+/// 1e-3 (the capsule runs') and 1e-6.
+#[test]
+fn fast_far_field_matches_the_direct_one_on_a_level_3_capsule() {
+    let a = icosphere(3, 1.0).unwrap();
+    let geometry = Geometry::new(&[&a]).unwrap();
+    let n = geometry.n_vertices();
+    let smooth: Vec<[f64; 3]> = geometry
+        .positions
+        .iter()
+        .map(|p| [p[0] * p[0], p[1] * p[2], 1.0])
+        .collect();
+    for tol in [1e-3, 1e-6] {
+        let near = NearField::from_tolerance(tol).unwrap();
+        let direct = FreeSpaceDirect::with_far_field(&geometry, &near, &[false], FarField::Direct);
+        let fast = FreeSpaceDirect::with_far_field(&geometry, &near, &[false], FarField::Fast);
+        assert_eq!(fast.far_field(), FarField::Fast);
+        for (name, f) in [("random", random_field(n, 5)), ("smooth", smooth.clone())] {
+            let mut yd = vec![[0.0; 3]; n];
+            let mut yf = vec![[0.0; 3]; n];
+            direct.single_layer(&f, &[1.0], &mut yd);
+            fast.single_layer(&f, &[1.0], &mut yf);
+            let (mut e, mut s) = (0.0, 0.0);
+            for (a, b) in yf.iter().zip(&yd) {
+                for d in 0..3 {
+                    e += (a[d] - b[d]).powi(2);
+                    s += b[d] * b[d];
+                }
+            }
+            let e = (e / s).sqrt();
+            eprintln!("tolerance {tol:e}, {name}: RMS relative {e:.3e}");
+            assert!(
+                e <= FAST_TOLERANCE_RATIO * tol,
+                "tolerance {tol:e}, {name}: {e:e}"
+            );
         }
     }
 }

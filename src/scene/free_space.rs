@@ -29,9 +29,23 @@
 //! the level-5 one 59 s on the loaded 2-core machine, 29-40 ns per target-source pair; the figures after
 //! are in the issue-6 notes of branch `run` (`hemobim run -v` logs the setup phases at debug level).
 //! Near-field blocks are merged per target by sorting (no linear search per face).
+//!
+//! Fast far field ([`FarField`]). The single layer's far field may instead go through the free-space
+//! spectral Ewald plan of `hemobim-fmm` ([`hemobim_fmm::freespace::FreeSpacePlan`]: Hasimoto split,
+//! real space by cell lists, smooth part by FFT with a truncated Green's function), over the same
+//! 7-point sources, so the near-field corrections (accurate minus 7-point) stay as they are. The plan's
+//! tolerance is a tenth of the quadrature tolerance ([`FAST_TOLERANCE_RATIO`]): the plan's RMS relative
+//! error over the targets adds to the quadrature error in squares at 1 % of it. [`FreeSpaceDirect::new`]
+//! chooses the fast plan when its modelled cost (the plan's `cost_ns` plus its setup, [`fast_setup_ns`])
+//! is below the direct sum's ([`DIRECT_PAIR_NS`] per target-source pair) and logs the choice; the direct
+//! sum stays the reference ([`FarField::Direct`]). The double layer's far field is always direct (the
+//! free-space stresslet plan is not provided).
 
 use std::collections::HashMap;
 use std::f64::consts::PI;
+use std::sync::Mutex;
+
+use hemobim_fmm::freespace::{FreeSpaceOptions, FreeSpacePlan};
 
 use rayon::prelude::*;
 
@@ -61,6 +75,31 @@ const LANES: usize = 4;
 /// Sources per tile of the blocked direct sums (`TILE x 48` bytes of positions and strengths).
 const TILE: usize = 512;
 
+/// How the single layer's far field is summed (module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FarField {
+    /// Direct sums over the quadrature points (the reference).
+    Direct,
+    /// The free-space spectral Ewald plan over the same points.
+    Fast,
+    /// The cheaper of the two by the cost models (the default of [`FreeSpaceDirect::new`]).
+    Auto,
+}
+
+/// Tolerance of the fast far-field plan over the quadrature tolerance (module docs).
+pub const FAST_TOLERANCE_RATIO: f64 = 0.1;
+
+/// Modelled cost of one target-source pair of the blocked direct sums, ns on one core (measured: 1.47e9
+/// pairs of the level-5 capsule in about 8 CPU-s, `validation/cases.toml`).
+pub const DIRECT_PAIR_NS: f64 = 5.5;
+
+/// Modelled setup cost of a fast plan (ns on one core): the multiplier table (`~ 40 ns` per mode, half
+/// the grid), the window weights and cell lists (`~ 300 ns` per point).
+pub fn fast_setup_ns(grid: [usize; 3], n_points: usize) -> f64 {
+    let modes = grid.iter().map(|&m| m as f64).product::<f64>() / 2.0;
+    40.0 * modes + 300.0 * n_points as f64
+}
+
 /// Matrix-free free-space single and double layer (module docs).
 pub struct FreeSpaceDirect {
     n: usize,
@@ -74,12 +113,26 @@ pub struct FreeSpaceDirect {
     /// Per target `-4 pi I - I(x0)` on objects whose double layer is wanted (zero elsewhere).
     dl_diag: Vec<Mat3>,
     any_dl: bool,
+    /// The fast far-field plan of the single layer, when chosen.
+    fast: Option<Mutex<FreeSpacePlan>>,
 }
 
 impl FreeSpaceDirect {
     /// The operator for `geometry` with quadrature policy `near`; `double_layer[q]` says whether object `q`'s
-    /// double layer is needed (its columns are zero otherwise, as in [`crate::bim::Dense`]).
+    /// double layer is needed (its columns are zero otherwise, as in [`crate::bim::Dense`]). The single
+    /// layer's far field is the cheaper of the direct sum and the fast plan ([`FarField::Auto`]).
     pub fn new(geometry: &Geometry, near: &NearField, double_layer: &[bool]) -> Self {
+        Self::with_far_field(geometry, near, double_layer, FarField::Auto)
+    }
+
+    /// As [`FreeSpaceDirect::new`] with the far field chosen by `far` (`Fast` falls back to `Direct`,
+    /// with a warning, if the plan cannot be made).
+    pub fn with_far_field(
+        geometry: &Geometry,
+        near: &NearField,
+        double_layer: &[bool],
+        far: FarField,
+    ) -> Self {
         let started = std::time::Instant::now();
         let rule = TriangleRule::radon7();
         let mut q = Vec::new();
@@ -118,7 +171,11 @@ impl FreeSpaceDirect {
             dl_corr,
             dl_diag: vec![[[0.0; 3]; 3]; n],
             any_dl,
+            fast: None,
         };
+        if far != FarField::Direct {
+            op.fast = op.fast_plan(near, far).map(Mutex::new);
+        }
         if any_dl {
             let own = op.own_dl_integrals(geometry, double_layer);
             op.dl_diag = own
@@ -148,6 +205,63 @@ impl FreeSpaceDirect {
             "free-space operator setup phases"
         );
         op
+    }
+
+    /// The fast plan when `far` asks for it (or, for `Auto`, when it is modelled cheaper), logged.
+    fn fast_plan(&self, near: &NearField, far: FarField) -> Option<FreeSpacePlan> {
+        let started = std::time::Instant::now();
+        let tol = (near.tolerance * FAST_TOLERANCE_RATIO).max(1e-12);
+        let opts = FreeSpaceOptions::new(tol);
+        let params = match FreeSpacePlan::parameters(&self.q_pos, &self.targets, &opts) {
+            Ok(p) => p,
+            Err(e) => {
+                tracing::warn!(error = %e, "free-space operator: no fast far-field plan, direct sums");
+                return None;
+            }
+        };
+        let direct_ns = DIRECT_PAIR_NS * (self.n as f64) * (self.q.len() as f64);
+        let fast_ns = params.cost_ns + fast_setup_ns(params.grid, self.n + self.q.len());
+        let use_fast = far == FarField::Fast || fast_ns < direct_ns;
+        tracing::debug!(
+            targets = self.n,
+            sources = self.q.len(),
+            plan_tolerance = tol,
+            xi = params.xi,
+            r_c = params.r_c,
+            grid = ?params.grid,
+            support = params.support,
+            fast_model_s = fast_ns * 1e-9,
+            direct_model_s = direct_ns * 1e-9,
+            fast = use_fast,
+            "free-space operator: far-field choice (modelled CPU seconds)"
+        );
+        if !use_fast {
+            return None;
+        }
+        let plan = FreeSpacePlan::with_parameters(&self.q_pos, &self.targets, opts, params);
+        match plan {
+            Ok(p) => {
+                tracing::debug!(
+                    seconds = started.elapsed().as_secs_f64(),
+                    memory_mib = p.memory_bytes() as f64 / 1048576.0,
+                    "free-space operator: fast far-field plan made"
+                );
+                Some(p)
+            }
+            Err(e) => {
+                tracing::warn!(error = %e, "free-space operator: no fast far-field plan, direct sums");
+                None
+            }
+        }
+    }
+
+    /// The far field in use for the single layer (`Direct` or `Fast`).
+    pub fn far_field(&self) -> FarField {
+        if self.fast.is_some() {
+            FarField::Fast
+        } else {
+            FarField::Direct
+        }
     }
 
     /// Number of quadrature-point sources of the far field.
@@ -275,6 +389,18 @@ impl LayerOperator for FreeSpaceDirect {
     }
 
     fn single_layer(&self, f: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
+        if let Some(plan) = &self.fast {
+            // objects of zero weight give zero strengths; a poisoned lock only means another thread
+            // panicked mid-apply, and the plan's buffers are rewritten by every apply
+            let st = self.strengths(f, weights);
+            let mut plan = plan.lock().unwrap_or_else(|e| e.into_inner());
+            if plan.apply_stokeslet(&st, out).is_ok() {
+                drop(plan);
+                self.add_corrections(&self.sl_corr, f, weights, out);
+                return;
+            }
+            // non-finite strengths: the direct sum below propagates them as the dense backend does
+        }
         let (pos, data) = self.active_sources(f, weights);
         // S_ij(r) f_j = f_i/r + r_i (r . f)/r^3, r = x_q - x0.
         let sums = pair_sums(&self.targets, &pos, &data, |r, s: &[f64; 6]| -> [f64; 3] {
