@@ -3,7 +3,7 @@
 //! apply, wall and CPU seconds (CPU from `/proc/self/stat`), and the RMS relative difference of the two.
 //!
 //! `cargo run --release --example free_space_far_field [-- TOLERANCE [LEVELS...]]` (default 1e-3, the
-//! capsule runs' quadrature tolerance, levels 3 4 5).
+//! capsule runs' quadrature tolerance, levels 3 4 5); `FS_TRACE=1` logs the plan's choice and phases.
 
 use std::time::Instant;
 
@@ -21,6 +21,12 @@ fn cpu_seconds() -> f64 {
 }
 
 fn main() {
+    if std::env::var_os("FS_TRACE").is_some() {
+        tracing_subscriber::fmt()
+            .with_max_level(tracing::Level::TRACE)
+            .with_writer(std::io::stderr)
+            .init();
+    }
     let args: Vec<String> = std::env::args().skip(1).collect();
     let tol: f64 = args
         .first()

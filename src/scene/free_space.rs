@@ -89,15 +89,18 @@ pub enum FarField {
 /// Tolerance of the fast far-field plan over the quadrature tolerance (module docs).
 pub const FAST_TOLERANCE_RATIO: f64 = 0.1;
 
-/// Modelled cost of one target-source pair of the blocked direct sums, ns on one core (measured: 1.47e9
-/// pairs of the level-5 capsule in about 8 CPU-s, `validation/cases.toml`).
-pub const DIRECT_PAIR_NS: f64 = 5.5;
+/// Modelled cost of one target-source pair of the blocked direct sums, ns on one core (measured with
+/// `examples/free_space_far_field`, 2026-12-14, load 13: level 4, 9.2e7 pairs in 0.31 CPU-s; level 5,
+/// 1.47e9 pairs in 6.05 CPU-s).
+pub const DIRECT_PAIR_NS: f64 = 4.0;
 
-/// Modelled setup cost of a fast plan (ns on one core): the multiplier table (`~ 40 ns` per mode, half
-/// the grid), the window weights and cell lists (`~ 300 ns` per point).
+/// Modelled setup cost of a fast plan (ns on one core): the parameter selection (`~ 5e7`), the
+/// multiplier table (`~ 100 ns` per mode, half the grid), the window weights and cell lists (`~ 300 ns`
+/// per point); measured with `examples/free_space_far_field`: 0.26 CPU-s at level 4 (grid 150^3),
+/// 0.4 CPU-s at level 5 (grid 216^3).
 pub fn fast_setup_ns(grid: [usize; 3], n_points: usize) -> f64 {
     let modes = grid.iter().map(|&m| m as f64).product::<f64>() / 2.0;
-    40.0 * modes + 300.0 * n_points as f64
+    5e7 + 100.0 * modes + 300.0 * n_points as f64
 }
 
 /// Matrix-free free-space single and double layer (module docs).
@@ -176,6 +179,7 @@ impl FreeSpaceDirect {
         if far != FarField::Direct {
             op.fast = op.fast_plan(near, far).map(Mutex::new);
         }
+        let t_fast = started.elapsed().as_secs_f64();
         if any_dl {
             let own = op.own_dl_integrals(geometry, double_layer);
             op.dl_diag = own
@@ -201,7 +205,8 @@ impl FreeSpaceDirect {
             vertices = n,
             bins_s = t_bins,
             corrections_s = t_corr - t_bins,
-            dl_diagonal_s = started.elapsed().as_secs_f64() - t_corr,
+            fast_plan_s = t_fast - t_corr,
+            dl_diagonal_s = started.elapsed().as_secs_f64() - t_fast,
             "free-space operator setup phases"
         );
         op
@@ -395,7 +400,17 @@ impl LayerOperator for FreeSpaceDirect {
             let st = self.strengths(f, weights);
             let mut plan = plan.lock().unwrap_or_else(|e| e.into_inner());
             if plan.apply_stokeslet(&st, out).is_ok() {
+                let t = plan.timings();
                 drop(plan);
+                tracing::trace!(
+                    real_space_s = t.real_space,
+                    spreading_s = t.spreading,
+                    fft_s = t.fft,
+                    kspace_s = t.kspace,
+                    gathering_s = t.gathering,
+                    total_s = t.total,
+                    "free-space operator: fast far-field apply phases (wall)"
+                );
                 self.add_corrections(&self.sl_corr, f, weights, out);
                 return;
             }

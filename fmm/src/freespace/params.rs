@@ -52,7 +52,11 @@
 //! cutoff (the number of pairs is counted on a sample of targets), `C_GRID` per grid update of spreading
 //! or gathering (`P^3` per point and component), `C_FFT` per grid point and `log2` per transform (three
 //! forward, three inverse), `C_PASS` per grid point and component for zeroing, folding and unfolding,
-//! and `C_WEIGHT` per point and support point for the window weights.
+//! and `C_WEIGHT` per point and support point for the window weights. `C_PAIR` (25) is calibrated on
+//! the level-5 capsule of the run operator (143360 sources on a sphere, 10242 targets, tolerance 1e-4):
+//! at `r_c = 0.445` the real-space sum took 2.4 s wall for about 7e7 pairs on a machine at load 13 (the
+//! cell lists visit whole cells around a surface, so the candidates per pair are many); with 6 it
+//! chose that cutoff, with 25 a grid of 216^3 and `r_c = 0.31`, for about the same total.
 
 use crate::error::{FmmError, Result};
 use crate::ewald::params::fast_size;
@@ -135,7 +139,7 @@ const SAFETY: f64 = 0.5;
 /// `beta/P` of the ES window (the periodic selector picks 2.1 to 2.5 for these tolerances).
 const BETA_PER_P: f64 = 2.3;
 /// Cost constants (module docs), ns on one core.
-const C_PAIR: f64 = 6.0;
+const C_PAIR: f64 = 25.0;
 const C_GRID: f64 = 1.0;
 const C_FFT: f64 = 0.6;
 const C_PASS: f64 = 1.5;
