@@ -40,6 +40,24 @@
 //! without relaxation.) 200 cells did not fit the session; modelled linearly from 50 and 100 cells:
 //! apply ~18 CPU s, solve ~200 CPU s, peak ~8.4 GiB.
 //!
+//! Session 4 (real space folded into the correction rows, `xi` at 0.8 of hemobim-fmm's choice; `bim::fast`
+//! module docs), same command, machine at load 18-21 (so wall times ~3 times idle):
+//!
+//! ```text
+//! cells  dl_apply_cpu_s  fast_solve_cpu_s  setup_wall_s  corr_pairs  peak_MiB   (before, same load)
+//! 10         0.24             3.00            37.1       1397132      448      (0.74 / 7.97, 433 MiB)
+//! 50         1.21            17.29            66.3       6116996     2069      (3.07 / 29.6, 2186 MiB)
+//! ```
+//!
+//! The 1e-8 floor (`cargo run --release --example fast_floor`, two level-1 spheres, pointwise reference):
+//! the single layer follows the tolerance to 9e-12 at 1e-10, the double layer stops at 1.7e-8 RMS. Half of
+//! it is the constant-density part: Fast subtracts the other closed surfaces' share of the double-layer
+//! identity with its exact value `8 pi V_q/V`, Dense with its quadrature, and both quadratures (converged
+//! in the near field; the periodic remainder by the 7-point rule) are 2.2e-7 off the exact value on these
+//! 42-vertex spheres: a discretisation difference, not an error of Fast. The rest is the fast stresslet
+//! sum itself, 9.6e-8 from the converged sum at tolerance 1e-10 (hemobim-fmm). The solve amplifies the
+//! operator's 1.7e-8 about tenfold (lambda 5).
+//!
 //! GMRES iterations against resolution (2 cells, lambda 5, 1e-6): 10, 9, 9 at levels 2, 3, 4 (324, 1284,
 //! 5124 vertices). Fast against the pointwise Dense reference (2 cells, level 1, `--pointwise-reference`):
 //! RMS error 4.8e-6, 2.9e-7, 2.0e-7, 2.0e-7 at tol 1e-5, 1e-6, 1e-7, 1e-8 (12-15 iterations): within

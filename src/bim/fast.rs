@@ -32,6 +32,28 @@
 //! against ~125 KiB per vertex before. The periodic remainder `S^per - S` is carried by the fast sum at the 7
 //! points, as in the dense backend.
 //!
+//! **Real space.** The Ewald real-space part of the 7-point sources is folded into the same sparse rows at
+//! setup: for every triangle with a point within the plan's cutoff `r_c` of the target (nearest image, as
+//! the plan's cell list finds them), `w_q A_T phi_a S^R(x_q - x0)` (and `T^R_ijk(x_q - x0) n_k`, the double
+//! layer's `r = x - x0`) is added to the block of corner `a`: the same pairs and the same kernel
+//! (hemobim-fmm's `stokeslet::real_space` / `stresslet::real_space`) as the plan's real-space sum, so the
+//! result is unchanged up to round-off, and an apply runs only the plan's k-space part
+//! ([`EwaldPart::Fourier`]) plus one sparse 3x3-block product. The rows then hold every vertex within
+//! `r_c + R` (`R` the largest face radius): 134 per target on 10 RBCs at 1e-6 instead of 45, ~100 bytes
+//! each. Since the rows make real-space pairs free at apply time, `xi` is lowered to [`XI_FACTOR`] = 0.8
+//! times hemobim-fmm's choice (whose cost model prices those pairs): coarser grids, longer cutoff, more
+//! rows. The relaxed plans use the same `xi` (their real space is the full-accuracy rows').
+//! Measured on 10 / 50 RBCs at 1e-6, load ~21 (CPU s of one double-layer apply / one solve; before ->
+//! after folding, same run): 0.74 -> 0.42 / 7.97 -> 4.50 at 10 cells, 3.07 -> 1.60 / 29.6 -> 17.7 at
+//! 50 cells; `xi` factor 0.8 then takes 10 cells to 0.20 / 2.62 (load 28).
+//!
+//! **Other far-field rules, not taken.** A cheaper rule for the sources (3-point degree 2, 6-point degree
+//! 4) has a far-field error `c_p (h/D)^p (h/a)` (module docs above, with `p` the degree): at 1e-6 on
+//! 642-vertex RBCs (`h/a ~ 0.17`) degree 2 needs `D ~ 14 h` (25 times the correction pairs) and degree 4
+//! `D ~ 4 h` for 14 % fewer sources. A cheap rule for the k-space part only meets the same bound beyond
+//! `r_c ~ 3 h`, since there `S^k ~ S`; its smoothing scale `1/xi ~ 0.9 h` is no coarser than the mesh.
+//! Neither was built.
+//!
 //! **Storage.** Per target, the source vertices of its corrections (compressed rows, `u32` indices) and one
 //! symmetric 3x3 block per source for each layer (`S_ij` and `T_ijk n_k` are symmetric in `i, j`): 6 `f64`
 //! each, 100 bytes per (target, source) pair for both layers. Assembled once, in parallel over targets.
@@ -42,7 +64,7 @@
 //! quadrature: it is obtained from three fast sums with `u = e_i` on every closed surface, minus the other
 //! surfaces' exact contribution `8 pi V_q/V delta_ij` (the periodic divergence identity of [`super::periodic`]).
 //!
-//! **Where the time goes** (`hemobim -q bench bim --cells 10,50,100 --dense-max-vertices 0`, 642-vertex
+//! **Where the time went before the real space was folded** (`hemobim -q bench bim --cells 10,50,100 --dense-max-vertices 0`, 642-vertex
 //! RBCs, lambda 5, tol 1e-6, 2 threads, 2026-12-13 on a machine at load 15-20, so wall times are ~3-4 times
 //! the idle ones; the CPU seconds divided by 2 are the load-independent figure). One double-layer apply at
 //! 10 cells: real-space sum 40 %, spreading 29 %, FFTs 12 %, k-space scaling 8 %, window weights 7 %,
@@ -68,6 +90,7 @@ use super::operator::LayerOperator;
 use super::quadrature::{NearField, point};
 use super::rules::TriangleRule;
 use crate::mesh::vec3::{add, dist, sub};
+use hemobim_fmm::direct::EwaldPart;
 use hemobim_fmm::{EwaldOptions, EwaldPlan, KernelKind, PeriodicBox, PhaseTimings, PreparedPoints};
 use rayon::prelude::*;
 use std::f64::consts::PI;
@@ -89,6 +112,9 @@ type Sym3 = [f64; 6];
 
 /// Fitted constant `c` of the far-field error model `c (h/D)^5 (h/a)` of the 7-point sources (module docs).
 const FAR_ERROR_CONSTANT: f64 = 3e-4;
+
+/// Targets whose correction rows are assembled at once (bounds the rows' transient copy).
+const ROW_CHUNK: usize = 2048;
 
 /// Smallest correction radius, in mean edge lengths.
 const MIN_ZONE_EDGES: f64 = 2.0;
@@ -150,37 +176,68 @@ static PARAM_CACHE: Mutex<ParamCache> = Mutex::new(Vec::new());
 /// Entries kept in [`PARAM_CACHE`] (oldest dropped first).
 const PARAM_CACHE_LEN: usize = 32;
 
-/// An [`EwaldPlan`] for `(bx, kind, opts)`, with the parameters of an earlier identical request given as
-/// overrides (so that the parameter search is skipped; the plan is the same).
+/// The parameters [`hemobim_fmm::ewald::params::select`] chooses for `(bx, kind, opts)`, from
+/// [`PARAM_CACHE`] when an identical request was made before.
+fn cached_params(
+    bx: &PeriodicBox,
+    kind: KernelKind,
+    opts: &EwaldOptions,
+) -> hemobim_fmm::Result<hemobim_fmm::EwaldParams> {
+    let hit = PARAM_CACHE.lock().ok().and_then(|c| {
+        c.iter()
+            .find(|(b, k, o, _)| b == bx && *k == kind && o == opts)
+            .map(|e| e.3.clone())
+    });
+    if let Some(p) = hit {
+        return Ok(p);
+    }
+    let p = hemobim_fmm::ewald::params::select(bx, kind, opts)?;
+    if let Ok(mut c) = PARAM_CACHE.lock() {
+        if c.len() >= PARAM_CACHE_LEN {
+            c.remove(0);
+        }
+        c.push((*bx, kind, opts.clone(), p.clone()));
+    }
+    Ok(p)
+}
+
+/// An [`EwaldPlan`] for `(bx, kind, opts)`, with the parameters of [`cached_params`] given as overrides (so
+/// that the parameter search is skipped on a repeated request; the plan is the same).
 fn cached_plan(
     bx: &PeriodicBox,
     kind: KernelKind,
     opts: EwaldOptions,
 ) -> hemobim_fmm::Result<EwaldPlan> {
-    let hit = PARAM_CACHE.lock().ok().and_then(|c| {
-        c.iter()
-            .find(|(b, k, o, _)| b == bx && *k == kind && *o == opts)
-            .map(|e| e.3.clone())
-    });
-    if let Some(p) = hit {
-        let mut o = opts.clone();
-        o.xi = Some(p.xi);
-        o.r_c = Some(p.r_c);
-        o.grid = Some(p.grid);
-        o.support = Some(p.support);
-        o.beta = Some(p.beta);
-        o.window = p.window;
-        return EwaldPlan::new(bx, kind, o);
-    }
-    let plan = EwaldPlan::new(bx, kind, opts.clone())?;
-    if let Ok(mut c) = PARAM_CACHE.lock() {
-        if c.len() >= PARAM_CACHE_LEN {
-            c.remove(0);
-        }
-        c.push((*bx, kind, opts, plan.params().clone()));
-    }
-    Ok(plan)
+    let p = cached_params(bx, kind, &opts)?;
+    let mut o = opts;
+    o.xi = Some(p.xi);
+    o.r_c = Some(p.r_c);
+    o.grid = Some(p.grid);
+    o.support = Some(p.support);
+    o.beta = Some(p.beta);
+    o.window = p.window;
+    EwaldPlan::new(bx, kind, o)
 }
+
+/// The options of the Fast backend's plan for `kind`: `xi` is [`XI_FACTOR`] times the one hemobim-fmm
+/// chooses for `opts` (module docs, "Real space": its cost model prices real-space pairs that the
+/// correction rows no longer pay at apply time, so a smaller `xi`, i.e. a coarser grid and a longer cutoff,
+/// is cheaper here).
+fn split_options(
+    bx: &PeriodicBox,
+    kind: KernelKind,
+    opts: &EwaldOptions,
+) -> hemobim_fmm::Result<EwaldOptions> {
+    let p = cached_params(bx, kind, opts)?;
+    let mut o = opts.clone();
+    o.xi = Some(XI_FACTOR * p.xi);
+    Ok(o)
+}
+
+/// Factor on hemobim-fmm's `xi` for the Fast backend's plans ([`split_options`]). Measured on 10 RBCs at
+/// 1e-6 (module docs, "Real space"): 1.0, 0.8, 0.65 give 3.29, 2.62, 1.93 CPU s per solve and 18.5, 25.0,
+/// 38.5 s of correction rows (machine at load 25); 0.8 trades a third more setup for a fifth off the solve.
+const XI_FACTOR: f64 = 0.8;
 
 /// Looser tolerances of the relaxed Ewald plans, as multiples of the requested one (module docs,
 /// "Inexact products"); levels above [`super::system::MAX_RELAXED_ACCURACY`] are not planned.
@@ -281,6 +338,7 @@ pub struct Fast {
     dl_diag: Vec<Mat3>,
     scratch: Mutex<Scratch>,
     relaxed: Vec<RelaxedPlans>,
+    real: RealSpace,
     bx: PeriodicBox,
     opts: EwaldOptions,
     profile: Mutex<FastProfile>,
@@ -363,16 +421,29 @@ impl Fast {
             let q = p.plan.params();
             tracing::debug!(kernel = ?kind, tolerance = p.plan.options().tolerance, xi = q.xi,
                 r_c = q.r_c, grid = ?q.grid, support = q.support,
+                plan_mib = p.plan.memory_bytes() as f64 / 1048576.0,
+                points_mib = p.prep.memory_bytes() as f64 / 1048576.0,
                 seconds = t.elapsed().as_secs_f64(), "bim fast: Ewald plan, points prepared");
             Ok(p)
         };
-        let sl_plan = plan(KernelKind::Stokeslet, opts.clone())?;
+        let sl_plan = plan(
+            KernelKind::Stokeslet,
+            split_options(&bx, KernelKind::Stokeslet, &opts).map_err(fmm_err)?,
+        )?;
         let any_dl = double_layer.iter().any(|d| *d);
         let dl_plan = if any_dl {
-            Some(Mutex::new(plan(KernelKind::Stresslet, opts.clone())?))
+            Some(plan(
+                KernelKind::Stresslet,
+                split_options(&bx, KernelKind::Stresslet, &opts).map_err(fmm_err)?,
+            )?)
         } else {
             None
         };
+        let real = RealSpace {
+            sl: (sl_plan.plan.xi(), sl_plan.plan.r_c()),
+            dl: dl_plan.as_ref().map(|p| (p.plan.xi(), p.plan.r_c())),
+        };
+        let dl_plan = dl_plan.map(Mutex::new);
         let mut relaxed = Vec::new();
         for factor in RELAXED_FACTORS.into_iter().filter(|_| relaxation) {
             let t = factor * tolerance;
@@ -381,6 +452,8 @@ impl Fast {
             }
             let mut o = opts.clone();
             o.tolerance = t;
+            // Same splitting as the full plan: only its k-space part is used (module docs).
+            o.xi = real.dl.map(|d| d.0);
             let dl = if any_dl {
                 Some(Mutex::new(plan(KernelKind::Stresslet, o)?))
             } else {
@@ -404,34 +477,60 @@ impl Fast {
         }
         let object_of: Vec<usize> = (0..n).map(|v| geometry.object_of(v)).collect();
         let zone = correction_radii(geometry, tolerance);
-        let reach = zone.iter().fold(0.0, |a: f64, b| a.max(*b));
+        let reach = zone
+            .iter()
+            .fold(real.reach() + max_face_radius(geometry), |a: f64, b| {
+                a.max(*b)
+            });
         let bins = FaceBins::new(geometry, &bx, reach);
-        let rows: Vec<CorrectionRow> = (0..n)
-            .into_par_iter()
-            .map(|t| corrections(geometry, &bx, near, &zone, &rule, &bins, double_layer, t))
-            .collect();
         let mut corr = Corrections {
             offsets: Vec::with_capacity(n + 1),
             ..Default::default()
         };
-        let total: usize = rows.iter().map(|r| r.len()).sum();
-        corr.sources.reserve_exact(total);
-        corr.single.reserve_exact(total);
-        if any_dl {
-            corr.double.reserve_exact(total);
-        }
         corr.offsets.push(0);
-        for row in rows {
-            for (s, sl, dl) in row {
-                corr.sources.push(s);
-                corr.single.push(sl);
-                if any_dl {
-                    corr.double.push(dl);
+        // In chunks of targets, so that the rows are held twice (as rows and compressed) for one chunk only.
+        for chunk in (0..n).step_by(ROW_CHUNK) {
+            let rows: Vec<CorrectionRow> = (chunk..(chunk + ROW_CHUNK).min(n))
+                .into_par_iter()
+                .map_init(
+                    || vec![u32::MAX; n],
+                    |slots, t| {
+                        corrections(
+                            geometry,
+                            &bx,
+                            near,
+                            &zone,
+                            &rule,
+                            &bins,
+                            double_layer,
+                            Some(&real),
+                            slots,
+                            t,
+                        )
+                    },
+                )
+                .collect();
+            for row in rows {
+                for (s, sl, dl) in row {
+                    corr.sources.push(s);
+                    corr.single.push(sl);
+                    if any_dl {
+                        corr.double.push(dl);
+                    }
                 }
+                corr.offsets.push(corr.sources.len());
             }
-            corr.offsets.push(corr.sources.len());
         }
+        corr.sources.shrink_to_fit();
+        corr.single.shrink_to_fit();
+        corr.double.shrink_to_fit();
         let corrections_s = t_corr.elapsed().as_secs_f64();
+        tracing::debug!(
+            pairs = corr.sources.len(),
+            mib = corr.bytes() as f64 / 1048576.0,
+            seconds = corrections_s,
+            "bim fast: correction rows (near field and Ewald real space)"
+        );
         let mut fast = Self {
             n,
             object_of,
@@ -445,6 +544,7 @@ impl Fast {
             dl_diag: vec![[[0.0; 3]; 3]; n],
             scratch: Mutex::new(Scratch::default()),
             relaxed,
+            real,
             bx,
             opts,
             profile: Mutex::new(FastProfile::default()),
@@ -644,7 +744,8 @@ impl Fast {
         let mut guard = plan.lock().unwrap_or_else(|e| e.into_inner());
         let Planned { plan, prep } = &mut *guard;
         // Inputs are finite and sized by construction; an error here is a bug in this module.
-        if let Err(e) = plan.apply_prepared(prep, &s.strength, None, out) {
+        // The k-space part only: the real-space part is in the correction rows (module docs).
+        if let Err(e) = plan.apply_prepared_part(EwaldPart::Fourier, prep, &s.strength, None, out) {
             tracing::error!("fast single layer: {e}");
             out.fill([f64::NAN; 3]);
             return;
@@ -679,7 +780,9 @@ impl Fast {
         let t_interp = t0.elapsed().as_secs_f64();
         let mut guard = plan.lock().unwrap_or_else(|e| e.into_inner());
         let Planned { plan, prep } = &mut *guard;
-        if let Err(e) = plan.apply_prepared(prep, &s.strength, Some(&s.normals), out) {
+        if let Err(e) =
+            plan.apply_prepared_part(EwaldPart::Fourier, prep, &s.strength, Some(&s.normals), out)
+        {
             tracing::error!("fast double layer: {e}");
             out.fill([f64::NAN; 3]);
             return;
@@ -741,6 +844,7 @@ impl LayerOperator for Fast {
             r.sl.get_or_init(|| {
                 let mut o = self.opts.clone();
                 o.tolerance = r.tolerance;
+                o.xi = Some(self.real.sl.0);
                 cached_plan(&self.bx, KernelKind::Stokeslet, o)
                     .and_then(|p| Planned::new(p, &self.q_pos, &self.targets))
                     .ok()
@@ -773,6 +877,8 @@ struct FaceBins {
     nb: [usize; 3],
     size: [f64; 3],
     bins: Vec<Vec<(usize, usize)>>,
+    /// The largest centroid-to-corner distance of the faces.
+    face_radius: f64,
 }
 
 impl FaceBins {
@@ -790,7 +896,12 @@ impl FaceBins {
                 bins[(b[0] * nb[1] + b[1]) * nb[2] + b[2]].push((k, i));
             }
         }
-        Self { nb, size, bins }
+        Self {
+            nb,
+            size,
+            bins,
+            face_radius: max_face_radius(geometry),
+        }
     }
 
     /// Faces whose centroid lies in the bins around `x` (all faces within one bin size of `x`).
@@ -823,8 +934,43 @@ impl FaceBins {
 /// Correction row of one target: `(source vertex, single-layer block, double-layer block)`.
 type CorrectionRow = Vec<(u32, Sym3, Sym3)>;
 
+/// The Ewald real-space parts folded into the correction rows (module docs, "Real space"): the splitting
+/// parameter `xi` and cutoff `r_c` of the Stokeslet plan and (when a double layer is needed) of the
+/// stresslet plan.
+#[derive(Clone, Copy, Debug)]
+struct RealSpace {
+    sl: (f64, f64),
+    dl: Option<(f64, f64)>,
+}
+
+impl RealSpace {
+    /// The largest cutoff.
+    fn reach(&self) -> f64 {
+        self.dl.map_or(self.sl.1, |d| d.1.max(self.sl.1))
+    }
+}
+
+/// The largest distance from a face centroid to its corners (so to any of its quadrature points).
+fn max_face_radius(geometry: &Geometry) -> f64 {
+    geometry
+        .faces
+        .iter()
+        .flatten()
+        .map(|f| {
+            f.corners
+                .iter()
+                .map(|c| dist(*c, f.centroid))
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max)
+}
+
 /// Near-field correction blocks of target `t`: per source vertex, accurate minus 7-point free-space
-/// integrals over the triangles within the correction radius `zone[q]` of their object (nearest image).
+/// integrals over the triangles within the correction radius `zone[q]` of their object (nearest image),
+/// plus, with `real`, the Ewald real-space part of the 7-point sources within the cutoffs (module docs,
+/// "Real space"). `bins` must reach the zones and, with `real`, the cutoffs plus the largest face radius.
+/// `slots` (one per vertex, `u32::MAX` on entry and on return) is the caller's scratch map from source
+/// vertex to row entry.
 #[allow(clippy::too_many_arguments)]
 fn corrections(
     geometry: &Geometry,
@@ -834,18 +980,26 @@ fn corrections(
     rule: &TriangleRule,
     bins: &FaceBins,
     double_layer: &[bool],
+    real: Option<&RealSpace>,
+    slots: &mut [u32],
     t: usize,
 ) -> CorrectionRow {
     let x0 = geometry.positions[t];
     let k = geometry.object_of(t);
+    let face_radius = if real.is_some() {
+        bins.face_radius
+    } else {
+        0.0
+    };
     let mut row: Vec<(usize, Mat3, Mat3)> = Vec::new();
     let mut acc = |s: usize, ms: &Mat3, md: &Mat3| {
-        let slot = match row.iter().position(|(v, _, _)| *v == s) {
-            Some(i) => i,
-            None => {
+        let slot = match slots[s] {
+            u32::MAX => {
+                slots[s] = row.len() as u32;
                 row.push((s, [[0.0; 3]; 3], [[0.0; 3]; 3]));
                 row.len() - 1
             }
+            i => i as usize,
         };
         let e = &mut row[slot];
         for i in 0..3 {
@@ -866,13 +1020,53 @@ fn corrections(
         } else {
             None
         };
-        if vertex.is_none() && dist(centroid, x0) >= zone[q] {
+        let dc = dist(centroid, x0);
+        let is_near = vertex.is_some() || dc < zone[q];
+        let in_real = real.is_some_and(|r| dc < r.reach() + face_radius);
+        if !is_near && !in_real {
             return;
         }
         let want_dl = double_layer[q];
         let mut s_blk = [[[0.0; 3]; 3]; 3];
         let mut d_blk = [[[0.0; 3]; 3]; 3];
         let n = face.normal;
+        if let Some(rs) = real.filter(|_| in_real) {
+            real_space_blocks(
+                rs, &corners, face.area, n, x0, rule, want_dl, &mut s_blk, &mut d_blk,
+            );
+            // In a box shorter than twice the reach, further images of the face lie within the cutoff
+            // too (the plan's real-space sum takes every image within r_c).
+            let lmin = bx.lengths.iter().cloned().fold(f64::MAX, f64::min);
+            let reach = rs.reach() + face_radius;
+            if reach > 0.5 * lmin {
+                let k: [i64; 3] =
+                    std::array::from_fn(|d| (reach / bx.lengths[d]).ceil() as i64 + 1);
+                for m0 in -k[0]..=k[0] {
+                    for m1 in -k[1]..=k[1] {
+                        for m2 in -k[2]..=k[2] {
+                            if (m0, m1, m2) == (0, 0, 0) {
+                                continue;
+                            }
+                            let m = [m0 as f64, m1 as f64, m2 as f64];
+                            let p: [f64; 3] = std::array::from_fn(|d| m[d] * bx.lengths[d]);
+                            if dist(add(centroid, p), x0) >= reach {
+                                continue;
+                            }
+                            let img = corners.map(|c| add(c, p));
+                            real_space_blocks(
+                                rs, &img, face.area, n, x0, rule, want_dl, &mut s_blk, &mut d_blk,
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        if !is_near {
+            for a in 0..3 {
+                acc(face.vertices[a], &s_blk[a], &d_blk[a]);
+            }
+            return;
+        }
         near.visit(&corners, face.area, x0, vertex, &mut |x, phi, w| {
             let r = sub(x, x0);
             let s = stokeslet_free(r);
@@ -916,9 +1110,68 @@ fn corrections(
             acc(face.vertices[a], &s_blk[a], &d_blk[a]);
         }
     });
+    for e in &row {
+        slots[e.0] = u32::MAX;
+    }
+    // Ascending sources: the apply then reads the density in memory order.
+    row.sort_unstable_by_key(|e| e.0);
     row.into_iter()
         .map(|(s, ms, md)| (s as u32, sym_of(&ms), sym_of(&md)))
         .collect()
+}
+
+/// Adds the Ewald real-space part of the 7-point sources of one triangle (corners `corners` on the nearest
+/// image, area `area`, normal `n`) at target `x0` to the per-corner blocks: `S^R(x - x0)` within the
+/// Stokeslet cutoff and, with `want_dl`, `T^R_ijk(x - x0) n_k` within the stresslet cutoff (the double
+/// layer's `r = x - x0`, i.e. minus the fast layer's stresslet sum, module docs), weighted `w_q A phi_a`.
+/// This is term for term what the plan's real-space sum adds for these sources (same pairs, same kernel).
+#[allow(clippy::too_many_arguments)]
+fn real_space_blocks(
+    rs: &RealSpace,
+    corners: &[[f64; 3]; 3],
+    area: f64,
+    n: [f64; 3],
+    x0: [f64; 3],
+    rule: &TriangleRule,
+    want_dl: bool,
+    s_blk: &mut [Mat3; 3],
+    d_blk: &mut [Mat3; 3],
+) {
+    let (xi_s, rc_s) = rs.sl;
+    for (p, &wq) in rule.points.iter().zip(&rule.weights) {
+        let r = sub(point(corners, *p), x0);
+        let d = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+        if d == 0.0 {
+            continue;
+        }
+        let w = wq * area;
+        if d < rc_s {
+            let s = hemobim_fmm::kernels::stokeslet::real_space(r, xi_s);
+            for a in 0..3 {
+                for i in 0..3 {
+                    for j in 0..3 {
+                        s_blk[a][i][j] += w * p[a] * s[i][j];
+                    }
+                }
+            }
+        }
+        if let Some((xi_d, _)) = rs.dl.filter(|&(_, rc)| want_dl && d < rc) {
+            let t = hemobim_fmm::kernels::stresslet::real_space(r, xi_d);
+            let mut tn = [[0.0; 3]; 3];
+            for (i, row) in tn.iter_mut().enumerate() {
+                for (j, v) in row.iter_mut().enumerate() {
+                    *v = t[i][j][0] * n[0] + t[i][j][1] * n[1] + t[i][j][2] * n[2];
+                }
+            }
+            for a in 0..3 {
+                for i in 0..3 {
+                    for j in 0..3 {
+                        d_blk[a][i][j] += w * p[a] * tn[i][j];
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// The single-layer self block of wall `k` for the block preconditioner of the first-kind wall rows
@@ -1002,7 +1255,23 @@ impl OwnedCorrections {
         let bins = FaceBins::new(geometry, bx, reach);
         let rows: Vec<CorrectionRow> = targets
             .into_par_iter()
-            .map(|t| corrections(geometry, bx, near, zone, &rule, &bins, double_layer, t))
+            .map_init(
+                || vec![u32::MAX; geometry.n_vertices()],
+                |slots, t| {
+                    corrections(
+                        geometry,
+                        bx,
+                        near,
+                        zone,
+                        &rule,
+                        &bins,
+                        double_layer,
+                        None,
+                        slots,
+                        t,
+                    )
+                },
+            )
             .collect();
         let mut corr = Corrections {
             offsets: vec![0],
