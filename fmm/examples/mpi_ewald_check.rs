@@ -17,6 +17,7 @@
 use std::process::ExitCode;
 
 use hemobim_fmm::comm::{Comm, MpiComm};
+use hemobim_fmm::direct::EwaldPart;
 use hemobim_fmm::dist::{DistError, DistEwaldPlan, gather_to_root};
 use hemobim_fmm::{EwaldOptions, EwaldPlan, KernelKind, PeriodicBox};
 use rand::{Rng, SeedableRng};
@@ -76,6 +77,9 @@ struct Case {
     tol: f64,
     separate_targets: bool,
     overrides: Option<([usize; 3], usize, f64)>,
+    /// Also check the parts: `Real + Fourier == Total` on every rank, and the Fourier part against the
+    /// single-node plan's.
+    parts: bool,
 }
 
 const CASES: [Case; 6] = [
@@ -86,6 +90,7 @@ const CASES: [Case; 6] = [
         tol: 1e-4,
         separate_targets: false,
         overrides: None,
+        parts: false,
     },
     Case {
         name: "stokeslet 1x2x3",
@@ -94,6 +99,7 @@ const CASES: [Case; 6] = [
         tol: 1e-4,
         separate_targets: false,
         overrides: None,
+        parts: false,
     },
     Case {
         name: "stresslet cube",
@@ -102,6 +108,7 @@ const CASES: [Case; 6] = [
         tol: 1e-4,
         separate_targets: false,
         overrides: None,
+        parts: false,
     },
     Case {
         name: "stresslet 1x2x3",
@@ -110,6 +117,7 @@ const CASES: [Case; 6] = [
         tol: 1e-4,
         separate_targets: false,
         overrides: None,
+        parts: false,
     },
     Case {
         name: "stokeslet 1x2x3 targets",
@@ -118,6 +126,7 @@ const CASES: [Case; 6] = [
         tol: 1e-4,
         separate_targets: true,
         overrides: None,
+        parts: true,
     },
     // A coarse grid and a long cutoff: on 4 ranks each slab has 4 planes, fewer than its 10 ghost planes
     // (which then reach two slabs away and wrap around), and r_c = 0.45 exceeds the slab width 0.25 (real-space
@@ -130,6 +139,7 @@ const CASES: [Case; 6] = [
         tol: 1e-3,
         separate_targets: false,
         overrides: Some(([16, 24, 16], 8, 0.45)),
+        parts: true,
     },
 ];
 
@@ -192,6 +202,46 @@ fn fnv(u: &[[f64; 3]]) -> u64 {
     h
 }
 
+/// The gathered results of the ranks in the global order (`own[i]` the rank that handed in point `i`).
+fn global_order(own: &[usize], parts: &[Vec<[f64; 3]>]) -> Vec<[f64; 3]> {
+    let mut next = vec![0usize; parts.len()];
+    own.iter()
+        .map(|&r| {
+            next[r] += 1;
+            parts[r][next[r] - 1]
+        })
+        .collect()
+}
+
+/// `||a - b||_2 / ||b||_2` over all components.
+fn rel_diff(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+    let (mut d2, mut w2) = (0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        for c in 0..3 {
+            d2 += (x[c] - y[c]).powi(2);
+            w2 += y[c] * y[c];
+        }
+    }
+    (d2 / w2).sqrt()
+}
+
+/// The single-node plan's `part` of the case's sum at all targets.
+fn serial_part(
+    case: &Case,
+    pts: &Points,
+    opts: EwaldOptions,
+    part: EwaldPart,
+) -> Result<Vec<[f64; 3]>, hemobim_fmm::FmmError> {
+    let bx = PeriodicBox::new(case.lengths)?;
+    let mut serial = EwaldPlan::new(&bx, case.kernel, opts)?;
+    let tg = case.separate_targets.then_some(pts.tgt.as_slice());
+    let nt = tg.map_or(pts.src.len(), <[_]>::len);
+    let mut want = vec![[0.0; 3]; nt];
+    let nrm = (case.kernel == KernelKind::Stresslet).then_some(pts.nrm.as_slice());
+    serial.apply_part(part, &pts.src, &pts.f, nrm, tg, &mut want)?;
+    Ok(want)
+}
+
 /// On rank 0: the gathered results in the global order against the single-node plan.
 #[allow(clippy::too_many_arguments)]
 fn compare(
@@ -251,6 +301,70 @@ fn compare(
     Ok(ok)
 }
 
+/// Fails (an agreed error) unless `Real + Fourier` equals `total` on every rank and the Fourier part
+/// matches the single-node plan's. The two parts add the same terms as the whole in the same order (the
+/// k-space values are added to the real-space values either way; only the stresslet's `MeanDipole` zero
+/// mode, not used here, would be added in another order), so the first check holds to round-off: 1e-14
+/// relative. The second is bounded by [`TOL`] as the whole.
+#[allow(clippy::too_many_arguments)]
+fn ok_parts(
+    comm: &MpiComm,
+    case: &Case,
+    pts: &Points,
+    so: &[usize],
+    to: &[usize],
+    opts: EwaldOptions,
+    plan: &mut DistEwaldPlan,
+    src: &[[f64; 3]],
+    f: &[[f64; 3]],
+    nrm: &[[f64; 3]],
+    targets: Option<&[[f64; 3]]>,
+    total: &[[f64; 3]],
+) -> Result<(), DistError> {
+    let normals = (case.kernel == KernelKind::Stresslet).then_some(nrm);
+    let mut re = vec![[0.0; 3]; total.len()];
+    let mut fo = vec![[0.0; 3]; total.len()];
+    plan.apply_part(comm, EwaldPart::Real, src, f, normals, targets, &mut re)?;
+    plan.apply_part(comm, EwaldPart::Fourier, src, f, normals, targets, &mut fo)?;
+    let mut s = [0.0; 2];
+    for ((r, k), t) in re.iter().zip(&fo).zip(total) {
+        for c in 0..3 {
+            s[0] += (r[c] + k[c] - t[c]).powi(2);
+            s[1] += t[c] * t[c];
+        }
+    }
+    comm.all_reduce_sum(&mut s);
+    let split = (s[0] / s[1]).sqrt();
+    let gathered = gather_to_root(comm, &fo)?;
+    let verdict: Result<(), String> = match gathered {
+        None => Ok(()),
+        Some(parts) => {
+            let own = if case.separate_targets { to } else { so };
+            let u = global_order(own, &parts);
+            match serial_part(case, pts, opts, EwaldPart::Fourier) {
+                Err(e) => Err(e.to_string()),
+                Ok(want) => {
+                    let rel = rel_diff(&u, &want);
+                    let ok = split <= 1e-14 && rel <= TOL;
+                    println!(
+                        "{:<24} parts: |real + fourier - total|/|total| {split:.2e}, fourier vs \
+                         single node {rel:.2e}{}",
+                        case.name,
+                        if ok { "" } else { "  FAILED" }
+                    );
+                    if ok {
+                        Ok(())
+                    } else {
+                        Err(format!("{}: the parts do not add up", case.name))
+                    }
+                }
+            }
+        }
+    };
+    comm.agree(verdict)?;
+    Ok(())
+}
+
 fn run_case(
     comm: &MpiComm,
     case: &Case,
@@ -308,6 +422,22 @@ fn run_case(
         .flatten()
         .zip(again.iter().flatten())
         .all(|(a, b)| a.to_bits() == b.to_bits());
+    if case.parts {
+        ok_parts(
+            comm,
+            case,
+            &pts,
+            &so,
+            &to,
+            opts.clone(),
+            &mut plan,
+            &src,
+            &f,
+            &nrm,
+            targets,
+            &out,
+        )?;
+    }
     let mut vol = [plan.comm_volume().total() as f64];
     comm.all_reduce_max(&mut vol);
     let gathered = gather_to_root(comm, &out)?;

@@ -1,7 +1,8 @@
 //! Runs the example `mpi_ewald_check` under `mpirun` with 1, 2 and 4 ranks (oversubscribed on a small
 //! machine) and checks that the distributed spectral Ewald sum matches the single-node plan to 1e-12
 //! relative (Stokeslet and stresslet, cube and 1 x 2 x 3 box, N = 2e4 random points, separate targets,
-//! and slabs thinner than their ghost layers), that it is bit-identical for the same rank and thread counts, and that a NaN or a bad length
+//! and slabs thinner than their ghost layers), that its real-space and k-space parts add up to the whole
+//! and the k-space part matches the single-node one, that it is bit-identical for the same rank and thread counts, and that a NaN or a bad length
 //! on one rank stops every rank with one message and no hang.
 //!
 //! Needs Open MPI (`apt-get install -y libopenmpi-dev openmpi-bin libclang-dev`) and feature `mpi`:
@@ -46,6 +47,8 @@ fn distributed_ewald_matches_single_node_on_1_2_4_ranks() {
         assert!(r.stdout.contains(&format!("{np} ranks")), "{}", r.stdout);
         assert!(r.stdout.contains("all checks passed"), "{}", r.stdout);
         assert_eq!(r.stdout.matches("rel diff").count(), 6, "{}", r.stdout);
+        // Real + Fourier == Total and the Fourier part against the single-node plan (2 cases)
+        assert_eq!(r.stdout.matches(" parts: ").count(), 2, "{}", r.stdout);
         hashes.push(hash_lines(&r.stdout));
     }
     // The same rank count again gives the same bits (a separate process, same thread count).

@@ -47,6 +47,7 @@ use super::slab_kspace::SlabKSpace;
 use super::{DistError, DistFft3d, Result, SlabPartition};
 use crate::StressletZeroMode;
 use crate::comm::Comm;
+use crate::direct::EwaldPart;
 use crate::error::FmmError;
 use crate::ewald::params::{EwaldOptions, EwaldParams, select};
 use crate::ewald::window::EsWindow;
@@ -318,7 +319,7 @@ impl DistEwaldPlan {
         targets: Option<&[[f64; 3]]>,
         out: &mut [[f64; 3]],
     ) -> Result<()> {
-        self.apply(comm, sources, forces, None, targets, out)
+        self.apply_part(comm, EwaldPart::Total, sources, forces, None, targets, out)
     }
 
     /// The periodic stresslet sum `out_t = sum_s sum_p T(x_t - x_s - p) : f_s n_s` (zero mode per the
@@ -333,7 +334,37 @@ impl DistEwaldPlan {
         targets: Option<&[[f64; 3]]>,
         out: &mut [[f64; 3]],
     ) -> Result<()> {
-        self.apply(comm, sources, forces, Some(normals), targets, out)
+        self.apply_part(
+            comm,
+            EwaldPart::Total,
+            sources,
+            forces,
+            Some(normals),
+            targets,
+            out,
+        )
+    }
+
+    /// One part of the sum over the sources of all ranks at this rank's targets (a collective, as
+    /// [`DistEwaldPlan::apply_stokeslet`] / [`DistEwaldPlan::apply_stresslet`]), mirroring
+    /// [`crate::ewald::EwaldPlan::apply_part`]: [`EwaldPart::Real`] is the real-space images within
+    /// `r_c` with the Stokeslet's self term, [`EwaldPart::Fourier`] the k-space sum (with the
+    /// stresslet's `MeanDipole` zero mode when the options ask for it), [`EwaldPart::Total`] both.
+    /// `normals` is required for the stresslet and refused for the Stokeslet. The part must be the
+    /// same on every rank. `Real + Fourier` equals `Total` to round-off (the two parts are added in a
+    /// different order).
+    #[allow(clippy::too_many_arguments)]
+    pub fn apply_part<C: Comm + ?Sized>(
+        &mut self,
+        comm: &C,
+        part: EwaldPart,
+        sources: &[[f64; 3]],
+        forces: &[[f64; 3]],
+        normals: Option<&[[f64; 3]]>,
+        targets: Option<&[[f64; 3]]>,
+        out: &mut [[f64; 3]],
+    ) -> Result<()> {
+        self.apply(comm, part, sources, forces, normals, targets, out)
     }
 
     fn check_local(
@@ -377,9 +408,11 @@ impl DistEwaldPlan {
         Ok(())
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn apply<C: Comm + ?Sized>(
         &mut self,
         comm: &C,
+        part: EwaldPart,
         sources: &[[f64; 3]],
         forces: &[[f64; 3]],
         normals: Option<&[[f64; 3]]>,
@@ -391,13 +424,28 @@ impl DistEwaldPlan {
         self.volume = CommVolume::default();
         let local = self.check_local(sources, forces, normals, targets, out);
         comm.agree(local.map_err(|e| e.to_string()))?;
-        // targets on every rank or on none: [given, not given] maximised over ranks
+        // targets on every rank or on none: [given, not given] maximised over ranks; the part the
+        // same on every rank: [code, -code] maximised
+        let code = match part {
+            EwaldPart::Real => 0.0,
+            EwaldPart::Fourier => 1.0,
+            EwaldPart::Total => 2.0,
+        };
         let mut flags = [
             targets.is_some() as u8 as f64,
             targets.is_none() as u8 as f64,
+            code,
+            -code,
         ];
         comm.all_reduce_max(&mut flags);
-        if flags == [1.0, 1.0] {
+        if flags[2] != -flags[3] {
+            return Err(DistError::Inconsistent(
+                "`part` differs between ranks: every rank must ask for the same part (Real, Fourier \
+                 or Total)"
+                    .into(),
+            ));
+        }
+        if flags[..2] == [1.0, 1.0] {
             return Err(DistError::Inconsistent(
                 "`targets` given on some ranks and not on others: give targets on every rank (an empty \
                  list where a rank has none) or on none"
@@ -464,80 +512,85 @@ impl DistEwaldPlan {
         let n_tgt = t_pos.len();
 
         // 3. real space with ghost sources
-        let t = Instant::now();
-        let rc = self.params.r_c;
-        let kmax = (rc / l1).ceil() as i64 + 1;
-        let mut gdest = Vec::new();
-        let mut gitem: Vec<(u32, f64)> = Vec::new();
-        for (i, p) in src.cell_pos.iter().enumerate() {
-            for k in -kmax..=kmax {
-                let x = p[0] + k as f64 * l1;
-                let lo = ((x - rc) / h1 - 1e-9).floor().max(0.0);
-                let hi = ((x + rc) / h1 + 1e-9).floor().min((m1 - 1) as f64);
-                if lo > hi {
-                    continue;
-                }
-                for d in self.xs.owner(lo as usize)..=self.xs.owner(hi as usize) {
-                    if d == self.rank && k == 0 {
+        let mut u = vec![[0.0; 3]; n_tgt];
+        if part != EwaldPart::Fourier {
+            let t = Instant::now();
+            let rc = self.params.r_c;
+            let kmax = (rc / l1).ceil() as i64 + 1;
+            let mut gdest = Vec::new();
+            let mut gitem: Vec<(u32, f64)> = Vec::new();
+            for (i, p) in src.cell_pos.iter().enumerate() {
+                for k in -kmax..=kmax {
+                    let x = p[0] + k as f64 * l1;
+                    let lo = ((x - rc) / h1 - 1e-9).floor().max(0.0);
+                    let hi = ((x + rc) / h1 + 1e-9).floor().min((m1 - 1) as f64);
+                    if lo > hi {
                         continue;
                     }
-                    gdest.push(d);
-                    gitem.push((i as u32, x));
+                    for d in self.xs.owner(lo as usize)..=self.xs.owner(hi as usize) {
+                        if d == self.rank && k == 0 {
+                            continue;
+                        }
+                        gdest.push(d);
+                        gitem.push((i as u32, x));
+                    }
                 }
             }
+            let mut gmig = Migration::plan(comm, &gdest)?;
+            let gw = if stresslet { 9 } else { 6 };
+            self.volume.ghosts += gmig.forward(
+                comm,
+                gw,
+                |j, rec| {
+                    let (i, x) = gitem[j];
+                    let i = i as usize;
+                    let p = src.cell_pos[i];
+                    rec[..3].copy_from_slice(&[x, p[1], p[2]]);
+                    rec[3..gw].copy_from_slice(&src.strength[i][..gw - 3]);
+                },
+                &mut rbuf,
+            )? + 8 * (self.size - 1);
+            let mut all_pos = src.cell_pos.clone();
+            let mut all_str = src.strength.clone();
+            for rec in rbuf.chunks_exact(gw) {
+                all_pos.push([rec[0], rec[1], rec[2]]);
+                let mut s = [0.0; 6];
+                s[..gw - 3].copy_from_slice(&rec[3..gw]);
+                all_str.push(s);
+            }
+            self.timings.ghosts = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let own = self.xs.range(self.rank);
+            let margin = 1e-9 * h1;
+            let x_range = (
+                own.start as f64 * h1 - rc - margin,
+                own.end as f64 * h1 + rc + margin,
+            );
+            self.cells.build(&self.bx, rc, x_range, &all_pos, &all_str);
+            self.cells.sum(self.params.xi, stresslet, t_cell, &mut u);
+            self.timings.real_space = t.elapsed().as_secs_f64();
         }
-        let mut gmig = Migration::plan(comm, &gdest)?;
-        let gw = if stresslet { 9 } else { 6 };
-        self.volume.ghosts += gmig.forward(
-            comm,
-            gw,
-            |j, rec| {
-                let (i, x) = gitem[j];
-                let i = i as usize;
-                let p = src.cell_pos[i];
-                rec[..3].copy_from_slice(&[x, p[1], p[2]]);
-                rec[3..gw].copy_from_slice(&src.strength[i][..gw - 3]);
-            },
-            &mut rbuf,
-        )? + 8 * (self.size - 1);
-        let mut all_pos = src.cell_pos.clone();
-        let mut all_str = src.strength.clone();
-        for rec in rbuf.chunks_exact(gw) {
-            all_pos.push([rec[0], rec[1], rec[2]]);
-            let mut s = [0.0; 6];
-            s[..gw - 3].copy_from_slice(&rec[3..gw]);
-            all_str.push(s);
-        }
-        self.timings.ghosts = t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        let own = self.xs.range(self.rank);
-        let margin = 1e-9 * h1;
-        let x_range = (
-            own.start as f64 * h1 - rc - margin,
-            own.end as f64 * h1 + rc + margin,
-        );
-        self.cells.build(&self.bx, rc, x_range, &all_pos, &all_str);
-        let mut u = vec![[0.0; 3]; n_tgt];
-        self.cells.sum(self.params.xi, stresslet, t_cell, &mut u);
-        self.timings.real_space = t.elapsed().as_secs_f64();
 
         // 4. k space
-        self.kspace(comm, &src, targets.map(|_| t_pos.as_slice()), &mut u)?;
+        if part != EwaldPart::Real {
+            self.kspace(comm, &src, targets.map(|_| t_pos.as_slice()), &mut u)?;
 
-        // zero mode of the stresslet
-        if let (Some(n), StressletZeroMode::MeanDipole) = (normals, self.opts.zero_mode) {
-            let mut m = [0.0; 3];
-            for s in 0..sources.len() {
-                let fn_ = forces[s][0] * n[s][0] + forces[s][1] * n[s][1] + forces[s][2] * n[s][2];
-                for d in 0..3 {
-                    m[d] += sources[s][d] * fn_;
+            // zero mode of the stresslet
+            if let (Some(n), StressletZeroMode::MeanDipole) = (normals, self.opts.zero_mode) {
+                let mut m = [0.0; 3];
+                for s in 0..sources.len() {
+                    let fn_ =
+                        forces[s][0] * n[s][0] + forces[s][1] * n[s][1] + forces[s][2] * n[s][2];
+                    for d in 0..3 {
+                        m[d] += sources[s][d] * fn_;
+                    }
                 }
-            }
-            comm.all_reduce_sum(&mut m);
-            let c = 8.0 * std::f64::consts::PI / self.bx.volume();
-            for v in u.iter_mut() {
-                for d in 0..3 {
-                    v[d] += c * m[d];
+                comm.all_reduce_sum(&mut m);
+                let c = 8.0 * std::f64::consts::PI / self.bx.volume();
+                for v in u.iter_mut() {
+                    for d in 0..3 {
+                        v[d] += c * m[d];
+                    }
                 }
             }
         }
@@ -703,6 +756,7 @@ mod tests {
 
     use super::DistEwaldPlan;
     use crate::comm::SerialComm;
+    use crate::direct::EwaldPart;
     use crate::{EwaldOptions, EwaldPlan, KernelKind, PeriodicBox};
 
     fn random(n: usize, scale: [f64; 3], lo: f64, hi: f64, rng: &mut ChaCha8Rng) -> Vec<[f64; 3]> {
@@ -759,6 +813,52 @@ mod tests {
                 }
                 let e = rel_diff(&b, &a);
                 assert!(e < 1e-12, "{kind:?}, targets {}: {e:e}", targets.is_some());
+            }
+        }
+    }
+
+    #[test]
+    fn real_plus_fourier_is_the_total_and_each_part_matches_the_single_node_plan() {
+        // The parts add the same terms as the whole in the same order (k-space values added to the
+        // real-space ones), so Real + Fourier == Total to round-off (1e-14); each part against the
+        // single-node plan's part with the same parameters as in `one_rank_matches_the_single_node_plan`
+        // (1e-12; relative to the part itself).
+        let comm = SerialComm::new();
+        let l = [1.0, 1.5, 1.0];
+        let bx = PeriodicBox::new(l).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let n = 2000;
+        let x = random(n, l, -0.2, 1.2, &mut rng);
+        let f = random(n, [1.0; 3], -1.0, 1.0, &mut rng);
+        let nrm = random(n, [1.0; 3], -1.0, 1.0, &mut rng);
+        let t = random(501, l, 0.0, 1.0, &mut rng);
+        for kind in [KernelKind::Stokeslet, KernelKind::Stresslet] {
+            for targets in [None, Some(t.as_slice())] {
+                let mut opts = EwaldOptions::new(1e-5, n);
+                opts.n_targets_hint = targets.map(|t| t.len());
+                let mut serial = EwaldPlan::new(&bx, kind, opts.clone()).unwrap();
+                let mut dist = DistEwaldPlan::new(&comm, &bx, kind, opts).unwrap();
+                let normals = (kind == KernelKind::Stresslet).then_some(nrm.as_slice());
+                let nt = targets.map_or(n, |t| t.len());
+                let mut got = Vec::new();
+                for part in [EwaldPart::Real, EwaldPart::Fourier, EwaldPart::Total] {
+                    let (mut a, mut b) = (vec![[0.0; 3]; nt], vec![[0.0; 3]; nt]);
+                    serial
+                        .apply_part(part, &x, &f, normals, targets, &mut a)
+                        .unwrap();
+                    dist.apply_part(&comm, part, &x, &f, normals, targets, &mut b)
+                        .unwrap();
+                    let e = rel_diff(&b, &a);
+                    assert!(e < 1e-12, "{kind:?} {part:?}: {e:e}");
+                    got.push(b);
+                }
+                let sum: Vec<[f64; 3]> = got[0]
+                    .iter()
+                    .zip(&got[1])
+                    .map(|(r, k)| [r[0] + k[0], r[1] + k[1], r[2] + k[2]])
+                    .collect();
+                let e = rel_diff(&sum, &got[2]);
+                assert!(e < 1e-14, "{kind:?}, real + fourier vs total: {e:e}");
             }
         }
     }
