@@ -222,8 +222,8 @@ fn cached_plan(
 /// The options of the Fast backend's plan for `kind`: `xi` is [`XI_FACTOR`] times the one hemobim-fmm
 /// chooses for `opts` (module docs, "Real space": its cost model prices real-space pairs that the
 /// correction rows no longer pay at apply time, so a smaller `xi`, i.e. a coarser grid and a longer cutoff,
-/// is cheaper here).
-fn split_options(
+/// is cheaper here). The distributed operator of `crate::parallel` plans with the same options.
+pub(crate) fn split_options(
     bx: &PeriodicBox,
     kind: KernelKind,
     opts: &EwaldOptions,
@@ -477,53 +477,7 @@ impl Fast {
         }
         let object_of: Vec<usize> = (0..n).map(|v| geometry.object_of(v)).collect();
         let zone = correction_radii(geometry, tolerance);
-        let reach = zone
-            .iter()
-            .fold(real.reach() + max_face_radius(geometry), |a: f64, b| {
-                a.max(*b)
-            });
-        let bins = FaceBins::new(geometry, &bx, reach);
-        let mut corr = Corrections {
-            offsets: Vec::with_capacity(n + 1),
-            ..Default::default()
-        };
-        corr.offsets.push(0);
-        // In chunks of targets, so that the rows are held twice (as rows and compressed) for one chunk only.
-        for chunk in (0..n).step_by(ROW_CHUNK) {
-            let rows: Vec<CorrectionRow> = (chunk..(chunk + ROW_CHUNK).min(n))
-                .into_par_iter()
-                .map_init(
-                    || vec![u32::MAX; n],
-                    |slots, t| {
-                        corrections(
-                            geometry,
-                            &bx,
-                            near,
-                            &zone,
-                            &rule,
-                            &bins,
-                            double_layer,
-                            Some(&real),
-                            slots,
-                            t,
-                        )
-                    },
-                )
-                .collect();
-            for row in rows {
-                for (s, sl, dl) in row {
-                    corr.sources.push(s);
-                    corr.single.push(sl);
-                    if any_dl {
-                        corr.double.push(dl);
-                    }
-                }
-                corr.offsets.push(corr.sources.len());
-            }
-        }
-        corr.sources.shrink_to_fit();
-        corr.single.shrink_to_fit();
-        corr.double.shrink_to_fit();
+        let corr = assemble_rows(geometry, &bx, near, &zone, &real, double_layer, 0..n);
         let corrections_s = t_corr.elapsed().as_secs_f64();
         tracing::debug!(
             pairs = corr.sources.len(),
@@ -938,12 +892,18 @@ type CorrectionRow = Vec<(u32, Sym3, Sym3)>;
 /// parameter `xi` and cutoff `r_c` of the Stokeslet plan and (when a double layer is needed) of the
 /// stresslet plan.
 #[derive(Clone, Copy, Debug)]
-struct RealSpace {
+pub(crate) struct RealSpace {
     sl: (f64, f64),
     dl: Option<(f64, f64)>,
 }
 
 impl RealSpace {
+    /// The real space of a Stokeslet plan with `(xi, r_c)` = `sl` and, when a double layer is needed, a
+    /// stresslet plan with `dl`.
+    pub(crate) fn of(sl: (f64, f64), dl: Option<(f64, f64)>) -> Self {
+        Self { sl, dl }
+    }
+
     /// The largest cutoff.
     fn reach(&self) -> f64 {
         self.dl.map_or(self.sl.1, |d| d.1.max(self.sl.1))
@@ -963,6 +923,72 @@ fn max_face_radius(geometry: &Geometry) -> f64 {
                 .fold(0.0, f64::max)
         })
         .fold(0.0, f64::max)
+}
+
+/// The correction rows of `targets` (global vertex numbers; row `i` is target `targets.start + i`):
+/// near field within the zones `zone` plus the Ewald real space `real` (module docs). Serial [`Fast`] and
+/// the distributed operator of `crate::parallel` both assemble their rows here, so that a target's row is
+/// the same, bit for bit, whichever process owns it.
+fn assemble_rows(
+    geometry: &Geometry,
+    bx: &PeriodicBox,
+    near: &NearField,
+    zone: &[f64],
+    real: &RealSpace,
+    double_layer: &[bool],
+    targets: std::ops::Range<usize>,
+) -> Corrections {
+    let rule = TriangleRule::radon7();
+    let n = geometry.n_vertices();
+    let any_dl = double_layer.iter().any(|d| *d);
+    let reach = zone
+        .iter()
+        .fold(real.reach() + max_face_radius(geometry), |a: f64, b| {
+            a.max(*b)
+        });
+    let bins = FaceBins::new(geometry, bx, reach);
+    let mut corr = Corrections {
+        offsets: Vec::with_capacity(targets.len() + 1),
+        ..Default::default()
+    };
+    corr.offsets.push(0);
+    // In chunks of targets, so that the rows are held twice (as rows and compressed) for one chunk only.
+    for chunk in targets.clone().step_by(ROW_CHUNK) {
+        let rows: Vec<CorrectionRow> = (chunk..(chunk + ROW_CHUNK).min(targets.end))
+            .into_par_iter()
+            .map_init(
+                || vec![u32::MAX; n],
+                |slots, t| {
+                    corrections(
+                        geometry,
+                        bx,
+                        near,
+                        zone,
+                        &rule,
+                        &bins,
+                        double_layer,
+                        Some(real),
+                        slots,
+                        t,
+                    )
+                },
+            )
+            .collect();
+        for row in rows {
+            for (s, sl, dl) in row {
+                corr.sources.push(s);
+                corr.single.push(sl);
+                if any_dl {
+                    corr.double.push(dl);
+                }
+            }
+            corr.offsets.push(corr.sources.len());
+        }
+    }
+    corr.sources.shrink_to_fit();
+    corr.single.shrink_to_fit();
+    corr.double.shrink_to_fit();
+    corr
 }
 
 /// Near-field correction blocks of target `t`: per source vertex, accurate minus 7-point free-space
@@ -1240,54 +1266,21 @@ pub(crate) struct OwnedCorrections {
 }
 
 impl OwnedCorrections {
-    /// The rows of `targets` (global vertex numbers) with the zone radii `zone` of [`correction_radii`].
+    /// The rows of `targets` (global vertex numbers) with the zone radii `zone` of [`correction_radii`] and
+    /// the Ewald real space `real` ([`RealSpace::of`] of the distributed plans' parameters): the rows
+    /// [`Fast::new`] assembles for these targets, bit for bit.
     pub(crate) fn new(
         geometry: &Geometry,
         bx: &PeriodicBox,
         near: &NearField,
         zone: &[f64],
+        real: &RealSpace,
         double_layer: &[bool],
         targets: std::ops::Range<usize>,
     ) -> Self {
-        let rule = TriangleRule::radon7();
-        let any_dl = double_layer.iter().any(|d| *d);
-        let reach = zone.iter().fold(0.0, |a: f64, b| a.max(*b));
-        let bins = FaceBins::new(geometry, bx, reach);
-        let rows: Vec<CorrectionRow> = targets
-            .into_par_iter()
-            .map_init(
-                || vec![u32::MAX; geometry.n_vertices()],
-                |slots, t| {
-                    corrections(
-                        geometry,
-                        bx,
-                        near,
-                        zone,
-                        &rule,
-                        &bins,
-                        double_layer,
-                        None,
-                        slots,
-                        t,
-                    )
-                },
-            )
-            .collect();
-        let mut corr = Corrections {
-            offsets: vec![0],
-            ..Default::default()
-        };
-        for row in rows {
-            for (s, sl, dl) in row {
-                corr.sources.push(s);
-                corr.single.push(sl);
-                if any_dl {
-                    corr.double.push(dl);
-                }
-            }
-            corr.offsets.push(corr.sources.len());
+        Self {
+            corr: assemble_rows(geometry, bx, near, zone, real, double_layer, targets),
         }
-        Self { corr }
     }
 
     /// Stored (target, source vertex) pairs.
@@ -1369,4 +1362,145 @@ pub(crate) fn dl_diag_blocks(
             d
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::icosphere;
+    use hemobim_fmm::direct::{ClassicalParams, ewald_stokeslet_with, ewald_stresslet_with};
+    use hemobim_fmm::kernels::stokeslet;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn rel(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+        let num: f64 = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (0..3).map(|d| (x[d] - y[d]).powi(2)).sum::<f64>())
+            .sum();
+        let den: f64 = b.iter().map(|y| y.iter().map(|c| c * c).sum::<f64>()).sum();
+        (num / den).sqrt()
+    }
+
+    /// A box shorter than twice the cutoff (so shorter than the rows' reach, `r_c` plus the face radius):
+    /// a source's images up to two box lengths away lie within `r_c` of a target. The real-space part of
+    /// the Ewald split is the lattice sum `sum_p S^R(x_t - x_s - p)` over *every* image within `r_c`
+    /// (Hasimoto; the classical sum of `hemobim_fmm::direct` takes them all); the correction rows must hold
+    /// exactly that. They add the same pairs with the same kernel, so they agree with the classical real
+    /// part to round-off: 1e-13 relative (a few hundred pair terms of either sign per target). The nearest
+    /// image alone misses terms of order `erfc(xi L/2)`, here more than 1 % of the sum, so the test would
+    /// catch it. Same for hemobim-fmm's single-node plan (read-only use): its real-space part against the
+    /// classical one, 1e-13.
+    #[test]
+    fn real_space_rows_take_every_image_within_the_cutoff_in_a_short_box() {
+        let bx = PeriodicBox::new([2.0, 2.2, 2.4]).unwrap();
+        let (xi, rc) = (1.6, 2.6);
+        let a = icosphere(1, 0.7).unwrap();
+        let mut b = icosphere(1, 0.3).unwrap();
+        for v in &mut b.vertices {
+            *v = add(*v, [1.0, 0.1, 1.2]);
+        }
+        let geometry = Geometry::new(&[&a, &b]).unwrap();
+        let near = NearField::from_tolerance(1e-6).unwrap();
+        let real = RealSpace::of((xi, rc), Some((xi, rc)));
+        assert!(real.reach() > bx.lengths.iter().cloned().fold(0.0, f64::max));
+        let targets = geometry.ranges[1].clone();
+        let rows = assemble_rows(
+            &geometry,
+            &bx,
+            &near,
+            &[0.0, 0.0],
+            &real,
+            &[true, true],
+            targets.clone(),
+        );
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let f: Vec<[f64; 3]> = (0..geometry.n_vertices())
+            .map(|_| std::array::from_fn(|_| rng.gen_range(-1.0..1.0)))
+            .collect();
+        // Rows restricted to the sources of object 0 (the target's own object has near-field terms).
+        let own0 = geometry.ranges[0].clone();
+        let apply = |blocks: &[Sym3]| -> Vec<[f64; 3]> {
+            (0..targets.len())
+                .map(|t| {
+                    let mut u = [0.0; 3];
+                    for e in rows.offsets[t]..rows.offsets[t + 1] {
+                        let s = rows.sources[e] as usize;
+                        if own0.contains(&s) {
+                            u = add(u, sym_apply(&blocks[e], f[s]));
+                        }
+                    }
+                    u
+                })
+                .collect()
+        };
+        let row_sl = apply(&rows.single);
+        let row_dl: Vec<[f64; 3]> = apply(&rows.double)
+            .into_iter()
+            .map(|u| u.map(|c| -c))
+            .collect();
+        // The 7-point sources of object 0 with strengths w_q A_T f(x_q).
+        let rule = TriangleRule::radon7();
+        let (mut xs, mut fs, mut ns) = (Vec::new(), Vec::new(), Vec::new());
+        for face in &geometry.faces[0] {
+            for (p, &w) in rule.points.iter().zip(&rule.weights) {
+                xs.push(point(&face.corners, *p));
+                let [i, j, k] = face.vertices;
+                fs.push(std::array::from_fn(|d| {
+                    w * face.area * (p[0] * f[i][d] + p[1] * f[j][d] + p[2] * f[k][d])
+                }));
+                ns.push(face.normal);
+            }
+        }
+        let x0 = &geometry.positions[targets.clone()];
+        let cp = ClassicalParams {
+            xi,
+            r_c: rc,
+            k_max: None,
+            n_max: [0; 3],
+        };
+        let ref_sl = ewald_stokeslet_with(&bx, &cp, EwaldPart::Real, &xs, &fs, x0).unwrap();
+        let ref_dl = ewald_stresslet_with(&bx, &cp, EwaldPart::Real, &xs, &fs, &ns, x0).unwrap();
+        let (e_sl, e_dl) = (rel(&row_sl, &ref_sl), rel(&row_dl, &ref_dl));
+        // The nearest image alone.
+        let nearest: Vec<[f64; 3]> = x0
+            .iter()
+            .map(|&x| {
+                let mut u = [0.0; 3];
+                for (y, q) in xs.iter().zip(&fs) {
+                    let r = bx.min_image(sub(x, *y));
+                    if r.iter().map(|c| c * c).sum::<f64>() < rc * rc {
+                        u = add(u, stokeslet::real_space_apply(r, xi, *q));
+                    }
+                }
+                u
+            })
+            .collect();
+        let e_nearest = rel(&nearest, &ref_sl);
+        // hemobim-fmm's single-node plan, real-space part, same xi and r_c.
+        let mut opts = EwaldOptions::new(1e-8, xs.len());
+        opts.xi = Some(xi);
+        opts.r_c = Some(rc);
+        let plan_part = |kind: KernelKind, normals: Option<&[[f64; 3]]>| {
+            let mut plan = EwaldPlan::new(&bx, kind, opts.clone()).unwrap();
+            let mut out = vec![[0.0; 3]; x0.len()];
+            plan.apply_part(EwaldPart::Real, &xs, &fs, normals, Some(x0), &mut out)
+                .unwrap();
+            out
+        };
+        let plan_sl = plan_part(KernelKind::Stokeslet, None);
+        let plan_dl = plan_part(KernelKind::Stresslet, Some(&ns));
+        let (p_sl, p_dl) = (rel(&plan_sl, &ref_sl), rel(&plan_dl, &ref_dl));
+        eprintln!(
+            "rows: single {e_sl:.1e}, double {e_dl:.1e}; nearest image {e_nearest:.1e}; \
+             EwaldPlan real part: single {p_sl:.1e}, double {p_dl:.1e}"
+        );
+        assert!(e_sl < 1e-13 && e_dl < 1e-13, "rows: {e_sl:e} {e_dl:e}");
+        assert!(
+            e_nearest > 1e-2,
+            "the box does not test the images: {e_nearest:e}"
+        );
+        assert!(p_sl < 1e-13 && p_dl < 1e-13, "EwaldPlan: {p_sl:e} {p_dl:e}");
+    }
 }

@@ -1,16 +1,28 @@
-//! [`DistFast`]: the single and double layer of [`crate::bim::Fast`] distributed over ranks: far field by
-//! [`DistEwaldPlan`] over each rank's owned quadrature-point sources and owned targets, near field by the
-//! correction rows of the owned targets only ([`crate::bim::fast`] module docs for the method).
+//! [`DistFast`]: the single and double layer of [`crate::bim::Fast`] distributed over ranks: the k-space
+//! part of the far field by [`DistEwaldPlan`] over each rank's owned quadrature-point sources and owned
+//! targets, the near field and the Ewald real space by the correction rows of the owned targets only
+//! ([`crate::bim::fast`] module docs for the method, "Real space").
+//!
+//! The serial operator and this one add the same terms: the plans have the same parameters (the options
+//! of `crate::bim::fast::split_options`, `xi` at `XI_FACTOR` of hemobim-fmm's choice, for the global
+//! source and target counts), an apply runs only the k-space part of the plan
+//! ([`EwaldPart::Fourier`], the distributed k-space sum equal to the single-node one to round-off), and
+//! a target's correction row, real space included, is assembled by the same function on whichever rank
+//! owns it, so it is the same bit for bit. The results then differ from the serial ones by the round-off
+//! of the distributed k-space sum only (issue 7: 1e-12 relative).
 
 use std::ops::Range;
 
 use hemobim_fmm::comm::Comm;
-use hemobim_fmm::dist::{CommVolume, DistEwaldPlan};
+use hemobim_fmm::direct::EwaldPart;
+use hemobim_fmm::dist::{CommVolume, DistError, DistEwaldPlan};
 use hemobim_fmm::{EwaldOptions, KernelKind, PeriodicBox};
 use rayon::prelude::*;
 
 use super::{Ownership, Result};
-use crate::bim::fast::{OwnedCorrections, correction_radii, dl_diag_blocks};
+use crate::bim::fast::{
+    OwnedCorrections, RealSpace, correction_radii, dl_diag_blocks, split_options,
+};
 use crate::bim::green::Mat3;
 use crate::bim::quadrature::{NearField, point};
 use crate::bim::rules::TriangleRule;
@@ -49,7 +61,8 @@ impl DistFast {
     /// Plans the distributed fast sums for `geometry` (replicated on every rank) in `bx` to `tolerance`,
     /// with this rank's part given by `ownership` (a collective). `double_layer[q]` says whether object
     /// `q`'s double layer is needed. The Ewald parameters are those of [`crate::bim::Fast::new`] (global
-    /// source and target counts).
+    /// source and target counts, `xi` lowered as there), and the correction rows hold the same real
+    /// space (module docs).
     pub fn new(
         comm: &dyn Comm,
         geometry: &Geometry,
@@ -91,15 +104,41 @@ impl DistFast {
         }
         let mut opts = EwaldOptions::new(tolerance, n_sources);
         opts.n_targets_hint = Some(n);
-        let sl_plan = DistEwaldPlan::new(comm, &bx, KernelKind::Stokeslet, opts.clone())?;
+        let split = |kind: KernelKind| {
+            agreed_split(
+                comm,
+                split_options(&bx, kind, &opts).map_err(DistError::Fmm),
+            )
+        };
+        let sl_plan = DistEwaldPlan::new(
+            comm,
+            &bx,
+            KernelKind::Stokeslet,
+            split(KernelKind::Stokeslet)?,
+        )?;
         let any_dl = double_layer.iter().any(|d| *d);
         let dl_plan = if any_dl {
-            Some(DistEwaldPlan::new(comm, &bx, KernelKind::Stresslet, opts)?)
+            Some(DistEwaldPlan::new(
+                comm,
+                &bx,
+                KernelKind::Stresslet,
+                split(KernelKind::Stresslet)?,
+            )?)
         } else {
             None
         };
+        let xi_rc = |p: &DistEwaldPlan| (p.params().xi, p.params().r_c);
+        let real = RealSpace::of(xi_rc(&sl_plan), dl_plan.as_ref().map(xi_rc));
         let zone = correction_radii(geometry, tolerance);
-        let corr = OwnedCorrections::new(geometry, &bx, near, &zone, double_layer, owned.clone());
+        let corr = OwnedCorrections::new(
+            geometry,
+            &bx,
+            near,
+            &zone,
+            &real,
+            double_layer,
+            owned.clone(),
+        );
         let n_owned = owned.len();
         let mut fast = Self {
             object_of: (0..n).map(|v| geometry.object_of(v)).collect(),
@@ -208,10 +247,13 @@ impl DistFast {
         out: &mut [[f64; 3]],
     ) -> Result<()> {
         self.interpolate(f, weights, false);
-        self.sl_plan.apply_stokeslet(
+        // The k-space part only: the real space is in the correction rows (module docs).
+        self.sl_plan.apply_part(
             comm,
+            EwaldPart::Fourier,
             &self.q_pos,
             &self.strength,
+            None,
             Some(&self.targets),
             out,
         )?;
@@ -237,11 +279,12 @@ impl DistFast {
         }
         self.interpolate(u, weights, true);
         if let Some(plan) = self.dl_plan.as_mut() {
-            plan.apply_stresslet(
+            plan.apply_part(
                 comm,
+                EwaldPart::Fourier,
                 &self.q_pos,
                 &self.strength,
-                &self.normals,
+                Some(&self.normals),
                 Some(&self.targets),
                 out,
             )?;
@@ -264,4 +307,14 @@ impl DistFast {
         }
         Ok(())
     }
+}
+
+/// The split options of one rank, agreed by all (the parameter search is deterministic, so a failure is
+/// the same on every rank; agreeing keeps a rank from entering the plan's collective alone).
+fn agreed_split(
+    comm: &dyn Comm,
+    local: std::result::Result<EwaldOptions, DistError>,
+) -> Result<EwaldOptions> {
+    comm.agree(local.as_ref().map(|_| ()).map_err(|e| e.to_string()))?;
+    Ok(local?)
 }
