@@ -85,12 +85,13 @@
 
 use super::error::{BimError, Result};
 use super::geometry::Geometry;
-use super::green::{Mat3, stokeslet_free, stresslet_n_free};
+use super::green::{Mat3, stokeslet_free};
 use super::operator::LayerOperator;
 use super::quadrature::{NearField, point};
 use super::rules::TriangleRule;
 use crate::mesh::vec3::{add, dist, sub};
 use hemobim_fmm::direct::EwaldPart;
+use hemobim_fmm::kernels::radial::RadialTable;
 use hemobim_fmm::{EwaldOptions, EwaldPlan, KernelKind, PeriodicBox, PhaseTimings, PreparedPoints};
 use rayon::prelude::*;
 use std::f64::consts::PI;
@@ -126,19 +127,6 @@ fn sym_apply(m: &Sym3, x: [f64; 3]) -> [f64; 3] {
         m[0] * x[0] + m[3] * x[1] + m[4] * x[2],
         m[3] * x[0] + m[1] * x[1] + m[5] * x[2],
         m[4] * x[0] + m[5] * x[1] + m[2] * x[2],
-    ]
-}
-
-/// The symmetric part of `m` in [`Sym3`] order.
-#[inline]
-fn sym_of(m: &Mat3) -> Sym3 {
-    [
-        m[0][0],
-        m[1][1],
-        m[2][2],
-        0.5 * (m[0][1] + m[1][0]),
-        0.5 * (m[0][2] + m[2][0]),
-        0.5 * (m[1][2] + m[2][1]),
     ]
 }
 
@@ -947,6 +935,7 @@ fn assemble_rows(
             a.max(*b)
         });
     let bins = FaceBins::new(geometry, bx, reach);
+    let kernels = RealKernels::new(real);
     let mut corr = Corrections {
         offsets: Vec::with_capacity(targets.len() + 1),
         ..Default::default()
@@ -967,7 +956,7 @@ fn assemble_rows(
                         &rule,
                         &bins,
                         double_layer,
-                        Some(real),
+                        &kernels,
                         slots,
                         t,
                     )
@@ -993,10 +982,11 @@ fn assemble_rows(
 
 /// Near-field correction blocks of target `t`: per source vertex, accurate minus 7-point free-space
 /// integrals over the triangles within the correction radius `zone[q]` of their object (nearest image),
-/// plus, with `real`, the Ewald real-space part of the 7-point sources within the cutoffs (module docs,
-/// "Real space"). `bins` must reach the zones and, with `real`, the cutoffs plus the largest face radius.
-/// `slots` (one per vertex, `u32::MAX` on entry and on return) is the caller's scratch map from source
-/// vertex to row entry.
+/// plus the Ewald real-space part of the 7-point sources within the cutoffs, every periodic image
+/// included (module docs, "Real space"). `bins` must reach the zones and the cutoffs plus the largest
+/// face radius. `slots` (one per vertex, `u32::MAX` on entry and on return) is the caller's scratch map
+/// from source vertex to row entry. The blocks are accumulated as their symmetric parts ([`Sym3`]: every
+/// kernel here, `S`, `T n`, `S^R`, `T^R n`, is symmetric in `i, j`).
 #[allow(clippy::too_many_arguments)]
 fn corrections(
     geometry: &Geometry,
@@ -1006,33 +996,48 @@ fn corrections(
     rule: &TriangleRule,
     bins: &FaceBins,
     double_layer: &[bool],
-    real: Option<&RealSpace>,
+    real: &RealKernels,
     slots: &mut [u32],
     t: usize,
 ) -> CorrectionRow {
     let x0 = geometry.positions[t];
     let k = geometry.object_of(t);
-    let face_radius = if real.is_some() {
-        bins.face_radius
+    let face_radius = bins.face_radius;
+    let reach = real.reach + face_radius;
+    let lmin = bx.lengths.iter().cloned().fold(f64::MAX, f64::min);
+    // In a box shorter than twice the reach, further images of a face lie within the cutoff too (the
+    // real-space lattice sum takes every image within r_c).
+    let images: Vec<[f64; 3]> = if reach > 0.5 * lmin {
+        let m: [i64; 3] = std::array::from_fn(|d| (reach / bx.lengths[d]).ceil() as i64 + 1);
+        let mut v = Vec::new();
+        for m0 in -m[0]..=m[0] {
+            for m1 in -m[1]..=m[1] {
+                for m2 in -m[2]..=m[2] {
+                    if (m0, m1, m2) != (0, 0, 0) {
+                        let c = [m0 as f64, m1 as f64, m2 as f64];
+                        v.push(std::array::from_fn(|d| c[d] * bx.lengths[d]));
+                    }
+                }
+            }
+        }
+        v
     } else {
-        0.0
+        Vec::new()
     };
-    let mut row: Vec<(usize, Mat3, Mat3)> = Vec::new();
-    let mut acc = |s: usize, ms: &Mat3, md: &Mat3| {
+    let mut row: Vec<(u32, Sym3, Sym3)> = Vec::new();
+    let mut acc = |s: usize, ms: &Sym3, md: &Sym3| {
         let slot = match slots[s] {
             u32::MAX => {
                 slots[s] = row.len() as u32;
-                row.push((s, [[0.0; 3]; 3], [[0.0; 3]; 3]));
+                row.push((s as u32, [0.0; 6], [0.0; 6]));
                 row.len() - 1
             }
             i => i as usize,
         };
         let e = &mut row[slot];
-        for i in 0..3 {
-            for j in 0..3 {
-                e.1[i][j] += ms[i][j];
-                e.2[i][j] += md[i][j];
-            }
+        for c in 0..6 {
+            e.1[c] += ms[c];
+            e.2[c] += md[c];
         }
     };
     bins.around(bx, x0, |q, fi| {
@@ -1048,85 +1053,68 @@ fn corrections(
         };
         let dc = dist(centroid, x0);
         let is_near = vertex.is_some() || dc < zone[q];
-        let in_real = real.is_some_and(|r| dc < r.reach() + face_radius);
+        let in_real = dc < reach;
         if !is_near && !in_real {
             return;
         }
         let want_dl = double_layer[q];
-        let mut s_blk = [[[0.0; 3]; 3]; 3];
-        let mut d_blk = [[[0.0; 3]; 3]; 3];
+        let mut s_blk = [[0.0; 6]; 3];
+        let mut d_blk = [[0.0; 6]; 3];
         let n = face.normal;
-        if let Some(rs) = real.filter(|_| in_real) {
+        if in_real {
             real_space_blocks(
-                rs, &corners, face.area, n, x0, rule, want_dl, &mut s_blk, &mut d_blk,
+                real, &corners, face.area, n, x0, rule, want_dl, &mut s_blk, &mut d_blk,
             );
-            // In a box shorter than twice the reach, further images of the face lie within the cutoff
-            // too (the plan's real-space sum takes every image within r_c).
-            let lmin = bx.lengths.iter().cloned().fold(f64::MAX, f64::min);
-            let reach = rs.reach() + face_radius;
-            if reach > 0.5 * lmin {
-                let k: [i64; 3] =
-                    std::array::from_fn(|d| (reach / bx.lengths[d]).ceil() as i64 + 1);
-                for m0 in -k[0]..=k[0] {
-                    for m1 in -k[1]..=k[1] {
-                        for m2 in -k[2]..=k[2] {
-                            if (m0, m1, m2) == (0, 0, 0) {
-                                continue;
-                            }
-                            let m = [m0 as f64, m1 as f64, m2 as f64];
-                            let p: [f64; 3] = std::array::from_fn(|d| m[d] * bx.lengths[d]);
-                            if dist(add(centroid, p), x0) >= reach {
-                                continue;
-                            }
-                            let img = corners.map(|c| add(c, p));
-                            real_space_blocks(
-                                rs, &img, face.area, n, x0, rule, want_dl, &mut s_blk, &mut d_blk,
-                            );
+            for p in &images {
+                if dist(add(centroid, *p), x0) >= reach {
+                    continue;
+                }
+                let img = corners.map(|c| add(c, *p));
+                real_space_blocks(
+                    real, &img, face.area, n, x0, rule, want_dl, &mut s_blk, &mut d_blk,
+                );
+            }
+        }
+        if is_near {
+            near.visit(&corners, face.area, x0, vertex, &mut |x, phi, w| {
+                let r = sub(x, x0);
+                let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+                let ir = 1.0 / r2.sqrt();
+                let s = sym_ab(ir, ir * ir * ir, r);
+                let tn = (want_dl && vertex.is_none()).then(|| {
+                    let rn = r[0] * n[0] + r[1] * n[1] + r[2] * n[2];
+                    sym_rr(-6.0 * rn * ir * ir * ir * ir * ir, r)
+                });
+                for a in 0..3 {
+                    let wa = w * phi[a];
+                    for c in 0..6 {
+                        s_blk[a][c] += wa * s[c];
+                    }
+                    if let Some(tn) = &tn {
+                        for c in 0..6 {
+                            d_blk[a][c] += wa * tn[c];
                         }
                     }
                 }
-            }
-        }
-        if !is_near {
-            for a in 0..3 {
-                acc(face.vertices[a], &s_blk[a], &d_blk[a]);
-            }
-            return;
-        }
-        near.visit(&corners, face.area, x0, vertex, &mut |x, phi, w| {
-            let r = sub(x, x0);
-            let s = stokeslet_free(r);
-            let tn = if want_dl && vertex.is_none() {
-                Some(stresslet_n_free(r, n))
-            } else {
-                None
-            };
-            for a in 0..3 {
-                for i in 0..3 {
-                    for j in 0..3 {
-                        s_blk[a][i][j] += w * phi[a] * s[i][j];
-                        if let Some(tn) = &tn {
-                            d_blk[a][i][j] += w * phi[a] * tn[i][j];
-                        }
-                    }
+            });
+            for (p, &wq) in rule.points.iter().zip(&rule.weights) {
+                let x = point(&corners, *p);
+                if dist(x, x0) == 0.0 {
+                    continue;
                 }
-            }
-        });
-        for (p, &wq) in rule.points.iter().zip(&rule.weights) {
-            let x = point(&corners, *p);
-            if dist(x, x0) == 0.0 {
-                continue;
-            }
-            let r = sub(x, x0);
-            let s = stokeslet_free(r);
-            let tn = stresslet_n_free(r, n);
-            let w = wq * face.area;
-            for a in 0..3 {
-                for i in 0..3 {
-                    for j in 0..3 {
-                        s_blk[a][i][j] -= w * p[a] * s[i][j];
+                let r = sub(x, x0);
+                let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+                let ir = 1.0 / r2.sqrt();
+                let s = sym_ab(ir, ir * ir * ir, r);
+                let rn = r[0] * n[0] + r[1] * n[1] + r[2] * n[2];
+                let tn = sym_rr(-6.0 * rn * ir * ir * ir * ir * ir, r);
+                let w = wq * face.area;
+                for a in 0..3 {
+                    let wa = w * p[a];
+                    for c in 0..6 {
+                        s_blk[a][c] -= wa * s[c];
                         if want_dl {
-                            d_blk[a][i][j] -= w * p[a] * tn[i][j];
+                            d_blk[a][c] -= wa * tn[c];
                         }
                     }
                 }
@@ -1137,63 +1125,108 @@ fn corrections(
         }
     });
     for e in &row {
-        slots[e.0] = u32::MAX;
+        slots[e.0 as usize] = u32::MAX;
     }
     // Ascending sources: the apply then reads the density in memory order.
     row.sort_unstable_by_key(|e| e.0);
-    row.into_iter()
-        .map(|(s, ms, md)| (s as u32, sym_of(&ms), sym_of(&md)))
-        .collect()
+    row
 }
 
-/// Adds the Ewald real-space part of the 7-point sources of one triangle (corners `corners` on the nearest
-/// image, area `area`, normal `n`) at target `x0` to the per-corner blocks: `S^R(x - x0)` within the
-/// Stokeslet cutoff and, with `want_dl`, `T^R_ijk(x - x0) n_k` within the stresslet cutoff (the double
-/// layer's `r = x - x0`, i.e. minus the fast layer's stresslet sum, module docs), weighted `w_q A phi_a`.
-/// This is term for term what the plan's real-space sum adds for these sources (same pairs, same kernel).
+/// `alpha I + beta r r` in [`Sym3`] order.
+#[inline(always)]
+fn sym_ab(alpha: f64, beta: f64, r: [f64; 3]) -> Sym3 {
+    [
+        alpha + beta * r[0] * r[0],
+        alpha + beta * r[1] * r[1],
+        alpha + beta * r[2] * r[2],
+        beta * r[0] * r[1],
+        beta * r[0] * r[2],
+        beta * r[1] * r[2],
+    ]
+}
+
+/// `beta r r` in [`Sym3`] order.
+#[inline(always)]
+fn sym_rr(beta: f64, r: [f64; 3]) -> Sym3 {
+    sym_ab(0.0, beta, r)
+}
+
+/// The real-space kernels of the rows: the cutoffs of [`RealSpace`] and hemobim-fmm's tabulated radial
+/// factors of `S^R` and `T^R` at its `xi` ([`RadialTable`], within 1e-14 of the closed forms at every
+/// distance; no `erfc` or `exp` per pair).
+struct RealKernels {
+    sl: (f64, RadialTable),
+    dl: Option<(f64, RadialTable)>,
+    /// The largest cutoff.
+    reach: f64,
+}
+
+impl RealKernels {
+    fn new(rs: &RealSpace) -> Self {
+        Self {
+            sl: (rs.sl.1, RadialTable::stokeslet(rs.sl.0, rs.sl.1)),
+            dl: rs.dl.map(|(xi, rc)| (rc, RadialTable::stresslet(xi, rc))),
+            reach: rs.reach(),
+        }
+    }
+}
+
+/// Adds the Ewald real-space part of the 7-point sources of one triangle (corners `corners` on one image,
+/// area `area`, normal `n`) at target `x0` to the per-corner blocks: `S^R(x - x0)` within the Stokeslet
+/// cutoff and, with `want_dl`, `T^R_ijk(x - x0) n_k` within the stresslet cutoff (the double layer's
+/// `r = x - x0`, i.e. minus the fast layer's stresslet sum, module docs), weighted `w_q A phi_a`. This is
+/// term for term the real-space sum of the Ewald split for these sources (same pairs; the kernel from the
+/// tabulated factors, `S^R = (a/r) I + (b/r^3) r r`, `T^R n = (c/r^5) (r.n) r r + d ((r.n) I + r n + n r)`).
 #[allow(clippy::too_many_arguments)]
 fn real_space_blocks(
-    rs: &RealSpace,
+    rk: &RealKernels,
     corners: &[[f64; 3]; 3],
     area: f64,
     n: [f64; 3],
     x0: [f64; 3],
     rule: &TriangleRule,
     want_dl: bool,
-    s_blk: &mut [Mat3; 3],
-    d_blk: &mut [Mat3; 3],
+    s_blk: &mut [Sym3; 3],
+    d_blk: &mut [Sym3; 3],
 ) {
-    let (xi_s, rc_s) = rs.sl;
+    let (rc_s, tab_s) = &rk.sl;
+    let dl = rk.dl.as_ref().filter(|_| want_dl);
     for (p, &wq) in rule.points.iter().zip(&rule.weights) {
         let r = sub(point(corners, *p), x0);
-        let d = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-        if d == 0.0 {
+        let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+        if r2 == 0.0 {
             continue;
         }
+        let d = r2.sqrt();
+        let ir = 1.0 / d;
         let w = wq * area;
-        if d < rc_s {
-            let s = hemobim_fmm::kernels::stokeslet::real_space(r, xi_s);
-            for a in 0..3 {
-                for i in 0..3 {
-                    for j in 0..3 {
-                        s_blk[a][i][j] += w * p[a] * s[i][j];
-                    }
+        if d < *rc_s {
+            let (a, b) = tab_s.eval(d);
+            let s = sym_ab(a * ir, b * ir * ir * ir, r);
+            for (blk, &pa) in s_blk.iter_mut().zip(p) {
+                let wa = w * pa;
+                for c in 0..6 {
+                    blk[c] += wa * s[c];
                 }
             }
         }
-        if let Some((xi_d, _)) = rs.dl.filter(|&(_, rc)| want_dl && d < rc) {
-            let t = hemobim_fmm::kernels::stresslet::real_space(r, xi_d);
-            let mut tn = [[0.0; 3]; 3];
-            for (i, row) in tn.iter_mut().enumerate() {
-                for (j, v) in row.iter_mut().enumerate() {
-                    *v = t[i][j][0] * n[0] + t[i][j][1] * n[1] + t[i][j][2] * n[2];
-                }
-            }
-            for a in 0..3 {
-                for i in 0..3 {
-                    for j in 0..3 {
-                        d_blk[a][i][j] += w * p[a] * tn[i][j];
-                    }
+        if let Some((_, tab_d)) = dl.filter(|(rc, _)| d < *rc) {
+            let (c5, dd) = tab_d.eval(d);
+            let rn = r[0] * n[0] + r[1] * n[1] + r[2] * n[2];
+            let ir2 = ir * ir;
+            let cr = c5 * ir2 * ir2 * ir * rn;
+            let tn = [
+                cr * r[0] * r[0] + dd * (rn + 2.0 * r[0] * n[0]),
+                cr * r[1] * r[1] + dd * (rn + 2.0 * r[1] * n[1]),
+                cr * r[2] * r[2] + dd * (rn + 2.0 * r[2] * n[2]),
+                cr * r[0] * r[1] + dd * (r[0] * n[1] + n[0] * r[1]),
+                cr * r[0] * r[2] + dd * (r[0] * n[2] + n[0] * r[2]),
+                cr * r[1] * r[2] + dd * (r[1] * n[2] + n[1] * r[2]),
+            ];
+            for (blk, &pa) in d_blk.iter_mut().zip(p) {
+                let wa = w * pa;
+                for c in 0..6 {
+                    blk[c] += wa * tn[c];
                 }
             }
         }
