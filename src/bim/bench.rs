@@ -49,6 +49,21 @@
 //! 50         1.21            17.29            66.3       6116996     2069      (3.07 / 29.6, 2186 MiB)
 //! ```
 //!
+//! Session 5 (rows from tabulated real-space factors, symmetric accumulation; `bim::fast` module docs,
+//! "Setup cost"), same command, old and new binary back to back, machine at load 13-16 (process CPU
+//! seconds of the whole row, `/usr/bin/time`; wall times ~3-4 times idle):
+//!
+//! ```text
+//! cells  process_cpu_s  corrections_wall_s  dl_apply_cpu_s  fast_solve_cpu_s  corr_pairs  peak_MiB
+//! 10      12.2 -> 8.8       14.7 -> 10.9        0.20            2.05-2.18       1810612     ~440
+//! 50      60.4 -> 38.4     171.5 -> 123.6       0.83-0.88       8.6-9.0        10982268    2266 -> 2162
+//! ```
+//!
+//! (apply and solve unchanged: the same rows, to round-off.) Linear in the cells from 10 to 50 (pairs
+//! 5.4 times for 5 times the vertices); modelled linearly, 100 cells: one double-layer apply ~1.8 CPU s
+//! (~0.9 s idle on 2 threads), one solve ~18 CPU s (~9 s idle); 200 cells: peak ~8.6 GiB, above the 4 GiB
+//! of issue 5 (the rows are ~100 bytes per (target, source) pair, 342 pairs per target at 50 cells).
+//!
 //! The 1e-8 floor (`cargo run --release --example fast_floor`, two level-1 spheres, pointwise reference):
 //! the single layer follows the tolerance to 9e-12 at 1e-10, the double layer stops at 1.7e-8 RMS. Half of
 //! it is the constant-density part: Fast subtracts the other closed surfaces' share of the double-layer

@@ -33,19 +33,36 @@
 //! points, as in the dense backend.
 //!
 //! **Real space.** The Ewald real-space part of the 7-point sources is folded into the same sparse rows at
-//! setup: for every triangle with a point within the plan's cutoff `r_c` of the target (nearest image, as
-//! the plan's cell list finds them), `w_q A_T phi_a S^R(x_q - x0)` (and `T^R_ijk(x_q - x0) n_k`, the double
-//! layer's `r = x - x0`) is added to the block of corner `a`: the same pairs and the same kernel
-//! (hemobim-fmm's `stokeslet::real_space` / `stresslet::real_space`) as the plan's real-space sum, so the
-//! result is unchanged up to round-off, and an apply runs only the plan's k-space part
-//! ([`EwaldPart::Fourier`]) plus one sparse 3x3-block product. The rows then hold every vertex within
-//! `r_c + R` (`R` the largest face radius): 134 per target on 10 RBCs at 1e-6 instead of 45, ~100 bytes
-//! each. Since the rows make real-space pairs free at apply time, `xi` is lowered to [`XI_FACTOR`] = 0.8
-//! times hemobim-fmm's choice (whose cost model prices those pairs): coarser grids, longer cutoff, more
-//! rows. The relaxed plans use the same `xi` (their real space is the full-accuracy rows').
-//! Measured on 10 / 50 RBCs at 1e-6, load ~21 (CPU s of one double-layer apply / one solve; before ->
-//! after folding, same run): 0.74 -> 0.42 / 7.97 -> 4.50 at 10 cells, 3.07 -> 1.60 / 29.6 -> 17.7 at
+//! setup: for every triangle with a point within the plan's cutoff `r_c` of the target,
+//! `w_q A_T phi_a S^R(x_q - x0)` (and `T^R_ijk(x_q - x0) n_k`, the double layer's `r = x - x0`) is added
+//! to the block of corner `a`, over *every* periodic image of the triangle within `r_c`: the real-space
+//! part of the Ewald split is the lattice sum `sum_p S^R(x - p)`, and in a box shorter than twice the
+//! cutoff more than the nearest image contributes (the unit test of this module holds the rows to the
+//! classical sum of `hemobim_fmm::direct` at 2e-15 in a box shorter than `r_c`, where the nearest image
+//! alone is 12 % off; hemobim-fmm's single-node real-space sum agrees there too, 2e-15). The kernel is
+//! evaluated from hemobim-fmm's tabulated radial factors (`kernels::radial::RadialTable`, within 1e-14 of
+//! the closed forms), so the rows equal the plan's real-space sum to round-off, and an apply runs only the
+//! plan's k-space part ([`EwaldPart::Fourier`]) plus one sparse 3x3-block product. The rows then hold
+//! every vertex within `r_c + R` (`R` the largest face radius): 282 per target on 10 RBCs at 1e-6 instead
+//! of 45, ~100 bytes each. Since the rows make real-space pairs free at apply time, `xi` is lowered to
+//! [`XI_FACTOR`] = 0.8 times hemobim-fmm's choice (whose cost model prices those pairs): coarser grids,
+//! longer cutoff, more rows. The relaxed plans use the same `xi` (their real space is the full-accuracy
+//! rows'). Measured on 10 / 50 RBCs at 1e-6, load ~21 (CPU s of one double-layer apply / one solve; before
+//! -> after folding, same run): 0.74 -> 0.42 / 7.97 -> 4.50 at 10 cells, 3.07 -> 1.60 / 29.6 -> 17.7 at
 //! 50 cells; `xi` factor 0.8 then takes 10 cells to 0.20 / 2.62 (load 28).
+//!
+//! **The distributed operator** (`crate::parallel::DistFast`) plans with the same options
+//! (`split_options`), applies only the k-space part of the distributed plan, and assembles the rows of
+//! its owned targets with the same function as this operator (`assemble_rows`), so a row is the same
+//! bit for bit on whichever rank owns it and the two operators differ by the round-off of the distributed
+//! k-space sum only (issue 7's 1e-12; `tests/mpi_run.rs`).
+//!
+//! **Setup cost.** The rows are most of the setup (10 RBCs at 1e-6: ~75 % of its CPU time); within them,
+//! the near-field quadrature (adaptive subdivision, free-space kernels) and the real-space kernel at
+//! 7 points of ~560 triangles per target take about equal shares. The real space reads the tabulated
+//! radial factors (no `erfc`/`exp` per pair) and every block is accumulated as its 6 symmetric
+//! components: on 10 RBCs (machine at load ~12.5, same run) the process's CPU time of the whole
+//! `bench bim` row went from 12.2 to 8.8 s and the rows' wall time from 14.7 to 10.9 s.
 //!
 //! **Other far-field rules, not taken.** A cheaper rule for the sources (3-point degree 2, 6-point degree
 //! 4) has a far-field error `c_p (h/D)^p (h/a)` (module docs above, with `p` the degree): at 1e-6 on
