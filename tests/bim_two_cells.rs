@@ -390,6 +390,11 @@ fn two_rbcs_lambda_5_fast_matches_dense_at_1e_7() {
 // `cargo test --release --test bim_two_cells -- --ignored`. At 1e-7 the dense reference at this size (a
 // 1e-7 table or pointwise lattice sums over ~3e6 target-triangle pairs) does not fit a test; the 1e-7
 // comparison runs at level 1 above.
+// Measured once (session 5, rows with every periodic image and tabulated real space; machine at load ~14;
+// the whole file with `--include-ignored` took 127 s): RMS relative Fast vs Dense at 1e-4, 642 vertices:
+// two RBCs 2.5e-5 / 1.8e-5 (objects 0 / 1); RBC and bubbles 3.7e-5 / 6.8e-5 / 1.3e-4; RBC near the channel
+// wall 2.6e-5 (velocity), 1.1e-4 (wall traction); all within 10 tol. The level-1 scenes at 1e-7 in the
+// same run: two RBCs 2.3e-8 / 2.8e-8, RBC and bubbles 2.5e-8 / 3.7e-8 / 3.8e-8, channel 4.1e-8 / 8.1e-8.
 
 #[test]
 #[ignore = "642-vertex dense reference: minutes"]
