@@ -32,6 +32,45 @@
 //! against ~125 KiB per vertex before. The periodic remainder `S^per - S` is carried by the fast sum at the 7
 //! points, as in the dense backend.
 //!
+//! **Real space.** The Ewald real-space part of the 7-point sources is folded into the same sparse rows at
+//! setup: for every triangle with a point within the plan's cutoff `r_c` of the target,
+//! `w_q A_T phi_a S^R(x_q - x0)` (and `T^R_ijk(x_q - x0) n_k`, the double layer's `r = x - x0`) is added
+//! to the block of corner `a`, over *every* periodic image of the triangle within `r_c`: the real-space
+//! part of the Ewald split is the lattice sum `sum_p S^R(x - p)`, and in a box shorter than twice the
+//! cutoff more than the nearest image contributes (the unit test of this module holds the rows to the
+//! classical sum of `hemobim_fmm::direct` at 2e-15 in a box shorter than `r_c`, where the nearest image
+//! alone is 12 % off; hemobim-fmm's single-node real-space sum agrees there too, 2e-15). The kernel is
+//! evaluated from hemobim-fmm's tabulated radial factors (`kernels::radial::RadialTable`, within 1e-14 of
+//! the closed forms), so the rows equal the plan's real-space sum to round-off, and an apply runs only the
+//! plan's k-space part ([`EwaldPart::Fourier`]) plus one sparse 3x3-block product. The rows then hold
+//! every vertex within `r_c + R` (`R` the largest face radius): 282 per target on 10 RBCs at 1e-6 instead
+//! of 45, ~100 bytes each. Since the rows make real-space pairs free at apply time, `xi` is lowered to
+//! [`XI_FACTOR`] = 0.8 times hemobim-fmm's choice (whose cost model prices those pairs): coarser grids,
+//! longer cutoff, more rows. The relaxed plans use the same `xi` (their real space is the full-accuracy
+//! rows'). Measured on 10 / 50 RBCs at 1e-6, load ~21 (CPU s of one double-layer apply / one solve; before
+//! -> after folding, same run): 0.74 -> 0.42 / 7.97 -> 4.50 at 10 cells, 3.07 -> 1.60 / 29.6 -> 17.7 at
+//! 50 cells; `xi` factor 0.8 then takes 10 cells to 0.20 / 2.62 (load 28).
+//!
+//! **The distributed operator** (`crate::parallel::DistFast`) plans with the same options
+//! (`split_options`), applies only the k-space part of the distributed plan, and assembles the rows of
+//! its owned targets with the same function as this operator (`assemble_rows`), so a row is the same
+//! bit for bit on whichever rank owns it and the two operators differ by the round-off of the distributed
+//! k-space sum only (issue 7's 1e-12; `tests/mpi_run.rs`).
+//!
+//! **Setup cost.** The rows are most of the setup (10 RBCs at 1e-6: ~75 % of its CPU time); within them,
+//! the near-field quadrature (adaptive subdivision, free-space kernels) and the real-space kernel at
+//! 7 points of ~560 triangles per target take about equal shares. The real space reads the tabulated
+//! radial factors (no `erfc`/`exp` per pair) and every block is accumulated as its 6 symmetric
+//! components: on 10 RBCs (machine at load ~12.5, same run) the process's CPU time of the whole
+//! `bench bim` row went from 12.2 to 8.8 s and the rows' wall time from 14.7 to 10.9 s.
+//!
+//! **Other far-field rules, not taken.** A cheaper rule for the sources (3-point degree 2, 6-point degree
+//! 4) has a far-field error `c_p (h/D)^p (h/a)` (module docs above, with `p` the degree): at 1e-6 on
+//! 642-vertex RBCs (`h/a ~ 0.17`) degree 2 needs `D ~ 14 h` (25 times the correction pairs) and degree 4
+//! `D ~ 4 h` for 14 % fewer sources. A cheap rule for the k-space part only meets the same bound beyond
+//! `r_c ~ 3 h`, since there `S^k ~ S`; its smoothing scale `1/xi ~ 0.9 h` is no coarser than the mesh.
+//! Neither was built.
+//!
 //! **Storage.** Per target, the source vertices of its corrections (compressed rows, `u32` indices) and one
 //! symmetric 3x3 block per source for each layer (`S_ij` and `T_ijk n_k` are symmetric in `i, j`): 6 `f64`
 //! each, 100 bytes per (target, source) pair for both layers. Assembled once, in parallel over targets.
@@ -42,7 +81,7 @@
 //! quadrature: it is obtained from three fast sums with `u = e_i` on every closed surface, minus the other
 //! surfaces' exact contribution `8 pi V_q/V delta_ij` (the periodic divergence identity of [`super::periodic`]).
 //!
-//! **Where the time goes** (`hemobim -q bench bim --cells 10,50,100 --dense-max-vertices 0`, 642-vertex
+//! **Where the time went before the real space was folded** (`hemobim -q bench bim --cells 10,50,100 --dense-max-vertices 0`, 642-vertex
 //! RBCs, lambda 5, tol 1e-6, 2 threads, 2026-12-13 on a machine at load 15-20, so wall times are ~3-4 times
 //! the idle ones; the CPU seconds divided by 2 are the load-independent figure). One double-layer apply at
 //! 10 cells: real-space sum 40 %, spreading 29 %, FFTs 12 %, k-space scaling 8 %, window weights 7 %,
@@ -63,11 +102,13 @@
 
 use super::error::{BimError, Result};
 use super::geometry::Geometry;
-use super::green::{Mat3, stokeslet_free, stresslet_n_free};
+use super::green::{Mat3, stokeslet_free};
 use super::operator::LayerOperator;
 use super::quadrature::{NearField, point};
 use super::rules::TriangleRule;
 use crate::mesh::vec3::{add, dist, sub};
+use hemobim_fmm::direct::EwaldPart;
+use hemobim_fmm::kernels::radial::RadialTable;
 use hemobim_fmm::{EwaldOptions, EwaldPlan, KernelKind, PeriodicBox, PhaseTimings, PreparedPoints};
 use rayon::prelude::*;
 use std::f64::consts::PI;
@@ -90,6 +131,9 @@ type Sym3 = [f64; 6];
 /// Fitted constant `c` of the far-field error model `c (h/D)^5 (h/a)` of the 7-point sources (module docs).
 const FAR_ERROR_CONSTANT: f64 = 3e-4;
 
+/// Targets whose correction rows are assembled at once (bounds the rows' transient copy).
+const ROW_CHUNK: usize = 2048;
+
 /// Smallest correction radius, in mean edge lengths.
 const MIN_ZONE_EDGES: f64 = 2.0;
 
@@ -100,19 +144,6 @@ fn sym_apply(m: &Sym3, x: [f64; 3]) -> [f64; 3] {
         m[0] * x[0] + m[3] * x[1] + m[4] * x[2],
         m[3] * x[0] + m[1] * x[1] + m[5] * x[2],
         m[4] * x[0] + m[5] * x[1] + m[2] * x[2],
-    ]
-}
-
-/// The symmetric part of `m` in [`Sym3`] order.
-#[inline]
-fn sym_of(m: &Mat3) -> Sym3 {
-    [
-        m[0][0],
-        m[1][1],
-        m[2][2],
-        0.5 * (m[0][1] + m[1][0]),
-        0.5 * (m[0][2] + m[2][0]),
-        0.5 * (m[1][2] + m[2][1]),
     ]
 }
 
@@ -150,37 +181,68 @@ static PARAM_CACHE: Mutex<ParamCache> = Mutex::new(Vec::new());
 /// Entries kept in [`PARAM_CACHE`] (oldest dropped first).
 const PARAM_CACHE_LEN: usize = 32;
 
-/// An [`EwaldPlan`] for `(bx, kind, opts)`, with the parameters of an earlier identical request given as
-/// overrides (so that the parameter search is skipped; the plan is the same).
+/// The parameters [`hemobim_fmm::ewald::params::select`] chooses for `(bx, kind, opts)`, from
+/// [`PARAM_CACHE`] when an identical request was made before.
+fn cached_params(
+    bx: &PeriodicBox,
+    kind: KernelKind,
+    opts: &EwaldOptions,
+) -> hemobim_fmm::Result<hemobim_fmm::EwaldParams> {
+    let hit = PARAM_CACHE.lock().ok().and_then(|c| {
+        c.iter()
+            .find(|(b, k, o, _)| b == bx && *k == kind && o == opts)
+            .map(|e| e.3.clone())
+    });
+    if let Some(p) = hit {
+        return Ok(p);
+    }
+    let p = hemobim_fmm::ewald::params::select(bx, kind, opts)?;
+    if let Ok(mut c) = PARAM_CACHE.lock() {
+        if c.len() >= PARAM_CACHE_LEN {
+            c.remove(0);
+        }
+        c.push((*bx, kind, opts.clone(), p.clone()));
+    }
+    Ok(p)
+}
+
+/// An [`EwaldPlan`] for `(bx, kind, opts)`, with the parameters of [`cached_params`] given as overrides (so
+/// that the parameter search is skipped on a repeated request; the plan is the same).
 fn cached_plan(
     bx: &PeriodicBox,
     kind: KernelKind,
     opts: EwaldOptions,
 ) -> hemobim_fmm::Result<EwaldPlan> {
-    let hit = PARAM_CACHE.lock().ok().and_then(|c| {
-        c.iter()
-            .find(|(b, k, o, _)| b == bx && *k == kind && *o == opts)
-            .map(|e| e.3.clone())
-    });
-    if let Some(p) = hit {
-        let mut o = opts.clone();
-        o.xi = Some(p.xi);
-        o.r_c = Some(p.r_c);
-        o.grid = Some(p.grid);
-        o.support = Some(p.support);
-        o.beta = Some(p.beta);
-        o.window = p.window;
-        return EwaldPlan::new(bx, kind, o);
-    }
-    let plan = EwaldPlan::new(bx, kind, opts.clone())?;
-    if let Ok(mut c) = PARAM_CACHE.lock() {
-        if c.len() >= PARAM_CACHE_LEN {
-            c.remove(0);
-        }
-        c.push((*bx, kind, opts, plan.params().clone()));
-    }
-    Ok(plan)
+    let p = cached_params(bx, kind, &opts)?;
+    let mut o = opts;
+    o.xi = Some(p.xi);
+    o.r_c = Some(p.r_c);
+    o.grid = Some(p.grid);
+    o.support = Some(p.support);
+    o.beta = Some(p.beta);
+    o.window = p.window;
+    EwaldPlan::new(bx, kind, o)
 }
+
+/// The options of the Fast backend's plan for `kind`: `xi` is [`XI_FACTOR`] times the one hemobim-fmm
+/// chooses for `opts` (module docs, "Real space": its cost model prices real-space pairs that the
+/// correction rows no longer pay at apply time, so a smaller `xi`, i.e. a coarser grid and a longer cutoff,
+/// is cheaper here). The distributed operator of `crate::parallel` plans with the same options.
+pub(crate) fn split_options(
+    bx: &PeriodicBox,
+    kind: KernelKind,
+    opts: &EwaldOptions,
+) -> hemobim_fmm::Result<EwaldOptions> {
+    let p = cached_params(bx, kind, opts)?;
+    let mut o = opts.clone();
+    o.xi = Some(XI_FACTOR * p.xi);
+    Ok(o)
+}
+
+/// Factor on hemobim-fmm's `xi` for the Fast backend's plans ([`split_options`]). Measured on 10 RBCs at
+/// 1e-6 (module docs, "Real space"): 1.0, 0.8, 0.65 give 3.29, 2.62, 1.93 CPU s per solve and 18.5, 25.0,
+/// 38.5 s of correction rows (machine at load 25); 0.8 trades a third more setup for a fifth off the solve.
+const XI_FACTOR: f64 = 0.8;
 
 /// Looser tolerances of the relaxed Ewald plans, as multiples of the requested one (module docs,
 /// "Inexact products"); levels above [`super::system::MAX_RELAXED_ACCURACY`] are not planned.
@@ -281,6 +343,7 @@ pub struct Fast {
     dl_diag: Vec<Mat3>,
     scratch: Mutex<Scratch>,
     relaxed: Vec<RelaxedPlans>,
+    real: RealSpace,
     bx: PeriodicBox,
     opts: EwaldOptions,
     profile: Mutex<FastProfile>,
@@ -363,16 +426,29 @@ impl Fast {
             let q = p.plan.params();
             tracing::debug!(kernel = ?kind, tolerance = p.plan.options().tolerance, xi = q.xi,
                 r_c = q.r_c, grid = ?q.grid, support = q.support,
+                plan_mib = p.plan.memory_bytes() as f64 / 1048576.0,
+                points_mib = p.prep.memory_bytes() as f64 / 1048576.0,
                 seconds = t.elapsed().as_secs_f64(), "bim fast: Ewald plan, points prepared");
             Ok(p)
         };
-        let sl_plan = plan(KernelKind::Stokeslet, opts.clone())?;
+        let sl_plan = plan(
+            KernelKind::Stokeslet,
+            split_options(&bx, KernelKind::Stokeslet, &opts).map_err(fmm_err)?,
+        )?;
         let any_dl = double_layer.iter().any(|d| *d);
         let dl_plan = if any_dl {
-            Some(Mutex::new(plan(KernelKind::Stresslet, opts.clone())?))
+            Some(plan(
+                KernelKind::Stresslet,
+                split_options(&bx, KernelKind::Stresslet, &opts).map_err(fmm_err)?,
+            )?)
         } else {
             None
         };
+        let real = RealSpace {
+            sl: (sl_plan.plan.xi(), sl_plan.plan.r_c()),
+            dl: dl_plan.as_ref().map(|p| (p.plan.xi(), p.plan.r_c())),
+        };
+        let dl_plan = dl_plan.map(Mutex::new);
         let mut relaxed = Vec::new();
         for factor in RELAXED_FACTORS.into_iter().filter(|_| relaxation) {
             let t = factor * tolerance;
@@ -381,6 +457,8 @@ impl Fast {
             }
             let mut o = opts.clone();
             o.tolerance = t;
+            // Same splitting as the full plan: only its k-space part is used (module docs).
+            o.xi = real.dl.map(|d| d.0);
             let dl = if any_dl {
                 Some(Mutex::new(plan(KernelKind::Stresslet, o)?))
             } else {
@@ -404,34 +482,14 @@ impl Fast {
         }
         let object_of: Vec<usize> = (0..n).map(|v| geometry.object_of(v)).collect();
         let zone = correction_radii(geometry, tolerance);
-        let reach = zone.iter().fold(0.0, |a: f64, b| a.max(*b));
-        let bins = FaceBins::new(geometry, &bx, reach);
-        let rows: Vec<CorrectionRow> = (0..n)
-            .into_par_iter()
-            .map(|t| corrections(geometry, &bx, near, &zone, &rule, &bins, double_layer, t))
-            .collect();
-        let mut corr = Corrections {
-            offsets: Vec::with_capacity(n + 1),
-            ..Default::default()
-        };
-        let total: usize = rows.iter().map(|r| r.len()).sum();
-        corr.sources.reserve_exact(total);
-        corr.single.reserve_exact(total);
-        if any_dl {
-            corr.double.reserve_exact(total);
-        }
-        corr.offsets.push(0);
-        for row in rows {
-            for (s, sl, dl) in row {
-                corr.sources.push(s);
-                corr.single.push(sl);
-                if any_dl {
-                    corr.double.push(dl);
-                }
-            }
-            corr.offsets.push(corr.sources.len());
-        }
+        let corr = assemble_rows(geometry, &bx, near, &zone, &real, double_layer, 0..n);
         let corrections_s = t_corr.elapsed().as_secs_f64();
+        tracing::debug!(
+            pairs = corr.sources.len(),
+            mib = corr.bytes() as f64 / 1048576.0,
+            seconds = corrections_s,
+            "bim fast: correction rows (near field and Ewald real space)"
+        );
         let mut fast = Self {
             n,
             object_of,
@@ -445,6 +503,7 @@ impl Fast {
             dl_diag: vec![[[0.0; 3]; 3]; n],
             scratch: Mutex::new(Scratch::default()),
             relaxed,
+            real,
             bx,
             opts,
             profile: Mutex::new(FastProfile::default()),
@@ -644,7 +703,8 @@ impl Fast {
         let mut guard = plan.lock().unwrap_or_else(|e| e.into_inner());
         let Planned { plan, prep } = &mut *guard;
         // Inputs are finite and sized by construction; an error here is a bug in this module.
-        if let Err(e) = plan.apply_prepared(prep, &s.strength, None, out) {
+        // The k-space part only: the real-space part is in the correction rows (module docs).
+        if let Err(e) = plan.apply_prepared_part(EwaldPart::Fourier, prep, &s.strength, None, out) {
             tracing::error!("fast single layer: {e}");
             out.fill([f64::NAN; 3]);
             return;
@@ -679,7 +739,9 @@ impl Fast {
         let t_interp = t0.elapsed().as_secs_f64();
         let mut guard = plan.lock().unwrap_or_else(|e| e.into_inner());
         let Planned { plan, prep } = &mut *guard;
-        if let Err(e) = plan.apply_prepared(prep, &s.strength, Some(&s.normals), out) {
+        if let Err(e) =
+            plan.apply_prepared_part(EwaldPart::Fourier, prep, &s.strength, Some(&s.normals), out)
+        {
             tracing::error!("fast double layer: {e}");
             out.fill([f64::NAN; 3]);
             return;
@@ -741,6 +803,7 @@ impl LayerOperator for Fast {
             r.sl.get_or_init(|| {
                 let mut o = self.opts.clone();
                 o.tolerance = r.tolerance;
+                o.xi = Some(self.real.sl.0);
                 cached_plan(&self.bx, KernelKind::Stokeslet, o)
                     .and_then(|p| Planned::new(p, &self.q_pos, &self.targets))
                     .ok()
@@ -773,6 +836,8 @@ struct FaceBins {
     nb: [usize; 3],
     size: [f64; 3],
     bins: Vec<Vec<(usize, usize)>>,
+    /// The largest centroid-to-corner distance of the faces.
+    face_radius: f64,
 }
 
 impl FaceBins {
@@ -790,7 +855,12 @@ impl FaceBins {
                 bins[(b[0] * nb[1] + b[1]) * nb[2] + b[2]].push((k, i));
             }
         }
-        Self { nb, size, bins }
+        Self {
+            nb,
+            size,
+            bins,
+            face_radius: max_face_radius(geometry),
+        }
     }
 
     /// Faces whose centroid lies in the bins around `x` (all faces within one bin size of `x`).
@@ -823,8 +893,117 @@ impl FaceBins {
 /// Correction row of one target: `(source vertex, single-layer block, double-layer block)`.
 type CorrectionRow = Vec<(u32, Sym3, Sym3)>;
 
+/// The Ewald real-space parts folded into the correction rows (module docs, "Real space"): the splitting
+/// parameter `xi` and cutoff `r_c` of the Stokeslet plan and (when a double layer is needed) of the
+/// stresslet plan.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct RealSpace {
+    sl: (f64, f64),
+    dl: Option<(f64, f64)>,
+}
+
+impl RealSpace {
+    /// The real space of a Stokeslet plan with `(xi, r_c)` = `sl` and, when a double layer is needed, a
+    /// stresslet plan with `dl`.
+    pub(crate) fn of(sl: (f64, f64), dl: Option<(f64, f64)>) -> Self {
+        Self { sl, dl }
+    }
+
+    /// The largest cutoff.
+    fn reach(&self) -> f64 {
+        self.dl.map_or(self.sl.1, |d| d.1.max(self.sl.1))
+    }
+}
+
+/// The largest distance from a face centroid to its corners (so to any of its quadrature points).
+fn max_face_radius(geometry: &Geometry) -> f64 {
+    geometry
+        .faces
+        .iter()
+        .flatten()
+        .map(|f| {
+            f.corners
+                .iter()
+                .map(|c| dist(*c, f.centroid))
+                .fold(0.0, f64::max)
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The correction rows of `targets` (global vertex numbers; row `i` is target `targets.start + i`):
+/// near field within the zones `zone` plus the Ewald real space `real` (module docs). Serial [`Fast`] and
+/// the distributed operator of `crate::parallel` both assemble their rows here, so that a target's row is
+/// the same, bit for bit, whichever process owns it.
+fn assemble_rows(
+    geometry: &Geometry,
+    bx: &PeriodicBox,
+    near: &NearField,
+    zone: &[f64],
+    real: &RealSpace,
+    double_layer: &[bool],
+    targets: std::ops::Range<usize>,
+) -> Corrections {
+    let rule = TriangleRule::radon7();
+    let n = geometry.n_vertices();
+    let any_dl = double_layer.iter().any(|d| *d);
+    let reach = zone
+        .iter()
+        .fold(real.reach() + max_face_radius(geometry), |a: f64, b| {
+            a.max(*b)
+        });
+    let bins = FaceBins::new(geometry, bx, reach);
+    let kernels = RealKernels::new(real);
+    let mut corr = Corrections {
+        offsets: Vec::with_capacity(targets.len() + 1),
+        ..Default::default()
+    };
+    corr.offsets.push(0);
+    // In chunks of targets, so that the rows are held twice (as rows and compressed) for one chunk only.
+    for chunk in targets.clone().step_by(ROW_CHUNK) {
+        let rows: Vec<CorrectionRow> = (chunk..(chunk + ROW_CHUNK).min(targets.end))
+            .into_par_iter()
+            .map_init(
+                || vec![u32::MAX; n],
+                |slots, t| {
+                    corrections(
+                        geometry,
+                        bx,
+                        near,
+                        zone,
+                        &rule,
+                        &bins,
+                        double_layer,
+                        &kernels,
+                        slots,
+                        t,
+                    )
+                },
+            )
+            .collect();
+        for row in rows {
+            for (s, sl, dl) in row {
+                corr.sources.push(s);
+                corr.single.push(sl);
+                if any_dl {
+                    corr.double.push(dl);
+                }
+            }
+            corr.offsets.push(corr.sources.len());
+        }
+    }
+    corr.sources.shrink_to_fit();
+    corr.single.shrink_to_fit();
+    corr.double.shrink_to_fit();
+    corr
+}
+
 /// Near-field correction blocks of target `t`: per source vertex, accurate minus 7-point free-space
-/// integrals over the triangles within the correction radius `zone[q]` of their object (nearest image).
+/// integrals over the triangles within the correction radius `zone[q]` of their object (nearest image),
+/// plus the Ewald real-space part of the 7-point sources within the cutoffs, every periodic image
+/// included (module docs, "Real space"). `bins` must reach the zones and the cutoffs plus the largest
+/// face radius. `slots` (one per vertex, `u32::MAX` on entry and on return) is the caller's scratch map
+/// from source vertex to row entry. The blocks are accumulated as their symmetric parts ([`Sym3`]: every
+/// kernel here, `S`, `T n`, `S^R`, `T^R n`, is symmetric in `i, j`).
 #[allow(clippy::too_many_arguments)]
 fn corrections(
     geometry: &Geometry,
@@ -834,25 +1013,48 @@ fn corrections(
     rule: &TriangleRule,
     bins: &FaceBins,
     double_layer: &[bool],
+    real: &RealKernels,
+    slots: &mut [u32],
     t: usize,
 ) -> CorrectionRow {
     let x0 = geometry.positions[t];
     let k = geometry.object_of(t);
-    let mut row: Vec<(usize, Mat3, Mat3)> = Vec::new();
-    let mut acc = |s: usize, ms: &Mat3, md: &Mat3| {
-        let slot = match row.iter().position(|(v, _, _)| *v == s) {
-            Some(i) => i,
-            None => {
-                row.push((s, [[0.0; 3]; 3], [[0.0; 3]; 3]));
+    let face_radius = bins.face_radius;
+    let reach = real.reach + face_radius;
+    let lmin = bx.lengths.iter().cloned().fold(f64::MAX, f64::min);
+    // In a box shorter than twice the reach, further images of a face lie within the cutoff too (the
+    // real-space lattice sum takes every image within r_c).
+    let images: Vec<[f64; 3]> = if reach > 0.5 * lmin {
+        let m: [i64; 3] = std::array::from_fn(|d| (reach / bx.lengths[d]).ceil() as i64 + 1);
+        let mut v = Vec::new();
+        for m0 in -m[0]..=m[0] {
+            for m1 in -m[1]..=m[1] {
+                for m2 in -m[2]..=m[2] {
+                    if (m0, m1, m2) != (0, 0, 0) {
+                        let c = [m0 as f64, m1 as f64, m2 as f64];
+                        v.push(std::array::from_fn(|d| c[d] * bx.lengths[d]));
+                    }
+                }
+            }
+        }
+        v
+    } else {
+        Vec::new()
+    };
+    let mut row: Vec<(u32, Sym3, Sym3)> = Vec::new();
+    let mut acc = |s: usize, ms: &Sym3, md: &Sym3| {
+        let slot = match slots[s] {
+            u32::MAX => {
+                slots[s] = row.len() as u32;
+                row.push((s as u32, [0.0; 6], [0.0; 6]));
                 row.len() - 1
             }
+            i => i as usize,
         };
         let e = &mut row[slot];
-        for i in 0..3 {
-            for j in 0..3 {
-                e.1[i][j] += ms[i][j];
-                e.2[i][j] += md[i][j];
-            }
+        for c in 0..6 {
+            e.1[c] += ms[c];
+            e.2[c] += md[c];
         }
     };
     bins.around(bx, x0, |q, fi| {
@@ -866,47 +1068,70 @@ fn corrections(
         } else {
             None
         };
-        if vertex.is_none() && dist(centroid, x0) >= zone[q] {
+        let dc = dist(centroid, x0);
+        let is_near = vertex.is_some() || dc < zone[q];
+        let in_real = dc < reach;
+        if !is_near && !in_real {
             return;
         }
         let want_dl = double_layer[q];
-        let mut s_blk = [[[0.0; 3]; 3]; 3];
-        let mut d_blk = [[[0.0; 3]; 3]; 3];
+        let mut s_blk = [[0.0; 6]; 3];
+        let mut d_blk = [[0.0; 6]; 3];
         let n = face.normal;
-        near.visit(&corners, face.area, x0, vertex, &mut |x, phi, w| {
-            let r = sub(x, x0);
-            let s = stokeslet_free(r);
-            let tn = if want_dl && vertex.is_none() {
-                Some(stresslet_n_free(r, n))
-            } else {
-                None
-            };
-            for a in 0..3 {
-                for i in 0..3 {
-                    for j in 0..3 {
-                        s_blk[a][i][j] += w * phi[a] * s[i][j];
-                        if let Some(tn) = &tn {
-                            d_blk[a][i][j] += w * phi[a] * tn[i][j];
+        if in_real {
+            real_space_blocks(
+                real, &corners, face.area, n, x0, rule, want_dl, &mut s_blk, &mut d_blk,
+            );
+            for p in &images {
+                if dist(add(centroid, *p), x0) >= reach {
+                    continue;
+                }
+                let img = corners.map(|c| add(c, *p));
+                real_space_blocks(
+                    real, &img, face.area, n, x0, rule, want_dl, &mut s_blk, &mut d_blk,
+                );
+            }
+        }
+        if is_near {
+            near.visit(&corners, face.area, x0, vertex, &mut |x, phi, w| {
+                let r = sub(x, x0);
+                let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+                let ir = 1.0 / r2.sqrt();
+                let s = sym_ab(ir, ir * ir * ir, r);
+                let tn = (want_dl && vertex.is_none()).then(|| {
+                    let rn = r[0] * n[0] + r[1] * n[1] + r[2] * n[2];
+                    sym_rr(-6.0 * rn * ir * ir * ir * ir * ir, r)
+                });
+                for a in 0..3 {
+                    let wa = w * phi[a];
+                    for c in 0..6 {
+                        s_blk[a][c] += wa * s[c];
+                    }
+                    if let Some(tn) = &tn {
+                        for c in 0..6 {
+                            d_blk[a][c] += wa * tn[c];
                         }
                     }
                 }
-            }
-        });
-        for (p, &wq) in rule.points.iter().zip(&rule.weights) {
-            let x = point(&corners, *p);
-            if dist(x, x0) == 0.0 {
-                continue;
-            }
-            let r = sub(x, x0);
-            let s = stokeslet_free(r);
-            let tn = stresslet_n_free(r, n);
-            let w = wq * face.area;
-            for a in 0..3 {
-                for i in 0..3 {
-                    for j in 0..3 {
-                        s_blk[a][i][j] -= w * p[a] * s[i][j];
+            });
+            for (p, &wq) in rule.points.iter().zip(&rule.weights) {
+                let x = point(&corners, *p);
+                if dist(x, x0) == 0.0 {
+                    continue;
+                }
+                let r = sub(x, x0);
+                let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+                let ir = 1.0 / r2.sqrt();
+                let s = sym_ab(ir, ir * ir * ir, r);
+                let rn = r[0] * n[0] + r[1] * n[1] + r[2] * n[2];
+                let tn = sym_rr(-6.0 * rn * ir * ir * ir * ir * ir, r);
+                let w = wq * face.area;
+                for a in 0..3 {
+                    let wa = w * p[a];
+                    for c in 0..6 {
+                        s_blk[a][c] -= wa * s[c];
                         if want_dl {
-                            d_blk[a][i][j] -= w * p[a] * tn[i][j];
+                            d_blk[a][c] -= wa * tn[c];
                         }
                     }
                 }
@@ -916,9 +1141,113 @@ fn corrections(
             acc(face.vertices[a], &s_blk[a], &d_blk[a]);
         }
     });
-    row.into_iter()
-        .map(|(s, ms, md)| (s as u32, sym_of(&ms), sym_of(&md)))
-        .collect()
+    for e in &row {
+        slots[e.0 as usize] = u32::MAX;
+    }
+    // Ascending sources: the apply then reads the density in memory order.
+    row.sort_unstable_by_key(|e| e.0);
+    row
+}
+
+/// `alpha I + beta r r` in [`Sym3`] order.
+#[inline(always)]
+fn sym_ab(alpha: f64, beta: f64, r: [f64; 3]) -> Sym3 {
+    [
+        alpha + beta * r[0] * r[0],
+        alpha + beta * r[1] * r[1],
+        alpha + beta * r[2] * r[2],
+        beta * r[0] * r[1],
+        beta * r[0] * r[2],
+        beta * r[1] * r[2],
+    ]
+}
+
+/// `beta r r` in [`Sym3`] order.
+#[inline(always)]
+fn sym_rr(beta: f64, r: [f64; 3]) -> Sym3 {
+    sym_ab(0.0, beta, r)
+}
+
+/// The real-space kernels of the rows: the cutoffs of [`RealSpace`] and hemobim-fmm's tabulated radial
+/// factors of `S^R` and `T^R` at its `xi` ([`RadialTable`], within 1e-14 of the closed forms at every
+/// distance; no `erfc` or `exp` per pair).
+struct RealKernels {
+    sl: (f64, RadialTable),
+    dl: Option<(f64, RadialTable)>,
+    /// The largest cutoff.
+    reach: f64,
+}
+
+impl RealKernels {
+    fn new(rs: &RealSpace) -> Self {
+        Self {
+            sl: (rs.sl.1, RadialTable::stokeslet(rs.sl.0, rs.sl.1)),
+            dl: rs.dl.map(|(xi, rc)| (rc, RadialTable::stresslet(xi, rc))),
+            reach: rs.reach(),
+        }
+    }
+}
+
+/// Adds the Ewald real-space part of the 7-point sources of one triangle (corners `corners` on one image,
+/// area `area`, normal `n`) at target `x0` to the per-corner blocks: `S^R(x - x0)` within the Stokeslet
+/// cutoff and, with `want_dl`, `T^R_ijk(x - x0) n_k` within the stresslet cutoff (the double layer's
+/// `r = x - x0`, i.e. minus the fast layer's stresslet sum, module docs), weighted `w_q A phi_a`. This is
+/// term for term the real-space sum of the Ewald split for these sources (same pairs; the kernel from the
+/// tabulated factors, `S^R = (a/r) I + (b/r^3) r r`, `T^R n = (c/r^5) (r.n) r r + d ((r.n) I + r n + n r)`).
+#[allow(clippy::too_many_arguments)]
+fn real_space_blocks(
+    rk: &RealKernels,
+    corners: &[[f64; 3]; 3],
+    area: f64,
+    n: [f64; 3],
+    x0: [f64; 3],
+    rule: &TriangleRule,
+    want_dl: bool,
+    s_blk: &mut [Sym3; 3],
+    d_blk: &mut [Sym3; 3],
+) {
+    let (rc_s, tab_s) = &rk.sl;
+    let dl = rk.dl.as_ref().filter(|_| want_dl);
+    for (p, &wq) in rule.points.iter().zip(&rule.weights) {
+        let r = sub(point(corners, *p), x0);
+        let r2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2];
+        if r2 == 0.0 {
+            continue;
+        }
+        let d = r2.sqrt();
+        let ir = 1.0 / d;
+        let w = wq * area;
+        if d < *rc_s {
+            let (a, b) = tab_s.eval(d);
+            let s = sym_ab(a * ir, b * ir * ir * ir, r);
+            for (blk, &pa) in s_blk.iter_mut().zip(p) {
+                let wa = w * pa;
+                for c in 0..6 {
+                    blk[c] += wa * s[c];
+                }
+            }
+        }
+        if let Some((_, tab_d)) = dl.filter(|(rc, _)| d < *rc) {
+            let (c5, dd) = tab_d.eval(d);
+            let rn = r[0] * n[0] + r[1] * n[1] + r[2] * n[2];
+            let ir2 = ir * ir;
+            let cr = c5 * ir2 * ir2 * ir * rn;
+            let tn = [
+                cr * r[0] * r[0] + dd * (rn + 2.0 * r[0] * n[0]),
+                cr * r[1] * r[1] + dd * (rn + 2.0 * r[1] * n[1]),
+                cr * r[2] * r[2] + dd * (rn + 2.0 * r[2] * n[2]),
+                cr * r[0] * r[1] + dd * (r[0] * n[1] + n[0] * r[1]),
+                cr * r[0] * r[2] + dd * (r[0] * n[2] + n[0] * r[2]),
+                cr * r[1] * r[2] + dd * (r[1] * n[2] + n[1] * r[2]),
+            ];
+            for (blk, &pa) in d_blk.iter_mut().zip(p) {
+                let wa = w * pa;
+                for c in 0..6 {
+                    blk[c] += wa * tn[c];
+                }
+            }
+        }
+    }
 }
 
 /// The single-layer self block of wall `k` for the block preconditioner of the first-kind wall rows
@@ -987,38 +1316,21 @@ pub(crate) struct OwnedCorrections {
 }
 
 impl OwnedCorrections {
-    /// The rows of `targets` (global vertex numbers) with the zone radii `zone` of [`correction_radii`].
+    /// The rows of `targets` (global vertex numbers) with the zone radii `zone` of [`correction_radii`] and
+    /// the Ewald real space `real` ([`RealSpace::of`] of the distributed plans' parameters): the rows
+    /// [`Fast::new`] assembles for these targets, bit for bit.
     pub(crate) fn new(
         geometry: &Geometry,
         bx: &PeriodicBox,
         near: &NearField,
         zone: &[f64],
+        real: &RealSpace,
         double_layer: &[bool],
         targets: std::ops::Range<usize>,
     ) -> Self {
-        let rule = TriangleRule::radon7();
-        let any_dl = double_layer.iter().any(|d| *d);
-        let reach = zone.iter().fold(0.0, |a: f64, b| a.max(*b));
-        let bins = FaceBins::new(geometry, bx, reach);
-        let rows: Vec<CorrectionRow> = targets
-            .into_par_iter()
-            .map(|t| corrections(geometry, bx, near, zone, &rule, &bins, double_layer, t))
-            .collect();
-        let mut corr = Corrections {
-            offsets: vec![0],
-            ..Default::default()
-        };
-        for row in rows {
-            for (s, sl, dl) in row {
-                corr.sources.push(s);
-                corr.single.push(sl);
-                if any_dl {
-                    corr.double.push(dl);
-                }
-            }
-            corr.offsets.push(corr.sources.len());
+        Self {
+            corr: assemble_rows(geometry, bx, near, zone, real, double_layer, targets),
         }
-        Self { corr }
     }
 
     /// Stored (target, source vertex) pairs.
@@ -1100,4 +1412,145 @@ pub(crate) fn dl_diag_blocks(
             d
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::icosphere;
+    use hemobim_fmm::direct::{ClassicalParams, ewald_stokeslet_with, ewald_stresslet_with};
+    use hemobim_fmm::kernels::stokeslet;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn rel(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+        let num: f64 = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (0..3).map(|d| (x[d] - y[d]).powi(2)).sum::<f64>())
+            .sum();
+        let den: f64 = b.iter().map(|y| y.iter().map(|c| c * c).sum::<f64>()).sum();
+        (num / den).sqrt()
+    }
+
+    /// A box shorter than twice the cutoff (so shorter than the rows' reach, `r_c` plus the face radius):
+    /// a source's images up to two box lengths away lie within `r_c` of a target. The real-space part of
+    /// the Ewald split is the lattice sum `sum_p S^R(x_t - x_s - p)` over *every* image within `r_c`
+    /// (Hasimoto; the classical sum of `hemobim_fmm::direct` takes them all); the correction rows must hold
+    /// exactly that. They add the same pairs with the same kernel, so they agree with the classical real
+    /// part to round-off: 1e-13 relative (a few hundred pair terms of either sign per target). The nearest
+    /// image alone misses terms of order `erfc(xi L/2)`, here more than 1 % of the sum, so the test would
+    /// catch it. Same for hemobim-fmm's single-node plan (read-only use): its real-space part against the
+    /// classical one, 1e-13.
+    #[test]
+    fn real_space_rows_take_every_image_within_the_cutoff_in_a_short_box() {
+        let bx = PeriodicBox::new([2.0, 2.2, 2.4]).unwrap();
+        let (xi, rc) = (1.6, 2.6);
+        let a = icosphere(1, 0.7).unwrap();
+        let mut b = icosphere(1, 0.3).unwrap();
+        for v in &mut b.vertices {
+            *v = add(*v, [1.0, 0.1, 1.2]);
+        }
+        let geometry = Geometry::new(&[&a, &b]).unwrap();
+        let near = NearField::from_tolerance(1e-6).unwrap();
+        let real = RealSpace::of((xi, rc), Some((xi, rc)));
+        assert!(real.reach() > bx.lengths.iter().cloned().fold(0.0, f64::max));
+        let targets = geometry.ranges[1].clone();
+        let rows = assemble_rows(
+            &geometry,
+            &bx,
+            &near,
+            &[0.0, 0.0],
+            &real,
+            &[true, true],
+            targets.clone(),
+        );
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let f: Vec<[f64; 3]> = (0..geometry.n_vertices())
+            .map(|_| std::array::from_fn(|_| rng.gen_range(-1.0..1.0)))
+            .collect();
+        // Rows restricted to the sources of object 0 (the target's own object has near-field terms).
+        let own0 = geometry.ranges[0].clone();
+        let apply = |blocks: &[Sym3]| -> Vec<[f64; 3]> {
+            (0..targets.len())
+                .map(|t| {
+                    let mut u = [0.0; 3];
+                    for e in rows.offsets[t]..rows.offsets[t + 1] {
+                        let s = rows.sources[e] as usize;
+                        if own0.contains(&s) {
+                            u = add(u, sym_apply(&blocks[e], f[s]));
+                        }
+                    }
+                    u
+                })
+                .collect()
+        };
+        let row_sl = apply(&rows.single);
+        let row_dl: Vec<[f64; 3]> = apply(&rows.double)
+            .into_iter()
+            .map(|u| u.map(|c| -c))
+            .collect();
+        // The 7-point sources of object 0 with strengths w_q A_T f(x_q).
+        let rule = TriangleRule::radon7();
+        let (mut xs, mut fs, mut ns) = (Vec::new(), Vec::new(), Vec::new());
+        for face in &geometry.faces[0] {
+            for (p, &w) in rule.points.iter().zip(&rule.weights) {
+                xs.push(point(&face.corners, *p));
+                let [i, j, k] = face.vertices;
+                fs.push(std::array::from_fn(|d| {
+                    w * face.area * (p[0] * f[i][d] + p[1] * f[j][d] + p[2] * f[k][d])
+                }));
+                ns.push(face.normal);
+            }
+        }
+        let x0 = &geometry.positions[targets.clone()];
+        let cp = ClassicalParams {
+            xi,
+            r_c: rc,
+            k_max: None,
+            n_max: [0; 3],
+        };
+        let ref_sl = ewald_stokeslet_with(&bx, &cp, EwaldPart::Real, &xs, &fs, x0).unwrap();
+        let ref_dl = ewald_stresslet_with(&bx, &cp, EwaldPart::Real, &xs, &fs, &ns, x0).unwrap();
+        let (e_sl, e_dl) = (rel(&row_sl, &ref_sl), rel(&row_dl, &ref_dl));
+        // The nearest image alone.
+        let nearest: Vec<[f64; 3]> = x0
+            .iter()
+            .map(|&x| {
+                let mut u = [0.0; 3];
+                for (y, q) in xs.iter().zip(&fs) {
+                    let r = bx.min_image(sub(x, *y));
+                    if r.iter().map(|c| c * c).sum::<f64>() < rc * rc {
+                        u = add(u, stokeslet::real_space_apply(r, xi, *q));
+                    }
+                }
+                u
+            })
+            .collect();
+        let e_nearest = rel(&nearest, &ref_sl);
+        // hemobim-fmm's single-node plan, real-space part, same xi and r_c.
+        let mut opts = EwaldOptions::new(1e-8, xs.len());
+        opts.xi = Some(xi);
+        opts.r_c = Some(rc);
+        let plan_part = |kind: KernelKind, normals: Option<&[[f64; 3]]>| {
+            let mut plan = EwaldPlan::new(&bx, kind, opts.clone()).unwrap();
+            let mut out = vec![[0.0; 3]; x0.len()];
+            plan.apply_part(EwaldPart::Real, &xs, &fs, normals, Some(x0), &mut out)
+                .unwrap();
+            out
+        };
+        let plan_sl = plan_part(KernelKind::Stokeslet, None);
+        let plan_dl = plan_part(KernelKind::Stresslet, Some(&ns));
+        let (p_sl, p_dl) = (rel(&plan_sl, &ref_sl), rel(&plan_dl, &ref_dl));
+        eprintln!(
+            "rows: single {e_sl:.1e}, double {e_dl:.1e}; nearest image {e_nearest:.1e}; \
+             EwaldPlan real part: single {p_sl:.1e}, double {p_dl:.1e}"
+        );
+        assert!(e_sl < 1e-13 && e_dl < 1e-13, "rows: {e_sl:e} {e_dl:e}");
+        assert!(
+            e_nearest > 1e-2,
+            "the box does not test the images: {e_nearest:e}"
+        );
+        assert!(p_sl < 1e-13 && p_dl < 1e-13, "EwaldPlan: {p_sl:e} {p_dl:e}");
+    }
 }
