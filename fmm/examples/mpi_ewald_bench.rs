@@ -20,8 +20,8 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use hemobim_fmm::comm::{Comm, MpiComm, SerialComm};
-use hemobim_fmm::dist::{CommVolume, DistError, DistEwaldPlan, DistTimings};
-use hemobim_fmm::{EwaldOptions, KernelKind, PeriodicBox};
+use hemobim_fmm::dist::{CommVolume, DistError, DistEwaldPlan, DistTimings, process_cpu_seconds};
+use hemobim_fmm::{EwaldOptions, EwaldPlan, KernelKind, PeriodicBox};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -133,6 +133,23 @@ fn apply<C: Comm + ?Sized>(
     Ok(t.elapsed().as_secs_f64())
 }
 
+/// One apply of the single-node plan on all `n` points; returns `(wall, process CPU)` seconds.
+fn apply_node(
+    plan: &mut EwaldPlan,
+    pts: &Points,
+    n: usize,
+    out: &mut [[f64; 3]],
+) -> Result<(f64, f64), DistError> {
+    let (t, c) = (Instant::now(), process_cpu_seconds());
+    match plan.kernel() {
+        KernelKind::Stokeslet => plan.apply_stokeslet(&pts.x[..n], &pts.f[..n], None, out)?,
+        KernelKind::Stresslet => {
+            plan.apply_stresslet(&pts.x[..n], &pts.f[..n], &pts.nrm[..n], None, out)?
+        }
+    }
+    Ok((t.elapsed().as_secs_f64(), process_cpu_seconds() - c))
+}
+
 fn timings_vec(t: &DistTimings) -> [f64; 13] {
     [
         t.total,
@@ -194,6 +211,16 @@ fn run(comm: &MpiComm, a: &Args) -> Result<(), DistError> {
         None
     };
     let mut out_one = vec![[0.0; 3]; if do_one { n_one } else { 0 }];
+    // the single-node plan on rank 0, same points: the other baseline of "1 rank x 1 thread"
+    let mut node = if do_one {
+        Some(EwaldPlan::new(
+            &bx,
+            a.kernel,
+            EwaldOptions::new(a.tol, n_one),
+        )?)
+    } else {
+        None
+    };
     if rank == 0 {
         let p = plan.params();
         println!(
@@ -228,8 +255,16 @@ fn run(comm: &MpiComm, a: &Args) -> Result<(), DistError> {
     if let Some(o) = one.as_mut() {
         apply(&serial, o, &pts, 0..n_one, &mut out_one)?;
     }
+    if let Some(s) = node.as_mut() {
+        apply_node(s, &pts, n_one, &mut out_one)?;
+    }
     apply(comm, &mut plan, &pts, block.clone(), &mut out)?;
     let mut best = (f64::INFINITY, f64::INFINITY);
+    let mut best_node = (f64::INFINITY, f64::INFINITY);
+    let mut best_cpu = (f64::INFINITY, f64::INFINITY);
+    let mut last_one_cpu = [0.0; 13];
+    let mut last_all_cpu = [0.0; 13];
+    let mut node_split = [0.0; 7];
     let mut last_one = [0.0; 13];
     let mut last_all = [0.0; 13];
     let mut vol = [0.0; 7];
@@ -239,35 +274,76 @@ fn run(comm: &MpiComm, a: &Args) -> Result<(), DistError> {
             Some(o) => {
                 let t = apply(&serial, o, &pts, 0..n_one, &mut out_one)?;
                 last_one = timings_vec(&o.timings());
+                last_one_cpu = timings_vec(&o.cpu_timings());
                 t
             }
             None => f64::NAN,
+        };
+        let (tn, cn) = match node.as_mut() {
+            Some(s) => {
+                let r = apply_node(s, &pts, n_one, &mut out_one)?;
+                let t = s.timings();
+                node_split = [
+                    t.total,
+                    t.real_space,
+                    t.weights,
+                    t.spreading,
+                    t.fft,
+                    t.kspace,
+                    t.gathering,
+                ];
+                r
+            }
+            None => (f64::NAN, f64::NAN),
         };
         let mut tp = [apply(comm, &mut plan, &pts, block.clone(), &mut out)?];
         comm.all_reduce_max(&mut tp);
         let mut split = timings_vec(&plan.timings());
         comm.all_reduce_max(&mut split);
         last_all = split;
+        let mut cpu = timings_vec(&plan.cpu_timings());
+        comm.all_reduce_max(&mut cpu);
+        last_all_cpu = cpu;
         vol = volume_vec(&plan.comm_volume());
         comm.all_reduce_max(&mut vol);
         if rank == 0 {
             best = (best.0.min(t1), best.1.min(tp[0]));
+            best_node = (best_node.0.min(tn), best_node.1.min(cn));
+            let c1 = last_one_cpu[0];
+            best_cpu = (best_cpu.0.min(c1), best_cpu.1.min(cpu[0]));
             if one.is_some() {
+                let base = t1.min(tn);
+                let base_cpu = c1.min(cn);
                 println!(
-                    "rep {rep}: 1 rank {t1:.3} s, {size} ranks {:.3} s, ratio {:.2}",
+                    "rep {rep}: wall: EwaldPlan {tn:.3} s, 1 rank {t1:.3} s, {size} ranks {:.3} s, ratio \
+                     {:.2}; CPU: EwaldPlan {cn:.3} s, 1 rank {c1:.3} s, {size} ranks {:.3} s (max over \
+                     ranks), ratio {:.2}",
                     tp[0],
-                    t1 / tp[0]
+                    base / tp[0],
+                    cpu[0],
+                    base_cpu / cpu[0]
                 );
             } else {
-                println!("rep {rep}: {size} ranks {:.3} s", tp[0]);
+                println!(
+                    "rep {rep}: {size} ranks {:.3} s wall, {:.3} s CPU (max over ranks)",
+                    tp[0], cpu[0]
+                );
             }
         }
     }
     if rank == 0 {
         if one.is_some() {
+            let t = &node_split;
+            println!(
+                "  EwaldPlan wall: total {:.3} real {:.3} weights {:.3} spread {:.3} fft {:.3} kspace {:.3} \
+                 gather {:.3}",
+                t[0], t[1], t[2], t[3], t[4], t[5], t[6]
+            );
             print_split("1 rank", &last_one);
+            print_split("1 r CPU", &last_one_cpu);
         }
         print_split(&format!("{size} ranks"), &last_all);
+        print_split(&format!("{size} r CPU"), &last_all_cpu);
         println!(
             "  bytes sent per rank (max over ranks): migrate {:.3e} ghosts {:.3e} fold {:.3e} fft {:.3e} \
              unfold {:.3e} return {:.3e} total {:.3e}",
@@ -275,11 +351,18 @@ fn run(comm: &MpiComm, a: &Args) -> Result<(), DistError> {
         );
         if one.is_some() {
             println!(
-                "best of {}: 1 rank {:.3} s, {size} ranks {:.3} s, speedup {:.2}",
+                "best of {}: wall: EwaldPlan {:.3} s, 1 rank {:.3} s, {size} ranks {:.3} s, speedup {:.2} \
+                 (against the faster 1-rank code); CPU: EwaldPlan {:.3} s, 1 rank {:.3} s, {size} ranks \
+                 {:.3} s (slowest rank), ratio {:.2}",
                 a.reps,
+                best_node.0,
                 best.0,
                 best.1,
-                best.0 / best.1
+                best.0.min(best_node.0) / best.1,
+                best_node.1,
+                best_cpu.0,
+                best_cpu.1,
+                best_cpu.0.min(best_node.1) / best_cpu.1
             );
         } else {
             println!("best of {}: {size} ranks {:.3} s", a.reps, best.1);

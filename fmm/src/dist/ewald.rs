@@ -33,29 +33,30 @@
 //! neighbour order, the fold of ghost planes), so the results agree with the single-node plan to
 //! round-off: relative differences of order `eps` times the ratio of the parts to the total.
 
-use std::time::Instant;
-
 use rustfft::num_complex::Complex64;
 
+use super::clock::Stamp;
 use super::halo::PlaneHalo;
 use super::migrate::Migration;
 use super::slab_cells::SlabCells;
-use super::slab_grid::{
-    SlabGeometry, SlabWeights, fold_yz, gather3, grid_coordinate, spread, unfold_yz,
-};
+use super::slab_grid::{SlabGeometry, fold_yz, grid_coordinate, slab_weights, unfold_yz};
 use super::slab_kspace::SlabKSpace;
 use super::{DistError, DistFft3d, Result, SlabPartition};
 use crate::StressletZeroMode;
 use crate::comm::Comm;
 use crate::direct::EwaldPart;
 use crate::error::FmmError;
+use crate::ewald::gather::gather;
 use crate::ewald::params::{EwaldOptions, EwaldParams, select};
-use crate::ewald::window::EsWindow;
+use crate::ewald::realspace::{CellList, RealScratch, Strengths, TargetCells, real_space_sum};
+use crate::ewald::spread::{PointWeights, spread};
+use crate::ewald::window::Window;
+use crate::kernels::radial::RadialTable;
 use crate::kernels::{KernelKind, stresslet};
 use crate::periodic_box::PeriodicBox;
 
-/// Wall-clock seconds of the phases of this rank's last apply; exchanges include waiting for other
-/// ranks.
+/// Seconds of the phases of this rank's last apply, wall clock ([`DistEwaldPlan::timings`]) or process
+/// CPU time ([`DistEwaldPlan::cpu_timings`]); exchanges include waiting for other ranks.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DistTimings {
     /// Input checks and their agreement.
@@ -121,19 +122,31 @@ pub struct DistEwaldPlan {
     xs: SlabPartition,
     fft: DistFft3d,
     geo: SlabGeometry,
-    window: EsWindow,
+    window: Window,
     ks: SlabKSpace,
     halo: PlaneHalo,
+    /// Fallback real-space list (slabs whose list with its ghosts spans more than `L1 - r_c`).
     cells: SlabCells,
-    src_w: SlabWeights,
-    tgt_w: SlabWeights,
-    /// Local grid `[l][c][y][z]`.
+    /// The single-node real-space machinery (cell rows, tabulated radial factors, AVX-512 pair sums).
+    rs: RealSpace,
+    /// The radial factors of the real-space kernel at `xi` up to `r_c`.
+    table: RadialTable,
+    src_w: PointWeights,
+    tgt_w: PointWeights,
+    /// Sort keys of the weights (scratch).
+    keys: Vec<(u64, u32)>,
+    /// One sorted strength component (scratch).
+    qbuf: Vec<f64>,
+    /// One gathered component (scratch).
+    gbuf: Vec<f64>,
+    /// Local grid `[c][l][y][z]`.
     grid: Vec<f64>,
     /// Per component, this rank's real slab `[x - x0][y][z]`.
     real: Vec<Vec<f64>>,
     /// Per component, this rank's spectrum rows.
     spec: Vec<Vec<Complex64>>,
     timings: DistTimings,
+    cpu: DistTimings,
     volume: CommVolume,
 }
 
@@ -147,6 +160,19 @@ impl std::fmt::Debug for DistEwaldPlan {
             .field("size", &self.size)
             .finish()
     }
+}
+
+/// The single-node real-space sum ([`crate::ewald::realspace`]) reused on a slab: the radial table of the
+/// kernel, the source cell list, the target cells and the scratch.
+#[derive(Default)]
+struct RealSpace {
+    list: CellList,
+    tcells: TargetCells,
+    scratch: RealScratch,
+    f: Vec<[f64; 3]>,
+    n: Vec<[f64; 3]>,
+    pos: Vec<[f64; 3]>,
+    tpos: Vec<[f64; 3]>,
 }
 
 /// Owned points of one apply: original positions, the real-space coordinates, strengths.
@@ -226,11 +252,15 @@ impl DistEwaldPlan {
         let m = params.grid;
         let fft = DistFft3d::new(comm, m)?;
         let xs = fft.x_partition();
-        let window = EsWindow::new(params.support, params.beta);
+        let window = Window::with_kind(params.window, params.support, params.beta);
         let geo = SlabGeometry::new(bx, m, params.support, xs.start(rank), xs.len(rank));
         let ks = SlabKSpace::new(bx, m, params.xi, &window, fft.local_y());
         let halo = PlaneHalo::new(bx, m, params.support, &xs, rank);
         let ncomp = ncomp(kernel);
+        let table = match kernel {
+            KernelKind::Stokeslet => RadialTable::stokeslet(params.xi, params.r_c),
+            KernelKind::Stresslet => RadialTable::stresslet(params.xi, params.r_c),
+        };
         Ok(DistEwaldPlan {
             bx: *bx,
             kind: kernel,
@@ -250,9 +280,15 @@ impl DistEwaldPlan {
             ks,
             halo,
             cells: SlabCells::default(),
-            src_w: SlabWeights::default(),
-            tgt_w: SlabWeights::default(),
+            table,
+            rs: RealSpace::default(),
+            src_w: PointWeights::default(),
+            tgt_w: PointWeights::default(),
+            keys: Vec::new(),
+            qbuf: Vec::new(),
+            gbuf: Vec::new(),
             timings: DistTimings::default(),
+            cpu: DistTimings::default(),
             volume: CommVolume::default(),
         })
     }
@@ -286,6 +322,20 @@ impl DistEwaldPlan {
     /// The phase timings of this rank's last apply.
     pub fn timings(&self) -> DistTimings {
         self.timings
+    }
+
+    /// The process CPU seconds of the phases of this rank's last apply (with one rank per process: the
+    /// rank's; [`super::process_cpu_seconds`]).
+    pub fn cpu_timings(&self) -> DistTimings {
+        self.cpu
+    }
+
+    /// Adds the wall and CPU seconds since `t` to the phase `field` of both records.
+    #[inline]
+    fn lap(&mut self, t: &Stamp, field: fn(&mut DistTimings) -> &mut f64) {
+        let (w, c) = t.elapsed();
+        *field(&mut self.timings) += w;
+        *field(&mut self.cpu) += c;
     }
 
     /// The bytes this rank sent to other ranks in its last apply, by phase.
@@ -419,8 +469,9 @@ impl DistEwaldPlan {
         targets: Option<&[[f64; 3]]>,
         out: &mut [[f64; 3]],
     ) -> Result<()> {
-        let t_all = Instant::now();
+        let t_all = Stamp::now();
         self.timings = DistTimings::default();
+        self.cpu = DistTimings::default();
         self.volume = CommVolume::default();
         let local = self.check_local(sources, forces, normals, targets, out);
         comm.agree(local.map_err(|e| e.to_string()))?;
@@ -452,12 +503,12 @@ impl DistEwaldPlan {
                     .into(),
             ));
         }
-        self.timings.checks = t_all.elapsed().as_secs_f64();
+        self.lap(&t_all, |x| &mut x.checks);
         let stresslet = normals.is_some();
         let (l1, h1, m1) = (self.bx.lengths[0], self.geo.h[0], self.geo.m[0]);
 
         // 2. migration to the slab owners
-        let t = Instant::now();
+        let t = Stamp::now();
         let dest: Vec<usize> = sources.iter().map(|x| self.owner_of(x)).collect();
         let mut src_mig = Migration::plan(comm, &dest)?;
         let width = if stresslet { 9 } else { 6 };
@@ -504,7 +555,7 @@ impl DistEwaldPlan {
             }
             tgt_mig = Some(mig);
         }
-        self.timings.migrate = t.elapsed().as_secs_f64();
+        self.lap(&t, |x| &mut x.migrate);
         let (t_pos, t_cell) = match targets {
             Some(_) => (&tgt_pos, &tgt_cell),
             None => (&src.pos, &src.cell_pos),
@@ -514,61 +565,15 @@ impl DistEwaldPlan {
         // 3. real space with ghost sources
         let mut u = vec![[0.0; 3]; n_tgt];
         if part != EwaldPart::Fourier {
-            let t = Instant::now();
-            let rc = self.params.r_c;
-            let kmax = (rc / l1).ceil() as i64 + 1;
-            let mut gdest = Vec::new();
-            let mut gitem: Vec<(u32, f64)> = Vec::new();
-            for (i, p) in src.cell_pos.iter().enumerate() {
-                for k in -kmax..=kmax {
-                    let x = p[0] + k as f64 * l1;
-                    let lo = ((x - rc) / h1 - 1e-9).floor().max(0.0);
-                    let hi = ((x + rc) / h1 + 1e-9).floor().min((m1 - 1) as f64);
-                    if lo > hi {
-                        continue;
-                    }
-                    for d in self.xs.owner(lo as usize)..=self.xs.owner(hi as usize) {
-                        if d == self.rank && k == 0 {
-                            continue;
-                        }
-                        gdest.push(d);
-                        gitem.push((i as u32, x));
-                    }
-                }
-            }
-            let mut gmig = Migration::plan(comm, &gdest)?;
-            let gw = if stresslet { 9 } else { 6 };
-            self.volume.ghosts += gmig.forward(
+            self.real_space(
                 comm,
-                gw,
-                |j, rec| {
-                    let (i, x) = gitem[j];
-                    let i = i as usize;
-                    let p = src.cell_pos[i];
-                    rec[..3].copy_from_slice(&[x, p[1], p[2]]);
-                    rec[3..gw].copy_from_slice(&src.strength[i][..gw - 3]);
-                },
+                &src,
+                stresslet,
+                t_cell,
+                targets.is_some(),
                 &mut rbuf,
-            )? + 8 * (self.size - 1);
-            let mut all_pos = src.cell_pos.clone();
-            let mut all_str = src.strength.clone();
-            for rec in rbuf.chunks_exact(gw) {
-                all_pos.push([rec[0], rec[1], rec[2]]);
-                let mut s = [0.0; 6];
-                s[..gw - 3].copy_from_slice(&rec[3..gw]);
-                all_str.push(s);
-            }
-            self.timings.ghosts = t.elapsed().as_secs_f64();
-            let t = Instant::now();
-            let own = self.xs.range(self.rank);
-            let margin = 1e-9 * h1;
-            let x_range = (
-                own.start as f64 * h1 - rc - margin,
-                own.end as f64 * h1 + rc + margin,
-            );
-            self.cells.build(&self.bx, rc, x_range, &all_pos, &all_str);
-            self.cells.sum(self.params.xi, stresslet, t_cell, &mut u);
-            self.timings.real_space = t.elapsed().as_secs_f64();
+                &mut u,
+            )?;
         }
 
         // 4. k space
@@ -596,14 +601,153 @@ impl DistEwaldPlan {
         }
 
         // 5. results back
-        let t = Instant::now();
+        let t = Stamp::now();
         let flat: Vec<f64> = u.iter().flatten().copied().collect();
         let mig = tgt_mig.as_mut().unwrap_or(&mut src_mig);
         self.volume.return_results += mig.backward(comm, 3, &flat, |i, rec| {
             out[i] = [rec[0], rec[1], rec[2]];
         })?;
-        self.timings.return_results = t.elapsed().as_secs_f64();
-        self.timings.total = t_all.elapsed().as_secs_f64();
+        self.lap(&t, |x| &mut x.return_results);
+        self.lap(&t_all, |x| &mut x.total);
+        Ok(())
+    }
+
+    /// Adds the real-space part at this rank's targets `t_cell` (slab coordinates; `separate == false`:
+    /// the owned sources) to `u`: the ghost source images within `r_c` of the slab are exchanged, then
+    /// summed by the single-node code ([`crate::ewald::realspace`]: cell rows, tabulated radial factors,
+    /// AVX-512 where the CPU has it). When one rank owns every plane its list is periodic in x as on one
+    /// node and there are no ghosts. Otherwise the list holds the slab's sources and ghosts moved by
+    /// `-x_lo` (`x_lo = x0 h - r_c`), which span less than `L1 - r_c` in x for every slab at least
+    /// `3 r_c` narrower than the box, so the x-periodicity of the single-node list adds no pair; wider
+    /// slabs take the slab list [`SlabCells`] (exact kernel per pair).
+    #[allow(clippy::too_many_arguments)]
+    fn real_space<C: Comm + ?Sized>(
+        &mut self,
+        comm: &C,
+        src: &Owned,
+        stresslet: bool,
+        t_cell: &[[f64; 3]],
+        separate: bool,
+        rbuf: &mut Vec<f64>,
+        u: &mut [[f64; 3]],
+    ) -> Result<()> {
+        let (l1, h1, m1) = (self.bx.lengths[0], self.geo.h[0], self.geo.m[0]);
+        let rc = self.params.r_c;
+        let xi = self.params.xi;
+        let simd = self.opts.simd;
+        // the same on every rank: whether one rank owns every x-plane (the others then own no point)
+        let whole = (0..self.size).any(|r| self.xs.len(r) == m1);
+        if whole {
+            let t = Stamp::now();
+            let rs = &mut self.rs;
+            split_strengths(&src.strength, &mut rs.f, &mut rs.n);
+            let st = if stresslet {
+                Strengths::Stresslet(&rs.f, &rs.n)
+            } else {
+                Strengths::Stokeslet(&rs.f)
+            };
+            rs.list.build(&self.bx, rc, &src.cell_pos);
+            let tc = if separate {
+                rs.tcells.build(&rs.list, t_cell);
+                Some(&rs.tcells)
+            } else {
+                None
+            };
+            real_space_sum(&rs.list, tc, &self.table, xi, st, simd, &mut rs.scratch, u);
+            self.lap(&t, |x| &mut x.real_space);
+            return Ok(());
+        }
+        let t = Stamp::now();
+        let kmax = (rc / l1).ceil() as i64 + 1;
+        let mut gdest = Vec::new();
+        let mut gitem: Vec<(u32, f64)> = Vec::new();
+        for (i, p) in src.cell_pos.iter().enumerate() {
+            for k in -kmax..=kmax {
+                let x = p[0] + k as f64 * l1;
+                let lo = ((x - rc) / h1 - 1e-9).floor().max(0.0);
+                let hi = ((x + rc) / h1 + 1e-9).floor().min((m1 - 1) as f64);
+                if lo > hi {
+                    continue;
+                }
+                for d in self.xs.owner(lo as usize)..=self.xs.owner(hi as usize) {
+                    if d == self.rank && k == 0 {
+                        continue;
+                    }
+                    gdest.push(d);
+                    gitem.push((i as u32, x));
+                }
+            }
+        }
+        let mut gmig = Migration::plan(comm, &gdest)?;
+        let gw = if stresslet { 9 } else { 6 };
+        self.volume.ghosts += gmig.forward(
+            comm,
+            gw,
+            |j, rec| {
+                let (i, x) = gitem[j];
+                let i = i as usize;
+                let p = src.cell_pos[i];
+                rec[..3].copy_from_slice(&[x, p[1], p[2]]);
+                rec[3..gw].copy_from_slice(&src.strength[i][..gw - 3]);
+            },
+            rbuf,
+        )? + 8 * (self.size - 1);
+        self.lap(&t, |x| &mut x.ghosts);
+        let t = Stamp::now();
+        let own = self.xs.range(self.rank);
+        let margin = 1e-9 * h1;
+        let x_range = (
+            own.start as f64 * h1 - rc - margin,
+            own.end as f64 * h1 + rc + margin,
+        );
+        if x_range.1 - x_range.0 + rc + margin < l1 {
+            let rs = &mut self.rs;
+            let x_lo = x_range.0;
+            let shift = |p: &[f64; 3]| [p[0] - x_lo, p[1], p[2]];
+            rs.pos.clear();
+            rs.pos.extend(src.cell_pos.iter().map(shift));
+            rs.f.clear();
+            rs.n.clear();
+            split_strengths(&src.strength, &mut rs.f, &mut rs.n);
+            for rec in rbuf.chunks_exact(gw) {
+                rs.pos.push([rec[0] - x_lo, rec[1], rec[2]]);
+                rs.f.push([rec[3], rec[4], rec[5]]);
+                if stresslet {
+                    rs.n.push([rec[6], rec[7], rec[8]]);
+                }
+            }
+            rs.tpos.clear();
+            rs.tpos.extend(t_cell.iter().map(shift));
+            let st = if stresslet {
+                Strengths::Stresslet(&rs.f, &rs.n)
+            } else {
+                Strengths::Stokeslet(&rs.f)
+            };
+            rs.list.build(&self.bx, rc, &rs.pos);
+            rs.tcells.build(&rs.list, &rs.tpos);
+            real_space_sum(
+                &rs.list,
+                Some(&rs.tcells),
+                &self.table,
+                xi,
+                st,
+                simd,
+                &mut rs.scratch,
+                u,
+            );
+        } else {
+            let mut all_pos = src.cell_pos.clone();
+            let mut all_str = src.strength.clone();
+            for rec in rbuf.chunks_exact(gw) {
+                all_pos.push([rec[0], rec[1], rec[2]]);
+                let mut s = [0.0; 6];
+                s[..gw - 3].copy_from_slice(&rec[3..gw]);
+                all_str.push(s);
+            }
+            self.cells.build(&self.bx, rc, x_range, &all_pos, &all_str);
+            self.cells.sum(xi, stresslet, t_cell, u);
+        }
+        self.lap(&t, |x| &mut x.real_space);
         Ok(())
     }
 
@@ -617,90 +761,107 @@ impl DistEwaldPlan {
     ) -> Result<()> {
         let g = self.geo;
         let ncomp = ncomp(self.kind);
-        let t = Instant::now();
-        self.src_w.compute(&g, &self.window, &src.pos);
+        let t = Stamp::now();
+        slab_weights(&g, &self.window, &src.pos, &mut self.keys, &mut self.src_w);
         if let Some(tg) = targets {
-            self.tgt_w.compute(&g, &self.window, tg);
+            slab_weights(&g, &self.window, tg, &mut self.keys, &mut self.tgt_w);
         }
-        self.timings.weights = t.elapsed().as_secs_f64();
+        self.lap(&t, |x| &mut x.weights);
 
-        let t = Instant::now();
-        let q: Vec<f64> = match self.kind {
-            KernelKind::Stokeslet => self
-                .src_w
-                .order
-                .iter()
-                .flat_map(|&o| {
-                    let s = src.strength[o as usize];
-                    [s[0], s[1], s[2]]
-                })
-                .collect(),
-            KernelKind::Stresslet => self
-                .src_w
-                .order
-                .iter()
-                .flat_map(|&o| {
-                    let s = src.strength[o as usize];
-                    stresslet::symmetric_dipole([s[0], s[1], s[2]], [s[3], s[4], s[5]])
-                })
-                .collect(),
-        };
-        let glen = g.nl * ncomp * g.plane();
-        spread(&g, &self.src_w, ncomp, &q, &mut self.grid[..glen]);
-        fold_yz(&g, &mut self.grid[..glen]);
-        self.timings.spreading = t.elapsed().as_secs_f64();
+        // each component spread by the single-node code on its own padded local grid, then folded in
+        // y and z
+        let t = Stamp::now();
+        let lg = g.local_grid();
+        let clen = g.nl * g.plane();
+        let glen = ncomp * clen;
+        self.qbuf.resize(self.src_w.len(), 0.0);
+        if clen > 0 {
+            for c in 0..ncomp {
+                for (q, &o) in self.qbuf.iter_mut().zip(&self.src_w.order) {
+                    let s = &src.strength[o as usize];
+                    *q = match self.kind {
+                        KernelKind::Stokeslet => s[c],
+                        KernelKind::Stresslet => {
+                            stresslet::symmetric_dipole([s[0], s[1], s[2]], [s[3], s[4], s[5]])[c]
+                        }
+                    };
+                }
+                let gc = &mut self.grid[c * clen..(c + 1) * clen];
+                spread(&lg, &self.src_w, &self.qbuf, gc);
+                fold_yz(&g, gc);
+            }
+        }
+        self.lap(&t, |x| &mut x.spreading);
 
-        let t = Instant::now();
+        let t = Stamp::now();
         self.halo
             .fold(comm, &g, &self.grid[..glen], &mut self.real[..ncomp])?;
         self.volume.fold += self.halo.bytes_sent_fold(self.rank, ncomp);
-        self.timings.halo += t.elapsed().as_secs_f64();
+        self.lap(&t, |x| &mut x.halo);
 
         for c in 0..ncomp {
             self.fft
-                .forward(comm, &mut self.real[c], &mut self.spec[c])?;
+                .forward_trusted(comm, &mut self.real[c], &mut self.spec[c])?;
             let ft = self.fft.last_timings();
             self.timings.fft_local += ft.local.as_secs_f64();
             self.timings.fft_exchange += ft.exchange.as_secs_f64();
+            self.cpu.fft_local += ft.cpu_local;
+            self.cpu.fft_exchange += ft.cpu_exchange;
             self.volume.fft += self.fft.bytes_sent();
         }
-        let t = Instant::now();
+        let t = Stamp::now();
         self.ks.scale(&mut self.spec);
-        self.timings.kspace = t.elapsed().as_secs_f64();
+        self.lap(&t, |x| &mut x.kspace);
         for c in 0..3 {
             self.fft
-                .inverse(comm, &mut self.spec[c], &mut self.real[c])?;
+                .inverse_trusted(comm, &mut self.spec[c], &mut self.real[c])?;
             let ft = self.fft.last_timings();
             self.timings.fft_local += ft.local.as_secs_f64();
             self.timings.fft_exchange += ft.exchange.as_secs_f64();
+            self.cpu.fft_local += ft.cpu_local;
+            self.cpu.fft_exchange += ft.cpu_exchange;
             self.volume.fft += self.fft.bytes_sent();
         }
 
-        let t = Instant::now();
+        let t = Stamp::now();
         let glen3 = g.nl * 3 * g.plane();
         self.halo
             .unfold(comm, &g, &self.real[..3], &mut self.grid[..glen3])?;
         self.volume.unfold += self.halo.bytes_sent_unfold(self.rank, 3);
-        self.timings.halo += t.elapsed().as_secs_f64();
+        self.lap(&t, |x| &mut x.halo);
 
-        let t = Instant::now();
+        let t = Stamp::now();
         unfold_yz(&g, &mut self.grid[..glen3]);
         let pw = if targets.is_some() {
             &self.tgt_w
         } else {
             &self.src_w
         };
-        let mut vals = vec![0.0; 3 * pw.len()];
-        gather3(&g, pw, &self.grid[..glen3], &mut vals);
-        for (v, &o) in vals.chunks_exact(3).zip(&pw.order) {
-            let t = &mut u[o as usize];
-            t[0] += v[0];
-            t[1] += v[1];
-            t[2] += v[2];
+        self.gbuf.resize(pw.len(), 0.0);
+        if clen > 0 {
+            for c in 0..3 {
+                gather(
+                    &lg,
+                    pw,
+                    &self.grid[c * clen..(c + 1) * clen],
+                    &mut self.gbuf,
+                );
+                for (v, &o) in self.gbuf.iter().zip(&pw.order) {
+                    u[o as usize][c] += *v;
+                }
+            }
         }
-        self.timings.gathering = t.elapsed().as_secs_f64();
+        self.lap(&t, |x| &mut x.gathering);
         Ok(())
     }
+}
+
+/// Appends the forces `[0..3]` and the normals `[3..6]` of `strength` to `f` and `n` (cleared first).
+fn split_strengths(strength: &[[f64; 6]], f: &mut Vec<[f64; 3]>, n: &mut Vec<[f64; 3]>) {
+    f.clear();
+    n.clear();
+    f.extend(strength.iter().map(|s| [s[0], s[1], s[2]]));
+    n.extend(strength.iter().map(|s| [s[3], s[4], s[5]]));
 }
 
 /// Grid components spread by a kernel: the force (3) or the symmetric dipole (6).

@@ -31,13 +31,14 @@
 use std::cell::RefCell;
 use std::ops::Range;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSlice, ParallelSliceMut};
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
 
+use super::clock::Stamp;
 use super::{DistError, Result, SlabPartition};
 use crate::comm::Comm;
 
@@ -109,6 +110,28 @@ pub struct FftTimings {
     pub local: Duration,
     /// The all-to-all exchange and the agreement on the input checks, including waiting for other ranks.
     pub exchange: Duration,
+    /// Process CPU seconds of the local work ([`super::process_cpu_seconds`]).
+    pub cpu_local: f64,
+    /// Process CPU seconds of the exchange.
+    pub cpu_exchange: f64,
+}
+
+impl FftTimings {
+    /// The split of a transform stamped at its start `t0`, before the exchange `t3` and after it `t4`
+    /// (now is its end): the input checks with their agreement and the local work before and after
+    /// the exchange are local, the all-to-all is the exchange.
+    fn from_stamps(t0: Stamp, t3: Stamp, t4: Stamp) -> Self {
+        let (w0, c0) = t0.elapsed();
+        let (w3, c3) = t3.elapsed();
+        let (w4, c4) = t4.elapsed();
+        let secs = |v: f64| Duration::from_secs_f64(v.max(0.0));
+        FftTimings {
+            local: secs(w0 - w3 + w4),
+            exchange: secs(w3 - w4),
+            cpu_local: c0 - c3 + c4,
+            cpu_exchange: c3 - c4,
+        }
+    }
 }
 
 impl std::fmt::Debug for DistFft3d {
@@ -238,11 +261,35 @@ impl DistFft3d {
         real: &mut [f64],
         spectrum: &mut [Complex64],
     ) -> Result<()> {
-        let t0 = Instant::now();
-        let local = self.check_forward(real, spectrum);
-        let t1 = Instant::now();
-        comm.agree(local.map_err(|e| e.to_string()))?;
-        let t2 = Instant::now();
+        self.forward_impl(comm, real, spectrum, true)
+    }
+
+    /// [`DistFft3d::forward`] without the input checks and their agreement, for callers whose buffers
+    /// have this plan's lengths by construction and hold finite values (the distributed Ewald plan,
+    /// whose inputs were checked): saves a pass over the slab and a collective per transform.
+    pub(crate) fn forward_trusted<C: Comm + ?Sized>(
+        &mut self,
+        comm: &C,
+        real: &mut [f64],
+        spectrum: &mut [Complex64],
+    ) -> Result<()> {
+        self.forward_impl(comm, real, spectrum, false)
+    }
+
+    fn forward_impl<C: Comm + ?Sized>(
+        &mut self,
+        comm: &C,
+        real: &mut [f64],
+        spectrum: &mut [Complex64],
+        checked: bool,
+    ) -> Result<()> {
+        let t0 = Stamp::now();
+        if checked {
+            let local = self.check_forward(real, spectrum);
+            comm.agree(local.map_err(|e| e.to_string()))?;
+        } else {
+            debug_assert!(self.check_forward(real, spectrum).is_ok());
+        }
         let [_, m2, m3] = self.m;
         let mzc = self.mzc;
         let nxl = self.xs.len(self.rank);
@@ -294,11 +341,11 @@ impl DistFft3d {
                 pack(&mut self.s);
             }
         }
-        let t3 = Instant::now();
+        let t3 = Stamp::now();
         if self.size > 1 {
             comm.all_to_all_v_c64(&self.s, &self.to_counts, &mut self.r, &self.from_counts)?;
         }
-        let t4 = Instant::now();
+        let t4 = Stamp::now();
         if self.size > 1 {
             self.unpack_forward(spectrum);
         }
@@ -309,10 +356,7 @@ impl DistFft3d {
                 with_scratch(0, fs, |_, scr| fx.process_with_scratch(c, scr));
             });
         }
-        self.timings = FftTimings {
-            local: (t1 - t0) + (t3 - t2) + t4.elapsed(),
-            exchange: (t2 - t1) + (t4 - t3),
-        };
+        self.timings = FftTimings::from_stamps(t0, t3, t4);
         Ok(())
     }
 
@@ -326,11 +370,34 @@ impl DistFft3d {
         spectrum: &mut [Complex64],
         real: &mut [f64],
     ) -> Result<()> {
-        let t0 = Instant::now();
-        let local = self.check_inverse(spectrum, real);
-        let t1 = Instant::now();
-        comm.agree(local.map_err(|e| e.to_string()))?;
-        let t2 = Instant::now();
+        self.inverse_impl(comm, spectrum, real, true)
+    }
+
+    /// [`DistFft3d::inverse`] without the input checks and their agreement (as
+    /// [`DistFft3d::forward_trusted`]).
+    pub(crate) fn inverse_trusted<C: Comm + ?Sized>(
+        &mut self,
+        comm: &C,
+        spectrum: &mut [Complex64],
+        real: &mut [f64],
+    ) -> Result<()> {
+        self.inverse_impl(comm, spectrum, real, false)
+    }
+
+    fn inverse_impl<C: Comm + ?Sized>(
+        &mut self,
+        comm: &C,
+        spectrum: &mut [Complex64],
+        real: &mut [f64],
+        checked: bool,
+    ) -> Result<()> {
+        let t0 = Stamp::now();
+        if checked {
+            let local = self.check_inverse(spectrum, real);
+            comm.agree(local.map_err(|e| e.to_string()))?;
+        } else {
+            debug_assert!(self.check_inverse(spectrum, real).is_ok());
+        }
         let [m1, m2, m3] = self.m;
         let mzc = self.mzc;
         if !spectrum.is_empty() {
@@ -343,19 +410,14 @@ impl DistFft3d {
         if self.size > 1 {
             self.pack_inverse(spectrum);
         }
-        let t3 = Instant::now();
+        let t3 = Stamp::now();
         if self.size > 1 {
             comm.all_to_all_v_c64(&self.r, &self.from_counts, &mut self.s, &self.to_counts)?;
         }
-        let t4 = Instant::now();
-        let exchange = (t2 - t1) + (t4 - t3);
-        let before = (t1 - t0) + (t3 - t2);
+        let t4 = Stamp::now();
         let nxl = self.xs.len(self.rank);
         if nxl == 0 {
-            self.timings = FftTimings {
-                local: before,
-                exchange,
-            };
+            self.timings = FftTimings::from_stamps(t0, t3, t4);
             return Ok(());
         }
         // On one rank the spectrum is already in the [y][kz][x_local] layout of the receive buffer.
@@ -390,10 +452,7 @@ impl DistFft3d {
                     });
                 });
             });
-        self.timings = FftTimings {
-            local: before + t4.elapsed(),
-            exchange,
-        };
+        self.timings = FftTimings::from_stamps(t0, t3, t4);
         Ok(())
     }
 

@@ -87,7 +87,7 @@ impl PlaneHalo {
     }
 
     /// The fold (a collective): `real[c]` (this rank's slab `[x - x0][y][z]` of component `c`) becomes the
-    /// main region of the owned planes of the y-z-folded local grid `grid` (`[l][c][y][z]`) plus every
+    /// main region of the owned planes of the y-z-folded local grid `grid` (`[c][l][y][z]`) plus every
     /// ghost plane that any rank spread onto an owned plane.
     pub fn fold<C: Comm + ?Sized>(
         &mut self,
@@ -101,14 +101,14 @@ impl PlaneHalo {
         for (c, r) in real.iter_mut().enumerate() {
             for x in 0..g.nxl {
                 let l = x + g.off;
-                let src = &grid[(l * ncomp + c) * plane..(l * ncomp + c + 1) * plane];
+                let src = &grid[(c * g.nl + l) * plane..(c * g.nl + l + 1) * plane];
                 copy_main_out(g, src, &mut r[x * pl..(x + 1) * pl]);
             }
         }
         self.sbuf.resize(self.send.len() * ncomp * pl, 0.0);
         for (k, &(l, _)) in self.send.iter().enumerate() {
             for c in 0..ncomp {
-                let src = &grid[(l * ncomp + c) * plane..(l * ncomp + c + 1) * plane];
+                let src = &grid[(c * g.nl + l) * plane..(c * g.nl + l + 1) * plane];
                 let o = (k * ncomp + c) * pl;
                 copy_main_out(g, src, &mut self.sbuf[o..o + pl]);
             }
@@ -128,7 +128,7 @@ impl PlaneHalo {
         Ok(())
     }
 
-    /// The unfold (a collective): writes the main region of every local plane of `grid` (`[l][c][y][z]`,
+    /// The unfold (a collective): writes the main region of every local plane of `grid` (`[c][l][y][z]`,
     /// `c < real.len()`) from the owners' slabs `real[c]`; the y-z padding is left to
     /// [`super::slab_grid::unfold_yz`].
     pub fn unfold<C: Comm + ?Sized>(
@@ -143,7 +143,7 @@ impl PlaneHalo {
         for (c, r) in real.iter().enumerate() {
             for x in 0..g.nxl {
                 let l = x + g.off;
-                let dst = &mut grid[(l * ncomp + c) * plane..(l * ncomp + c + 1) * plane];
+                let dst = &mut grid[(c * g.nl + l) * plane..(c * g.nl + l + 1) * plane];
                 copy_main_in(g, &r[x * pl..(x + 1) * pl], dst);
             }
         }
@@ -162,7 +162,7 @@ impl PlaneHalo {
         for (k, &(l, _)) in self.send.iter().enumerate() {
             for c in 0..ncomp {
                 let src = &self.sbuf[(k * ncomp + c) * pl..(k * ncomp + c + 1) * pl];
-                let dst = &mut grid[(l * ncomp + c) * plane..(l * ncomp + c + 1) * plane];
+                let dst = &mut grid[(c * g.nl + l) * plane..(c * g.nl + l + 1) * plane];
                 copy_main_in(g, src, dst);
             }
         }

@@ -6,6 +6,7 @@
 //! Every public operation is a collective and agrees on its local input checks before it communicates
 //! ([`crate::comm`] module docs), so that bad input on one rank stops every rank with the same error.
 
+mod clock;
 mod ewald;
 mod fft3d;
 mod halo;
@@ -15,6 +16,7 @@ mod slab_grid;
 mod slab_kspace;
 mod slabs;
 
+pub use clock::process_cpu_seconds;
 pub use ewald::{CommVolume, DistEwaldPlan, DistTimings, gather_to_root};
 pub use fft3d::{DistFft3d, FftTimings};
 pub use slabs::SlabPartition;

@@ -1,5 +1,5 @@
 //! One rank's piece of the spreading grid: its x-slab of the FFT's real layout plus ghost planes, the
-//! window weights of the points it owns, spreading, the periodic fold and unfold in y and z, and gathering.
+//! window weights of the points it owns, and the periodic fold and unfold in y and z.
 //!
 //! The local grid holds the global x-planes `x0 - off .. x0 + nxl + P + 2 - off` (local plane index
 //! `l = x - x0 + off`), padded in y and z exactly as the single-node grid
@@ -10,14 +10,16 @@
 //! exchanged by [`super::halo::PlaneHalo`].
 //!
 //! The window weights are those of the single-node code: `psi((i0 + j - t)/(P/2))` with
-//! `t = (x mod L)/h` and `i0 = ceil(t - P/2)`, with the exponential-of-semicircle window
-//! [`crate::ewald::window::EsWindow`]. Spreading is parallel over output planes: each plane sums, in the
-//! sorted point order, the points whose support covers it, so the result does not depend on the number of
-//! threads (no atomic adds, no per-thread partial grids).
+//! `t = (x mod L)/h` and `i0 = ceil(t - P/2)`, with the plan's window [`crate::ewald::window::Window`].
+//! Each component of the local grid is a single-node padded grid of `nl` x-planes
+//! ([`SlabGeometry::local_grid`]), so spreading and gathering are the single-node functions
+//! ([`crate::ewald::spread::spread`], [`crate::ewald::gather::gather`]: two phases of non-overlapping
+//! slabs, AVX-512 builds by runtime dispatch), which do not depend on the number of threads.
 
 use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSliceMut};
 
-use crate::ewald::window::EsWindow;
+use crate::ewald::spread::{GridGeometry, PointWeights};
+use crate::ewald::window::Window;
 use crate::periodic_box::PeriodicBox;
 
 /// The grid coordinate `t in [0, M)` of a position component `x` in a dimension of length `l` with `m`
@@ -90,161 +92,89 @@ impl SlabGeometry {
     }
 }
 
-/// Window weights of the points a rank owns, sorted by their first support point.
-#[derive(Clone, Debug, Default)]
-pub(crate) struct SlabWeights {
-    /// Local padded index of each point's first support point, in sorted order.
-    pub base: Vec<[u32; 3]>,
-    /// `3 P` weights per point (x, y, z), in sorted order.
-    pub w: Vec<f64>,
-    /// Index (in the owned list) of each sorted point.
-    pub order: Vec<u32>,
-    /// `plane_start[b]..plane_start[b + 1]` are the sorted points with first x support plane `b`.
-    pub plane_start: Vec<usize>,
-    keys: Vec<(u64, u32)>,
-}
-
-impl SlabWeights {
-    /// Computes the weights of `points`, every one owned by the slab of `g` (its `t_x` in
-    /// `[x0, x0 + nxl)`), reusing the buffers.
-    pub fn compute(&mut self, g: &SlabGeometry, win: &EsWindow, points: &[[f64; 3]]) {
-        let n = points.len();
-        let p = g.p;
-        let half = 0.5 * p as f64;
-        let x0 = g.x0 as i64;
-        let off = g.off as i64;
-        // (first support index i0 in local padded coordinates, t) per dimension
-        let lo = |x: [f64; 3], d: usize| -> (i64, i64, f64) {
-            let t = grid_coordinate(x[d], g.lengths[d], g.h[d], g.m[d]);
-            let i0 = (t - half).ceil() as i64;
-            let local = if d == 0 { i0 + off - x0 } else { i0 + off };
-            (local, i0, t)
-        };
-        self.keys.resize(n, (0, 0));
-        self.keys
-            .par_chunks_mut(4096)
-            .enumerate()
-            .for_each(|(c, ch)| {
-                for (k, key) in ch.iter_mut().enumerate() {
-                    let i = c * 4096 + k;
-                    let x = points[i];
-                    let (bx, _, _) = lo(x, 0);
-                    let (by, _, _) = lo(x, 1);
-                    let (bz, _, _) = lo(x, 2);
-                    *key = (
-                        ((bx as u64) << 42) | ((by as u64) << 21) | bz as u64,
-                        i as u32,
-                    );
-                }
-            });
-        self.keys.par_sort_unstable();
-        self.plane_start.clear();
-        self.plane_start.resize(g.nl + 1, 0);
-        for &(key, _) in &self.keys {
-            self.plane_start[(key >> 42) as usize + 1] += 1;
+impl SlabGeometry {
+    /// The single-node geometry of one component of the local grid: `nl` padded x-planes with the
+    /// slab's y-z padding, so that the single-node spreading and gathering
+    /// ([`crate::ewald::spread::spread`], [`crate::ewald::gather::gather`], with their AVX-512 builds)
+    /// run on it unchanged, with the point weights of [`slab_weights`] (local x indices).
+    pub fn local_grid(&self) -> GridGeometry {
+        GridGeometry {
+            m: [self.nxl, self.m[1], self.m[2]],
+            mp: [self.nl, self.mp[0], self.mp[1]],
+            off: self.off,
+            p: self.p,
+            h: self.h,
+            slab: (self.p - 1).max(1),
         }
-        for b in 0..g.nl {
-            self.plane_start[b + 1] += self.plane_start[b];
-        }
-        self.order.resize(n, 0);
-        for (o, &(_, i)) in self.order.iter_mut().zip(&self.keys) {
-            *o = i;
-        }
-        self.base.resize(n, [0; 3]);
-        self.w.resize(n * 3 * p, 0.0);
-        let order = &self.order;
-        self.base
-            .par_chunks_mut(1024)
-            .zip(self.w.par_chunks_mut(1024 * 3 * p))
-            .enumerate()
-            .for_each(|(c, (bch, wch))| {
-                for (k, b) in bch.iter_mut().enumerate() {
-                    let x = points[order[c * 1024 + k] as usize];
-                    let ws = &mut wch[k * 3 * p..(k + 1) * 3 * p];
-                    for d in 0..3 {
-                        let (local, i0, t) = lo(x, d);
-                        b[d] = local as u32;
-                        for j in 0..p {
-                            ws[d * p + j] = win.psi(((i0 + j as i64) as f64 - t) / half);
-                        }
-                    }
-                }
-            });
-    }
-
-    /// Number of points.
-    pub fn len(&self) -> usize {
-        self.order.len()
     }
 }
 
-macro_rules! dispatch_p {
-    ($p:expr, $f:ident, $($args:expr),*) => {
-        match $p {
-            3 => $f::<3>($($args),*),
-            4 => $f::<4>($($args),*),
-            5 => $f::<5>($($args),*),
-            6 => $f::<6>($($args),*),
-            7 => $f::<7>($($args),*),
-            8 => $f::<8>($($args),*),
-            9 => $f::<9>($($args),*),
-            10 => $f::<10>($($args),*),
-            11 => $f::<11>($($args),*),
-            12 => $f::<12>($($args),*),
-            13 => $f::<13>($($args),*),
-            14 => $f::<14>($($args),*),
-            15 => $f::<15>($($args),*),
-            16 => $f::<16>($($args),*),
-            _ => unreachable!("support 3..=16 is checked by the parameter selection"),
-        }
+/// Computes the window weights of `points` (every one owned by the slab of `g`: its `t_x` in
+/// `[x0, x0 + nxl)`) into `pw` in the layout of the single-node [`PointWeights`] for the local grid
+/// [`SlabGeometry::local_grid`]: first support index per dimension (x local to the slab's grid),
+/// `3 P` weights, sorted by (spreading slab of `P - 1` local planes, y, z) of the first support point.
+/// `keys` is scratch. The weights are those of the single-node code (module docs).
+pub(crate) fn slab_weights(
+    g: &SlabGeometry,
+    win: &Window,
+    points: &[[f64; 3]],
+    keys: &mut Vec<(u64, u32)>,
+    pw: &mut PointWeights,
+) {
+    let n = points.len();
+    let p = g.p;
+    let lg = g.local_grid();
+    let half = 0.5 * p as f64;
+    let x0 = g.x0 as i64;
+    let off = g.off as i64;
+    // (first support index i0 in local padded coordinates, i0, t) per dimension
+    let lo = |x: [f64; 3], d: usize| -> (i64, i64, f64) {
+        let t = grid_coordinate(x[d], g.lengths[d], g.h[d], g.m[d]);
+        let i0 = (t - half).ceil() as i64;
+        let local = if d == 0 { i0 + off - x0 } else { i0 + off };
+        (local, i0, t)
     };
-}
-
-/// Spreads the sorted strengths `q` (`ncomp` per point, point after point) onto the local grid `grid`
-/// (layout `[l][c][y][z]`, every entry overwritten).
-pub(crate) fn spread(
-    g: &SlabGeometry,
-    pw: &SlabWeights,
-    ncomp: usize,
-    q: &[f64],
-    grid: &mut [f64],
-) {
-    dispatch_p!(g.p, spread_p, g, pw, ncomp, q, grid)
-}
-
-fn spread_p<const P: usize>(
-    g: &SlabGeometry,
-    pw: &SlabWeights,
-    ncomp: usize,
-    q: &[f64],
-    grid: &mut [f64],
-) {
-    let plane = g.plane();
-    let m3p = g.mp[1];
-    grid.par_chunks_mut(ncomp * plane)
+    keys.resize(n, (0, 0));
+    keys.par_chunks_mut(4096).enumerate().for_each(|(c, ch)| {
+        for (k, key) in ch.iter_mut().enumerate() {
+            let i = c * 4096 + k;
+            let x = points[i];
+            let slab = lo(x, 0).0 as u64 / lg.slab as u64;
+            let by = lo(x, 1).0 as u64;
+            let bz = lo(x, 2).0 as u64;
+            *key = ((slab << 42) | (by << 21) | bz, i as u32);
+        }
+    });
+    keys.par_sort_unstable();
+    let ns = if g.nl > 0 { lg.slabs() } else { 0 };
+    pw.slab_start.clear();
+    pw.slab_start.resize(ns + 1, 0);
+    for &(key, _) in keys.iter() {
+        pw.slab_start[(key >> 42) as usize + 1] += 1;
+    }
+    for s in 0..ns {
+        pw.slab_start[s + 1] += pw.slab_start[s];
+    }
+    pw.order.resize(n, 0);
+    for (o, &(_, i)) in pw.order.iter_mut().zip(keys.iter()) {
+        *o = i;
+    }
+    pw.base.resize(n, [0; 3]);
+    pw.w.resize(n * 3 * p, 0.0);
+    let order = &pw.order;
+    pw.base
+        .par_chunks_mut(1024)
+        .zip(pw.w.par_chunks_mut(1024 * 3 * p))
         .enumerate()
-        .for_each(|(l, chunk)| {
-            chunk.fill(0.0);
-            for b in l.saturating_sub(P - 1)..=l {
-                let a = l - b;
-                for i in pw.plane_start[b]..pw.plane_start[b + 1] {
-                    let base = pw.base[i];
-                    let ws = &pw.w[i * 3 * P..(i + 1) * 3 * P];
-                    let wx = ws[a];
-                    let wy: &[f64; P] = ws[P..2 * P].try_into().unwrap();
-                    let wz: &[f64; P] = ws[2 * P..].try_into().unwrap();
-                    let start = base[1] as usize * m3p + base[2] as usize;
-                    for c in 0..ncomp {
-                        let ca = q[i * ncomp + c] * wx;
-                        let sub = &mut chunk[c * plane..(c + 1) * plane];
-                        for bb in 0..P {
-                            let cb = ca * wy[bb];
-                            let o = start + bb * m3p;
-                            let row: &mut [f64; P] = (&mut sub[o..o + P]).try_into().unwrap();
-                            for k in 0..P {
-                                row[k] += cb * wz[k];
-                            }
-                        }
+        .for_each(|(c, (bch, wch))| {
+            for (k, b) in bch.iter_mut().enumerate() {
+                let x = points[order[c * 1024 + k] as usize];
+                let ws = &mut wch[k * 3 * p..(k + 1) * 3 * p];
+                for d in 0..3 {
+                    let (local, i0, t) = lo(x, d);
+                    b[d] = local as u32;
+                    for j in 0..p {
+                        ws[d * p + j] = win.psi(((i0 + j as i64) as f64 - t) / half);
                     }
                 }
             }
@@ -312,46 +242,4 @@ pub(crate) fn copy_main_in(g: &SlabGeometry, src: &[f64], pl: &mut [f64]) {
         let s = (y + off) * m3p + off;
         pl[s..s + m3].copy_from_slice(&src[y * m3..(y + 1) * m3]);
     }
-}
-
-/// Interpolates the three components of the (unfolded) local grid `grid` (layout `[l][c][y][z]`,
-/// `c < 3`) at the sorted points: `out[3 i + c]`, in the sorted order of `pw`.
-pub(crate) fn gather3(g: &SlabGeometry, pw: &SlabWeights, grid: &[f64], out: &mut [f64]) {
-    dispatch_p!(g.p, gather3_p, g, pw, grid, out)
-}
-
-fn gather3_p<const P: usize>(g: &SlabGeometry, pw: &SlabWeights, grid: &[f64], out: &mut [f64]) {
-    let plane = g.plane();
-    let m3p = g.mp[1];
-    out.par_chunks_mut(3 * 256)
-        .enumerate()
-        .for_each(|(ch, oc)| {
-            for (k, o) in oc.chunks_exact_mut(3).enumerate() {
-                let i = ch * 256 + k;
-                let b = pw.base[i];
-                let ws = &pw.w[i * 3 * P..(i + 1) * 3 * P];
-                let wx: &[f64; P] = ws[..P].try_into().unwrap();
-                let wy: &[f64; P] = ws[P..2 * P].try_into().unwrap();
-                let wz: &[f64; P] = ws[2 * P..].try_into().unwrap();
-                let start = b[1] as usize * m3p + b[2] as usize;
-                for c in 0..3 {
-                    let mut acc = 0.0;
-                    for a in 0..P {
-                        let pa = ((b[0] as usize + a) * 3 + c) * plane + start;
-                        let mut sa = 0.0;
-                        for bb in 0..P {
-                            let r = pa + bb * m3p;
-                            let row: &[f64; P] = grid[r..r + P].try_into().unwrap();
-                            let mut s = 0.0;
-                            for kk in 0..P {
-                                s += row[kk] * wz[kk];
-                            }
-                            sa += s * wy[bb];
-                        }
-                        acc += sa * wx[a];
-                    }
-                    o[c] = acc;
-                }
-            }
-        });
 }
