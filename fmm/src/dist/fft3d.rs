@@ -71,6 +71,9 @@ const MAX_POINTS: usize = 1 << 34;
 /// Lines per parallel task in the x transforms.
 const X_LINES: usize = 16;
 
+/// x-rows per tile of the transposes between `[x][y][kz]` and `[y][kz][x]` (as the single-node FFT).
+const XB: usize = 4;
+
 /// Plans, decomposition and work buffers of the distributed FFT of one grid size on one communicator.
 ///
 /// Plan once ([`DistFft3d::new`], a collective), then call [`DistFft3d::forward`] and
@@ -307,17 +310,10 @@ impl DistFft3d {
                             // Lengths come from the plan's sizes, so realfft cannot refuse them.
                             let _ = r2c.process_with_scratch(input, out, &mut scr[..rs]);
                         }
-                        for y in 0..m2 {
-                            for kz in 0..mzc {
-                                tmp[kz * m2 + y] = ap[y * mzc + kz];
-                            }
-                        }
+                        // y transforms: tiled transposes to [kz][y] and back (as the single-node FFT)
+                        transpose::transpose(ap, tmp, mzc, m2);
                         fy.process_with_scratch(tmp, &mut scr[..fs]);
-                        for y in 0..m2 {
-                            for kz in 0..mzc {
-                                ap[y * mzc + kz] = tmp[kz * m2 + y];
-                            }
-                        }
+                        transpose::transpose(tmp, ap, m2, mzc);
                     });
                 });
             // Pack [x_local][y][kz] into [y][kz][x_local]: rank s's block (rows Y_s) is contiguous. On
@@ -327,10 +323,13 @@ impl DistFft3d {
                 dst.par_chunks_mut(mzc * nxl)
                     .enumerate()
                     .for_each(|(y, sc)| {
-                        for xl in 0..nxl {
-                            let row = &a[(xl * m2 + y) * mzc..(xl * m2 + y + 1) * mzc];
-                            for (kz, v) in row.iter().enumerate() {
-                                sc[kz * nxl + xl] = *v;
+                        // tiles of XB x-rows: XB read streams, XB consecutive writes per kz
+                        for x0 in (0..nxl).step_by(XB) {
+                            let nx = XB.min(nxl - x0);
+                            for kz in 0..mzc {
+                                for i in 0..nx {
+                                    sc[kz * nxl + x0 + i] = a[((x0 + i) * m2 + y) * mzc + kz];
+                                }
                             }
                         }
                     });
@@ -422,34 +421,43 @@ impl DistFft3d {
         }
         // On one rank the spectrum is already in the [y][kz][x_local] layout of the receive buffer.
         let s: &[Complex64] = if self.size == 1 { spectrum } else { &self.s };
+        // [y][kz][x_local] into [x_local][y][kz], XB x-planes per task (contiguous reads of XB values)
+        self.a
+            .par_chunks_mut(XB * m2 * mzc)
+            .enumerate()
+            .for_each(|(c, ac)| {
+                let x0 = c * XB;
+                let nx = ac.len() / (m2 * mzc);
+                for y in 0..m2 {
+                    for kz in 0..mzc {
+                        let o = (y * mzc + kz) * nxl + x0;
+                        for (i, v) in s[o..o + nx].iter().enumerate() {
+                            ac[(i * m2 + y) * mzc + kz] = *v;
+                        }
+                    }
+                }
+            });
         let (c2r, iy) = (&self.c2r, &self.iy);
         real.par_chunks_mut(m2 * m3)
-            .enumerate()
-            .for_each(|(xl, rp)| {
+            .zip(self.a.par_chunks_mut(m2 * mzc))
+            .for_each(|(rp, ap)| {
                 let rs = c2r.get_scratch_len();
                 let fs = iy.get_inplace_scratch_len();
                 with_scratch(m2 * mzc, rs.max(fs), |tmp, scr| {
-                    for y in 0..m2 {
-                        for kz in 0..mzc {
-                            tmp[kz * m2 + y] = s[(y * mzc + kz) * nxl + xl];
-                        }
-                    }
+                    transpose::transpose(ap, tmp, mzc, m2);
                     iy.process_with_scratch(tmp, &mut scr[..fs]);
-                    with_scratch_line(mzc, |line| {
-                        for y in 0..m2 {
-                            for kz in 0..mzc {
-                                line[kz] = tmp[kz * m2 + y];
-                            }
-                            line[0].im = 0.0;
-                            if m3.is_multiple_of(2) {
-                                line[mzc - 1].im = 0.0;
-                            }
-                            let out = &mut rp[y * m3..(y + 1) * m3];
-                            // Lengths come from the plan's sizes and the imaginary parts that realfft
-                            // checks were just zeroed, so it cannot refuse them.
-                            let _ = c2r.process_with_scratch(line, out, &mut scr[..rs]);
+                    transpose::transpose(tmp, ap, m2, mzc);
+                    for y in 0..m2 {
+                        let line = &mut ap[y * mzc..(y + 1) * mzc];
+                        line[0].im = 0.0;
+                        if m3.is_multiple_of(2) {
+                            line[mzc - 1].im = 0.0;
                         }
-                    });
+                        let out = &mut rp[y * m3..(y + 1) * m3];
+                        // Lengths come from the plan's sizes and the imaginary parts that realfft
+                        // checks were just zeroed, so it cannot refuse them.
+                        let _ = c2r.process_with_scratch(line, out, &mut scr[..rs]);
+                    }
                 });
             });
         self.timings = FftTimings::from_stamps(t0, t3, t4);
@@ -537,20 +545,6 @@ impl DistFft3d {
         }
         Ok(())
     }
-}
-
-/// Runs `f` with a per-thread line buffer of length `n` (separate from [`with_scratch`]'s buffers).
-fn with_scratch_line<R>(n: usize, f: impl FnOnce(&mut [Complex64]) -> R) -> R {
-    thread_local! {
-        static LINE: RefCell<Vec<Complex64>> = const { RefCell::new(Vec::new()) };
-    }
-    LINE.with(|l| {
-        let mut l = l.borrow_mut();
-        if l.len() < n {
-            l.resize(n, Complex64::default());
-        }
-        f(&mut l[..n])
-    })
 }
 
 fn check_len(name: &'static str, got: usize, expected: usize) -> Result<()> {
