@@ -141,8 +141,6 @@ pub struct DistEwaldPlan {
     gbuf: Vec<f64>,
     /// Local grid `[c][l][y][z]`.
     grid: Vec<f64>,
-    /// Per component, this rank's real slab `[x - x0][y][z]`.
-    real: Vec<Vec<f64>>,
     /// Per component, this rank's spectrum rows.
     spec: Vec<Vec<Complex64>>,
     timings: DistTimings,
@@ -270,7 +268,6 @@ impl DistEwaldPlan {
             size,
             xs,
             grid: vec![0.0; geo.nl * ncomp * geo.plane()],
-            real: (0..ncomp).map(|_| vec![0.0; fft.real_len()]).collect(),
             spec: (0..ncomp)
                 .map(|_| vec![Complex64::default(); fft.spectrum_len()])
                 .collect(),
@@ -346,7 +343,6 @@ impl DistEwaldPlan {
     /// Bytes held by this rank's grids (local spreading grid, real slabs and spectra).
     pub fn memory_bytes(&self) -> usize {
         self.grid.capacity() * 8
-            + self.real.iter().map(|v| v.capacity() * 8).sum::<usize>()
             + self.spec.iter().map(|v| v.capacity() * 16).sum::<usize>()
     }
 
@@ -794,14 +790,24 @@ impl DistEwaldPlan {
         self.lap(&t, |x| &mut x.spreading);
 
         let t = Stamp::now();
-        self.halo
-            .fold(comm, &g, &self.grid[..glen], &mut self.real[..ncomp])?;
+        self.halo.fold(comm, &g, &mut self.grid[..glen], ncomp)?;
         self.volume.fold += self.halo.bytes_sent_fold(self.rank, ncomp);
         self.lap(&t, |x| &mut x.halo);
 
+        // the FFTs read and write the main region of the owned planes of each component in place
+        let layout = g.fft_layout();
+        let owned = (g.off * g.plane(), (g.off + g.nxl) * g.plane());
+        let own_planes = |c: usize| -> std::ops::Range<usize> {
+            if clen == 0 {
+                0..0
+            } else {
+                c * clen + owned.0..c * clen + owned.1
+            }
+        };
         for c in 0..ncomp {
+            let r = own_planes(c);
             self.fft
-                .forward_trusted(comm, &mut self.real[c], &mut self.spec[c])?;
+                .forward_trusted(comm, &mut self.grid[r], layout, &mut self.spec[c])?;
             let ft = self.fft.last_timings();
             self.timings.fft_local += ft.local.as_secs_f64();
             self.timings.fft_exchange += ft.exchange.as_secs_f64();
@@ -813,8 +819,9 @@ impl DistEwaldPlan {
         self.ks.scale(&mut self.spec);
         self.lap(&t, |x| &mut x.kspace);
         for c in 0..3 {
+            let r = own_planes(c);
             self.fft
-                .inverse_trusted(comm, &mut self.spec[c], &mut self.real[c])?;
+                .inverse_trusted(comm, &mut self.spec[c], &mut self.grid[r], layout)?;
             let ft = self.fft.last_timings();
             self.timings.fft_local += ft.local.as_secs_f64();
             self.timings.fft_exchange += ft.exchange.as_secs_f64();
@@ -824,9 +831,8 @@ impl DistEwaldPlan {
         }
 
         let t = Stamp::now();
-        let glen3 = g.nl * 3 * g.plane();
-        self.halo
-            .unfold(comm, &g, &self.real[..3], &mut self.grid[..glen3])?;
+        let glen3 = 3 * clen;
+        self.halo.unfold(comm, &g, &mut self.grid[..glen3], 3)?;
         self.volume.unfold += self.halo.bytes_sent_unfold(self.rank, 3);
         self.lap(&t, |x| &mut x.halo);
 

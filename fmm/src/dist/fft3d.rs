@@ -119,6 +119,20 @@ pub struct FftTimings {
     pub cpu_exchange: f64,
 }
 
+/// Where the rows of this rank's real slab lie in a caller's buffer: x-plane `xl` starts at
+/// `xl * plane`, and row `y` of it at `first + y * row` (`M3` contiguous values). The public transforms
+/// use the contiguous layout `[x_local][y][z]`; the distributed Ewald plan transforms the main region of
+/// its padded local grid in place ([`super::slab_grid::SlabGeometry::fft_layout`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct RealLayout {
+    /// Values per x-plane.
+    pub plane: usize,
+    /// Values per y-row.
+    pub row: usize,
+    /// Offset of row 0 in a plane.
+    pub first: usize,
+}
+
 impl FftTimings {
     /// The split of a transform stamped at its start `t0`, before the exchange `t3` and after it `t4`
     /// (now is its end): the input checks with their agreement and the local work before and after
@@ -264,25 +278,38 @@ impl DistFft3d {
         real: &mut [f64],
         spectrum: &mut [Complex64],
     ) -> Result<()> {
-        self.forward_impl(comm, real, spectrum, true)
+        let layout = self.contiguous();
+        self.forward_impl(comm, real, layout, spectrum, true)
     }
 
-    /// [`DistFft3d::forward`] without the input checks and their agreement, for callers whose buffers
-    /// have this plan's lengths by construction and hold finite values (the distributed Ewald plan,
-    /// whose inputs were checked): saves a pass over the slab and a collective per transform.
+    /// The contiguous layout `[x_local][y][z]` of the public transforms.
+    fn contiguous(&self) -> RealLayout {
+        RealLayout {
+            plane: self.m[1] * self.m[2],
+            row: self.m[2],
+            first: 0,
+        }
+    }
+
+    /// [`DistFft3d::forward`] of the owned planes `real` (`nxl` planes in `layout`, destroyed) without
+    /// the input checks and their agreement, for callers whose buffers have this plan's sizes by
+    /// construction and hold finite values (the distributed Ewald plan, whose inputs were checked):
+    /// saves a pass over the slab and a collective per transform.
     pub(crate) fn forward_trusted<C: Comm + ?Sized>(
         &mut self,
         comm: &C,
         real: &mut [f64],
+        layout: RealLayout,
         spectrum: &mut [Complex64],
     ) -> Result<()> {
-        self.forward_impl(comm, real, spectrum, false)
+        self.forward_impl(comm, real, layout, spectrum, false)
     }
 
     fn forward_impl<C: Comm + ?Sized>(
         &mut self,
         comm: &C,
         real: &mut [f64],
+        layout: RealLayout,
         spectrum: &mut [Complex64],
         checked: bool,
     ) -> Result<()> {
@@ -290,22 +317,24 @@ impl DistFft3d {
         if checked {
             let local = self.check_forward(real, spectrum);
             comm.agree(local.map_err(|e| e.to_string()))?;
-        } else {
-            debug_assert!(self.check_forward(real, spectrum).is_ok());
         }
+        debug_assert_eq!(real.len(), self.xs.len(self.rank) * layout.plane);
+        debug_assert_eq!(spectrum.len(), self.spectrum_len());
         let [_, m2, m3] = self.m;
         let mzc = self.mzc;
         let nxl = self.xs.len(self.rank);
         if nxl > 0 {
             let (r2c, fy) = (&self.r2c, &self.fy);
-            real.par_chunks_mut(m2 * m3)
+            let RealLayout { plane, row, first } = layout;
+            real.par_chunks_mut(plane)
                 .zip(self.a.par_chunks_mut(m2 * mzc))
                 .for_each(|(rp, ap)| {
                     let rs = r2c.get_scratch_len();
                     let fs = fy.get_inplace_scratch_len();
                     with_scratch(m2 * mzc, rs.max(fs), |tmp, scr| {
                         for y in 0..m2 {
-                            let input = &mut rp[y * m3..(y + 1) * m3];
+                            let o = first + y * row;
+                            let input = &mut rp[o..o + m3];
                             let out = &mut ap[y * mzc..(y + 1) * mzc];
                             // Lengths come from the plan's sizes, so realfft cannot refuse them.
                             let _ = r2c.process_with_scratch(input, out, &mut scr[..rs]);
@@ -369,18 +398,20 @@ impl DistFft3d {
         spectrum: &mut [Complex64],
         real: &mut [f64],
     ) -> Result<()> {
-        self.inverse_impl(comm, spectrum, real, true)
+        let layout = self.contiguous();
+        self.inverse_impl(comm, spectrum, real, layout, true)
     }
 
-    /// [`DistFft3d::inverse`] without the input checks and their agreement (as
-    /// [`DistFft3d::forward_trusted`]).
+    /// [`DistFft3d::inverse`] into the rows of the owned planes `real` in `layout` (only the rows are
+    /// written) without the input checks and their agreement (as [`DistFft3d::forward_trusted`]).
     pub(crate) fn inverse_trusted<C: Comm + ?Sized>(
         &mut self,
         comm: &C,
         spectrum: &mut [Complex64],
         real: &mut [f64],
+        layout: RealLayout,
     ) -> Result<()> {
-        self.inverse_impl(comm, spectrum, real, false)
+        self.inverse_impl(comm, spectrum, real, layout, false)
     }
 
     fn inverse_impl<C: Comm + ?Sized>(
@@ -388,15 +419,16 @@ impl DistFft3d {
         comm: &C,
         spectrum: &mut [Complex64],
         real: &mut [f64],
+        layout: RealLayout,
         checked: bool,
     ) -> Result<()> {
         let t0 = Stamp::now();
         if checked {
             let local = self.check_inverse(spectrum, real);
             comm.agree(local.map_err(|e| e.to_string()))?;
-        } else {
-            debug_assert!(self.check_inverse(spectrum, real).is_ok());
         }
+        debug_assert_eq!(real.len(), self.xs.len(self.rank) * layout.plane);
+        debug_assert_eq!(spectrum.len(), self.spectrum_len());
         let [m1, m2, m3] = self.m;
         let mzc = self.mzc;
         if !spectrum.is_empty() {
@@ -438,7 +470,8 @@ impl DistFft3d {
                 }
             });
         let (c2r, iy) = (&self.c2r, &self.iy);
-        real.par_chunks_mut(m2 * m3)
+        let RealLayout { plane, row, first } = layout;
+        real.par_chunks_mut(plane)
             .zip(self.a.par_chunks_mut(m2 * mzc))
             .for_each(|(rp, ap)| {
                 let rs = c2r.get_scratch_len();
@@ -453,7 +486,8 @@ impl DistFft3d {
                         if m3.is_multiple_of(2) {
                             line[mzc - 1].im = 0.0;
                         }
-                        let out = &mut rp[y * m3..(y + 1) * m3];
+                        let o = first + y * row;
+                        let out = &mut rp[o..o + m3];
                         // Lengths come from the plan's sizes and the imaginary parts that realfft
                         // checks were just zeroed, so it cannot refuse them.
                         let _ = c2r.process_with_scratch(line, out, &mut scr[..rs]);

@@ -9,7 +9,7 @@
 //! order, then plane order, so the fold is the same for the same rank count.
 
 use super::SlabPartition;
-use super::slab_grid::{SlabGeometry, copy_main_in, copy_main_out};
+use super::slab_grid::{SlabGeometry, add_main_in, copy_main_in, copy_main_out};
 use crate::comm::Comm;
 use crate::dist::Result;
 use crate::periodic_box::PeriodicBox;
@@ -86,25 +86,18 @@ impl PlaneHalo {
         8 * ncomp * self.plane_len * (total - self.recv_planes[rank])
     }
 
-    /// The fold (a collective): `real[c]` (this rank's slab `[x - x0][y][z]` of component `c`) becomes the
-    /// main region of the owned planes of the y-z-folded local grid `grid` (`[c][l][y][z]`) plus every
-    /// ghost plane that any rank spread onto an owned plane.
+    /// The fold (a collective), in place on the y-z-folded local grid `grid` (`[c][l][y][z]`, `ncomp`
+    /// components): the main region of every ghost plane goes to the plane's owner, which adds it to
+    /// the main region of its own plane, so that the owned planes hold every contribution that any
+    /// rank spread onto them.
     pub fn fold<C: Comm + ?Sized>(
         &mut self,
         comm: &C,
         g: &SlabGeometry,
-        grid: &[f64],
-        real: &mut [Vec<f64>],
+        grid: &mut [f64],
+        ncomp: usize,
     ) -> Result<()> {
-        let ncomp = real.len();
         let (pl, plane) = (self.plane_len, g.plane());
-        for (c, r) in real.iter_mut().enumerate() {
-            for x in 0..g.nxl {
-                let l = x + g.off;
-                let src = &grid[(c * g.nl + l) * plane..(c * g.nl + l + 1) * plane];
-                copy_main_out(g, src, &mut r[x * pl..(x + 1) * pl]);
-            }
-        }
         self.sbuf.resize(self.send.len() * ncomp * pl, 0.0);
         for (k, &(l, _)) in self.send.iter().enumerate() {
             for c in 0..ncomp {
@@ -118,41 +111,36 @@ impl PlaneHalo {
         let rc: Vec<usize> = self.recv_planes.iter().map(|n| n * ncomp * pl).collect();
         comm.all_to_all_v_f64(&self.sbuf, &sc, &mut self.rbuf, &rc)?;
         for (k, &x) in self.recv.iter().enumerate() {
-            for (c, r) in real.iter_mut().enumerate() {
+            let l = x + g.off;
+            for c in 0..ncomp {
                 let src = &self.rbuf[(k * ncomp + c) * pl..(k * ncomp + c + 1) * pl];
-                for (d, s) in r[x * pl..(x + 1) * pl].iter_mut().zip(src) {
-                    *d += *s;
-                }
+                let dst = &mut grid[(c * g.nl + l) * plane..(c * g.nl + l + 1) * plane];
+                add_main_in(g, src, dst);
             }
         }
         Ok(())
     }
 
-    /// The unfold (a collective): writes the main region of every local plane of `grid` (`[c][l][y][z]`,
-    /// `c < real.len()`) from the owners' slabs `real[c]`; the y-z padding is left to
+    /// The unfold (a collective), in place on the local grid `grid` (`[c][l][y][z]`, `ncomp`
+    /// components) whose owned planes hold the inverse transforms in their main regions: writes the
+    /// main region of every ghost plane from its owner's plane; the y-z padding is left to
     /// [`super::slab_grid::unfold_yz`].
     pub fn unfold<C: Comm + ?Sized>(
         &mut self,
         comm: &C,
         g: &SlabGeometry,
-        real: &[Vec<f64>],
         grid: &mut [f64],
+        ncomp: usize,
     ) -> Result<()> {
-        let ncomp = real.len();
         let (pl, plane) = (self.plane_len, g.plane());
-        for (c, r) in real.iter().enumerate() {
-            for x in 0..g.nxl {
-                let l = x + g.off;
-                let dst = &mut grid[(c * g.nl + l) * plane..(c * g.nl + l + 1) * plane];
-                copy_main_in(g, &r[x * pl..(x + 1) * pl], dst);
-            }
-        }
         // the reverse of the fold: send what was received, receive what was sent
         self.rbuf.resize(self.recv.len() * ncomp * pl, 0.0);
         for (k, &x) in self.recv.iter().enumerate() {
-            for (c, r) in real.iter().enumerate() {
+            let l = x + g.off;
+            for c in 0..ncomp {
                 let o = (k * ncomp + c) * pl;
-                self.rbuf[o..o + pl].copy_from_slice(&r[x * pl..(x + 1) * pl]);
+                let src = &grid[(c * g.nl + l) * plane..(c * g.nl + l + 1) * plane];
+                copy_main_out(g, src, &mut self.rbuf[o..o + pl]);
             }
         }
         self.sbuf.resize(self.send.len() * ncomp * pl, 0.0);

@@ -18,6 +18,7 @@
 
 use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSliceMut};
 
+use super::fft3d::RealLayout;
 use crate::ewald::spread::{GridGeometry, PointWeights};
 use crate::ewald::window::Window;
 use crate::periodic_box::PeriodicBox;
@@ -105,6 +106,18 @@ impl SlabGeometry {
             p: self.p,
             h: self.h,
             slab: (self.p - 1).max(1),
+        }
+    }
+}
+
+impl SlabGeometry {
+    /// The layout of the owned planes of one component of the local grid for the FFT
+    /// ([`super::fft3d::RealLayout`]): padded planes and rows, main region at `(off, off)`.
+    pub fn fft_layout(&self) -> RealLayout {
+        RealLayout {
+            plane: self.plane(),
+            row: self.mp[1],
+            first: self.off * self.mp[1] + self.off,
         }
     }
 }
@@ -231,6 +244,18 @@ pub(crate) fn copy_main_out(g: &SlabGeometry, pl: &[f64], out: &mut [f64]) {
     for y in 0..m2 {
         let s = (y + off) * m3p + off;
         out[y * m3..(y + 1) * m3].copy_from_slice(&pl[s..s + m3]);
+    }
+}
+
+/// Adds `M2 x M3` values to the main region of a padded plane.
+#[inline]
+pub(crate) fn add_main_in(g: &SlabGeometry, src: &[f64], pl: &mut [f64]) {
+    let (m2, m3, m3p, off) = (g.m[1], g.m[2], g.mp[1], g.off);
+    for y in 0..m2 {
+        let s = (y + off) * m3p + off;
+        for (d, v) in pl[s..s + m3].iter_mut().zip(&src[y * m3..(y + 1) * m3]) {
+            *d += *v;
+        }
     }
 }
 
