@@ -17,9 +17,10 @@
 //!    with the same error.
 //! 2. Migration of the sources (and targets) to their slab owners (all-to-all-v).
 //! 3. Real space: every source image within `r_c` (plus a round-off margin) of another slab is sent to that
-//!    slab's owner as a ghost; each owner sums over its own sources and ghosts for its targets
-//!    ([`super::slab_cells`]).
-//! 4. k space: each owner spreads its sources onto its slab plus ghost planes, folds y and z, sends the
+//!    slab's owner as a ghost; each owner sums over its own sources and ghosts for its targets with the
+//!    single-node real-space code (`DistEwaldPlan::real_space`; no ghosts when one rank owns every plane).
+//! 4. k space (single-node spreading, gathering and window weights on one padded local grid per
+//!    component): each owner spreads its sources onto its slab plus ghost planes, folds y and z, sends the
 //!    ghost planes to their owners which add them ([`super::halo`]); distributed forward FFT per component;
 //!    k-space scaling on the rank's spectrum rows; inverse FFT of the three velocity components; the ghost
 //!    planes travel back; each owner unfolds and gathers at its targets.
@@ -342,8 +343,7 @@ impl DistEwaldPlan {
 
     /// Bytes held by this rank's grids (local spreading grid, real slabs and spectra).
     pub fn memory_bytes(&self) -> usize {
-        self.grid.capacity() * 8
-            + self.spec.iter().map(|v| v.capacity() * 16).sum::<usize>()
+        self.grid.capacity() * 8 + self.spec.iter().map(|v| v.capacity() * 16).sum::<usize>()
     }
 
     /// The rank owning a point (its x-slab).
