@@ -31,13 +31,14 @@
 use std::cell::RefCell;
 use std::ops::Range;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSlice, ParallelSliceMut};
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
 
+use super::clock::Stamp;
 use super::{DistError, Result, SlabPartition};
 use crate::comm::Comm;
 
@@ -69,6 +70,9 @@ const MAX_POINTS: usize = 1 << 34;
 
 /// Lines per parallel task in the x transforms.
 const X_LINES: usize = 16;
+
+/// x-rows per tile of the transposes between `[x][y][kz]` and `[y][kz][x]` (as the single-node FFT).
+const XB: usize = 4;
 
 /// Plans, decomposition and work buffers of the distributed FFT of one grid size on one communicator.
 ///
@@ -109,6 +113,42 @@ pub struct FftTimings {
     pub local: Duration,
     /// The all-to-all exchange and the agreement on the input checks, including waiting for other ranks.
     pub exchange: Duration,
+    /// Process CPU seconds of the local work ([`super::process_cpu_seconds`]).
+    pub cpu_local: f64,
+    /// Process CPU seconds of the exchange.
+    pub cpu_exchange: f64,
+}
+
+/// Where the rows of this rank's real slab lie in a caller's buffer: x-plane `xl` starts at
+/// `xl * plane`, and row `y` of it at `first + y * row` (`M3` contiguous values). The public transforms
+/// use the contiguous layout `[x_local][y][z]`; the distributed Ewald plan transforms the main region of
+/// its padded local grid in place ([`super::slab_grid::SlabGeometry::fft_layout`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct RealLayout {
+    /// Values per x-plane.
+    pub plane: usize,
+    /// Values per y-row.
+    pub row: usize,
+    /// Offset of row 0 in a plane.
+    pub first: usize,
+}
+
+impl FftTimings {
+    /// The split of a transform stamped at its start `t0`, before the exchange `t3` and after it `t4`
+    /// (now is its end): the input checks with their agreement and the local work before and after
+    /// the exchange are local, the all-to-all is the exchange.
+    fn from_stamps(t0: Stamp, t3: Stamp, t4: Stamp) -> Self {
+        let (w0, c0) = t0.elapsed();
+        let (w3, c3) = t3.elapsed();
+        let (w4, c4) = t4.elapsed();
+        let secs = |v: f64| Duration::from_secs_f64(v.max(0.0));
+        FftTimings {
+            local: secs(w0 - w3 + w4),
+            exchange: secs(w3 - w4),
+            cpu_local: c0 - c3 + c4,
+            cpu_exchange: c3 - c4,
+        }
+    }
 }
 
 impl std::fmt::Debug for DistFft3d {
@@ -238,39 +278,71 @@ impl DistFft3d {
         real: &mut [f64],
         spectrum: &mut [Complex64],
     ) -> Result<()> {
-        let t0 = Instant::now();
-        let local = self.check_forward(real, spectrum);
-        let t1 = Instant::now();
-        comm.agree(local.map_err(|e| e.to_string()))?;
-        let t2 = Instant::now();
+        let layout = self.contiguous();
+        self.forward_impl(comm, real, layout, spectrum, true)
+    }
+
+    /// The contiguous layout `[x_local][y][z]` of the public transforms.
+    fn contiguous(&self) -> RealLayout {
+        RealLayout {
+            plane: self.m[1] * self.m[2],
+            row: self.m[2],
+            first: 0,
+        }
+    }
+
+    /// [`DistFft3d::forward`] of the owned planes `real` (`nxl` planes in `layout`, destroyed) without
+    /// the input checks and their agreement, for callers whose buffers have this plan's sizes by
+    /// construction and hold finite values (the distributed Ewald plan, whose inputs were checked):
+    /// saves a pass over the slab and a collective per transform.
+    pub(crate) fn forward_trusted<C: Comm + ?Sized>(
+        &mut self,
+        comm: &C,
+        real: &mut [f64],
+        layout: RealLayout,
+        spectrum: &mut [Complex64],
+    ) -> Result<()> {
+        self.forward_impl(comm, real, layout, spectrum, false)
+    }
+
+    fn forward_impl<C: Comm + ?Sized>(
+        &mut self,
+        comm: &C,
+        real: &mut [f64],
+        layout: RealLayout,
+        spectrum: &mut [Complex64],
+        checked: bool,
+    ) -> Result<()> {
+        let t0 = Stamp::now();
+        if checked {
+            let local = self.check_forward(real, spectrum);
+            comm.agree(local.map_err(|e| e.to_string()))?;
+        }
+        debug_assert_eq!(real.len(), self.xs.len(self.rank) * layout.plane);
+        debug_assert_eq!(spectrum.len(), self.spectrum_len());
         let [_, m2, m3] = self.m;
         let mzc = self.mzc;
         let nxl = self.xs.len(self.rank);
         if nxl > 0 {
             let (r2c, fy) = (&self.r2c, &self.fy);
-            real.par_chunks_mut(m2 * m3)
+            let RealLayout { plane, row, first } = layout;
+            real.par_chunks_mut(plane)
                 .zip(self.a.par_chunks_mut(m2 * mzc))
                 .for_each(|(rp, ap)| {
                     let rs = r2c.get_scratch_len();
                     let fs = fy.get_inplace_scratch_len();
                     with_scratch(m2 * mzc, rs.max(fs), |tmp, scr| {
                         for y in 0..m2 {
-                            let input = &mut rp[y * m3..(y + 1) * m3];
+                            let o = first + y * row;
+                            let input = &mut rp[o..o + m3];
                             let out = &mut ap[y * mzc..(y + 1) * mzc];
                             // Lengths come from the plan's sizes, so realfft cannot refuse them.
                             let _ = r2c.process_with_scratch(input, out, &mut scr[..rs]);
                         }
-                        for y in 0..m2 {
-                            for kz in 0..mzc {
-                                tmp[kz * m2 + y] = ap[y * mzc + kz];
-                            }
-                        }
+                        // y transforms: tiled transposes to [kz][y] and back (as the single-node FFT)
+                        transpose::transpose(ap, tmp, mzc, m2);
                         fy.process_with_scratch(tmp, &mut scr[..fs]);
-                        for y in 0..m2 {
-                            for kz in 0..mzc {
-                                ap[y * mzc + kz] = tmp[kz * m2 + y];
-                            }
-                        }
+                        transpose::transpose(tmp, ap, m2, mzc);
                     });
                 });
             // Pack [x_local][y][kz] into [y][kz][x_local]: rank s's block (rows Y_s) is contiguous. On
@@ -280,10 +352,13 @@ impl DistFft3d {
                 dst.par_chunks_mut(mzc * nxl)
                     .enumerate()
                     .for_each(|(y, sc)| {
-                        for xl in 0..nxl {
-                            let row = &a[(xl * m2 + y) * mzc..(xl * m2 + y + 1) * mzc];
-                            for (kz, v) in row.iter().enumerate() {
-                                sc[kz * nxl + xl] = *v;
+                        // tiles of XB x-rows: XB read streams, XB consecutive writes per kz
+                        for x0 in (0..nxl).step_by(XB) {
+                            let nx = XB.min(nxl - x0);
+                            for kz in 0..mzc {
+                                for i in 0..nx {
+                                    sc[kz * nxl + x0 + i] = a[((x0 + i) * m2 + y) * mzc + kz];
+                                }
                             }
                         }
                     });
@@ -294,11 +369,11 @@ impl DistFft3d {
                 pack(&mut self.s);
             }
         }
-        let t3 = Instant::now();
+        let t3 = Stamp::now();
         if self.size > 1 {
             comm.all_to_all_v_c64(&self.s, &self.to_counts, &mut self.r, &self.from_counts)?;
         }
-        let t4 = Instant::now();
+        let t4 = Stamp::now();
         if self.size > 1 {
             self.unpack_forward(spectrum);
         }
@@ -309,10 +384,7 @@ impl DistFft3d {
                 with_scratch(0, fs, |_, scr| fx.process_with_scratch(c, scr));
             });
         }
-        self.timings = FftTimings {
-            local: (t1 - t0) + (t3 - t2) + t4.elapsed(),
-            exchange: (t2 - t1) + (t4 - t3),
-        };
+        self.timings = FftTimings::from_stamps(t0, t3, t4);
         Ok(())
     }
 
@@ -326,11 +398,37 @@ impl DistFft3d {
         spectrum: &mut [Complex64],
         real: &mut [f64],
     ) -> Result<()> {
-        let t0 = Instant::now();
-        let local = self.check_inverse(spectrum, real);
-        let t1 = Instant::now();
-        comm.agree(local.map_err(|e| e.to_string()))?;
-        let t2 = Instant::now();
+        let layout = self.contiguous();
+        self.inverse_impl(comm, spectrum, real, layout, true)
+    }
+
+    /// [`DistFft3d::inverse`] into the rows of the owned planes `real` in `layout` (only the rows are
+    /// written) without the input checks and their agreement (as [`DistFft3d::forward_trusted`]).
+    pub(crate) fn inverse_trusted<C: Comm + ?Sized>(
+        &mut self,
+        comm: &C,
+        spectrum: &mut [Complex64],
+        real: &mut [f64],
+        layout: RealLayout,
+    ) -> Result<()> {
+        self.inverse_impl(comm, spectrum, real, layout, false)
+    }
+
+    fn inverse_impl<C: Comm + ?Sized>(
+        &mut self,
+        comm: &C,
+        spectrum: &mut [Complex64],
+        real: &mut [f64],
+        layout: RealLayout,
+        checked: bool,
+    ) -> Result<()> {
+        let t0 = Stamp::now();
+        if checked {
+            let local = self.check_inverse(spectrum, real);
+            comm.agree(local.map_err(|e| e.to_string()))?;
+        }
+        debug_assert_eq!(real.len(), self.xs.len(self.rank) * layout.plane);
+        debug_assert_eq!(spectrum.len(), self.spectrum_len());
         let [m1, m2, m3] = self.m;
         let mzc = self.mzc;
         if !spectrum.is_empty() {
@@ -343,57 +441,60 @@ impl DistFft3d {
         if self.size > 1 {
             self.pack_inverse(spectrum);
         }
-        let t3 = Instant::now();
+        let t3 = Stamp::now();
         if self.size > 1 {
             comm.all_to_all_v_c64(&self.r, &self.from_counts, &mut self.s, &self.to_counts)?;
         }
-        let t4 = Instant::now();
-        let exchange = (t2 - t1) + (t4 - t3);
-        let before = (t1 - t0) + (t3 - t2);
+        let t4 = Stamp::now();
         let nxl = self.xs.len(self.rank);
         if nxl == 0 {
-            self.timings = FftTimings {
-                local: before,
-                exchange,
-            };
+            self.timings = FftTimings::from_stamps(t0, t3, t4);
             return Ok(());
         }
         // On one rank the spectrum is already in the [y][kz][x_local] layout of the receive buffer.
         let s: &[Complex64] = if self.size == 1 { spectrum } else { &self.s };
-        let (c2r, iy) = (&self.c2r, &self.iy);
-        real.par_chunks_mut(m2 * m3)
+        // [y][kz][x_local] into [x_local][y][kz], XB x-planes per task (contiguous reads of XB values)
+        self.a
+            .par_chunks_mut(XB * m2 * mzc)
             .enumerate()
-            .for_each(|(xl, rp)| {
+            .for_each(|(c, ac)| {
+                let x0 = c * XB;
+                let nx = ac.len() / (m2 * mzc);
+                for y in 0..m2 {
+                    for kz in 0..mzc {
+                        let o = (y * mzc + kz) * nxl + x0;
+                        for (i, v) in s[o..o + nx].iter().enumerate() {
+                            ac[(i * m2 + y) * mzc + kz] = *v;
+                        }
+                    }
+                }
+            });
+        let (c2r, iy) = (&self.c2r, &self.iy);
+        let RealLayout { plane, row, first } = layout;
+        real.par_chunks_mut(plane)
+            .zip(self.a.par_chunks_mut(m2 * mzc))
+            .for_each(|(rp, ap)| {
                 let rs = c2r.get_scratch_len();
                 let fs = iy.get_inplace_scratch_len();
                 with_scratch(m2 * mzc, rs.max(fs), |tmp, scr| {
-                    for y in 0..m2 {
-                        for kz in 0..mzc {
-                            tmp[kz * m2 + y] = s[(y * mzc + kz) * nxl + xl];
-                        }
-                    }
+                    transpose::transpose(ap, tmp, mzc, m2);
                     iy.process_with_scratch(tmp, &mut scr[..fs]);
-                    with_scratch_line(mzc, |line| {
-                        for y in 0..m2 {
-                            for kz in 0..mzc {
-                                line[kz] = tmp[kz * m2 + y];
-                            }
-                            line[0].im = 0.0;
-                            if m3.is_multiple_of(2) {
-                                line[mzc - 1].im = 0.0;
-                            }
-                            let out = &mut rp[y * m3..(y + 1) * m3];
-                            // Lengths come from the plan's sizes and the imaginary parts that realfft
-                            // checks were just zeroed, so it cannot refuse them.
-                            let _ = c2r.process_with_scratch(line, out, &mut scr[..rs]);
+                    transpose::transpose(tmp, ap, m2, mzc);
+                    for y in 0..m2 {
+                        let line = &mut ap[y * mzc..(y + 1) * mzc];
+                        line[0].im = 0.0;
+                        if m3.is_multiple_of(2) {
+                            line[mzc - 1].im = 0.0;
                         }
-                    });
+                        let o = first + y * row;
+                        let out = &mut rp[o..o + m3];
+                        // Lengths come from the plan's sizes and the imaginary parts that realfft
+                        // checks were just zeroed, so it cannot refuse them.
+                        let _ = c2r.process_with_scratch(line, out, &mut scr[..rs]);
+                    }
                 });
             });
-        self.timings = FftTimings {
-            local: before + t4.elapsed(),
-            exchange,
-        };
+        self.timings = FftTimings::from_stamps(t0, t3, t4);
         Ok(())
     }
 
@@ -478,20 +579,6 @@ impl DistFft3d {
         }
         Ok(())
     }
-}
-
-/// Runs `f` with a per-thread line buffer of length `n` (separate from [`with_scratch`]'s buffers).
-fn with_scratch_line<R>(n: usize, f: impl FnOnce(&mut [Complex64]) -> R) -> R {
-    thread_local! {
-        static LINE: RefCell<Vec<Complex64>> = const { RefCell::new(Vec::new()) };
-    }
-    LINE.with(|l| {
-        let mut l = l.borrow_mut();
-        if l.len() < n {
-            l.resize(n, Complex64::default());
-        }
-        f(&mut l[..n])
-    })
 }
 
 fn check_len(name: &'static str, got: usize, expected: usize) -> Result<()> {
