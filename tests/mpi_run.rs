@@ -524,6 +524,22 @@ fn margination_matches_the_serial_run_on_2_ranks() {
     compare_runs(&scene, "margination", &[2]);
 }
 
+/// The whole of `configs/margination.toml` (the acceptance item of issue 7: `mpirun -np 2 hemobim run
+/// configs/margination.toml` writes the same observables as the serial run, to 1e-12 relative on the
+/// natural scales of `observables_diff_by_column`). Minutes on 2 cores, so not in CI (which runs the
+/// two-step version above): `cargo test --release --features mpi --test mpi_run -- --ignored
+/// full_margination` with the environment of the MPI block of `.ci/run`. The figure it measured is in the
+/// issue-7 notes and fmm/SCALING.md.
+#[test]
+#[ignore = "minutes: the full margination scene serially and on 2 ranks"]
+fn full_margination_matches_the_serial_run_on_2_ranks() {
+    compare_runs(
+        &scene_path("configs/margination.toml"),
+        "margination_full",
+        &[2],
+    );
+}
+
 #[test]
 fn a_missing_scene_file_on_one_rank_stops_all_ranks_with_one_message() {
     let dir = scratch("missing");
