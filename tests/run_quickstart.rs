@@ -130,11 +130,12 @@ fn incomplete_scenes_are_bad_input_before_any_computation() {
 fn a_step_far_above_the_stability_limit_fails_with_a_diagnostic_and_a_last_checkpoint() {
     // dt = 1e-4 s is about 12 times the stability limit of the quickstart cells (about 8e-6 s): the
     // explicit step amplifies the area-dilatation mode until a face turns over, which the step check
-    // catches before a garbage frame is written.
+    // catches before a garbage frame is written. Such a step is refused before the run starts
+    // (tests/run_fixed_step.rs) unless the expert override `allow_unstable_dt` is set, as here.
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(root.join("configs/quickstart.toml"))
         .unwrap()
-        .replace("safety = 0.5 ", "dt_s = 1e-4 #")
+        .replace("safety = 0.5 ", "allow_unstable_dt = true\ndt_s = 1e-4 #")
         .replace("t_end_s = 3.0e-3", "steps = 50");
     let (code, stderr, out_dir) = run_text("blowup", &text);
     assert_eq!(code, Some(1), "{stderr}");

@@ -15,6 +15,7 @@
 //!                             # error_rtol (default 0) and dt_min_s (default 1e-12 s), and no dt_s
 //! dt_s = 1e-5                 # fixed step in s; omit it for the adaptive step from the stability limits
 //!                             # (a fixed step above the limit at safety 1 is refused before the run starts)
+//! allow_unstable_dt = false   # expert override: run a fixed dt_s above that limit (instability studies)
 //! safety = 0.5                # adaptive only: fraction of the mode-analysis stability limit (0, 1]
 //! t_end_s = 1e-2              # end time in s, or `steps = 100` (exactly one of the two)
 //! volume_correction = true    # restore every object's initial volume after each step (default true)
@@ -162,6 +163,10 @@ pub struct TimeConfig {
     pub error_control: Option<ErrorControl>,
     /// The contact repulsion (`time.contact = true`), `None` without.
     pub contact: Option<ContactSettings>,
+    /// `time.allow_unstable_dt = true`: an expert override that runs a fixed `dt_s` above the stability
+    /// limit of the force laws (which is otherwise refused before the run starts), for studies of the
+    /// instability itself; such a run stops with a diagnostic and a last checkpoint when it blows up.
+    pub allow_unstable_dt: bool,
 }
 
 /// The contact repulsion of `[time]` (internal units).
@@ -292,6 +297,7 @@ struct TimeSpec {
     error_tolerance_um: Option<f64>,
     error_rtol: Option<f64>,
     dt_min_s: Option<f64>,
+    allow_unstable_dt: Option<bool>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -590,6 +596,13 @@ pub fn run_settings(
                 }
                 None
             };
+            let allow_unstable_dt = s.allow_unstable_dt.unwrap_or(false);
+            if allow_unstable_dt && s.dt_s.is_none() {
+                return Err(ConfigError::conflict(
+                    "time.allow_unstable_dt",
+                    "only for a fixed step (dt_s); the adaptive step is stable by construction: remove it",
+                ));
+            }
             Ok(TimeConfig {
                 integrator,
                 step,
@@ -597,6 +610,7 @@ pub fn run_settings(
                 volume_correction: s.volume_correction.unwrap_or(true),
                 error_control,
                 contact,
+                allow_unstable_dt,
             })
         })
         .transpose()?;

@@ -1826,7 +1826,7 @@ fn integrate(
         (TimeStep::Adaptive { .. }, Stop::Steps(n)) => (None, Some(n)),
         (TimeStep::Adaptive { .. }, Stop::Time(_)) => (None, None),
     };
-    if let Some(dt) = fixed_dt {
+    if let Some(dt) = fixed_dt.filter(|_| !time.allow_unstable_dt) {
         // Before any output or computation: a fixed step above the stability limit is bad input.
         let meshes: Vec<TriMesh> = scene.objects.iter().map(|o| o.mesh.clone()).collect();
         check_fixed_step(&sim.models, &meshes, method, dt, 0.0, t_scale)?;
