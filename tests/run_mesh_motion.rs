@@ -14,6 +14,9 @@ use std::path::Path;
 use hemobim::config::{SceneConfig, parse_scene};
 use hemobim::scene::run::{RunOptions, RunSummary, run_scene};
 
+mod run_common;
+use run_common::run_and_read;
+
 const DROP: &str = r#"
 tolerance = 1e-4
 [domain]
@@ -52,35 +55,7 @@ fn scene(t_end: f64, correction: bool, motion: &str) -> SceneConfig {
 }
 
 fn run(name: &str, scene: &SceneConfig) -> (RunSummary, Vec<HashMap<String, f64>>) {
-    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("run_mesh_motion_{name}"));
-    let _ = std::fs::remove_dir_all(&out);
-    let summary = run_scene(
-        scene,
-        &RunOptions {
-            out: Some(out.clone()),
-            resume: None,
-            progress: false,
-        },
-    )
-    .unwrap();
-    let text = std::fs::read_to_string(out.join("observables.csv")).unwrap();
-    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
-    let header: Vec<String> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(|h| h.split(' ').next().unwrap().to_string())
-        .collect();
-    let rows = lines
-        .map(|l| {
-            header
-                .iter()
-                .cloned()
-                .zip(l.split(',').map(|v| v.parse::<f64>().unwrap()))
-                .collect()
-        })
-        .collect();
-    (summary, rows)
+    run_and_read(&format!("run_mesh_motion_{name}"), scene)
 }
 
 /// Longest over shortest edge.

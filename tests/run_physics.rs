@@ -9,51 +9,14 @@ use std::f64::consts::PI;
 use std::path::Path;
 
 use hemobim::config::parse_scene;
-use hemobim::scene::run::{RunOptions, RunSummary, run_scene};
+use hemobim::scene::run::RunSummary;
+
+mod run_common;
+use run_common::{mesh_volume, run_and_read};
 
 fn run(name: &str, text: &str) -> (RunSummary, Vec<HashMap<String, f64>>) {
     let scene = parse_scene(text, Path::new("<run_physics test>"), Path::new(".")).unwrap();
-    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("run_physics_{name}"));
-    let _ = std::fs::remove_dir_all(&out);
-    let summary = run_scene(
-        &scene,
-        &RunOptions {
-            out: Some(out.clone()),
-            resume: None,
-            progress: false,
-        },
-    )
-    .unwrap();
-    let text = std::fs::read_to_string(out.join("observables.csv")).unwrap();
-    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
-    let header: Vec<String> = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(|h| h.split(' ').next().unwrap().to_string())
-        .collect();
-    let rows = lines
-        .map(|l| {
-            header
-                .iter()
-                .cloned()
-                .zip(l.split(',').map(|v| v.parse::<f64>().unwrap()))
-                .collect()
-        })
-        .collect();
-    (summary, rows)
-}
-
-fn mesh_volume(x: &[[f64; 3]], faces: &[[usize; 3]]) -> f64 {
-    faces
-        .iter()
-        .map(|f| {
-            let (a, b, c) = (x[f[0]], x[f[1]], x[f[2]]);
-            (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
-                + a[2] * (b[0] * c[1] - b[1] * c[0]))
-                / 6.0
-        })
-        .sum()
+    run_and_read(&format!("run_physics_{name}"), &scene)
 }
 
 const BUBBLE: &str = r#"
