@@ -15,11 +15,10 @@
 //! `cargo test --release --features mpi --test mpi_run`. The test builds the example and the binary first
 //! (same profile), so it never runs a stale one.
 
-use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::sync::OnceLock;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 #[path = "../fmm/tests/support/mpirun.rs"]
 #[allow(dead_code)] // `build_example` is not used here (see `built`).
@@ -78,49 +77,8 @@ fn binary() -> PathBuf {
 /// Runs `cmd` (a serial run, or an MPMD mpirun that [`support::mpirun`] does not express) to its end with
 /// the environment that root and oversubscription need, failing the test if it does not finish within
 /// [`TIMEOUT`].
-fn run(mut cmd: Command, what: &str) -> Run {
-    let mut child = cmd
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-        .env("OMPI_MCA_rmaps_base_oversubscribe", "1")
-        .env("RUST_BACKTRACE", "0")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn (mpirun is installed: openmpi-bin)");
-    let mut out = child.stdout.take().expect("piped stdout");
-    let mut err = child.stderr.take().expect("piped stderr");
-    let t_out = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = out.read_to_string(&mut s);
-        s
-    });
-    let t_err = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = err.read_to_string(&mut s);
-        s
-    });
-    let start = Instant::now();
-    let status = loop {
-        if let Some(st) = child.try_wait().expect("wait") {
-            break st;
-        }
-        if start.elapsed() > TIMEOUT {
-            let _ = Command::new("kill")
-                .args(["-TERM", &child.id().to_string()])
-                .status();
-            std::thread::sleep(Duration::from_secs(5));
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("{what} did not finish within {TIMEOUT:?}: a rank hangs");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    Run {
-        code: status.code(),
-        stdout: t_out.join().expect("stdout reader"),
-        stderr: t_err.join().expect("stderr reader"),
-    }
+fn run(cmd: Command, what: &str) -> Run {
+    support::run_to_end(cmd, what, TIMEOUT)
 }
 
 /// `mpirun --bind-to none -np <np> <program> <args>` with `threads` rayon threads per rank

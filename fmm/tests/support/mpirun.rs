@@ -67,19 +67,26 @@ pub fn mpirun(
     cmd.args(["--bind-to", "none", "-np", &np.to_string()])
         .arg(program)
         .args(args)
-        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
-        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
-        .env("OMPI_MCA_rmaps_base_oversubscribe", "1")
-        .env("RAYON_NUM_THREADS", "1")
-        .env("RUST_BACKTRACE", "0");
+        .env("RAYON_NUM_THREADS", "1");
     for (k, v) in env {
         cmd.env(k, v);
     }
+    run_to_end(cmd, &format!("mpirun -np {np} {args:?}"), timeout)
+}
+
+/// Runs `cmd` to its end with the environment that root and oversubscription need (Open MPI) and
+/// collects its output. Fails the test if it does not finish within `timeout` (`what` names it in the
+/// message): the process gets SIGTERM (mpirun takes its ranks down with it), then SIGKILL.
+pub fn run_to_end(mut cmd: Command, what: &str, timeout: Duration) -> Run {
     let mut child = cmd
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env("OMPI_MCA_rmaps_base_oversubscribe", "1")
+        .env("RUST_BACKTRACE", "0")
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .expect("mpirun is installed (openmpi-bin)");
+        .expect("spawn (mpirun is installed: openmpi-bin)");
     let mut out = child.stdout.take().expect("piped stdout");
     let mut err = child.stderr.take().expect("piped stderr");
     let t_out = std::thread::spawn(move || {
@@ -94,7 +101,7 @@ pub fn mpirun(
     });
     let start = Instant::now();
     let status = loop {
-        if let Some(st) = child.try_wait().expect("wait for mpirun") {
+        if let Some(st) = child.try_wait().expect("wait") {
             break st;
         }
         if start.elapsed() > timeout {
@@ -104,7 +111,7 @@ pub fn mpirun(
             std::thread::sleep(Duration::from_secs(5));
             let _ = child.kill();
             let _ = child.wait();
-            panic!("mpirun -np {np} {args:?} did not finish within {timeout:?}: a rank hangs");
+            panic!("{what} did not finish within {timeout:?}: a rank hangs");
         }
         std::thread::sleep(Duration::from_millis(50));
     };
