@@ -21,15 +21,19 @@
 //! Being hundreds of lattice terms per kernel call, it is affordable only on coarse meshes: the 1e-7 scenes
 //! use level 1 meshes (42 vertices per closed surface) and a coarser wall, the 1e-4 scenes level 2 (162).
 //! The comparison is between two backends on the same discretisation, so the mesh size does not enter the
-//! tolerance.
+//! tolerance. At the resolution (642 vertices per closed surface) and 1e-7 the reference is
+//! `EwaldReferenceSolver`: the same dense discretisation with classical Ewald kernels (real space assembled
+//! with exact `erfc` terms, k space as direct mode sums at every product, ~1e-13, held to the pointwise
+//! dense matrices at 2e-15 by its unit test), solved to a residual of 1e-9; those runs take minutes and are
+//! ignored (figures at the end of the file).
 
 // Vector components are indexed as in the formulas.
 #![allow(clippy::needless_range_loop)]
 
 use hemobim::bim::system::{solve_with, validate_scene};
 use hemobim::bim::{
-    BackgroundFlow, Dense, DenseSolver, Domain, FastSolver, Geometry, NearField, Object,
-    ObjectKind, PointwisePeriodic, Scene, Solution, SolverOptions,
+    BackgroundFlow, Dense, DenseSolver, Domain, EwaldReferenceSolver, FastSolver, Geometry,
+    NearField, Object, ObjectKind, PointwisePeriodic, Scene, Solution, SolverOptions,
 };
 use hemobim::mesh::TriMesh;
 use hemobim::mesh::{channel, discocyte, icosphere};
@@ -138,13 +142,25 @@ fn pointwise_dense_solve(scene: &Scene<'_>, o: &SolverOptions) -> Solution {
     .unwrap()
 }
 
-/// Solve `scene` with both backends at `tol` (the reference pointwise when `pointwise`); return the largest
+/// The reference solve of a comparison.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Reference {
+    /// `DenseSolver`: periodic kernel tabulated to the tolerance.
+    Table,
+    /// The dense matrices from pointwise lattice sums (`pointwise_dense_solve`), GMRES as `DenseSolver`.
+    Pointwise,
+    /// `EwaldReferenceSolver`: the dense discretisation at `tol` with classical Ewald kernels (~1e-13),
+    /// solved with GMRES to a residual of `tol/100` (ten times tighter than `DenseSolver` at `tol`).
+    Ewald,
+}
+
+/// Solve `scene` with both backends at `tol` (the reference as `reference` says); return the largest
 /// RMS relative difference over the velocities of the objects `velocity_of`, and that over the solved
 /// traction jumps of the walls `traction_of` (0 when none).
 fn fast_vs_dense(
     scene: &Scene<'_>,
     tol: f64,
-    pointwise: bool,
+    reference: Reference,
     velocity_of: &[usize],
     traction_of: &[usize],
 ) -> (f64, f64) {
@@ -153,13 +169,28 @@ fn fast_vs_dense(
         ..Default::default()
     };
     let t = std::time::Instant::now();
-    let d: Solution = if pointwise {
-        pointwise_dense_solve(scene, &o)
-    } else {
-        DenseSolver::new(scene, &o)
+    let d: Solution = match reference {
+        Reference::Table => DenseSolver::new(scene, &o)
             .unwrap()
             .solve(scene, &o)
-            .unwrap()
+            .unwrap(),
+        Reference::Pointwise => pointwise_dense_solve(scene, &o),
+        Reference::Ewald => {
+            let tight = SolverOptions {
+                tolerance: 0.1 * tol,
+                ..o
+            };
+            let r = EwaldReferenceSolver::new(scene, &o).unwrap();
+            let p = r.operator.params();
+            let (ta, tk) = r.operator.setup_seconds();
+            eprintln!(
+                "Ewald reference: xi {:.3}, r_c {:.2}, k_max {:.1}; assembly {ta:.1} s, k-space subtraction {tk:.1} s",
+                p.xi,
+                p.r_c,
+                p.k_max.unwrap_or(0.0)
+            );
+            r.solve(scene, &tight).unwrap()
+        }
     };
     let td = t.elapsed().as_secs_f64();
     let t = std::time::Instant::now();
@@ -172,16 +203,16 @@ fn fast_vs_dense(
     let mut worst_traction: f64 = 0.0;
     for &k in velocity_of {
         let e = rms_rel(&f.velocity[k], &d.velocity[k]);
-        eprintln!("tol {tol:.0e}: object {k} velocity, Fast vs Dense {e:.2e}");
+        eprintln!("tol {tol:.0e}: object {k} velocity, Fast vs Dense ({reference:?}) {e:.2e}");
         worst = worst.max(e);
     }
     for &k in traction_of {
         let e = rms_rel(&f.traction_jump[k], &d.traction_jump[k]);
-        eprintln!("tol {tol:.0e}: object {k} wall traction, Fast vs Dense {e:.2e}");
+        eprintln!("tol {tol:.0e}: object {k} wall traction, Fast vs Dense ({reference:?}) {e:.2e}");
         worst_traction = worst_traction.max(e);
     }
     eprintln!(
-        "tol {tol:.0e}: GMRES iterations Fast {:?}, Dense {:?}; wall time (not a benchmark) Dense {td:.1} s, Fast {tf:.1} s",
+        "tol {tol:.0e}: GMRES iterations Fast {:?}, Dense ({reference:?}) {:?}; wall time (not a benchmark) Dense {td:.1} s, Fast {tf:.1} s",
         f.gmres.as_ref().map(|r| r.iterations),
         d.gmres.as_ref().map(|r| r.iterations),
     );
@@ -191,7 +222,7 @@ fn fast_vs_dense(
 /// An RBC (lambda = 5, rim radius 0.9, axis z, at the origin) between two bubbles with opposite fluxes +-Q
 /// (a net flux in a box is refused by design): one beside the rim, one above the dimple, both with gaps of
 /// about 0.1 to the RBC.
-fn rbc_and_bubbles(level: u32, tol: f64) -> f64 {
+fn rbc_and_bubbles(level: u32, tol: f64, reference: Reference) -> f64 {
     let bx = PeriodicBox::new([3.2, 3.0, 3.4]).unwrap();
     let rbc = discocyte(level, 0.9).unwrap();
     let rb = 0.35;
@@ -225,7 +256,7 @@ fn rbc_and_bubbles(level: u32, tol: f64) -> f64 {
             mean_velocity: [0.05, 0.0, 0.02],
         },
     };
-    fast_vs_dense(&scene, tol, tol < 1e-5, &[0, 1, 2], &[]).0
+    fast_vs_dense(&scene, tol, reference, &[0, 1, 2], &[]).0
 }
 
 /// An RBC (lambda = 5, rim radius 0.6, axis z) in a periodic rectangular duct along x (width 1.6, height
@@ -238,7 +269,7 @@ fn rbc_and_bubbles(level: u32, tol: f64) -> f64 {
 /// (measured before the fix).
 ///
 /// Returns the RMS relative differences of the RBC velocity and of the wall traction.
-fn rbc_in_channel(level: u32, edge: f64, tol: f64) -> (f64, f64) {
+fn rbc_in_channel(level: u32, edge: f64, tol: f64, reference: Reference) -> (f64, f64) {
     let length = 2.4;
     let bx = PeriodicBox::new([length, 2.4, 2.0]).unwrap();
     let wall = channel(length, 1.6, 1.2, [0.0, 0.0], edge).unwrap();
@@ -267,13 +298,13 @@ fn rbc_in_channel(level: u32, edge: f64, tol: f64) -> (f64, f64) {
             mean_velocity: [0.3, 0.0, 0.0],
         },
     };
-    fast_vs_dense(&scene, tol, tol < 1e-5, &[0], &[1])
+    fast_vs_dense(&scene, tol, reference, &[0], &[1])
 }
 
 #[test]
 fn rbc_and_bubble_pair_fast_matches_dense_at_1e_4() {
     let tol = 1e-4;
-    let e = rbc_and_bubbles(2, tol);
+    let e = rbc_and_bubbles(2, tol, Reference::Table);
     assert!(
         e < 10.0 * tol,
         "Fast vs Dense {e:.3e} > 10 tol = {:.1e}",
@@ -285,7 +316,7 @@ fn rbc_and_bubble_pair_fast_matches_dense_at_1e_4() {
 fn rbc_and_bubble_pair_fast_matches_dense_at_1e_7() {
     // Level 1 meshes and the pointwise dense reference: see the module doc.
     let tol = 1e-7;
-    let e = rbc_and_bubbles(1, tol);
+    let e = rbc_and_bubbles(1, tol, Reference::Pointwise);
     assert!(
         e < 10.0 * tol,
         "Fast vs Dense {e:.3e} > 10 tol = {:.1e}",
@@ -296,7 +327,7 @@ fn rbc_and_bubble_pair_fast_matches_dense_at_1e_7() {
 #[test]
 fn rbc_near_channel_wall_fast_matches_dense_at_1e_4() {
     let tol = 1e-4;
-    let (e, et) = rbc_in_channel(2, 0.2, tol);
+    let (e, et) = rbc_in_channel(2, 0.2, tol, Reference::Table);
     assert!(
         e < 10.0 * tol,
         "RBC velocity: Fast vs Dense {e:.3e} > 10 tol = {:.1e}",
@@ -316,7 +347,7 @@ fn rbc_near_channel_wall_fast_matches_dense_at_1e_4() {
 fn rbc_near_channel_wall_fast_matches_dense_at_1e_7() {
     // Level 1 RBC, a coarser wall and the pointwise dense reference: see the module doc.
     let tol = 1e-7;
-    let (e, et) = rbc_in_channel(1, 0.3, tol);
+    let (e, et) = rbc_in_channel(1, 0.3, tol, Reference::Pointwise);
     assert!(
         e < 10.0 * tol,
         "RBC velocity: Fast vs Dense {e:.3e} > 10 tol = {:.1e}",
@@ -334,7 +365,7 @@ fn rbc_near_channel_wall_fast_matches_dense_at_1e_7() {
 
 /// Two RBCs (lambda = 5, rim radius 0.9, axes z) side by side with a rim gap of 0.1, the second tilted by
 /// 0.3 rad about x and raised by 0.05, under opposite smooth loads and a mean flow.
-fn two_rbcs(level: u32, tol: f64) -> f64 {
+fn two_rbcs(level: u32, tol: f64, reference: Reference) -> f64 {
     let bx = PeriodicBox::new([4.2, 2.6, 2.4]).unwrap();
     let a = discocyte(level, 0.9).unwrap();
     let mut b = discocyte(level, 0.9).unwrap();
@@ -367,13 +398,13 @@ fn two_rbcs(level: u32, tol: f64) -> f64 {
             mean_velocity: [0.05, 0.0, 0.02],
         },
     };
-    fast_vs_dense(&scene, tol, tol < 1e-5, &[0, 1], &[]).0
+    fast_vs_dense(&scene, tol, reference, &[0, 1], &[]).0
 }
 
 #[test]
 fn two_rbcs_lambda_5_fast_matches_dense_at_1e_4() {
     let tol = 1e-4;
-    let e = two_rbcs(2, tol);
+    let e = two_rbcs(2, tol, Reference::Table);
     assert!(e < 10.0 * tol, "Fast vs Dense {e:.3e} > 10 tol");
 }
 
@@ -381,15 +412,15 @@ fn two_rbcs_lambda_5_fast_matches_dense_at_1e_4() {
 fn two_rbcs_lambda_5_fast_matches_dense_at_1e_7() {
     // Level 1 meshes and the pointwise dense reference: see the module doc.
     let tol = 1e-7;
-    let e = two_rbcs(1, tol);
+    let e = two_rbcs(1, tol, Reference::Pointwise);
     assert!(e < 10.0 * tol, "Fast vs Dense {e:.3e} > 10 tol");
 }
 
 // The resolution, 642 vertices per closed surface, at 1e-4 (the tabulated dense reference). These
 // take minutes on a loaded machine (dense assembly of 1300-1900 vertices): run them with
-// `cargo test --release --test bim_two_cells -- --ignored`. At 1e-7 the dense reference at this size (a
-// 1e-7 table or pointwise lattice sums over ~3e6 target-triangle pairs) does not fit a test; the 1e-7
-// comparison runs at level 1 above.
+// `cargo test --release --test bim_two_cells -- --ignored _1e_4`. At 1e-7 the tabulated reference at this
+// size (a 1e-7 table) or the pointwise lattice sums (~3e6 target-triangle pairs, hundreds of lattice terms
+// each) do not fit a test; the 642-vertex 1e-7 runs below use `EwaldReferenceSolver`.
 // Measured once (session 5, rows with every periodic image and tabulated real space; machine at load ~14;
 // the whole file with `--include-ignored` took 127 s): RMS relative Fast vs Dense at 1e-4, 642 vertices:
 // two RBCs 2.5e-5 / 1.8e-5 (objects 0 / 1); RBC and bubbles 3.7e-5 / 6.8e-5 / 1.3e-4; RBC near the channel
@@ -400,7 +431,7 @@ fn two_rbcs_lambda_5_fast_matches_dense_at_1e_7() {
 #[ignore = "642-vertex dense reference: minutes"]
 fn two_rbcs_642_fast_matches_dense_at_1e_4() {
     let tol = 1e-4;
-    let e = two_rbcs(3, tol);
+    let e = two_rbcs(3, tol, Reference::Table);
     assert!(e < 10.0 * tol, "Fast vs Dense {e:.3e} > 10 tol");
 }
 
@@ -408,7 +439,7 @@ fn two_rbcs_642_fast_matches_dense_at_1e_4() {
 #[ignore = "642-vertex dense reference: minutes"]
 fn rbc_and_bubble_pair_642_fast_matches_dense_at_1e_4() {
     let tol = 1e-4;
-    let e = rbc_and_bubbles(3, tol);
+    let e = rbc_and_bubbles(3, tol, Reference::Table);
     assert!(e < 10.0 * tol, "Fast vs Dense {e:.3e} > 10 tol");
 }
 
@@ -416,11 +447,58 @@ fn rbc_and_bubble_pair_642_fast_matches_dense_at_1e_4() {
 #[ignore = "642-vertex dense reference: minutes"]
 fn rbc_642_near_channel_wall_fast_matches_dense_at_1e_4() {
     let tol = 1e-4;
-    let (e, et) = rbc_in_channel(3, 0.15, tol);
+    let (e, et) = rbc_in_channel(3, 0.15, tol, Reference::Table);
     assert!(
         e < 10.0 * tol,
         "RBC velocity: Fast vs Dense {e:.3e} > 10 tol"
     );
+    assert!(
+        et < 10.0 * tol,
+        "wall traction: Fast vs Dense {et:.3e} > 10 tol"
+    );
+}
+
+// The resolution at 1e-7: 642 vertices per closed surface, the same scenes as the 1e-4 runs above,
+// against `EwaldReferenceSolver` (the dense discretisation at 1e-7 with classical Ewald kernels, ~1e-13,
+// assembled real space and matrix-free k space; GMRES to 1e-9). Its error is the Ewald truncation (~1e-13)
+// plus the GMRES residual 1e-9 times the O(1) conditioning, far below tol, so the difference is Fast's own:
+// its Ewald truncation, its 7-point far field outside its correction zone (a quarter of tol by its zone
+// choice), and its GMRES residual 1e-8 amplified by the conditioning. Each is at most tol, so 10 tol holds
+// with a factor of a few for their sum and the amplification, as at 1e-4.
+// Run with `cargo test --release --test bim_two_cells -- --ignored --test-threads=1 ewald_reference`.
+// Measured once (session 6, machine at load 12-13, 2 threads): RMS relative Fast vs the Ewald reference at
+// 1e-7, 642 vertices: two RBCs 1.94e-8 / 1.88e-8 (objects 0 / 1); RBC and bubbles 3.53e-8 / 5.99e-8 /
+// 9.15e-8; RBC near the channel wall 1.34e-8 (velocity), 1.25e-7 (wall traction, 646 wall vertices); all
+// within 10 tol. GMRES iterations Fast / reference: 15 / 18, 19 / 21, 38 / 40. Wall times (reference,
+// of which assembly; Fast): two RBCs 111 s (-; 8.1 s), RBC and bubbles 120 s (69 s; 8.5 s), channel 75 s
+// (52 s; 8.3 s); the balanced xi was 1.81 (bubbles) and 2.39 (channel), k_max 23-31.
+
+#[test]
+#[ignore = "642-vertex Ewald reference: minutes"]
+fn two_rbcs_642_fast_matches_ewald_reference_at_1e_7() {
+    let tol = 1e-7;
+    let e = two_rbcs(3, tol, Reference::Ewald);
+    assert!(e < 10.0 * tol, "Fast vs Dense {e:.3e} > 10 tol");
+}
+
+#[test]
+#[ignore = "642-vertex Ewald reference: minutes"]
+fn rbc_and_bubble_pair_642_fast_matches_ewald_reference_at_1e_7() {
+    let tol = 1e-7;
+    let e = rbc_and_bubbles(3, tol, Reference::Ewald);
+    assert!(e < 10.0 * tol, "Fast vs Dense {e:.3e} > 10 tol");
+}
+
+#[test]
+#[ignore = "642-vertex Ewald reference: minutes"]
+fn rbc_642_near_channel_wall_fast_matches_ewald_reference_at_1e_7() {
+    let tol = 1e-7;
+    let (e, et) = rbc_in_channel(3, 0.15, tol, Reference::Ewald);
+    assert!(
+        e < 10.0 * tol,
+        "RBC velocity: Fast vs Dense {e:.3e} > 10 tol"
+    );
+    // The wall traction: as at 1e-4 (both backends precondition the wall rows with a wall self block).
     assert!(
         et < 10.0 * tol,
         "wall traction: Fast vs Dense {et:.3e} > 10 tol"

@@ -19,7 +19,9 @@
 //! - [`operator`]: the [`LayerOperator`] trait; [`dense`]: the assembled `Dense` backend; [`fast`]: the
 //!   matrix-free `Fast` backend (spectral Ewald far field, near-field corrections; periodic box).
 //! - [`system`]: eq. (3.5), its right-hand side, the block preconditioner, the solve and its skip paths;
-//!   [`gmres`]: restarted GMRES; [`reference`]: the dense reference solver.
+//!   [`gmres`]: restarted GMRES; [`reference`]: the dense reference solver; [`ewald_reference`]: the dense
+//!   discretisation with classical Ewald kernels (assembled real space, matrix-free k space), the reference
+//!   below the tabulated kernel's reach (tolerances ~1e-7 at 642 vertices per cell).
 //! - [`evaluate`]: the velocity at points in the fluid; [`flow`]: background flows.
 //! - [`bench`]: the `hemobim bench bim` rows (RBC lattices, Fast against Dense).
 //!
@@ -53,6 +55,7 @@ pub mod bench;
 pub mod dense;
 pub mod error;
 pub mod evaluate;
+pub mod ewald_reference;
 pub mod fast;
 pub mod flow;
 pub mod geometry;
@@ -69,6 +72,7 @@ pub mod system;
 pub use dense::Dense;
 pub use error::{BimError, Result};
 pub use evaluate::{double_layer_identity, layers_at, velocity_at_points};
+pub use ewald_reference::{EwaldReference, EwaldReferenceSolver, RealSpaceGreen};
 pub use fast::Fast;
 pub use flow::BackgroundFlow;
 pub use geometry::Geometry;
