@@ -3,7 +3,10 @@
 //! Both backends discretise eq. (3.5) identically (same collocation, same singular and near-singular rules,
 //! the fast sums' sources are the regular rule's points), so their solutions differ only by
 //! - the fast layer's truncation (RMS relative error `tol` by hemobim-fmm's parameter choice),
-//! - the dense reference's tabulated periodic kernel (interpolation error `tol`),
+//! - Fast's 7-point rule on the triangles between its correction radius and the dense near-field zone (its
+//!   far-field quadrature error, a quarter of `tol` by its choice of the radius, `src/bim/fast.rs`),
+//! - the dense reference's tabulated periodic kernel (interpolation error `tol`; the Ewald reference's
+//!   kernels are converged to ~1e-13),
 //! - the GMRES residual of each solve (relative `tol`), amplified by the condition number of the
 //!   (preconditioned) second-kind system, which is O(1) for capsules and bubbles and, for the first-kind wall
 //!   block, kept O(1) by its block preconditioner.
@@ -16,24 +19,22 @@
 //! near-field corrections are exercised where they matter: in the 0.1 gaps between the RBC and its neighbour.
 //!
 //! References: at 1e-4 the reference is `DenseSolver` (periodic kernel tabulated to 1e-4). At 1e-7 that table
-//! would need ~1e7 lattice-sum nodes, far too slow here, so the reference is the dense matrix assembled with
-//! the pointwise lattice sums (`PointwisePeriodic`, ~1e-13) and solved by the same `solve_with` to 1e-7.
-//! Being hundreds of lattice terms per kernel call, it is affordable only on coarse meshes: the 1e-7 scenes
-//! use level 1 meshes (42 vertices per closed surface) and a coarser wall, the 1e-4 scenes level 2 (162).
-//! The comparison is between two backends on the same discretisation, so the mesh size does not enter the
-//! tolerance. At the resolution (642 vertices per closed surface) and 1e-7 the reference is
-//! `EwaldReferenceSolver`: the same dense discretisation with classical Ewald kernels (real space assembled
-//! with exact `erfc` terms, k space as direct mode sums at every product, ~1e-13, held to the pointwise
-//! dense matrices at 2e-15 by its unit test), solved to a residual of 1e-9; those runs take minutes and are
-//! ignored (figures at the end of the file).
+//! would need ~1e7 lattice-sum nodes, far too slow here, so the reference is `EwaldReferenceSolver`: the same
+//! dense discretisation (at the same tolerance) with the periodic kernels from the classical Ewald sum,
+//! ~1e-13 (real space assembled with exact `erfc` terms, k space as direct mode sums at every product; its
+//! unit test holds it to the dense matrices from pointwise lattice sums at 2e-15), solved by the same
+//! `solve_with` to a residual of 1e-9, ten times below that of `DenseSolver` at 1e-7. The CI runs use level
+//! 1 meshes (42 vertices per closed surface) and a coarser wall at 1e-7, level 2 (162) at 1e-4; the issue's
+//! resolution (642 vertices) takes minutes at either tolerance and is ignored (figures at the end of the
+//! file). The comparison is between two backends on the same discretisation, so the mesh size does not
+//! enter the tolerance.
 
 // Vector components are indexed as in the formulas.
 #![allow(clippy::needless_range_loop)]
 
-use hemobim::bim::system::{solve_with, validate_scene};
 use hemobim::bim::{
-    BackgroundFlow, Dense, DenseSolver, Domain, EwaldReferenceSolver, FastSolver, Geometry,
-    NearField, Object, ObjectKind, PointwisePeriodic, Scene, Solution, SolverOptions,
+    BackgroundFlow, DenseSolver, Domain, EwaldReferenceSolver, FastSolver, Object, ObjectKind,
+    Scene, Solution, SolverOptions,
 };
 use hemobim::mesh::TriMesh;
 use hemobim::mesh::{channel, discocyte, icosphere};
@@ -108,47 +109,11 @@ fn smooth_traction(m: &TriMesh, p0: f64, p1: f64) -> Vec<[f64; 3]> {
         .collect()
 }
 
-/// The dense reference solve of `scene` (periodic) with the pointwise lattice-sum kernels: the matrices are
-/// assembled as `DenseSolver` does, with `PointwisePeriodic` in place of the table, and each wall's
-/// single-layer self block is given to the block preconditioner as `DenseSolver` does.
-fn pointwise_dense_solve(scene: &Scene<'_>, o: &SolverOptions) -> Solution {
-    let Domain::Periodic { bx, .. } = &scene.domain else {
-        panic!("periodic scenes only");
-    };
-    let meshes: Vec<_> = scene.objects.iter().map(|o| o.mesh).collect();
-    let g = Geometry::new(&meshes).unwrap();
-    validate_scene(scene, &g).unwrap();
-    let near = NearField::from_tolerance(o.tolerance).unwrap();
-    let double_layer: Vec<bool> = scene
-        .objects
-        .iter()
-        .map(|o| !o.kind.is_wall() && o.kind.lambda_bar() != 1.0)
-        .collect();
-    let green = PointwisePeriodic::new(*bx).unwrap();
-    let dense = Dense::assemble(&g, &green, &near, &double_layer).unwrap();
-    let n3 = 3 * g.n_vertices();
-    let single = dense.single_matrix();
-    solve_with(scene, &g, &dense, o, |k| {
-        let r = g.ranges[k].clone();
-        let m = 3 * r.len();
-        let mut block = vec![0.0; m * m];
-        for i in 0..m {
-            let row = 3 * r.start + i;
-            block[i * m..(i + 1) * m]
-                .copy_from_slice(&single[row * n3 + 3 * r.start..row * n3 + 3 * r.end]);
-        }
-        Some(block)
-    })
-    .unwrap()
-}
-
 /// The reference solve of a comparison.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Reference {
     /// `DenseSolver`: periodic kernel tabulated to the tolerance.
     Table,
-    /// The dense matrices from pointwise lattice sums (`pointwise_dense_solve`), GMRES as `DenseSolver`.
-    Pointwise,
     /// `EwaldReferenceSolver`: the dense discretisation at `tol` with classical Ewald kernels (~1e-13),
     /// solved with GMRES to a residual of `tol/100` (ten times tighter than `DenseSolver` at `tol`).
     Ewald,
@@ -174,7 +139,6 @@ fn fast_vs_dense(
             .unwrap()
             .solve(scene, &o)
             .unwrap(),
-        Reference::Pointwise => pointwise_dense_solve(scene, &o),
         Reference::Ewald => {
             let tight = SolverOptions {
                 tolerance: 0.1 * tol,
@@ -314,9 +278,9 @@ fn rbc_and_bubble_pair_fast_matches_dense_at_1e_4() {
 
 #[test]
 fn rbc_and_bubble_pair_fast_matches_dense_at_1e_7() {
-    // Level 1 meshes and the pointwise dense reference: see the module doc.
+    // Level 1 meshes and the Ewald reference: see the module doc.
     let tol = 1e-7;
-    let e = rbc_and_bubbles(1, tol, Reference::Pointwise);
+    let e = rbc_and_bubbles(1, tol, Reference::Ewald);
     assert!(
         e < 10.0 * tol,
         "Fast vs Dense {e:.3e} > 10 tol = {:.1e}",
@@ -345,9 +309,9 @@ fn rbc_near_channel_wall_fast_matches_dense_at_1e_4() {
 
 #[test]
 fn rbc_near_channel_wall_fast_matches_dense_at_1e_7() {
-    // Level 1 RBC, a coarser wall and the pointwise dense reference: see the module doc.
+    // Level 1 RBC, a coarser wall and the Ewald reference: see the module doc.
     let tol = 1e-7;
-    let (e, et) = rbc_in_channel(1, 0.3, tol, Reference::Pointwise);
+    let (e, et) = rbc_in_channel(1, 0.3, tol, Reference::Ewald);
     assert!(
         e < 10.0 * tol,
         "RBC velocity: Fast vs Dense {e:.3e} > 10 tol = {:.1e}",
@@ -410,9 +374,9 @@ fn two_rbcs_lambda_5_fast_matches_dense_at_1e_4() {
 
 #[test]
 fn two_rbcs_lambda_5_fast_matches_dense_at_1e_7() {
-    // Level 1 meshes and the pointwise dense reference: see the module doc.
+    // Level 1 meshes and the Ewald reference: see the module doc.
     let tol = 1e-7;
-    let e = two_rbcs(1, tol, Reference::Pointwise);
+    let e = two_rbcs(1, tol, Reference::Ewald);
     assert!(e < 10.0 * tol, "Fast vs Dense {e:.3e} > 10 tol");
 }
 
@@ -425,7 +389,11 @@ fn two_rbcs_lambda_5_fast_matches_dense_at_1e_7() {
 // the whole file with `--include-ignored` took 127 s): RMS relative Fast vs Dense at 1e-4, 642 vertices:
 // two RBCs 2.5e-5 / 1.8e-5 (objects 0 / 1); RBC and bubbles 3.7e-5 / 6.8e-5 / 1.3e-4; RBC near the channel
 // wall 2.6e-5 (velocity), 1.1e-4 (wall traction); all within 10 tol. The level-1 scenes at 1e-7 in the
-// same run: two RBCs 2.3e-8 / 2.8e-8, RBC and bubbles 2.5e-8 / 3.7e-8 / 3.8e-8, channel 4.1e-8 / 8.1e-8.
+// same run (then against the pointwise dense reference): two RBCs 2.3e-8 / 2.8e-8, RBC and bubbles 2.5e-8 /
+// 3.7e-8 / 3.8e-8, channel 4.1e-8 / 8.1e-8. Against the Ewald reference (session 6, load ~10): two RBCs
+// 2.30e-8 / 2.71e-8, RBC and bubbles 2.70e-8 / 3.31e-8 / 3.80e-8, channel 3.69e-8 / 8.09e-8; the three
+// level-1 tests took 13.6 s against 41.0 s with the pointwise reference (reference solves 6.8 s against
+// 35.0 s), same machine, minutes apart.
 
 #[test]
 #[ignore = "642-vertex dense reference: minutes"]
