@@ -97,6 +97,16 @@ impl RealSpaceGreen {
         let l = bx.lengths;
         let half_diagonal = 0.5 * (l[0] * l[0] + l[1] * l[1] + l[2] * l[2]).sqrt();
         let reach = r_c + half_diagonal;
+        let candidates = 4.0 / 3.0 * PI * reach.powi(3) / bx.volume();
+        if candidates > MAX_IMAGES {
+            return Err(BimError::invalid(
+                "r_c",
+                r_c,
+                format!(
+                    "a cutoff whose ball (plus the half box diagonal {half_diagonal}) holds at most {MAX_IMAGES:e} box images; raise xi"
+                ),
+            ));
+        }
         let n: [i64; 3] = std::array::from_fn(|d| (reach / l[d]).ceil() as i64);
         let mut images = Vec::new();
         for i in -n[0]..=n[0] {
@@ -207,6 +217,12 @@ impl GreensFunction for RealSpaceGreen {
     }
 }
 
+/// Most box images a real-space lattice sum may visit ([`RealSpaceGreen::new`] refuses longer cutoffs).
+const MAX_IMAGES: f64 = 1e5;
+
+/// Most half-space modes a k-space sum may have ([`EwaldReference::new`] refuses larger `xi`).
+const MAX_MODES: f64 = 1e7;
+
 /// One regular-rule point of a triangle, a k-space point source.
 #[derive(Clone, Copy, Debug)]
 struct Source {
@@ -311,11 +327,22 @@ impl EwaldReference {
             ));
         }
         let params = ClassicalParams::from_xi(&bx, xi);
+        let modes = 0.5 * 4.0 / 3.0 * PI * params.k_max.unwrap_or(0.0).powi(3) * bx.volume()
+            / (8.0 * PI.powi(3));
+        if modes > MAX_MODES {
+            return Err(BimError::invalid(
+                "xi",
+                xi,
+                format!(
+                    "a splitting parameter whose k-space sum has at most {MAX_MODES:e} modes (this one {modes:.3e}); lower xi"
+                ),
+            ));
+        }
         let green = RealSpaceGreen::new(bx, params.xi, params.r_c)?;
         let t = std::time::Instant::now();
         let dense = Dense::assemble(geometry, &green, near, double_layer)?;
         let assembly_s = t.elapsed().as_secs_f64();
-        let modes: usize = {
+        let mode_box: usize = {
             let nm = params.n_max;
             ((2 * nm[0] + 1) * (2 * nm[1] + 1) * (2 * nm[2] + 1)) as usize
         };
@@ -323,7 +350,7 @@ impl EwaldReference {
             xi,
             r_c = params.r_c,
             k_max = params.k_max,
-            mode_box = modes,
+            mode_box,
             seconds = assembly_s,
             "bim: Ewald reference, near field and real space assembled"
         );
@@ -589,6 +616,21 @@ mod tests {
     use super::*;
     use crate::bim::periodic::PointwisePeriodic;
     use crate::mesh::{discocyte, icosphere};
+
+    #[test]
+    fn refuses_bad_splitting() {
+        let bx = PeriodicBox::new([2.0, 2.0, 2.0]).unwrap();
+        let g = Geometry::new(&[&icosphere(0, 0.5).unwrap()]).unwrap();
+        let near = NearField::from_tolerance(1e-6).unwrap();
+        for xi in [0.0, -1.0, f64::NAN, 1e-4, 1e4] {
+            let e = EwaldReference::new(&g, bx, &near, &[true], Some(xi))
+                .err()
+                .unwrap_or_else(|| panic!("xi {xi} accepted"))
+                .to_string();
+            assert!(e.contains("xi") || e.contains("r_c"), "{e}");
+        }
+        assert!(EwaldReference::new(&g, bx, &near, &[true, false], None).is_err());
+    }
 
     /// The reference operators against the dense ones from pointwise lattice sums, on a level-1 RBC and a
     /// sphere 0.15 apart in a box shorter than twice the real-space cutoff.
