@@ -438,8 +438,9 @@ fn rbc_642_near_channel_wall_fast_matches_dense_at_1e_4() {
 // 1e-7, 642 vertices: two RBCs 1.94e-8 / 1.88e-8 (objects 0 / 1); RBC and bubbles 3.53e-8 / 5.99e-8 /
 // 9.15e-8; RBC near the channel wall 1.34e-8 (velocity), 1.25e-7 (wall traction, 646 wall vertices); all
 // within 10 tol. GMRES iterations Fast / reference: 15 / 18, 19 / 21, 38 / 40. Wall times (reference,
-// of which assembly; Fast): two RBCs 111 s (-; 8.1 s), RBC and bubbles 120 s (69 s; 8.5 s), channel 75 s
-// (52 s; 8.3 s); the balanced xi was 1.81 (bubbles) and 2.39 (channel), k_max 23-31.
+// of which assembly; Fast): two RBCs 111 s (8.1 s), RBC and bubbles 120 s (69 s; 8.5 s), channel 75 s
+// (52 s; 8.3 s); a rerun of the two RBCs at load ~8 gave the same figures in 48 s (35 s; 4.0 s). The
+// balanced xi was 1.82 (two RBCs), 1.81 (bubbles) and 2.39 (channel), k_max 23-31.
 
 #[test]
 #[ignore = "642-vertex Ewald reference: minutes"]
