@@ -60,3 +60,14 @@ fn bad_hematocrit_is_refused_with_exit_code_2() {
         "{err}"
     );
 }
+
+#[test]
+fn two_references_at_once_are_refused_with_exit_code_2() {
+    let out = hemobim(&["bench", "bim", "--pointwise-reference", "--ewald-reference"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--pointwise-reference") && err.contains("--ewald-reference"),
+        "{err}"
+    );
+}

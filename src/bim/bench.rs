@@ -12,7 +12,9 @@
 //! - GMRES iterations against lambda and resolution: `--cells 2 --lambda 0.2,1,5,20 --level 2,3`;
 //! - error against Dense against time: `--cells 2 --level 2 --tol 1e-3,1e-4,1e-5,1e-6`, and below 1e-6
 //!   (where the dense periodic table grows too large) `--cells 2 --level 1 --tol 1e-5,1e-6,1e-7,1e-8
-//!   --pointwise-reference` (the reference assembled with pointwise lattice sums).
+//!   --pointwise-reference` (the reference assembled with pointwise lattice sums); at the issue's
+//!   resolution `--cells 2 --level 3 --tol 1e-5,1e-6,1e-7,1e-8 --ewald-reference` (the dense
+//!   discretisation with classical Ewald kernels, [`EwaldReference`]).
 //!
 //! `--csv PATH` writes the same rows as CSV. After the table, `# split` lines give each row's phases:
 //! setup (Ewald plans, correction rows, double-layer diagonal), one double-layer apply and all applies of
@@ -77,9 +79,17 @@
 //! 5124 vertices). Fast against the pointwise Dense reference (2 cells, level 1, `--pointwise-reference`):
 //! RMS error 4.8e-6, 2.9e-7, 2.0e-7, 2.0e-7 at tol 1e-5, 1e-6, 1e-7, 1e-8 (12-15 iterations): within
 //! 10 tol down to 1e-7, and a floor of 2e-7 at 1e-8 that was not traced in the session.
+//!
+//! At the resolution against [`EwaldReference`] (session 6, `hemobim -q bench bim --cells 2
+//! --level 3 --tol 1e-5,1e-6,1e-7,1e-8 --ewald-reference`, 1284 vertices, lambda 5, machine at load
+//! 10-13): RMS error 5.5e-6, 3.9e-7, 3.6e-8, 3.5e-9 at tol 1e-5, 1e-6, 1e-7, 1e-8 (8-12 iterations): within
+//! 10 tol at every tolerance, with no floor at 1e-8 on these meshes. The reference rows took 47-51 s of
+//! assembly and 13-19 s of solve (the `dense_*` columns; the crossover line then compares with the
+//! reference, not with `DenseSolver`).
 
 use super::dense::Dense;
 use super::error::{BimError, Result};
+use super::ewald_reference::EwaldReference;
 use super::fast::{FastProfile, FastSetup};
 use super::geometry::Geometry;
 use super::operator::LayerOperator;
@@ -115,6 +125,10 @@ pub struct BenchConfig {
     /// tabulated periodic kernel: for tolerances below 1e-6, whose tables grow too large; affordable on
     /// coarse meshes only (level 1 or 2).
     pub pointwise_reference: bool,
+    /// The reference from [`EwaldReference`] (the dense discretisation with classical Ewald kernels,
+    /// ~1e-13; GMRES to a residual of `tol/100`): for tolerances below 1e-6 at the resolution
+    /// (level 3), where the pointwise reference takes too long. Not together with `pointwise_reference`.
+    pub ewald_reference: bool,
 }
 
 impl Default for BenchConfig {
@@ -128,6 +142,7 @@ impl Default for BenchConfig {
             dense_max_vertices: 1400,
             relaxation: vec![true],
             pointwise_reference: false,
+            ewald_reference: false,
         }
     }
 }
@@ -247,6 +262,13 @@ pub fn rbc_lattice(
 /// Run the benchmark rows. Each cell carries a sedimentation-like traction jump `Delta f = (z - z_c) n` (a
 /// load for timing, not a physical state).
 pub fn run(config: &BenchConfig) -> Result<Vec<BenchRow>> {
+    if config.pointwise_reference && config.ewald_reference {
+        return Err(BimError::invalid(
+            "ewald_reference",
+            true,
+            "one reference at a time: not together with pointwise_reference",
+        ));
+    }
     let mut rows = Vec::new();
     for &n in &config.cells {
         for &level in &config.levels {
@@ -335,7 +357,21 @@ fn run_one(
     let (mut dense_assembly_s, mut dense_solve_s, mut error_vs_dense) = (None, None, None);
     if nv <= config.dense_max_vertices {
         let t = Instant::now();
-        let d = if config.pointwise_reference {
+        let d = if config.ewald_reference {
+            let g = &fast.geometry;
+            let near = NearField::from_tolerance(tolerance)?;
+            let op = EwaldReference::new(g, bx, &near, &fast.double_layer, None)?;
+            dense_assembly_s = Some(t.elapsed().as_secs_f64());
+            let t = Instant::now();
+            let tight = SolverOptions {
+                tolerance: 0.1 * tolerance,
+                ..opts
+            };
+            // No walls in this scene: no preconditioner block is asked for.
+            let d = solve_with(&scene, g, &op, &tight, |_| None)?;
+            dense_solve_s = Some(t.elapsed().as_secs_f64());
+            d
+        } else if config.pointwise_reference {
             let g = &fast.geometry;
             let near = NearField::from_tolerance(tolerance)?;
             let green = PointwisePeriodic::new(bx)?;

@@ -79,6 +79,10 @@ pub struct BenchBimArgs {
     /// kernel: for tolerances below 1e-6, on coarse meshes (level 1 or 2).
     #[arg(long)]
     pub pointwise_reference: bool,
+    /// The reference from the dense discretisation with classical Ewald kernels (~1e-13, assembled real
+    /// space, matrix-free k space): for tolerances below 1e-6 at level 3 (minutes per row at 1284 vertices).
+    #[arg(long, conflicts_with = "pointwise_reference")]
+    pub ewald_reference: bool,
     /// Also write the rows to this CSV file.
     #[arg(long, value_name = "PATH")]
     pub csv: Option<PathBuf>,
@@ -232,6 +236,7 @@ fn run_bench_bim(args: &BenchBimArgs) -> Result<()> {
         dense_max_vertices: args.dense_max_vertices,
         relaxation: args.relax.clone(),
         pointwise_reference: args.pointwise_reference,
+        ewald_reference: args.ewald_reference,
     };
     let rows = crate::bim::bench::run(&cfg).map_err(|e| match e {
         BimError::InvalidParameter { .. } | BimError::InvalidField { .. } => {
