@@ -58,7 +58,14 @@ fn compare_operators<G: hemobim::bim::GreensFunction>(
     let mut o2 = vec![[0.0; 3]; f.len()];
     dense.single_layer(&f, &w, &mut o1);
     fast.single_layer(&f, &w, &mut o2);
-    let e_sl = rms_rel(&o2, &o1);
+    let e_folded = rms_rel(&o2, &o1);
+    // The single layer with its real space summed by the plan instead of folded into the rows (what
+    // FastSolver builds for scenes without walls): the same sum, so the same bound.
+    let unfolded = Fast::with_options(&g, bx, &near, tol, &[true, true], true, false).unwrap();
+    unfolded.single_layer(&f, &w, &mut o2);
+    let e_unfolded = rms_rel(&o2, &o1);
+    eprintln!("single layer: folded {e_folded:.2e}, unfolded {e_unfolded:.2e}");
+    let e_sl = e_folded.max(e_unfolded);
     dense.double_layer(&f, &w, &mut o1);
     fast.double_layer(&f, &w, &mut o2);
     let e_dl = rms_rel(&o2, &o1);

@@ -129,3 +129,48 @@ fn prepared_points_refused_by_another_plan() {
         "{e}"
     );
 }
+
+/// Points prepared for one part ([`EwaldPlan::prepare_part`]) give that part bit for bit as the
+/// unprepared apply (same weights or cell lists, same code), and another part is refused.
+#[test]
+fn points_prepared_for_one_part() {
+    let l = [1.0, 1.5, 2.0];
+    let bx = PeriodicBox::new(l).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(29);
+    let (ns, nt) = (2000, 700);
+    let src = points(&mut rng, l, ns);
+    let tg = points(&mut rng, l, nt);
+    for kind in [KernelKind::Stokeslet, KernelKind::Stresslet] {
+        let mut plan = EwaldPlan::new(&bx, kind, EwaldOptions::new(1e-6, ns)).unwrap();
+        let f = vectors(&mut rng, ns);
+        let n = vectors(&mut rng, ns);
+        let normals = (kind == KernelKind::Stresslet).then_some(&n[..]);
+        for (part, other) in [
+            (EwaldPart::Fourier, EwaldPart::Real),
+            (EwaldPart::Real, EwaldPart::Fourier),
+        ] {
+            let prep = plan.prepare_part(part, &src, Some(&tg)).unwrap();
+            let mut a = vec![[0.0; 3]; nt];
+            let mut b = vec![[0.0; 3]; nt];
+            plan.apply_part(part, &src, &f, normals, Some(&tg), &mut a)
+                .unwrap();
+            plan.apply_prepared_part(part, &prep, &f, normals, &mut b)
+                .unwrap();
+            assert!(a.iter().any(|v| v[0] != 0.0));
+            assert_eq!(a, b, "{kind:?} {part:?}");
+            for refused in [other, EwaldPart::Total] {
+                let e = plan.apply_prepared_part(refused, &prep, &f, normals, &mut b);
+                assert!(
+                    matches!(
+                        e,
+                        Err(FmmError::InvalidParameter {
+                            name: "prepared points",
+                            ..
+                        })
+                    ),
+                    "{kind:?} {part:?} then {refused:?}: {e:?}"
+                );
+            }
+        }
+    }
+}

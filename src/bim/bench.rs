@@ -160,7 +160,8 @@ pub struct BenchRow {
     pub fast_solve_cpu_s: Option<f64>,
     /// GMRES iterations of the Fast solve.
     pub iterations: usize,
-    /// Stored near-field correction pairs of the Fast backend.
+    /// Stored correction blocks (target, source vertex) of the Fast backend, both layers
+    /// ([`super::Fast::n_corrections`]; until session 6 the pairs, each with both layers' blocks).
     pub correction_pairs: usize,
     /// Memory held by the Fast backend (corrections, sources, Ewald grids), MiB.
     pub fast_memory_mib: f64,
@@ -188,7 +189,8 @@ pub struct BenchRow {
     pub threads: usize,
 }
 
-/// Discocytes of rim radius 1 on a lattice in a cube sized for the hematocrit, lying flat (axes along z).
+/// Discocytes of rim radius 1 on a lattice in a cube sized for the hematocrit, lying flat (axes along z):
+/// of the `m x m x mz` lattices with room for `n` cells, the one with the widest gaps between neighbours.
 pub fn rbc_lattice(
     n: usize,
     level: u32,
@@ -208,17 +210,37 @@ pub fn rbc_lattice(
         discocyte(level, 1.0).map_err(|e| BimError::invalid("level", level, e.to_string()))?;
     let vcell = Geometry::new(&[&cell])?.volumes[0];
     let l = (n as f64 * vcell / hematocrit).cbrt();
-    // Cells lie flat (axis z): at least the diameter 2 plus a gap apart in x and y, and the largest
-    // thickness (about 0.7 for the Evans-Fung shape) plus a gap apart in z.
-    let m = ((l / 2.1).floor() as usize).max(1);
+    // Cells lie flat (axis z) on an m x m x mz lattice, m^2 mz >= n. Of the lattices that fit, the one with
+    // the widest gap between neighbours, min(sx - diameter, sz - thickness): the densest in-plane packing
+    // (the largest m) put the rims of 200 cells 0.12 apart (against 0.35-0.67 at 10-100 cells), a
+    // near-contact scene whose near-field rows and quadrature cost more per target (module docs).
+    let (lo, hi) = cell
+        .vertices
+        .iter()
+        .fold(([f64::MAX; 3], [f64::MIN; 3]), |(lo, hi), v| {
+            (
+                std::array::from_fn(|d| lo[d].min(v[d])),
+                std::array::from_fn(|d| hi[d].max(v[d])),
+            )
+        });
+    let (diameter, thickness) = ((hi[0] - lo[0]).max(hi[1] - lo[1]), hi[2] - lo[2]);
+    let (mut m, mut best) = (1, f64::MIN);
+    for mi in 1..=((l / diameter).floor() as usize).max(1) {
+        let mz = n.div_ceil(mi * mi);
+        let gap = (l / mi as f64 - diameter).min(l / mz as f64 - thickness);
+        if gap > best {
+            (m, best) = (mi, gap);
+        }
+    }
     let mz = n.div_ceil(m * m);
     let (sx, sz) = (l / m as f64, l / mz as f64);
-    if sz <= 0.85 {
+    if best <= 0.1 {
         return Err(BimError::invalid(
             "hematocrit",
             hematocrit,
             format!(
-                "room for {n} flat cells in the box (layer spacing {sz:.3} is below 0.85); lower it"
+                "room for {n} flat cells in the box (the widest lattice leaves gaps of {best:.3}, at most \
+                 0.1); lower it"
             ),
         ));
     }
@@ -412,7 +434,7 @@ pub const COLUMNS: [&str; 22] = [
     "dl_apply_s",
     "fast_solve_s",
     "iterations",
-    "corr_pairs",
+    "corr_blocks",
     "fast_MiB",
     "dense_assembly_s",
     "dense_solve_s",

@@ -44,15 +44,17 @@
 //! the closed forms), so the rows equal the plan's real-space sum to round-off, and an apply runs only the
 //! plan's k-space part ([`EwaldPart::Fourier`]) plus one sparse 3x3-block product. The rows then hold
 //! every vertex within `r_c + R` (`R` the largest face radius): 282 per target on 10 RBCs at 1e-6 instead
-//! of 45, ~100 bytes each. Since the rows make real-space pairs free at apply time, `xi` is lowered to
-//! [`XI_FACTOR`] = 0.8 times hemobim-fmm's choice (whose cost model prices those pairs): coarser grids,
+//! of 45 (module docs, "Storage", for the bytes). Since the rows make real-space pairs free at apply
+//! time, `xi` is lowered to [`XI_FACTOR`] = 0.8 times hemobim-fmm's choice (whose cost model prices those
+//! pairs; module docs, "Splitting parameter", for the problem it is chosen on): coarser grids,
 //! longer cutoff, more rows. The relaxed plans use the same `xi` (their real space is the full-accuracy
 //! rows'). Measured on 10 / 50 RBCs at 1e-6, load ~21 (CPU s of one double-layer apply / one solve; before
 //! -> after folding, same run): 0.74 -> 0.42 / 7.97 -> 4.50 at 10 cells, 3.07 -> 1.60 / 29.6 -> 17.7 at
 //! 50 cells; `xi` factor 0.8 then takes 10 cells to 0.20 / 2.62 (load 28).
 //!
 //! **The distributed operator** (`crate::parallel::DistFast`) plans with the same options
-//! (`split_options`), applies only the k-space part of the distributed plan, and assembles the rows of
+//! (`split_options`, `single_options`, the same choice of folding the single layer), applies the same
+//! parts of the distributed plans, and assembles the rows of
 //! its owned targets with the same function as this operator (`assemble_rows`), so a row is the same
 //! bit for bit on whichever rank owns it and the two operators differ by the round-off of the distributed
 //! k-space sum only (issue 7's 1e-12; `tests/mpi_run.rs`).
@@ -71,9 +73,26 @@
 //! `r_c ~ 3 h`, since there `S^k ~ S`; its smoothing scale `1/xi ~ 0.9 h` is no coarser than the mesh.
 //! Neither was built.
 //!
-//! **Storage.** Per target, the source vertices of its corrections (compressed rows, `u32` indices) and one
-//! symmetric 3x3 block per source for each layer (`S_ij` and `T_ijk n_k` are symmetric in `i, j`): 6 `f64`
-//! each, 100 bytes per (target, source) pair for both layers. Assembled once, in parallel over targets.
+//! **Splitting parameter.** hemobim-fmm chooses `xi` for the whole scene by its cost model, and that
+//! choice moves with the grid sizes it can pick (`2^a 3^b 5^c`) and the `log M` of the FFT: on the
+//! `bench bim` scenes at 1e-6 (`cargo run --release --example fast_split_params`) the stresslet's
+//! `xi` was 6.74, 6.07, 6.42, 5.89 at 10, 50, 100, 200 RBCs, so the rows' cutoff (0.8 of it) `r_c` = 0.73,
+//! 0.81, 0.76, 0.83 and their reach `r_c + R` 0.82, 0.90, 0.86, 0.93: 282, 342, 296, 401 pairs per target
+//! (the row length grows like the reach to the power ~3.5 here, as the neighbours' surfaces come within
+//! it). [`split_options`] instead takes hemobim-fmm's choice for a reference cube of [`REFERENCE_SOURCES`]
+//! sources at the scene's density, a function of the tolerance and the density only: `xi` = 5.20 and
+//! `r_c` = 0.755 for the stresslet (6.00 and 0.61 for the Stokeslet) at every size, 302, 302, 292, 285 pairs
+//! per target at 10, 50, 100, 200 cells. (The 200-cell scene of the benchmark also had its rims 0.12
+//! apart, against 0.35-0.68 at the other sizes, which put the neighbours' rims into the near zone: its
+//! lattice now keeps the widest gaps, `bench::rbc_lattice`.)
+//!
+//! **Storage.** Per target and per layer, the source vertices of its nonzero blocks (compressed rows, `u32`
+//! indices) and one symmetric 3x3 block per source (`S_ij` and `T_ijk n_k` are symmetric in `i, j`):
+//! 6 `f64`, 52 bytes per (target, source) block. The layers keep separate rows, since their reaches
+//! differ: the single layer's cutoff is shorter than the double layer's at the same tolerance, and when
+//! its real space is not folded ([`Fast::with_options`], scenes without walls, which apply the single
+//! layer once per solve) its rows hold the near zone alone and its plan sums the real space at that apply.
+//! Assembled once, in parallel over targets.
 //!
 //! Double layer: `(K u)_j(x0) = int u_i T_ijk(x - x0) n_k dS` has `r = x - x0`, the fast layer's stresslet
 //! sum `r = x_t - x_s`; `T` is odd, so `K u` is minus the fast stresslet sum with `f = u` (DESIGN.md
@@ -93,12 +112,14 @@
 //! (50), 8.69 / 97 (100): idle 2-thread estimates 0.4 / 4.7, 1.8 / 19, 4.3 / 48 s, about linear in `N`.
 //!
 //! **Inexact products.** Besides the plans at the requested tolerance `tol`, the double layer is planned at
-//! `10 tol`, `100 tol` and `1000 tol` (levels above 1e-2 are left out; the single layer's looser plans are
+//! `100 tol` and `1000 tol` (levels above 1e-2 are left out; the single layer's looser plans are
 //! made on first use, since only walls apply it inside GMRES). A product asked for a relative accuracy
 //! `eps` ([`LayerOperator::double_layer_relaxed`], from [`super::gmres::gmres_relaxed`]) uses the loosest
 //! plan whose tolerance is at most `eps`. Only the Ewald error is loosened: the sources, the 7-point rule
 //! and the near-field corrections are the same, so the far-field quadrature error (which is not random
-//! and would not be damped by GMRES) stays at the requested tolerance.
+//! and would not be damped by GMRES) stays at the requested tolerance. A `10 tol` level was dropped in
+//! session 6: on 10 RBCs at 1e-6 it had the full plan's grid (72^3, support 6 against 7) and cost
+//! 37 MiB, 12 % of the operator's memory, for products about 15 % cheaper than the full plan's.
 
 use super::error::{BimError, Result};
 use super::geometry::Geometry;
@@ -147,22 +168,80 @@ fn sym_apply(m: &Sym3, x: [f64; 3]) -> [f64; 3] {
     ]
 }
 
-/// The near-field corrections of all targets in compressed rows: row `t` holds the source vertices
-/// `sources[offsets[t]..offsets[t + 1]]` and their single- and double-layer blocks (module docs).
+/// The correction blocks of one layer in compressed rows: row `t` holds the source vertices
+/// `sources[offsets[t]..offsets[t + 1]]` and their blocks; only nonzero blocks are stored.
 #[derive(Debug, Default)]
-struct Corrections {
+struct Rows {
     offsets: Vec<usize>,
     sources: Vec<u32>,
-    single: Vec<Sym3>,
+    blocks: Vec<Sym3>,
+}
+
+impl Rows {
+    fn bytes(&self) -> usize {
+        self.offsets.capacity() * 8 + self.sources.capacity() * 4 + self.blocks.capacity() * 48
+    }
+
+    /// Appends one target's row from `(source, block)` pairs, skipping blocks that are exactly zero.
+    fn push_row(&mut self, row: impl Iterator<Item = (u32, Sym3)>) {
+        if self.offsets.is_empty() {
+            self.offsets.push(0);
+        }
+        for (s, m) in row {
+            if m.iter().any(|c| *c != 0.0) {
+                self.sources.push(s);
+                self.blocks.push(m);
+            }
+        }
+        self.offsets.push(self.sources.len());
+    }
+
+    fn shrink_to_fit(&mut self) {
+        self.sources.shrink_to_fit();
+        self.blocks.shrink_to_fit();
+    }
+
+    /// `out[t] += sum_s w_{q(s)} M_ts x_s` over row `t` of every target (`x` in the global numbering).
+    fn add(&self, object_of: &[usize], x: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
+        if self.offsets.is_empty() {
+            return;
+        }
+        out.par_iter_mut().enumerate().for_each(|(t, o)| {
+            let row = self.offsets[t]..self.offsets[t + 1];
+            for (s, m) in self.sources[row.clone()].iter().zip(&self.blocks[row]) {
+                let s = *s as usize;
+                let w = weights[object_of[s]];
+                if w == 0.0 {
+                    continue;
+                }
+                let y = sym_apply(m, x[s]);
+                for j in 0..3 {
+                    o[j] += w * y[j];
+                }
+            }
+        });
+    }
+}
+
+/// The near-field corrections (and the Ewald real space folded into them) of all targets, one set of
+/// compressed rows per layer (module docs, "Storage"). A layer's rows hold the pairs with a nonzero
+/// block: the single layer's reach is its own cutoff (or the near zone alone when its real space is not
+/// folded), shorter than the double layer's.
+#[derive(Debug, Default)]
+struct Corrections {
+    single: Rows,
     /// Empty when no object's double layer is needed.
-    double: Vec<Sym3>,
+    double: Rows,
 }
 
 impl Corrections {
     fn bytes(&self) -> usize {
-        self.offsets.capacity() * 8
-            + self.sources.capacity() * 4
-            + (self.single.capacity() + self.double.capacity()) * 48
+        self.single.bytes() + self.double.bytes()
+    }
+
+    /// Stored blocks of both layers.
+    fn n_blocks(&self) -> usize {
+        self.single.sources.len() + self.double.sources.len()
     }
 }
 
@@ -225,19 +304,73 @@ fn cached_plan(
 }
 
 /// The options of the Fast backend's plan for `kind`: `xi` is [`XI_FACTOR`] times the one hemobim-fmm
-/// chooses for `opts` (module docs, "Real space": its cost model prices real-space pairs that the
-/// correction rows no longer pay at apply time, so a smaller `xi`, i.e. a coarser grid and a longer cutoff,
-/// is cheaper here). The distributed operator of `crate::parallel` plans with the same options.
+/// chooses for a *reference* problem, a cube holding [`REFERENCE_SOURCES`] sources at the scene's source
+/// density (and its ratio of targets to sources), at the requested tolerance (module docs, "Splitting
+/// parameter"). The real-space cutoff (so the rows per target) then depends on the tolerance and the
+/// density only, not on the number of cells; hemobim-fmm's own choice for the whole scene moves with the
+/// grid sizes it can pick and with the `log M` of its FFT cost (stresslet `r_c` 0.73, 0.81, 0.76, 0.83
+/// at 10, 50, 100, 200 RBCs). The factor lowers `xi` because hemobim-fmm's cost model prices real-space
+/// pairs that the correction rows no longer pay at apply time (module docs, "Real space"). When the
+/// scene's box is too small for that `xi` (the cutoff would exceed twice its longest side), the scene's
+/// own choice times [`XI_FACTOR`] is taken. The distributed operator of `crate::parallel` plans with the
+/// same options.
 pub(crate) fn split_options(
     bx: &PeriodicBox,
     kind: KernelKind,
     opts: &EwaldOptions,
 ) -> hemobim_fmm::Result<EwaldOptions> {
-    let p = cached_params(bx, kind, opts)?;
+    let n = opts.n_sources_hint.max(1) as f64;
+    let nref = REFERENCE_SOURCES as f64;
+    let reference = PeriodicBox::cube((nref * bx.volume() / n).cbrt()).and_then(|rb| {
+        let mut ro = opts.clone();
+        ro.n_sources_hint = REFERENCE_SOURCES;
+        ro.n_targets_hint = opts
+            .n_targets_hint
+            .map(|t| ((t as f64 * nref / n).round() as usize).max(1));
+        cached_params(&rb, kind, &ro)
+    });
     let mut o = opts.clone();
+    if let Ok(p) = reference {
+        o.xi = Some(XI_FACTOR * p.xi);
+        if cached_params(bx, kind, &o).is_ok() {
+            return Ok(o);
+        }
+    }
+    let p = cached_params(bx, kind, opts)?;
     o.xi = Some(XI_FACTOR * p.xi);
     Ok(o)
 }
+
+/// The options of the single layer's plan: [`split_options`] when its real space is folded into the rows
+/// (`fold`), else hemobim-fmm's own choice (its real space summed by the plan at each apply), with `xi`
+/// given explicitly so that the distributed operator plans the same sum.
+pub(crate) fn single_options(
+    bx: &PeriodicBox,
+    opts: &EwaldOptions,
+    fold: bool,
+) -> hemobim_fmm::Result<EwaldOptions> {
+    if fold {
+        return split_options(bx, KernelKind::Stokeslet, opts);
+    }
+    let mut o = opts.clone();
+    o.xi = Some(cached_params(bx, KernelKind::Stokeslet, opts)?.xi);
+    Ok(o)
+}
+
+/// The parameters of the Fast backend's plan for `kind` in `bx` with options `opts` (the tolerance and the
+/// source and target counts): hemobim-fmm's choice with `xi` fixed as [`split_options`] fixes it (module
+/// docs, "Splitting parameter"). For reports and studies (`examples/fast_split_params.rs`).
+pub fn split_parameters(
+    bx: &PeriodicBox,
+    kind: KernelKind,
+    opts: &EwaldOptions,
+) -> hemobim_fmm::Result<hemobim_fmm::EwaldParams> {
+    cached_params(bx, kind, &split_options(bx, kind, opts)?)
+}
+
+/// Sources of the reference problem whose `xi` the Fast backend's plans take ([`split_options`]): about
+/// eleven 642-vertex cells of 7-point sources, the scene on which [`XI_FACTOR`] was measured.
+const REFERENCE_SOURCES: usize = 100_000;
 
 /// Factor on hemobim-fmm's `xi` for the Fast backend's plans ([`split_options`]). Measured on 10 RBCs at
 /// 1e-6 (module docs, "Real space"): 1.0, 0.8, 0.65 give 3.29, 2.62, 1.93 CPU s per solve and 18.5, 25.0,
@@ -246,7 +379,7 @@ const XI_FACTOR: f64 = 0.8;
 
 /// Looser tolerances of the relaxed Ewald plans, as multiples of the requested one (module docs,
 /// "Inexact products"); levels above [`super::system::MAX_RELAXED_ACCURACY`] are not planned.
-const RELAXED_FACTORS: [f64; 3] = [10.0, 100.0, 1000.0];
+const RELAXED_FACTORS: [f64; 2] = [100.0, 1000.0];
 
 /// An Ewald plan with the quadrature sources and the vertex targets prepared once (cell lists and window
 /// weights, hemobim-fmm's [`PreparedPoints`]): an apply only loads the strengths and sums.
@@ -256,12 +389,16 @@ struct Planned {
 }
 
 impl Planned {
+    /// The plan with the points prepared for `part`, the part its applies sum: [`EwaldPart::Fourier`]
+    /// when the real space is in the correction rows (no cell lists kept, about a third of the prepared
+    /// bytes), [`EwaldPart::Total`] for an unfolded single layer.
     fn new(
         mut plan: EwaldPlan,
+        part: EwaldPart,
         sources: &[[f64; 3]],
         targets: &[[f64; 3]],
     ) -> hemobim_fmm::Result<Self> {
-        let prep = plan.prepare(sources, Some(targets))?;
+        let prep = plan.prepare_part(part, sources, Some(targets))?;
         Ok(Self { plan, prep })
     }
 
@@ -397,6 +534,32 @@ impl Fast {
         double_layer: &[bool],
         relaxation: bool,
     ) -> Result<Self> {
+        Self::with_options(
+            geometry,
+            bx,
+            near,
+            tolerance,
+            double_layer,
+            relaxation,
+            true,
+        )
+    }
+
+    /// [`Fast::with_relaxation`], with the single layer's Ewald real space folded into its correction rows
+    /// only when `fold_single` (module docs, "Storage"). Unfolded, the single layer's rows hold the near
+    /// zone alone (about a fifth of the pairs) and its plan, hemobim-fmm's own choice, sums the real space
+    /// at each apply: for scenes that apply the single layer once per solve (the right-hand side; no
+    /// walls), where the rows would cost memory for one product. [`super::FastSolver`] folds it when the
+    /// scene has walls, whose first-kind rows apply it at every GMRES iteration.
+    pub fn with_options(
+        geometry: &Geometry,
+        bx: PeriodicBox,
+        near: &NearField,
+        tolerance: f64,
+        double_layer: &[bool],
+        relaxation: bool,
+        fold_single: bool,
+    ) -> Result<Self> {
         let t_plans = Instant::now();
         let rule = TriangleRule::radon7();
         let mut q_pos = Vec::new();
@@ -419,10 +582,10 @@ impl Fast {
             |e: hemobim_fmm::FmmError| BimError::invalid("fast layer", "EwaldPlan", e.to_string());
         let mut opts = EwaldOptions::new(tolerance, q_pos.len());
         opts.n_targets_hint = Some(geometry.n_vertices());
-        let plan = |kind: KernelKind, o: EwaldOptions| -> Result<Planned> {
+        let plan = |kind: KernelKind, part: EwaldPart, o: EwaldOptions| -> Result<Planned> {
             let t = Instant::now();
             let p = cached_plan(&bx, kind, o).map_err(fmm_err)?;
-            let p = Planned::new(p, &q_pos, &geometry.positions).map_err(fmm_err)?;
+            let p = Planned::new(p, part, &q_pos, &geometry.positions).map_err(fmm_err)?;
             let q = p.plan.params();
             tracing::debug!(kernel = ?kind, tolerance = p.plan.options().tolerance, xi = q.xi,
                 r_c = q.r_c, grid = ?q.grid, support = q.support,
@@ -431,21 +594,25 @@ impl Fast {
                 seconds = t.elapsed().as_secs_f64(), "bim fast: Ewald plan, points prepared");
             Ok(p)
         };
-        let sl_plan = plan(
-            KernelKind::Stokeslet,
-            split_options(&bx, KernelKind::Stokeslet, &opts).map_err(fmm_err)?,
-        )?;
+        let sl_opts = single_options(&bx, &opts, fold_single).map_err(fmm_err)?;
+        let sl_part = if fold_single {
+            EwaldPart::Fourier
+        } else {
+            EwaldPart::Total
+        };
+        let sl_plan = plan(KernelKind::Stokeslet, sl_part, sl_opts)?;
         let any_dl = double_layer.iter().any(|d| *d);
         let dl_plan = if any_dl {
             Some(plan(
                 KernelKind::Stresslet,
+                EwaldPart::Fourier,
                 split_options(&bx, KernelKind::Stresslet, &opts).map_err(fmm_err)?,
             )?)
         } else {
             None
         };
         let real = RealSpace {
-            sl: (sl_plan.plan.xi(), sl_plan.plan.r_c()),
+            sl: fold_single.then(|| (sl_plan.plan.xi(), sl_plan.plan.r_c())),
             dl: dl_plan.as_ref().map(|p| (p.plan.xi(), p.plan.r_c())),
         };
         let dl_plan = dl_plan.map(Mutex::new);
@@ -460,7 +627,11 @@ impl Fast {
             // Same splitting as the full plan: only its k-space part is used (module docs).
             o.xi = real.dl.map(|d| d.0);
             let dl = if any_dl {
-                Some(Mutex::new(plan(KernelKind::Stresslet, o)?))
+                Some(Mutex::new(plan(
+                    KernelKind::Stresslet,
+                    EwaldPart::Fourier,
+                    o,
+                )?))
             } else {
                 None
             };
@@ -485,7 +656,8 @@ impl Fast {
         let corr = assemble_rows(geometry, &bx, near, &zone, &real, double_layer, 0..n);
         let corrections_s = t_corr.elapsed().as_secs_f64();
         tracing::debug!(
-            pairs = corr.sources.len(),
+            single_blocks = corr.single.sources.len(),
+            double_blocks = corr.double.sources.len(),
             mib = corr.bytes() as f64 / 1048576.0,
             seconds = corrections_s,
             "bim fast: correction rows (near field and Ewald real space)"
@@ -606,10 +778,10 @@ impl Fast {
         self.q.len()
     }
 
-    /// Stored near-field correction pairs (target, source vertex); each holds a single- and, when any double
-    /// layer is needed, a double-layer block.
+    /// Stored correction blocks (target, source vertex) of both layers: each layer keeps the pairs where its
+    /// block is nonzero (module docs, "Storage"), 52 bytes each.
     pub fn n_corrections(&self) -> usize {
-        self.corr.sources.len()
+        self.corr.n_blocks()
     }
 
     /// The correction radius of each object (module docs), length units of the meshes.
@@ -666,22 +838,12 @@ impl Fast {
 
     /// `out_t += sum_s w_{q(s)} M_ts x_s` over the correction row of each target, single or double layer.
     fn add_corrections(&self, double: bool, x: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
-        let c = &self.corr;
-        let blocks = if double { &c.double } else { &c.single };
-        out.par_iter_mut().enumerate().for_each(|(t, o)| {
-            let row = c.offsets[t]..c.offsets[t + 1];
-            for (s, m) in c.sources[row.clone()].iter().zip(&blocks[row]) {
-                let s = *s as usize;
-                let w = weights[self.object_of[s]];
-                if w == 0.0 {
-                    continue;
-                }
-                let y = sym_apply(m, x[s]);
-                for j in 0..3 {
-                    o[j] += w * y[j];
-                }
-            }
-        });
+        let rows = if double {
+            &self.corr.double
+        } else {
+            &self.corr.single
+        };
+        rows.add(&self.object_of, x, weights, out);
     }
 }
 
@@ -703,8 +865,13 @@ impl Fast {
         let mut guard = plan.lock().unwrap_or_else(|e| e.into_inner());
         let Planned { plan, prep } = &mut *guard;
         // Inputs are finite and sized by construction; an error here is a bug in this module.
-        // The k-space part only: the real-space part is in the correction rows (module docs).
-        if let Err(e) = plan.apply_prepared_part(EwaldPart::Fourier, prep, &s.strength, None, out) {
+        // The k-space part only when the real-space part is in the correction rows (module docs).
+        let part = if self.real.sl.is_some() {
+            EwaldPart::Fourier
+        } else {
+            EwaldPart::Total
+        };
+        if let Err(e) = plan.apply_prepared_part(part, prep, &s.strength, None, out) {
             tracing::error!("fast single layer: {e}");
             out.fill([f64::NAN; 3]);
             return;
@@ -799,13 +966,17 @@ impl LayerOperator for Fast {
         out: &mut [[f64; 3]],
         accuracy: f64,
     ) {
-        let plan = self.relaxed_level(accuracy).and_then(|r| {
+        // Relaxed plans share the full plan's splitting, whose real space is in the rows; an unfolded
+        // single layer is applied at full accuracy.
+        let folded = self.real.sl;
+        let plan = folded.and_then(|(xi, _)| self.relaxed_level(accuracy).map(|r| (xi, r)));
+        let plan = plan.and_then(|(xi, r)| {
             r.sl.get_or_init(|| {
                 let mut o = self.opts.clone();
                 o.tolerance = r.tolerance;
-                o.xi = Some(self.real.sl.0);
+                o.xi = Some(xi);
                 cached_plan(&self.bx, KernelKind::Stokeslet, o)
-                    .and_then(|p| Planned::new(p, &self.q_pos, &self.targets))
+                    .and_then(|p| Planned::new(p, EwaldPart::Fourier, &self.q_pos, &self.targets))
                     .ok()
                     .map(Mutex::new)
             })
@@ -898,20 +1069,22 @@ type CorrectionRow = Vec<(u32, Sym3, Sym3)>;
 /// stresslet plan.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct RealSpace {
-    sl: (f64, f64),
+    sl: Option<(f64, f64)>,
     dl: Option<(f64, f64)>,
 }
 
 impl RealSpace {
-    /// The real space of a Stokeslet plan with `(xi, r_c)` = `sl` and, when a double layer is needed, a
-    /// stresslet plan with `dl`.
-    pub(crate) fn of(sl: (f64, f64), dl: Option<(f64, f64)>) -> Self {
+    /// The real space of a Stokeslet plan with `(xi, r_c)` = `sl` (`None`: the single layer's real space
+    /// is not folded, its plan sums it at apply time) and, when a double layer is needed, a stresslet plan
+    /// with `dl`.
+    pub(crate) fn of(sl: Option<(f64, f64)>, dl: Option<(f64, f64)>) -> Self {
         Self { sl, dl }
     }
 
-    /// The largest cutoff.
+    /// The largest cutoff (0 when nothing is folded).
     fn reach(&self) -> f64 {
-        self.dl.map_or(self.sl.1, |d| d.1.max(self.sl.1))
+        let rc = |p: Option<(f64, f64)>| p.map_or(0.0, |p| p.1);
+        rc(self.sl).max(rc(self.dl))
     }
 }
 
@@ -953,11 +1126,11 @@ fn assemble_rows(
         });
     let bins = FaceBins::new(geometry, bx, reach);
     let kernels = RealKernels::new(real);
-    let mut corr = Corrections {
-        offsets: Vec::with_capacity(targets.len() + 1),
-        ..Default::default()
-    };
-    corr.offsets.push(0);
+    let mut corr = Corrections::default();
+    corr.single.offsets.reserve(targets.len() + 1);
+    if any_dl {
+        corr.double.offsets.reserve(targets.len() + 1);
+    }
     // In chunks of targets, so that the rows are held twice (as rows and compressed) for one chunk only.
     for chunk in targets.clone().step_by(ROW_CHUNK) {
         let rows: Vec<CorrectionRow> = (chunk..(chunk + ROW_CHUNK).min(targets.end))
@@ -981,17 +1154,15 @@ fn assemble_rows(
             )
             .collect();
         for row in rows {
-            for (s, sl, dl) in row {
-                corr.sources.push(s);
-                corr.single.push(sl);
-                if any_dl {
-                    corr.double.push(dl);
-                }
+            corr.single.push_row(row.iter().map(|e| (e.0, e.1)));
+            if any_dl {
+                corr.double.push_row(row.iter().map(|e| (e.0, e.2)));
             }
-            corr.offsets.push(corr.sources.len());
         }
     }
-    corr.sources.shrink_to_fit();
+    if corr.single.offsets.is_empty() {
+        corr.single.offsets.push(0);
+    }
     corr.single.shrink_to_fit();
     corr.double.shrink_to_fit();
     corr
@@ -1172,7 +1343,7 @@ fn sym_rr(beta: f64, r: [f64; 3]) -> Sym3 {
 /// factors of `S^R` and `T^R` at its `xi` ([`RadialTable`], within 1e-14 of the closed forms at every
 /// distance; no `erfc` or `exp` per pair).
 struct RealKernels {
-    sl: (f64, RadialTable),
+    sl: Option<(f64, RadialTable)>,
     dl: Option<(f64, RadialTable)>,
     /// The largest cutoff.
     reach: f64,
@@ -1181,7 +1352,7 @@ struct RealKernels {
 impl RealKernels {
     fn new(rs: &RealSpace) -> Self {
         Self {
-            sl: (rs.sl.1, RadialTable::stokeslet(rs.sl.0, rs.sl.1)),
+            sl: rs.sl.map(|(xi, rc)| (rc, RadialTable::stokeslet(xi, rc))),
             dl: rs.dl.map(|(xi, rc)| (rc, RadialTable::stresslet(xi, rc))),
             reach: rs.reach(),
         }
@@ -1206,7 +1377,7 @@ fn real_space_blocks(
     s_blk: &mut [Sym3; 3],
     d_blk: &mut [Sym3; 3],
 ) {
-    let (rc_s, tab_s) = &rk.sl;
+    let sl = rk.sl.as_ref();
     let dl = rk.dl.as_ref().filter(|_| want_dl);
     for (p, &wq) in rule.points.iter().zip(&rule.weights) {
         let r = sub(point(corners, *p), x0);
@@ -1217,7 +1388,7 @@ fn real_space_blocks(
         let d = r2.sqrt();
         let ir = 1.0 / d;
         let w = wq * area;
-        if d < *rc_s {
+        if let Some((_, tab_s)) = sl.filter(|(rc, _)| d < *rc) {
             let (a, b) = tab_s.eval(d);
             let s = sym_ab(a * ir, b * ir * ir * ir, r);
             for (blk, &pa) in s_blk.iter_mut().zip(p) {
@@ -1333,9 +1504,9 @@ impl OwnedCorrections {
         }
     }
 
-    /// Stored (target, source vertex) pairs.
+    /// Stored (target, source vertex) blocks of both layers.
     pub(crate) fn n_pairs(&self) -> usize {
-        self.corr.sources.len()
+        self.corr.n_blocks()
     }
 
     /// Bytes held by the rows.
@@ -1353,22 +1524,12 @@ impl OwnedCorrections {
         weights: &[f64],
         out: &mut [[f64; 3]],
     ) {
-        let c = &self.corr;
-        let blocks = if double { &c.double } else { &c.single };
-        out.par_iter_mut().enumerate().for_each(|(t, o)| {
-            let row = c.offsets[t]..c.offsets[t + 1];
-            for (s, m) in c.sources[row.clone()].iter().zip(&blocks[row]) {
-                let s = *s as usize;
-                let w = weights[object_of[s]];
-                if w == 0.0 {
-                    continue;
-                }
-                let y = sym_apply(m, x[s]);
-                for j in 0..3 {
-                    o[j] += w * y[j];
-                }
-            }
-        });
+        let rows = if double {
+            &self.corr.double
+        } else {
+            &self.corr.single
+        };
+        rows.add(object_of, x, weights, out);
     }
 }
 
@@ -1453,7 +1614,7 @@ mod tests {
         }
         let geometry = Geometry::new(&[&a, &b]).unwrap();
         let near = NearField::from_tolerance(1e-6).unwrap();
-        let real = RealSpace::of((xi, rc), Some((xi, rc)));
+        let real = RealSpace::of(Some((xi, rc)), Some((xi, rc)));
         assert!(real.reach() > bx.lengths.iter().cloned().fold(0.0, f64::max));
         let targets = geometry.ranges[1].clone();
         let rows = assemble_rows(
@@ -1471,14 +1632,14 @@ mod tests {
             .collect();
         // Rows restricted to the sources of object 0 (the target's own object has near-field terms).
         let own0 = geometry.ranges[0].clone();
-        let apply = |blocks: &[Sym3]| -> Vec<[f64; 3]> {
+        let apply = |layer: &Rows| -> Vec<[f64; 3]> {
             (0..targets.len())
                 .map(|t| {
                     let mut u = [0.0; 3];
-                    for e in rows.offsets[t]..rows.offsets[t + 1] {
-                        let s = rows.sources[e] as usize;
+                    for e in layer.offsets[t]..layer.offsets[t + 1] {
+                        let s = layer.sources[e] as usize;
                         if own0.contains(&s) {
-                            u = add(u, sym_apply(&blocks[e], f[s]));
+                            u = add(u, sym_apply(&layer.blocks[e], f[s]));
                         }
                     }
                     u

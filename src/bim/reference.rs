@@ -8,7 +8,8 @@ use super::periodic::Periodic;
 use super::quadrature::NearField;
 use super::system::Domain;
 use super::system::{
-    Scene, Solution, SolverOptions, needs_double_layer, solve_with, validate_scene,
+    Scene, Solution, SolverOptions, needs_double_layer, single_layer_in_gmres, solve_with,
+    validate_scene,
 };
 
 /// Assembled dense operators for a scene's geometry, reusable for many right-hand sides.
@@ -145,13 +146,14 @@ impl FastSolver {
         let near = NearField::from_tolerance(options.tolerance)?;
         let double_layer = needs_double_layer(scene);
         let t = std::time::Instant::now();
-        let fast = super::fast::Fast::with_relaxation(
+        let fast = super::fast::Fast::with_options(
             &geometry,
             *bx,
             &near,
             options.tolerance,
             &double_layer,
             options.relaxation,
+            single_layer_in_gmres(scene),
         )?;
         tracing::info!(
             vertices = geometry.n_vertices(),

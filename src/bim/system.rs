@@ -252,6 +252,13 @@ pub fn needs_double_layer(scene: &Scene<'_>) -> Vec<bool> {
         .collect()
 }
 
+/// Whether the solve applies the single layer inside GMRES (the first-kind rows of walls), so that the
+/// Fast backend folds its Ewald real space into the correction rows ([`super::Fast::with_options`]);
+/// otherwise it is applied once per solve, to the known tractions.
+pub fn single_layer_in_gmres(scene: &Scene<'_>) -> bool {
+    scene.objects.iter().any(|o| o.kind.is_wall())
+}
+
 /// The velocity `E(x0)` that the compensating sink of a net bubble flux adds to eq. (3.4)-(3.5) at every
 /// vertex (module docs of [`super::periodic`], "A net flux"):
 /// `E(x0) = (s/(24 pi)) sum_q [ (K_q (x - c_q))(x0) + 8 pi chi_q(x0) (x0 - c_q) ]` over all (closed)

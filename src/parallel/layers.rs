@@ -21,7 +21,7 @@ use rayon::prelude::*;
 
 use super::{Ownership, Result};
 use crate::bim::fast::{
-    OwnedCorrections, RealSpace, correction_radii, dl_diag_blocks, split_options,
+    OwnedCorrections, RealSpace, correction_radii, dl_diag_blocks, single_options, split_options,
 };
 use crate::bim::green::Mat3;
 use crate::bim::quadrature::{NearField, point};
@@ -55,6 +55,8 @@ pub struct DistFast {
     strength: Vec<[f64; 3]>,
     normals: Vec<[f64; 3]>,
     volume: CommVolume,
+    /// Whether the single layer's real space is in the rows ([`crate::bim::Fast::with_options`]).
+    fold_single: bool,
 }
 
 impl DistFast {
@@ -62,7 +64,10 @@ impl DistFast {
     /// with this rank's part given by `ownership` (a collective). `double_layer[q]` says whether object
     /// `q`'s double layer is needed. The Ewald parameters are those of [`crate::bim::Fast::new`] (global
     /// source and target counts, `xi` lowered as there), and the correction rows hold the same real
-    /// space (module docs).
+    /// space (module docs). `fold_single`: whether the single layer's real space is folded into the rows
+    /// too, as [`crate::bim::Fast::with_options`] takes it (the serial and distributed solvers both fold
+    /// it when the scene has walls, `crate::bim::system::single_layer_in_gmres`).
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         comm: &dyn Comm,
         geometry: &Geometry,
@@ -71,6 +76,7 @@ impl DistFast {
         tolerance: f64,
         double_layer: &[bool],
         ownership: &Ownership,
+        fold_single: bool,
     ) -> Result<Self> {
         let rank = comm.rank();
         let rule = TriangleRule::radon7();
@@ -110,12 +116,11 @@ impl DistFast {
                 split_options(&bx, kind, &opts).map_err(DistError::Fmm),
             )
         };
-        let sl_plan = DistEwaldPlan::new(
+        let sl_opts = agreed_split(
             comm,
-            &bx,
-            KernelKind::Stokeslet,
-            split(KernelKind::Stokeslet)?,
+            single_options(&bx, &opts, fold_single).map_err(DistError::Fmm),
         )?;
+        let sl_plan = DistEwaldPlan::new(comm, &bx, KernelKind::Stokeslet, sl_opts)?;
         let any_dl = double_layer.iter().any(|d| *d);
         let dl_plan = if any_dl {
             Some(DistEwaldPlan::new(
@@ -128,7 +133,10 @@ impl DistFast {
             None
         };
         let xi_rc = |p: &DistEwaldPlan| (p.params().xi, p.params().r_c);
-        let real = RealSpace::of(xi_rc(&sl_plan), dl_plan.as_ref().map(xi_rc));
+        let real = RealSpace::of(
+            fold_single.then(|| xi_rc(&sl_plan)),
+            dl_plan.as_ref().map(xi_rc),
+        );
         let zone = correction_radii(geometry, tolerance);
         let corr = OwnedCorrections::new(
             geometry,
@@ -153,6 +161,7 @@ impl DistFast {
             strength: Vec::new(),
             normals: Vec::new(),
             volume: CommVolume::default(),
+            fold_single,
         };
         if any_dl {
             // The raw double layer of u = e_i on every closed surface (dl_diag is still zero).
@@ -247,10 +256,15 @@ impl DistFast {
         out: &mut [[f64; 3]],
     ) -> Result<()> {
         self.interpolate(f, weights, false);
-        // The k-space part only: the real space is in the correction rows (module docs).
+        // The k-space part only when the real space is in the correction rows (module docs).
+        let part = if self.fold_single {
+            EwaldPart::Fourier
+        } else {
+            EwaldPart::Total
+        };
         self.sl_plan.apply_part(
             comm,
-            EwaldPart::Fourier,
+            part,
             &self.q_pos,
             &self.strength,
             None,

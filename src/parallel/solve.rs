@@ -18,7 +18,8 @@ use crate::bim::fast::wall_self_block;
 use crate::bim::flow::plus;
 use crate::bim::gmres::gmres_with;
 use crate::bim::system::{
-    GMRES_RESIDUAL_FRACTION, NetFlux, System, needs_double_layer, sink_velocity, validate_scene,
+    GMRES_RESIDUAL_FRACTION, NetFlux, System, needs_double_layer, single_layer_in_gmres,
+    sink_velocity, validate_scene,
 };
 use crate::bim::{
     Domain, Geometry, GmresOptions, LayerOperator, NearField, ObjectKind, Scene, Solution,
@@ -156,6 +157,7 @@ impl DistSolver {
             options.tolerance,
             &double_layer,
             &ownership,
+            single_layer_in_gmres(scene),
         )?;
         tracing::info!(
             rank = comm.rank(),

@@ -76,6 +76,11 @@ pub struct PreparedPoints {
     tcells: TargetCells,
     src_w: PointWeights,
     tgt_w: PointWeights,
+    /// Whether the real-space cell lists were made (not by [`EwaldPlan::prepare_part`] with
+    /// [`EwaldPart::Fourier`]).
+    real: bool,
+    /// Whether the window weights were made (not by [`EwaldPlan::prepare_part`] with [`EwaldPart::Real`]).
+    kspace: bool,
 }
 
 impl PreparedPoints {
@@ -327,6 +332,30 @@ impl EwaldPlan {
         Ok(prep)
     }
 
+    /// As [`EwaldPlan::prepare`], for [`EwaldPlan::apply_prepared_part`] with `part` only:
+    /// [`EwaldPart::Fourier`] leaves out the real-space cell lists (about `100` of the `24 P + 100` bytes
+    /// per point), [`EwaldPart::Real`] the window weights. Applying another part with these points is
+    /// refused.
+    pub fn prepare_part(
+        &mut self,
+        part: EwaldPart,
+        sources: &[[f64; 3]],
+        targets: Option<&[[f64; 3]]>,
+    ) -> Result<PreparedPoints> {
+        let t_all = Instant::now();
+        check_finite("sources", sources)?;
+        if let Some(tg) = targets {
+            check_finite("targets", tg)?;
+        }
+        let mut prep = PreparedPoints::default();
+        let mut tm = PhaseTimings::default();
+        let (real, kspace) = (part != EwaldPart::Fourier, part != EwaldPart::Real);
+        self.fill_prepared(&mut prep, sources, targets, real, kspace, true, &mut tm);
+        tm.total = t_all.elapsed().as_secs_f64();
+        self.timings = tm;
+        Ok(prep)
+    }
+
     /// As [`EwaldPlan::prepare`], refilling `prep` and reusing its buffers (no allocation when the
     /// point counts do not grow).
     pub fn prepare_into(
@@ -382,6 +411,16 @@ impl EwaldPlan {
                 allowed: format!(
                     "points prepared by a plan with the same box, cutoff and grid: {key:?}"
                 ),
+            });
+        }
+        if (part != EwaldPart::Fourier && !prep.real) || (part != EwaldPart::Real && !prep.kspace) {
+            return Err(FmmError::InvalidParameter {
+                name: "prepared points",
+                value: format!(
+                    "prepared for the {} part only",
+                    if prep.real { "real-space" } else { "k-space" }
+                ),
+                allowed: format!("points prepared for the {part:?} part (EwaldPlan::prepare)"),
             });
         }
         let ns = prep.sources.len();
@@ -454,6 +493,8 @@ impl EwaldPlan {
         tm: &mut PhaseTimings,
     ) {
         prep.key = Some(self.prep_key());
+        prep.real = real;
+        prep.kspace = kspace;
         prep.sources.clear();
         if keep_sources {
             prep.sources.extend_from_slice(sources);
