@@ -64,6 +64,29 @@
 //! (~0.9 s idle on 2 threads), one solve ~18 CPU s (~9 s idle); 200 cells: peak ~8.6 GiB, above the 4 GiB
 //! of issue 5 (the rows are ~100 bytes per (target, source) pair, 342 pairs per target at 50 cells).
 //!
+//! Session 6 (`bim::fast` module docs, "Splitting parameter" and "Storage": `xi` from a reference cube at
+//! the scene's density, so `r_c` = 0.755 at every size; the lattice with the widest gaps; per-layer rows;
+//! the single layer's real space unfolded in scenes without walls; k-space-only prepared points; relaxed
+//! levels 100 and 1000 tol), `hemobim -v bench bim --cells 10,50,100 --dense-max-vertices 0`, then
+//! `--cells 200`, 2026-12-23 23:46-23:57 UTC, machine at load 8-9 (wall times ~2-3 times idle):
+//!
+//! ```text
+//! cells  setup_s  dl_apply_s  fast_solve_s  dl_apply_cpu_s  fast_solve_cpu_s  iter  corr_blocks  fast_MiB  peak_MiB
+//! 10       5.92     0.159        1.49          0.07             0.73          13     1914880      268       308
+//! 50      29.57     0.842       12.75          0.35             4.34          13     9343858     1312      1490
+//! 100     51.06     2.007       22.51          0.74             8.73          13    18468200     2584      2905
+//! 200    102.17     3.681       37.26          1.57            15.95          10    36830800     5120      5531
+//! ```
+//!
+//! Growth exponents 10 -> 200 cells (N log N would be 1.10): setup 0.95, double-layer apply CPU 1.04,
+//! solve CPU 1.03; 100 -> 200 (N log N 1.09): setup 1.00, apply CPU 1.09, solve CPU per apply 1.17 (13
+//! applies against 16; the unfolded single layer's real space is 7 % of the 200-cell solve). Peak memory
+//! 44-49 KiB per vertex at every size (was 67-73): 5.4 GiB at 200 cells, still above issue 5's 4 GiB. At 200
+//! cells (MiB): rows 1828 (5.8 M single-layer and 31.0 M double-layer blocks, 52 bytes each), the
+//! double-layer plan 378 + prepared points 407, its two relaxed plans 468 + points 594, the single-layer plan
+//! 543 + points 530 (for one product per solve), quadrature sources and the rest ~370, transients ~410.
+//! Before (same cells, idle, session 5): peak 444, 2212, 4199, 9178 MiB.
+//!
 //! The 1e-8 floor (`cargo run --release --example fast_floor`, two level-1 spheres, pointwise reference):
 //! the single layer follows the tolerance to 9e-12 at 1e-10, the double layer stops at 1.7e-8 RMS. Half of
 //! it is the constant-density part: Fast subtracts the other closed surfaces' share of the double-layer

@@ -82,9 +82,14 @@
 //! it). [`split_options`] instead takes hemobim-fmm's choice for a reference cube of [`REFERENCE_SOURCES`]
 //! sources at the scene's density, a function of the tolerance and the density only: `xi` = 5.20 and
 //! `r_c` = 0.755 for the stresslet (6.00 and 0.61 for the Stokeslet) at every size, 302, 302, 292, 285 pairs
-//! per target at 10, 50, 100, 200 cells. (The 200-cell scene of the benchmark also had its rims 0.12
-//! apart, against 0.35-0.68 at the other sizes, which put the neighbours' rims into the near zone: its
-//! lattice now keeps the widest gaps, `bench::rbc_lattice`.)
+//! per target at 10, 50, 100, 200 cells. The jump from 296 to 401 pairs per target between 100 and 200
+//! cells had two causes (same example, `OLD_LATTICE=1`): the longer reach (0.86 -> 0.93; at the 100-cell
+//! lattice 296 -> 358 pairs) and the 200-cell lattice of the benchmark, whose rims were 0.13 apart against
+//! 0.35-0.68 at the other sizes (358 -> 406 at the same reach). That lattice also put 3.2 faces of other
+//! cells per target into the near zone (`D` = 0.35; none at the other sizes), each integrated by adaptive
+//! subdivision at about one edge length: with twice the targets and 1.35 times the pairs per target
+//! (2.7 times the pairs) this is why the setup grew 6.5 times from 100 to 200 cells. The lattice of
+//! `bench::rbc_lattice` now keeps the widest gaps (0.55 at 200 cells).
 //!
 //! **Storage.** Per target and per layer, the source vertices of its nonzero blocks (compressed rows, `u32`
 //! indices) and one symmetric 3x3 block per source (`S_ij` and `T_ijk n_k` are symmetric in `i, j`):
