@@ -10,12 +10,18 @@
 //!
 //! | type | law | `membrane` fields (unit) | defaults |
 //! |---|---|---|---|
-//! | `rbc` | Skalak + Helfrich (method C) | `shear_modulus_n_per_m` (N/m), `area_ratio` C (1), `bending_modulus_j` (J), `spontaneous_curvature_per_um` (1/um) | 5e-6 N/m, 100, 2e-19 J, 0; lambda 5 |
-//! | `capsule` | `law = "neo_hookean"` (default) or `"skalak"`, optional Helfrich bending | `law`, `shear_modulus_n_per_m` (required), `area_ratio` (Skalak only, required), `bending_modulus_j` (optional) | lambda 1 |
+//! | `rbc` | Skalak + Helfrich (method C) | `shear_modulus_n_per_m` (N/m), `area_ratio` C (1), `bending_modulus_j` (J), `spontaneous_curvature_per_um` (1/um), `bending_method` | 5e-6 N/m, 100, 2e-19 J, 0, `"cotangent_strong"`; lambda 5 |
+//! | `capsule` | `law = "neo_hookean"` (default) or `"skalak"`, optional Helfrich bending | `law`, `shear_modulus_n_per_m` (required), `area_ratio` (Skalak only, required), `bending_modulus_j` (optional), `bending_method` (with `bending_modulus_j`) | lambda 1, `"cotangent_strong"` |
 //! | `drop` | constant surface tension, `Delta f = 2 sigma H n` | `surface_tension_n_per_m` (required) | lambda 1 |
-//! | `vesicle` | Helfrich bending (method C) + global area and volume penalties | `bending_modulus_j` (J), `spontaneous_curvature_per_um` (1/um), `area_penalty_n_per_m` (N/m), `volume_penalty_pa` (Pa) | 0.9e-19 J, 0, `1e3 kappa_B/R^2`, `1e3 kappa_B/R^3`; lambda 1 |
+//! | `vesicle` | Helfrich bending (method C) + global area and volume penalties | `bending_modulus_j` (J), `spontaneous_curvature_per_um` (1/um), `area_penalty_n_per_m` (N/m), `volume_penalty_pa` (Pa), `bending_method` | 0.9e-19 J, 0, `1e3 kappa_B/R^2`, `1e3 kappa_B/R^3`, `"cotangent_strong"`; lambda 1 |
 //! | `rigid` | rigid body, prescribed motion `motion = { kind = "prescribed", velocity_m_per_s, angular_velocity_rad_per_s }` | no `membrane` | at rest |
 //! | `bubble` | Young-Laplace with a lipid shell: `membrane = { shell = "marmottant", elasticity_n_per_m, buckling_radius_um, water_tension_n_per_m, shell_viscosity_kg_per_s }` or `{ shell = "constant", surface_tension_n_per_m }`; volume drive `drive = { ... }` (below) | 0.55 N/m, the rest radius, 0.072 N/m, 0 |
+//!
+//! `bending_method` selects the Helfrich discretisation of [`crate::mechanics::bending`] (Guckenberger et
+//! al. 2016, CPC 207, 1-23): `"dihedral"` (A), `"cotangent_energy"` (B), `"cotangent_strong"` (C, the
+//! default, DESIGN.md section 6), `"belkin"` (D) or `"fitting"` (E); validation/bending/README.md gives their
+//! measured accuracy. A and B are exact gradients of a discrete energy; C, D and E are strong forms. In the
+//! RBC shear runs of validation/NOTES.md (finding 3) the choice moves the level-2 fold but none prevents it.
 //!
 //! Vesicles (seed section 2.3): lipid bilayers with bending rigidity, a very strong resistance against area
 //! dilatation and a conserved volume, but no shear elasticity. The bending modulus default 0.9e-19 J is
@@ -66,6 +72,7 @@ use serde::Deserialize;
 use super::error::{ConfigError, Result};
 use super::schema::ObjectSpec;
 use super::units::Units;
+use crate::mechanics::bending::BendingMethod;
 use crate::scene::drive::{PulseEdge, PulseWindow, SinusoidalPhase};
 
 /// RBC shear modulus default, N/m (Evans and Skalak 1980).
@@ -76,6 +83,8 @@ pub const RBC_AREA_RATIO: f64 = 100.0;
 pub const RBC_BENDING_MODULUS_J: f64 = 2e-19;
 /// RBC inner/outer viscosity ratio default (Pozrikidis 2003).
 pub const RBC_VISCOSITY_RATIO: f64 = 5.0;
+/// Default bending discretisation of an RBC (`membrane.bending_method`): see the module documentation.
+pub const RBC_BENDING_METHOD: BendingMethod = BendingMethod::CotangentStrongC;
 
 /// Vesicle bending modulus default, J (SOPC bilayer; Rawicz et al. 2000).
 pub const VESICLE_BENDING_MODULUS_J: f64 = 0.9e-19;
@@ -206,6 +215,8 @@ pub enum ObjectPhysics {
         bending_modulus: f64,
         /// Spontaneous curvature `H0` (internal `1/L0`).
         spontaneous_curvature: f64,
+        /// The bending discretisation (`membrane.bending_method`; default [`RBC_BENDING_METHOD`]).
+        bending_method: BendingMethod,
         /// `lambda`.
         viscosity_ratio: f64,
     },
@@ -217,6 +228,9 @@ pub enum ObjectPhysics {
         shear_modulus: f64,
         /// Optional Helfrich bending modulus (internal), with `H0 = 0`.
         bending_modulus: Option<f64>,
+        /// The bending discretisation (`membrane.bending_method`, only with a bending modulus; default
+        /// method C).
+        bending_method: BendingMethod,
         /// `lambda`.
         viscosity_ratio: f64,
     },
@@ -237,6 +251,8 @@ pub enum ObjectPhysics {
         area_penalty: Option<f64>,
         /// Volume penalty `k_V` (internal `mu0/T0`); `None`: `1e3 kappa_B/R^3` of the initial mesh.
         volume_penalty: Option<f64>,
+        /// The bending discretisation (`membrane.bending_method`; default method C).
+        bending_method: BendingMethod,
         /// `lambda`.
         viscosity_ratio: f64,
     },
@@ -308,6 +324,7 @@ struct MembraneSpec {
     buckling_radius_um: Option<f64>,
     water_tension_n_per_m: Option<f64>,
     shell_viscosity_kg_per_s: Option<f64>,
+    bending_method: Option<String>,
 }
 
 impl MembraneSpec {
@@ -342,6 +359,7 @@ impl MembraneSpec {
                 "shell_viscosity_kg_per_s",
                 self.shell_viscosity_kg_per_s.is_some(),
             ),
+            ("bending_method", self.bending_method.is_some()),
         ];
         all.into_iter()
             .filter(|(_, g)| *g)
@@ -651,6 +669,26 @@ fn refuse_fields(path: &str, kind: &str, given: &[(&str, bool)]) -> Result<()> {
     Ok(())
 }
 
+/// The bending method of `membrane.bending_method` of object `path` ([`BendingMethod::name`]), or `default`
+/// when it is not given.
+fn bending_method(
+    path: &str,
+    given: Option<&str>,
+    default: BendingMethod,
+) -> Result<BendingMethod> {
+    match given {
+        None => Ok(default),
+        Some(name) => BendingMethod::from_name(name).ok_or_else(|| {
+            ConfigError::invalid(
+                format!("{path}.membrane.bending_method"),
+                format!("{name:?}"),
+                "\"dihedral\" (A), \"cotangent_energy\" (B), \"cotangent_strong\" (C), \"belkin\" (D) or \
+                 \"fitting\" (E)",
+            )
+        }),
+    }
+}
+
 /// Validates `mesh_motion` of object `path` (`objects[2]`) against its physics and gives the default by type
 /// ([`crate::scene::mesh_motion`]): `"normal_relaxed"` for drops, vesicles and bubbles (no reference
 /// state: the normal velocity plus a tangential mesh relaxation keeps the mesh regular), `"material"` for
@@ -818,6 +856,11 @@ pub fn object_physics(
                 area_ratio: c,
                 bending_modulus: kb(m.bending_modulus_j.unwrap_or(RBC_BENDING_MODULUS_J))?,
                 spontaneous_curvature: h0 * units.length_um(),
+                bending_method: bending_method(
+                    path,
+                    m.bending_method.as_deref(),
+                    RBC_BENDING_METHOD,
+                )?,
                 viscosity_ratio: lambda.unwrap_or(RBC_VISCOSITY_RATIO),
             }))
         }
@@ -875,10 +918,21 @@ pub fn object_physics(
                     ));
                 }
             };
+            if m.bending_method.is_some() && m.bending_modulus_j.is_none() {
+                return Err(ConfigError::conflict(
+                    format!("{path}.membrane.bending_method"),
+                    "only with bending_modulus_j: a capsule without a bending modulus has no bending",
+                ));
+            }
             Ok(Some(ObjectPhysics::Capsule {
                 law,
                 shear_modulus: g("shear_modulus_n_per_m", gs)?,
                 bending_modulus: m.bending_modulus_j.map(kb).transpose()?,
+                bending_method: bending_method(
+                    path,
+                    m.bending_method.as_deref(),
+                    BendingMethod::CotangentStrongC,
+                )?,
                 viscosity_ratio: lambda.unwrap_or(1.0),
             }))
         }
@@ -891,6 +945,7 @@ pub fn object_physics(
                     ("shear_modulus_n_per_m", m.shear_modulus_n_per_m.is_some()),
                     ("area_ratio", m.area_ratio.is_some()),
                     ("bending_modulus_j", m.bending_modulus_j.is_some()),
+                    ("bending_method", m.bending_method.is_some()),
                     (
                         "spontaneous_curvature_per_um",
                         m.spontaneous_curvature_per_um.is_some(),
@@ -917,6 +972,7 @@ pub fn object_physics(
                     "spontaneous_curvature_per_um",
                     "area_penalty_n_per_m",
                     "volume_penalty_pa",
+                    "bending_method",
                 ],
             )?;
             let h0 = m.spontaneous_curvature_per_um.unwrap_or(0.0);
@@ -947,6 +1003,11 @@ pub fn object_physics(
                 spontaneous_curvature: h0 * units.length_um(),
                 area_penalty,
                 volume_penalty,
+                bending_method: bending_method(
+                    path,
+                    m.bending_method.as_deref(),
+                    BendingMethod::CotangentStrongC,
+                )?,
                 viscosity_ratio: lambda.unwrap_or(1.0),
             }))
         }

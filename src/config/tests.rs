@@ -312,3 +312,76 @@ position = [5.0, 5.0, 5.0]
         assert!((dot(d, d).sqrt() - 1.0).abs() < 1e-12);
     }
 }
+
+#[test]
+fn bending_method_is_read_by_name_and_refused_where_it_has_no_meaning() {
+    use crate::config::physics::ObjectPhysics;
+    use crate::mechanics::bending::BendingMethod;
+    let with = |membrane: &str, kind: &str| {
+        TWO_SPHERES.replacen(
+            "[[objects]]\n",
+            &format!("[[objects]]\ntype = \"{kind}\"\nmembrane = {membrane}\n"),
+            1,
+        )
+    };
+    let method_of = |p: &Option<ObjectPhysics>| match p {
+        Some(ObjectPhysics::RedBloodCell { bending_method, .. })
+        | Some(ObjectPhysics::Capsule { bending_method, .. })
+        | Some(ObjectPhysics::Vesicle { bending_method, .. }) => Some(*bending_method),
+        _ => None,
+    };
+    // The default stays method C for every type; each of the five names selects its method.
+    for kind in ["rbc", "vesicle"] {
+        let s = parse(&with("{ bending_modulus_j = 2e-19 }", kind)).unwrap();
+        assert_eq!(
+            method_of(&s.objects[0].physics),
+            Some(BendingMethod::CotangentStrongC)
+        );
+    }
+    for m in BendingMethod::ALL {
+        assert_eq!(BendingMethod::from_name(m.name()), Some(m));
+        let s = parse(&with(
+            &format!(
+                "{{ bending_modulus_j = 2e-19, bending_method = \"{}\" }}",
+                m.name()
+            ),
+            "rbc",
+        ))
+        .unwrap();
+        assert_eq!(method_of(&s.objects[0].physics), Some(m));
+    }
+    let s = parse(&with(
+        "{ law = \"skalak\", shear_modulus_n_per_m = 5e-6, area_ratio = 10.0, bending_modulus_j = 2e-19, \
+         bending_method = \"fitting\" }",
+        "capsule",
+    ))
+    .unwrap();
+    assert_eq!(
+        method_of(&s.objects[0].physics),
+        Some(BendingMethod::FittingE)
+    );
+    // An unknown name names the field, the value and what is allowed.
+    let e = err(&with("{ bending_method = \"C\" }", "rbc"));
+    assert!(
+        e.starts_with("objects[0].membrane.bending_method = \"C\": ")
+            && e.contains("\"cotangent_strong\" (C)"),
+        "{e}"
+    );
+    // A capsule without a bending modulus has no bending to discretise; a drop has none at all.
+    let e = err(&with(
+        "{ shear_modulus_n_per_m = 5e-6, bending_method = \"dihedral\" }",
+        "capsule",
+    ));
+    assert!(
+        e.starts_with("objects[0].membrane.bending_method: only with bending_modulus_j"),
+        "{e}"
+    );
+    let e = err(&with(
+        "{ surface_tension_n_per_m = 1e-3, bending_method = \"dihedral\" }",
+        "drop",
+    ));
+    assert!(
+        e.starts_with("objects[0].membrane.bending_method: not a parameter of type = \"drop\""),
+        "{e}"
+    );
+}

@@ -4,7 +4,8 @@
 //!
 //! 1. the traction jump `Delta f = -F/A` of each object from the sum of its active force laws
 //!    ([`crate::mechanics::traction_jump`]): Skalak or neo-Hookean elasticity against the initial
-//!    (stress-free) mesh, Helfrich bending by method C (strong form, cotangent Laplace-Beltrami), the global
+//!    (stress-free) mesh, Helfrich bending by the object's `bending_method` (default method C, strong form
+//!    with the cotangent Laplace-Beltrami operator; [`crate::config::physics`]), the global
 //!    area and volume penalties of vesicles, and the surface tension `Delta f = 2 sigma H n` of drops and
 //!    bubbles (constant, or the Marmottant lipid shell with its shell viscosity);
 //! 2. the vertex velocities from the boundary integral system of eq. (3.5) of the seed. Capsule-like objects
@@ -71,7 +72,7 @@ use crate::io::checkpoint::{
 use crate::io::observables::{Column, ObservablesError, ObservablesWriter};
 use crate::io::pvd::{PvdDataSet, write_pvd_parts};
 use crate::io::vtk::{Field, write_vtp};
-use crate::mechanics::bending::{BendingLaw, CotangentStrongBending, HelfrichParams};
+use crate::mechanics::bending::{BendingLaw, BendingMethod, HelfrichParams};
 use crate::mechanics::constraints::{AreaPenalty, VolumePenalty, correct_volume};
 use crate::mechanics::contact::ContactRepulsion;
 use crate::mechanics::elastic::ElasticMembrane;
@@ -230,7 +231,7 @@ struct ObjectModel {
     elastic: Option<Box<dyn ForceLaw>>,
     /// Effective in-plane modulus `max(G_s, (K_s + G_s)/2)` for the stability limit.
     in_plane_modulus: Option<f64>,
-    bending: Option<CotangentStrongBending>,
+    bending: Option<Box<dyn BendingLaw>>,
     /// Global area and volume penalties (vesicles); their energy is reported as elastic energy.
     penalties: Vec<Box<dyn ForceLaw>>,
     /// `(k_A, A_0)` of the area penalty, for its stability limit.
@@ -319,10 +320,8 @@ impl ObjectModel {
                 MeshMotion::NormalRelaxed => one_rings(m.vertices.len(), &m.faces),
             },
         };
-        let bending = |kb: f64, h0: f64| -> Result<CotangentStrongBending> {
-            Ok(CotangentStrongBending::new(
-                HelfrichParams::new(kb, h0).map_err(&err)?,
-            ))
+        let bending = |method: BendingMethod, kb: f64, h0: f64| -> Result<Box<dyn BendingLaw>> {
+            Ok(method.law(HelfrichParams::new(kb, h0).map_err(&err)?))
         };
         match *physics {
             ObjectPhysics::RedBloodCell {
@@ -330,18 +329,24 @@ impl ObjectModel {
                 area_ratio,
                 bending_modulus,
                 spontaneous_curvature,
+                bending_method,
                 ..
             } => {
                 model.elastic = Some(Box::new(
                     ElasticMembrane::skalak(m, shear_modulus, area_ratio).map_err(&err)?,
                 ));
                 model.in_plane_modulus = Some(shear_modulus * (1.0 + area_ratio));
-                model.bending = Some(bending(bending_modulus, spontaneous_curvature)?);
+                model.bending = Some(bending(
+                    bending_method,
+                    bending_modulus,
+                    spontaneous_curvature,
+                )?);
             }
             ObjectPhysics::Capsule {
                 law,
                 shear_modulus,
                 bending_modulus,
+                bending_method,
                 ..
             } => {
                 match law {
@@ -360,7 +365,7 @@ impl ObjectModel {
                     }
                 }
                 if let Some(kb) = bending_modulus {
-                    model.bending = Some(bending(kb, 0.0)?);
+                    model.bending = Some(bending(bending_method, kb, 0.0)?);
                 }
             }
             ObjectPhysics::Drop {
@@ -376,9 +381,14 @@ impl ObjectModel {
                 spontaneous_curvature,
                 area_penalty,
                 volume_penalty,
+                bending_method,
                 ..
             } => {
-                model.bending = Some(bending(bending_modulus, spontaneous_curvature)?);
+                model.bending = Some(bending(
+                    bending_method,
+                    bending_modulus,
+                    spontaneous_curvature,
+                )?);
                 // Defaults (config::physics): k_A = 1e3 kappa_B/R^2, k_V = 1e3 kappa_B/R^3, R the area radius.
                 let r = area_radius(model.reference.area);
                 let k_a = area_penalty.unwrap_or(VESICLE_PENALTY * bending_modulus / (r * r));
@@ -529,10 +539,11 @@ impl ObjectModel {
         if let Some(b) = &self.bending {
             let r = b.evaluate(mesh).map_err(&err)?;
             total.add(&r.force).map_err(&err)?;
-            let h0 = b.params.h0;
-            // Helfrich energy 2 kappa_B sum_i (H_i - H0)^2 A_i (method C has no discrete energy of its own).
+            let h0 = b.params().h0;
+            // Helfrich energy 2 kappa_B sum_i (H_i - H0)^2 A_i from the method's H_i and A_i (the strong forms
+            // have no discrete energy of their own; for A and B this is the same formula, not E_A or E_B).
             out.bending_energy = 2.0
-                * b.params.kappa_b
+                * b.params().kappa_b
                 * r.fields
                     .mean_curvature
                     .iter()
@@ -595,8 +606,9 @@ impl ObjectModel {
             limits.push(shear_time_step(c.shear, 1.0, h, ks).map_err(&scene_err)?);
         }
         if let Some(b) = &self.bending {
-            limits
-                .push(bending_time_step(c.bending, 1.0, h, b.params.kappa_b).map_err(&scene_err)?);
+            limits.push(
+                bending_time_step(c.bending, 1.0, h, b.params().kappa_b).map_err(&scene_err)?,
+            );
         }
         if let Some((sigma, _)) = &self.tension
             && *sigma > 0.0
@@ -638,7 +650,7 @@ impl ObjectModel {
 
     /// Per-vertex energies `[elastic, bending]` (internal energy) for the frames: the elastic law's triangle
     /// energies split equally over their vertices, plus the global penalties of a vesicle split by vertex
-    /// area `W A_i/A`; the Helfrich energy `2 kappa_B (H_i - H0)^2 A_i` with the method-C curvature and the
+    /// area `W A_i/A`; the Helfrich energy `2 kappa_B (H_i - H0)^2 A_i` with the bending method's curvature and the
     /// mixed area `A_i`. Each sums to the object's energy in the observables. Zero where a law is absent.
     fn vertex_energies(&self, k: usize, mesh: &TriMesh) -> Result<[Vec<f64>; 2]> {
         let err = mech(k, &self.name);
@@ -663,13 +675,13 @@ impl ObjectModel {
         let mut bending = vec![0.0; n];
         if let Some(b) = &self.bending {
             let r = b.evaluate(mesh).map_err(&err)?;
-            let h0 = b.params.h0;
+            let h0 = b.params().h0;
             for ((e, h), a) in bending
                 .iter_mut()
                 .zip(&r.fields.mean_curvature)
                 .zip(&r.fields.vertex_areas)
             {
-                *e = 2.0 * b.params.kappa_b * (h - h0) * (h - h0) * a;
+                *e = 2.0 * b.params().kappa_b * (h - h0) * (h - h0) * a;
             }
         }
         Ok([elastic, bending])

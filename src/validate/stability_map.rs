@@ -317,6 +317,7 @@ pub fn run_adaptive_step(
             law,
             shear_modulus,
             bending_modulus,
+            bending_method: crate::mechanics::bending::BendingMethod::CotangentStrongC,
             viscosity_ratio: 1.0,
         }
     };

@@ -164,6 +164,23 @@ impl BendingMethod {
         }
     }
 
+    /// The name of the method in a scene file (`membrane.bending_method`): `"dihedral"` (A),
+    /// `"cotangent_energy"` (B), `"cotangent_strong"` (C), `"belkin"` (D) or `"fitting"` (E).
+    pub fn name(self) -> &'static str {
+        match self {
+            BendingMethod::DihedralA => "dihedral",
+            BendingMethod::CotangentEnergyB => "cotangent_energy",
+            BendingMethod::CotangentStrongC => "cotangent_strong",
+            BendingMethod::BelkinD => "belkin",
+            BendingMethod::FittingE => "fitting",
+        }
+    }
+
+    /// The method of scene-file name `name` (see [`BendingMethod::name`]), `None` for any other string.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|m| m.name() == name)
+    }
+
     /// A short description of the method.
     pub fn description(self) -> &'static str {
         match self {
