@@ -3,8 +3,9 @@
 //! tabulated real-space kernel ([`crate::kernels::radial::RadialTable`]) at them.
 //!
 //! Two implementations of the filter and the evaluation: portable scalar code, and AVX-512 (8 lanes,
-//! `vcompresspd` for the filter, `vgatherdpd` for the strengths and the table coefficients, fused
-//! multiply-adds for the Horner steps) chosen at run time by `is_x86_feature_detected!`. They add the same
+//! `vcompresspd` for the filter, `vgatherdpd` for the strengths, the table coefficients of each lane
+//! loaded as two rows and transposed in registers, fused multiply-adds for the Horner steps) chosen at
+//! run time by `is_x86_feature_detected!`. They add the same
 //! terms in a different order (8 partial sums instead of one) and with fused multiply-adds, so they agree
 //! to rounding, about `1e-16` times the sum of the magnitudes of the terms, not bit for bit; the test
 //! `simd_matches_scalar` holds them to `1e-14` of that sum.
@@ -20,13 +21,33 @@ const BLOCK: usize = 4096;
 /// A staged source far from every target (its squared distance is about `1e60`, beyond any cutoff).
 const FAR: f64 = 1e30;
 
+/// The strengths of one staged stresslet source as a record of 8 doubles `[f1, f2, f3, n1, n2, n3, 0,
+/// 0]`, aligned to a cache line, so that the AVX-512 code loads those of 8 pairs as 8 rows and
+/// transposes them in registers instead of gathering six arrays (measured at N = 1e6, tolerance 1e-6,
+/// 1 thread, loaded machine: real space 2.25 -> 2.14 s of CPU).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(64))]
+pub(crate) struct Record(pub(crate) [f64; 8]);
+
+/// The strengths of all sources in the sorted order of the cell list, as they are staged.
+#[derive(Clone, Copy)]
+pub(crate) enum SortedStrengths<'a> {
+    /// `f1, f2, f3`.
+    Stokeslet(&'a [Vec<f64>; 3]),
+    /// One [`Record`] per source.
+    Stresslet(&'a [Record]),
+}
+
 /// Staged sources (positions moved by their image shift, strengths) and the pair buffers of one target.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Stage {
     /// Staged positions `x_s - shift`, padded with [`FAR`] to a multiple of [`LANES`].
     pub(crate) pos: [Vec<f64>; 3],
-    /// Staged strengths, `f1, f2, f3` (Stokeslet) and `n1, n2, n3` (stresslet), padded with 0.
-    pub(crate) q: [Vec<f64>; 6],
+    /// Staged strengths of the Stokeslet, `f1, f2, f3` in `q[0..3]`, padded with 0 (the stresslet's
+    /// are in [`Self::rec`]).
+    pub(crate) q: [Vec<f64>; 3],
+    /// The stresslet's staged strengths as records (empty for the Stokeslet), padded with zeros.
+    pub(crate) rec: Vec<Record>,
     /// Separations `r = x_t - x_s` of the pairs within the cutoff in one block (length
     /// `BLOCK + LANES`).
     r: [Vec<f64>; 3],
@@ -41,16 +62,15 @@ impl Stage {
     pub(crate) fn clear(&mut self) {
         self.pos.iter_mut().for_each(Vec::clear);
         self.q.iter_mut().for_each(Vec::clear);
+        self.rec.clear();
     }
 
-    /// Stages the sources `k0..k1` of the sorted arrays `soa` (positions) and `str` (`ncomp` strength
-    /// components), moved by `-shift`.
+    /// Stages the sources `k0..k1` of the sorted positions `soa`, moved by `-shift`, and strengths.
     #[inline]
     pub(crate) fn push_row(
         &mut self,
         soa: &[Vec<f64>; 3],
-        strengths: &[Vec<f64>; 6],
-        ncomp: usize,
+        strengths: SortedStrengths<'_>,
         k0: usize,
         k1: usize,
         shift: [f64; 3],
@@ -59,20 +79,29 @@ impl Stage {
             let s = shift[d];
             self.pos[d].extend(soa[d][k0..k1].iter().map(|&x| x - s));
         }
-        for c in 0..ncomp {
-            self.q[c].extend_from_slice(&strengths[c][k0..k1]);
+        match strengths {
+            SortedStrengths::Stokeslet(f) => {
+                for c in 0..3 {
+                    self.q[c].extend_from_slice(&f[c][k0..k1]);
+                }
+            }
+            SortedStrengths::Stresslet(rec) => self.rec.extend_from_slice(&rec[k0..k1]),
         }
     }
 
     /// Pads the staged arrays to a multiple of [`LANES`] and sizes the pair buffers.
-    pub(crate) fn finish(&mut self, ncomp: usize) {
+    pub(crate) fn finish(&mut self) {
         let n = self.pos[0].len();
         let np = n.div_ceil(LANES) * LANES;
         for d in 0..3 {
             self.pos[d].resize(np, FAR);
         }
-        for c in 0..ncomp {
-            self.q[c].resize(np, 0.0);
+        if self.rec.is_empty() {
+            for c in 0..3 {
+                self.q[c].resize(np, 0.0);
+            }
+        } else {
+            self.rec.resize(np, Record::default());
         }
         if self.r2.len() < BLOCK + LANES {
             for d in 0..3 {
@@ -224,8 +253,9 @@ fn stresslet_scalar(st: &Stage, n: usize, k0: usize, k: &PairKernel<'_>) -> [f64
         }
         let j = k0 + st.idx[p] as usize;
         let r = [st.r[0][p], st.r[1][p], st.r[2][p]];
-        let f = [st.q[0][j], st.q[1][j], st.q[2][j]];
-        let nv = [st.q[3][j], st.q[4][j], st.q[5][j]];
+        let q = &st.rec[j].0;
+        let f = [q[0], q[1], q[2]];
+        let nv = [q[3], q[4], q[5]];
         let rn = r2.sqrt();
         let ir = 1.0 / rn;
         let (ct, d) = k.table.eval(rn);
@@ -248,21 +278,19 @@ mod avx512 {
 
     use std::arch::x86_64::{
         __m256i, __m512d, __mmask8, __mmask16, _CMP_GT_OQ, _CMP_LE_OQ, _CMP_LT_OQ,
-        _mm256_add_epi32, _mm256_max_epi32, _mm256_min_epi32, _mm256_mullo_epi32,
-        _mm256_set1_epi32, _mm256_setzero_si256, _mm256_storeu_si256, _mm512_add_epi32,
-        _mm512_add_pd, _mm512_castsi512_si256, _mm512_cmp_pd_mask, _mm512_cvtepi32_pd,
-        _mm512_cvttpd_epi32, _mm512_div_pd, _mm512_fmadd_pd, _mm512_i32gather_pd, _mm512_loadu_pd,
-        _mm512_mask_add_pd, _mm512_mask_cmp_pd_mask, _mm512_mask3_fmadd_pd,
-        _mm512_maskz_compress_epi32, _mm512_maskz_loadu_epi32, _mm512_mul_pd, _mm512_reduce_add_pd,
-        _mm512_set1_epi32, _mm512_set1_pd, _mm512_setr_epi32, _mm512_setzero_pd, _mm512_sqrt_pd,
-        _mm512_sub_pd,
+        _mm256_max_epi32, _mm256_min_epi32, _mm256_set1_epi32, _mm256_setzero_si256,
+        _mm256_storeu_si256, _mm512_add_epi32, _mm512_add_pd, _mm512_castsi512_si256,
+        _mm512_cmp_pd_mask, _mm512_cvtepi32_pd, _mm512_cvttpd_epi32, _mm512_div_pd,
+        _mm512_fmadd_pd, _mm512_i32gather_pd, _mm512_loadu_pd, _mm512_mask_add_pd,
+        _mm512_mask_cmp_pd_mask, _mm512_mask3_fmadd_pd, _mm512_maskz_compress_epi32,
+        _mm512_maskz_loadu_epi32, _mm512_mul_pd, _mm512_permutex2var_pd, _mm512_reduce_add_pd,
+        _mm512_set1_epi32, _mm512_set1_pd, _mm512_setr_epi32, _mm512_setr_epi64, _mm512_setzero_pd,
+        _mm512_shuffle_f64x2, _mm512_sqrt_pd, _mm512_sub_pd, _mm512_unpackhi_pd,
+        _mm512_unpacklo_pd,
     };
 
     use super::{LANES, PairKernel, Stage};
-    use crate::kernels::radial::DEGREE;
-
-    /// Coefficients per table interval (both factors interleaved).
-    const NCOEF: i32 = 2 * (DEGREE as i32 + 1);
+    use crate::kernels::radial::{DEGREE, STRIDE};
 
     /// [`super::filter_scalar`] with 8 lanes.
     ///
@@ -360,6 +388,12 @@ mod avx512 {
     /// `(1/|r|, f0(|r|), f1(|r|))` of the table at `r2 = |r|^2` (lanes with `r2 = 0` give `1/0` and
     /// are masked out by the caller).
     ///
+    /// Each lane's interval coefficients are loaded as two aligned 8-lane rows (the table's
+    /// [`STRIDE`] layout) and transposed in registers ([`transpose8`]), instead of one gather per
+    /// coefficient: 16 loads and 48 shuffles against 14 gathers of 8 lanes, which cost about one cycle
+    /// per element on this machine's CPU. The Horner steps are the same operations on the same
+    /// coefficients as before, so the results are unchanged bit for bit.
+    ///
     /// # Safety
     /// AVX-512F.
     #[target_feature(enable = "avx512f,avx2,fma")]
@@ -379,24 +413,66 @@ mod avx512 {
             _mm512_add_pd(t, t),
             _mm512_add_pd(_mm512_add_pd(fi, fi), _mm512_set1_pd(1.0)),
         );
-        let base = _mm256_mullo_epi32(i, _mm256_set1_epi32(NCOEF));
-        // SAFETY: 0 <= i <= last, so base + c <= last * NCOEF + NCOEF - 1 < coef.len() for every
-        // c < NCOEF read below (`RadialTable::raw`: `coef.len() == (last + 1) * NCOEF`).
-        unsafe {
-            let g = |c: i32| {
-                _mm512_i32gather_pd::<8>(
-                    _mm256_add_epi32(base, _mm256_set1_epi32(c)),
-                    coef.as_ptr(),
-                )
+        let mut iv = [0i32; LANES];
+        // SAFETY: `iv` holds 8 i32 = 32 bytes, the width of the unaligned store.
+        unsafe { _mm256_storeu_si256(iv.as_mut_ptr() as *mut __m256i, i) };
+        // SAFETY: 0 <= iv[l] <= last, so the rows at iv[l] * STRIDE and iv[l] * STRIDE + 8 end at
+        // (last + 1) * STRIDE = coef.len() (`RadialTable::raw`).
+        let (a, b) = unsafe {
+            let row = |l: usize, h: usize| {
+                _mm512_loadu_pd(coef.as_ptr().add(iv[l] as usize * STRIDE + 8 * h))
             };
-            let mut p0 = g(2 * DEGREE as i32);
-            let mut p1 = g(2 * DEGREE as i32 + 1);
-            for c in (0..DEGREE as i32).rev() {
-                p0 = _mm512_fmadd_pd(p0, u, g(2 * c));
-                p1 = _mm512_fmadd_pd(p1, u, g(2 * c + 1));
-            }
-            (ir, p0, p1)
+            (
+                transpose8(std::array::from_fn(|l| row(l, 0))),
+                transpose8(std::array::from_fn(|l| row(l, 1))),
+            )
+        };
+        // coefficient j of factor f is column 2 j + f of the interval: of `a` for 2 j + f < 8
+        let col = |c: usize| if c < LANES { a[c] } else { b[c - LANES] };
+        let mut p0 = col(2 * DEGREE);
+        let mut p1 = col(2 * DEGREE + 1);
+        for c in (0..DEGREE).rev() {
+            p0 = _mm512_fmadd_pd(p0, u, col(2 * c));
+            p1 = _mm512_fmadd_pd(p1, u, col(2 * c + 1));
         }
+        (ir, p0, p1)
+    }
+
+    /// The transpose of the 8 x 8 matrix whose rows are `r`: element `l` of the result's vector `c` is
+    /// element `c` of `r[l]` (8 unpacks, 8 two-source permutes, 8 128-bit lane shuffles).
+    ///
+    /// # Safety
+    /// AVX-512F.
+    #[target_feature(enable = "avx512f,avx2,fma")]
+    #[inline]
+    unsafe fn transpose8(r: [__m512d; 8]) -> [__m512d; 8] {
+        // t[2p] = (r[2p][0], r[2p+1][0], r[2p][2], r[2p+1][2], .. 4 .., .. 6 ..); t[2p+1] the odd columns
+        let t: [__m512d; 8] = std::array::from_fn(|j| {
+            let (x, y) = (r[j & !1], r[j | 1]);
+            if j % 2 == 0 {
+                _mm512_unpacklo_pd(x, y)
+            } else {
+                _mm512_unpackhi_pd(x, y)
+            }
+        });
+        // v[4h + 2o + s]: rows 4h..4h+4 of columns (2s + o, 2s + o + 4)
+        let lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
+        let hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+        let v: [__m512d; 8] = std::array::from_fn(|j| {
+            let (h, o, s) = (j / 4, (j / 2) % 2, j % 2);
+            let (x, y) = (t[4 * h + o], t[4 * h + 2 + o]);
+            _mm512_permutex2var_pd(x, if s == 0 { lo } else { hi }, y)
+        });
+        // column c = 2s + o + 4e: the lower (e = 0) or upper (e = 1) halves of v[2o + s] and v[4 + 2o + s]
+        std::array::from_fn(|c| {
+            let (e, s, o) = (c / 4, (c / 2) % 2, c % 2);
+            let (x, y) = (v[2 * o + s], v[4 + 2 * o + s]);
+            if e == 0 {
+                _mm512_shuffle_f64x2::<0b01_00_01_00>(x, y)
+            } else {
+                _mm512_shuffle_f64x2::<0b11_10_11_10>(x, y)
+            }
+        })
     }
 
     /// Horizontal sums of three accumulators.
@@ -464,7 +540,7 @@ mod avx512 {
     /// [`super::stresslet_scalar`] with 8 lanes.
     ///
     /// # Safety
-    /// AVX-512F and FMA; `n` pairs filled by [`filter`] on `st`, six staged strength components.
+    /// AVX-512F and FMA; `n` pairs filled by [`filter`] on `st`, the stresslet staged as records.
     #[target_feature(enable = "avx512f,avx2,fma")]
     pub(super) unsafe fn stresslet(
         st: &Stage,
@@ -477,12 +553,20 @@ mod avx512 {
         let thr2 = _mm512_set1_pd(k.thr2);
         let mut p = 0;
         while p < n {
-            // SAFETY: as in `stokeslet`; the six strength arrays have the staged length.
+            // SAFETY: p < n; each valid lane's index is below k1 - k0 (the filter's ramp) and the
+            // invalid lanes' is 0 (a staged entry, n > 0), so the position gathers and the record
+            // loads at base k0 stay below k1 <= the staged length of `pos` and `rec`
+            // (`Stage::finish`); `iv` holds 8 i32, the width of the store.
             unsafe {
                 let (valid, r, r2, idx) = load_pairs(st, t, k0, p, n);
-                let g = |c: usize| _mm512_i32gather_pd::<8>(idx, st.q[c].as_ptr().add(k0));
-                let f = [g(0), g(1), g(2)];
-                let nv = [g(3), g(4), g(5)];
+                let mut iv = [0i32; LANES];
+                _mm256_storeu_si256(iv.as_mut_ptr() as *mut __m256i, idx);
+                let rec = st.rec.as_ptr().add(k0) as *const f64;
+                let c = transpose8(std::array::from_fn(|l| {
+                    _mm512_loadu_pd(rec.add(8 * iv[l] as usize))
+                }));
+                let f = [c[0], c[1], c[2]];
+                let nv = [c[3], c[4], c[5]];
                 let pair = _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(valid, r2, thr2);
                 let (ir, ct, d) = radial(k, r2);
                 let ir2 = _mm512_mul_pd(ir, ir);

@@ -14,7 +14,7 @@
 
 use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSliceMut};
 
-use super::pair_sums::{PairKernel, Stage, avx512_available};
+use super::pair_sums::{PairKernel, Record, SortedStrengths, Stage, avx512_available};
 use crate::direct::COINCIDENT_FRACTION;
 use crate::kernels::radial::RadialTable;
 use crate::kernels::stokeslet;
@@ -232,26 +232,32 @@ impl CellList {
             + self.cells.capacity() * 4
     }
 
-    /// Copies the strengths into cell order, into `soa` (`f1, f2, f3, n1, n2, n3`).
-    fn load_strengths(&self, st: Strengths<'_>, soa: &mut [Vec<f64>; 6]) {
+    /// Copies the strengths into cell order: the Stokeslet's into `soa` (`f1, f2, f3`), the
+    /// stresslet's into `rec` (records `[f1, f2, f3, n1, n2, n3, 0, 0]`, staged as they are).
+    fn load_strengths(&self, st: Strengths<'_>, soa: &mut [Vec<f64>; 3], rec: &mut Vec<Record>) {
         let n = self.index.len();
         let idx = &self.index;
-        let ncomp = match st {
-            Strengths::Stokeslet(_) => 3,
-            Strengths::Stresslet(..) => 6,
-        };
-        for (c, v) in soa[..ncomp].iter_mut().enumerate() {
-            v.resize(n, 0.0);
-            let src = match (st, c) {
-                (Strengths::Stokeslet(f), _) | (Strengths::Stresslet(f, _), 0..=2) => f,
-                (Strengths::Stresslet(_, nr), _) => nr,
-            };
-            let d = c % 3;
-            v.par_chunks_mut(4096).enumerate().for_each(|(b, ch)| {
-                for (k, x) in ch.iter_mut().enumerate() {
-                    *x = src[idx[b * 4096 + k]][d];
+        match st {
+            Strengths::Stokeslet(f) => {
+                for (d, v) in soa.iter_mut().enumerate() {
+                    v.resize(n, 0.0);
+                    v.par_chunks_mut(4096).enumerate().for_each(|(b, ch)| {
+                        for (k, x) in ch.iter_mut().enumerate() {
+                            *x = f[idx[b * 4096 + k]][d];
+                        }
+                    });
                 }
-            });
+            }
+            Strengths::Stresslet(f, nr) => {
+                rec.resize(n, Record::default());
+                rec.par_chunks_mut(4096).enumerate().for_each(|(b, ch)| {
+                    for (k, x) in ch.iter_mut().enumerate() {
+                        let i = idx[b * 4096 + k];
+                        let (f, nr) = (f[i], nr[i]);
+                        *x = Record([f[0], f[1], f[2], nr[0], nr[1], nr[2], 0.0, 0.0]);
+                    }
+                });
+            }
         }
     }
 }
@@ -401,7 +407,10 @@ impl TargetCells {
 /// Scratch of the real-space sum: the strengths in cell order and the results in sorted order.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct RealScratch {
-    strengths: [Vec<f64>; 6],
+    /// The Stokeslet's strengths in cell order.
+    strengths: [Vec<f64>; 3],
+    /// The stresslet's strengths in cell order.
+    records: Vec<Record>,
     res: Vec<[f64; 3]>,
 }
 
@@ -412,6 +421,7 @@ impl RealScratch {
             .iter()
             .map(|v| v.capacity() * 8)
             .sum::<usize>()
+            + self.records.capacity() * std::mem::size_of::<Record>()
             + self.res.capacity() * 24
     }
 }
@@ -441,7 +451,7 @@ pub(crate) fn real_space_sum(
     let (Some(bx), Some(layout)) = (list.bx, list.layout) else {
         return;
     };
-    list.load_strengths(strengths, &mut scratch.strengths);
+    list.load_strengths(strengths, &mut scratch.strengths, &mut scratch.records);
     // targets sorted by cell: the sources' own order, or sorted before
     let (tpos, tstart, tindex): SortedTargets<'_> = match targets {
         None => (&list.pos, &list.start, None),
@@ -462,9 +472,12 @@ pub(crate) fn real_space_sum(
             stresslet,
             simd: simd && avx512_available(),
         },
-        ncomp: if stresslet { 6 } else { 3 },
+        sorted: if stresslet {
+            SortedStrengths::Stresslet(&scratch.records)
+        } else {
+            SortedStrengths::Stokeslet(&scratch.strengths)
+        },
         soa: &list.soa,
-        str: &scratch.strengths,
         start: &list.start,
         tpos,
         tstart,
@@ -502,9 +515,8 @@ struct RowContext<'a> {
     layout: CellLayout,
     rc: f64,
     kernel: PairKernel<'a>,
-    ncomp: usize,
     soa: &'a [Vec<f64>; 3],
-    str: &'a [Vec<f64>; 6],
+    sorted: SortedStrengths<'a>,
     start: &'a [usize],
     tpos: &'a [[f64; 3]],
     tstart: &'a [usize],
@@ -619,16 +631,9 @@ impl RowContext<'_> {
         }
         st.clear();
         for_each_row_box(&self.bx, l, self.rc, [lo, hi], [c0, c1], |r0, r1, shift| {
-            st.push_row(
-                self.soa,
-                self.str,
-                self.ncomp,
-                self.start[r0],
-                self.start[r1],
-                shift,
-            );
+            st.push_row(self.soa, self.sorted, self.start[r0], self.start[r1], shift);
         });
-        st.finish(self.ncomp);
+        st.finish();
         for ix in c0[0]..=c1[0] {
             for iy in c0[1]..=c1[1] {
                 let (t0, t1) = (

@@ -24,6 +24,16 @@ pub const DEGREE: usize = 6;
 /// Interval width in `x = xi r`.
 const WIDTH_X: f64 = 1.0 / 32.0;
 const NC: usize = DEGREE + 1;
+/// Doubles stored per interval: the `2 (DEGREE + 1)` coefficients padded with zeros to two 64-byte rows,
+/// so that the vectorised evaluation loads an interval's coefficients as two aligned 8-lane rows.
+pub const STRIDE: usize = 16;
+const _: () = assert!(2 * NC <= STRIDE);
+
+/// The coefficients of one interval (module docs), aligned to a cache line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+struct Interval([f64; STRIDE]);
+const _: () = assert!(std::mem::size_of::<Interval>() == STRIDE * 8);
 
 /// Two radial factors `(f0(r), f1(r))` tabulated as piecewise polynomials on `[0, r_max]` (module docs).
 #[derive(Clone, Debug, PartialEq)]
@@ -32,8 +42,9 @@ pub struct RadialTable {
     inv_h: f64,
     /// Largest tabulated interval index.
     last: usize,
-    /// Per interval, the coefficients interleaved `[f0_0, f1_0, f0_1, f1_1, ...]` of powers of `u`.
-    coef: Vec<[f64; 2 * NC]>,
+    /// Per interval, the coefficients interleaved `[f0_0, f1_0, f0_1, f1_1, ...]` of powers of `u`,
+    /// padded with zeros to [`STRIDE`].
+    coef: Vec<Interval>,
 }
 
 impl RadialTable {
@@ -59,7 +70,7 @@ impl RadialTable {
                 let centre = (i as f64 + 0.5) * h;
                 let vals: [[f64; 2]; NC] =
                     std::array::from_fn(|j| f((centre + 0.5 * h * nodes[j]).max(0.0)));
-                let mut out = [0.0; 2 * NC];
+                let mut out = [0.0; STRIDE];
                 for c in 0..2 {
                     // Chebyshev coefficients by the discrete orthogonality at the nodes
                     let mut cheb = [0.0; NC];
@@ -79,7 +90,7 @@ impl RadialTable {
                         }
                     }
                 }
-                out
+                Interval(out)
             })
             .collect();
         RadialTable {
@@ -109,10 +120,18 @@ impl RadialTable {
     }
 
     /// The table as stored, for vectorised evaluation: the coefficients of all intervals flattened
-    /// (`2 (DEGREE + 1)` per interval, interleaved as in [`Self::eval`], length `(last + 1) 2 (DEGREE + 1)`),
-    /// `1/width` of an interval in `r`, and the largest interval index `last`.
+    /// ([`STRIDE`] per interval, interleaved as in [`Self::eval`] and padded with zeros, length
+    /// `(last + 1) STRIDE`, the start of each interval aligned to 64 bytes), `1/width` of an interval in
+    /// `r`, and the largest interval index `last`.
     pub fn raw(&self) -> (&[f64], f64, usize) {
-        (self.coef.as_flattened(), self.inv_h, self.last)
+        // SAFETY: `Interval` is `repr(C)` around `[f64; STRIDE]` with alignment 64 and size
+        // `STRIDE * 8 = 128`, a multiple of its alignment, so the intervals of the vector are laid out
+        // back to back without padding: `len * STRIDE` initialised, properly aligned `f64`s starting
+        // at the vector's pointer, borrowed for the lifetime of `&self`.
+        let flat = unsafe {
+            std::slice::from_raw_parts(self.coef.as_ptr() as *const f64, self.coef.len() * STRIDE)
+        };
+        (flat, self.inv_h, self.last)
     }
 
     /// Both factors at `r` in `[0, r_max]` (beyond, the last interval is extrapolated).
@@ -121,7 +140,7 @@ impl RadialTable {
         let t = r * self.inv_h;
         let i = (t as usize).min(self.last);
         let u = 2.0 * t - (2 * i + 1) as f64;
-        let c = &self.coef[i];
+        let c = &self.coef[i].0;
         let (mut p0, mut p1) = (c[2 * DEGREE], c[2 * DEGREE + 1]);
         for k in (0..DEGREE).rev() {
             p0 = p0 * u + c[2 * k];
