@@ -391,28 +391,6 @@ impl DistEwaldPlan {
         )
     }
 
-    /// One part of the sum over the sources of all ranks at this rank's targets (a collective, as
-    /// [`DistEwaldPlan::apply_stokeslet`] / [`DistEwaldPlan::apply_stresslet`]), mirroring
-    /// [`crate::ewald::EwaldPlan::apply_part`]: [`EwaldPart::Real`] is the real-space images within
-    /// `r_c` with the Stokeslet's self term, [`EwaldPart::Fourier`] the k-space sum (with the
-    /// stresslet's `MeanDipole` zero mode when the options ask for it), [`EwaldPart::Total`] both.
-    /// `normals` is required for the stresslet and refused for the Stokeslet. The part must be the
-    /// same on every rank. `Real + Fourier` equals `Total` to round-off (the two parts are added in a
-    /// different order).
-    #[allow(clippy::too_many_arguments)]
-    pub fn apply_part<C: Comm + ?Sized>(
-        &mut self,
-        comm: &C,
-        part: EwaldPart,
-        sources: &[[f64; 3]],
-        forces: &[[f64; 3]],
-        normals: Option<&[[f64; 3]]>,
-        targets: Option<&[[f64; 3]]>,
-        out: &mut [[f64; 3]],
-    ) -> Result<()> {
-        self.apply(comm, part, sources, forces, normals, targets, out)
-    }
-
     fn check_local(
         &self,
         sources: &[[f64; 3]],
@@ -454,8 +432,16 @@ impl DistEwaldPlan {
         Ok(())
     }
 
+    /// One part of the sum over the sources of all ranks at this rank's targets (a collective, as
+    /// [`DistEwaldPlan::apply_stokeslet`] / [`DistEwaldPlan::apply_stresslet`]), mirroring
+    /// [`crate::ewald::EwaldPlan::apply_part`]: [`EwaldPart::Real`] is the real-space images within
+    /// `r_c` with the Stokeslet's self term, [`EwaldPart::Fourier`] the k-space sum (with the
+    /// stresslet's `MeanDipole` zero mode when the options ask for it), [`EwaldPart::Total`] both.
+    /// `normals` is required for the stresslet and refused for the Stokeslet. The part must be the
+    /// same on every rank. `Real + Fourier` equals `Total` to round-off (the two parts are added in a
+    /// different order).
     #[allow(clippy::too_many_arguments)]
-    fn apply<C: Comm + ?Sized>(
+    pub fn apply_part<C: Comm + ?Sized>(
         &mut self,
         comm: &C,
         part: EwaldPart,
@@ -932,6 +918,47 @@ mod tests {
             .collect()
     }
 
+    /// Sources (positions in `[lo, hi)` times the box lengths, forces, normals) and `nt` targets in a
+    /// box of lengths `l`, from `seed`.
+    struct Case {
+        bx: PeriodicBox,
+        x: Vec<[f64; 3]>,
+        f: Vec<[f64; 3]>,
+        nrm: Vec<[f64; 3]>,
+        t: Vec<[f64; 3]>,
+    }
+
+    fn case(l: [f64; 3], seed: u64, n: usize, nt: usize, lo: f64, hi: f64) -> Case {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let x = random(n, l, lo, hi, &mut rng);
+        let f = random(n, [1.0; 3], -1.0, 1.0, &mut rng);
+        let nrm = random(n, [1.0; 3], -1.0, 1.0, &mut rng);
+        let t = random(nt, l, 0.0, 1.0, &mut rng);
+        Case {
+            bx: PeriodicBox::new(l).unwrap(),
+            x,
+            f,
+            nrm,
+            t,
+        }
+    }
+
+    /// The single-node and the distributed plan (tolerance 1e-5) of `kind` for `n` sources and
+    /// `targets`.
+    fn plans(
+        comm: &SerialComm,
+        bx: &PeriodicBox,
+        kind: KernelKind,
+        n: usize,
+        targets: Option<&[[f64; 3]]>,
+    ) -> (EwaldPlan, DistEwaldPlan) {
+        let mut opts = EwaldOptions::new(1e-5, n);
+        opts.n_targets_hint = targets.map(|t| t.len());
+        let serial = EwaldPlan::new(bx, kind, opts.clone()).unwrap();
+        let dist = DistEwaldPlan::new(comm, bx, kind, opts).unwrap();
+        (serial, dist)
+    }
+
     fn rel_diff(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
         let (mut d2, mut b2) = (0.0, 0.0);
         for (x, y) in a.iter().zip(b) {
@@ -947,20 +974,11 @@ mod tests {
     fn one_rank_matches_the_single_node_plan() {
         // Same parameters, so only the order of additions differs (module docs): round-off, ~1e-15.
         let comm = SerialComm::new();
-        let l = [1.0, 2.0, 3.0];
-        let bx = PeriodicBox::new(l).unwrap();
-        let mut rng = ChaCha8Rng::seed_from_u64(5);
         let n = 3000;
-        let x = random(n, l, -0.3, 1.3, &mut rng);
-        let f = random(n, [1.0; 3], -1.0, 1.0, &mut rng);
-        let nrm = random(n, [1.0; 3], -1.0, 1.0, &mut rng);
-        let t = random(1001, l, 0.0, 1.0, &mut rng);
+        let Case { bx, x, f, nrm, t } = case([1.0, 2.0, 3.0], 5, n, 1001, -0.3, 1.3);
         for kind in [KernelKind::Stokeslet, KernelKind::Stresslet] {
             for targets in [None, Some(t.as_slice())] {
-                let mut opts = EwaldOptions::new(1e-5, n);
-                opts.n_targets_hint = targets.map(|t| t.len());
-                let mut serial = EwaldPlan::new(&bx, kind, opts.clone()).unwrap();
-                let mut dist = DistEwaldPlan::new(&comm, &bx, kind, opts).unwrap();
+                let (mut serial, mut dist) = plans(&comm, &bx, kind, n, targets);
                 assert_eq!(serial.params().grid, dist.params().grid);
                 let nt = targets.map_or(n, |t| t.len());
                 let (mut a, mut b) = (vec![[0.0; 3]; nt], vec![[0.0; 3]; nt]);
@@ -991,20 +1009,11 @@ mod tests {
         // single-node plan's part with the same parameters as in `one_rank_matches_the_single_node_plan`
         // (1e-12; relative to the part itself).
         let comm = SerialComm::new();
-        let l = [1.0, 1.5, 1.0];
-        let bx = PeriodicBox::new(l).unwrap();
-        let mut rng = ChaCha8Rng::seed_from_u64(11);
         let n = 2000;
-        let x = random(n, l, -0.2, 1.2, &mut rng);
-        let f = random(n, [1.0; 3], -1.0, 1.0, &mut rng);
-        let nrm = random(n, [1.0; 3], -1.0, 1.0, &mut rng);
-        let t = random(501, l, 0.0, 1.0, &mut rng);
+        let Case { bx, x, f, nrm, t } = case([1.0, 1.5, 1.0], 11, n, 501, -0.2, 1.2);
         for kind in [KernelKind::Stokeslet, KernelKind::Stresslet] {
             for targets in [None, Some(t.as_slice())] {
-                let mut opts = EwaldOptions::new(1e-5, n);
-                opts.n_targets_hint = targets.map(|t| t.len());
-                let mut serial = EwaldPlan::new(&bx, kind, opts.clone()).unwrap();
-                let mut dist = DistEwaldPlan::new(&comm, &bx, kind, opts).unwrap();
+                let (mut serial, mut dist) = plans(&comm, &bx, kind, n, targets);
                 let normals = (kind == KernelKind::Stresslet).then_some(nrm.as_slice());
                 let nt = targets.map_or(n, |t| t.len());
                 let mut got = Vec::new();

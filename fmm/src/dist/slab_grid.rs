@@ -19,7 +19,7 @@
 use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSliceMut};
 
 use super::fft3d::RealLayout;
-use crate::ewald::spread::{GridGeometry, PointWeights, wide_available};
+use crate::ewald::spread::{GridGeometry, PointWeights, sorted_weights};
 use crate::ewald::window::Window;
 use crate::periodic_box::PeriodicBox;
 
@@ -174,89 +174,11 @@ pub(crate) fn slab_weights(
     }
     pw.base.resize(n, [0; 3]);
     pw.w.resize(n * 3 * p, 0.0);
-    let order = &pw.order;
-    let wide = wide_available();
-    pw.base
-        .par_chunks_mut(1024)
-        .zip(pw.w.par_chunks_mut(1024 * 3 * p))
-        .enumerate()
-        .for_each(|(c, (bch, wch))| {
-            let ch = SlabWeightChunk {
-                lo: &lo,
-                win,
-                points,
-                order: &order[c * 1024..c * 1024 + bch.len()],
-            };
-            macro_rules! dispatch {
-                ($($p:literal),*) => {
-                    match p {
-                        $($p => {
-                            #[cfg(target_arch = "x86_64")]
-                            if wide {
-                                // SAFETY: `wide` is true only when the CPU has AVX-512F, AVX2 and
-                                // FMA (`wide_available`), the target features of
-                                // `slab_weights_chunk_wide`, whose body is safe code.
-                                unsafe { slab_weights_chunk_wide::<$p, _>(&ch, bch, wch) };
-                                return;
-                            }
-                            let _ = wide;
-                            slab_weights_chunk::<$p, _>(&ch, bch, wch);
-                        })*
-                        _ => unreachable!("support checked at plan time"),
-                    }
-                };
-            }
-            dispatch!(3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16);
-        });
-}
-
-/// What the window weights of one chunk of sorted points read ([`slab_weights`]).
-struct SlabWeightChunk<'a, L> {
-    /// `(first support index in local padded coordinates, first support index, t)` of a point per
-    /// dimension.
-    lo: &'a L,
-    win: &'a Window,
-    points: &'a [[f64; 3]],
-    /// Original indices of the chunk's sorted points.
-    order: &'a [u32],
-}
-
-/// [`slab_weights_chunk`] compiled for AVX-512.
-///
-/// # Safety
-/// The CPU must support AVX-512F, AVX2 and FMA.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn slab_weights_chunk_wide<const P: usize, L>(
-    ch: &SlabWeightChunk<'_, L>,
-    base: &mut [[u32; 3]],
-    w: &mut [f64],
-) where
-    L: Fn([f64; 3], usize) -> (i64, i64, f64),
-{
-    slab_weights_chunk::<P, L>(ch, base, w)
-}
-
-/// The local first support points `base` and the `3 P` weights `w` of the chunk's points, by
-/// [`Window::weights_row`] (bit for bit [`Window::psi`] at each support point, vectorised over it), as
-/// the single-node `PointWeights::compute` does.
-#[inline(always)]
-fn slab_weights_chunk<const P: usize, L>(
-    ch: &SlabWeightChunk<'_, L>,
-    base: &mut [[u32; 3]],
-    w: &mut [f64],
-) where
-    L: Fn([f64; 3], usize) -> (i64, i64, f64),
-{
-    for ((b, &o), ws) in base.iter_mut().zip(ch.order).zip(w.chunks_exact_mut(3 * P)) {
-        let x = ch.points[o as usize];
-        for d in 0..3 {
-            let (local, i0, t) = (ch.lo)(x, d);
-            b[d] = local as u32;
-            let row: &mut [f64; P] = (&mut ws[d * P..(d + 1) * P]).try_into().unwrap();
-            ch.win.weights_row::<P>(i0 as f64, t, row);
-        }
-    }
+    let first = |x: [f64; 3], d: usize| {
+        let (local, i0, t) = lo(x, d);
+        (local as u32, i0 as f64, t)
+    };
+    sorted_weights(p, win, points, &pw.order, &first, &mut pw.base, &mut pw.w);
 }
 
 /// Folds the y and z padding of every padded plane of `grid` (planes of `g.plane()` values) back onto the

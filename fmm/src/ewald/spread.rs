@@ -129,41 +129,24 @@ impl PointWeights {
         }
         self.base.resize(n, [0; 3]);
         self.w.resize(n * 3 * p, 0.0);
-        let order = &self.order;
-        let wide = wide_available();
-        self.base
-            .par_chunks_mut(1024)
-            .zip(self.w.par_chunks_mut(1024 * 3 * p))
-            .enumerate()
-            .for_each(|(c, (bch, wch))| {
-                let ch = WeightChunk {
-                    bx,
-                    g,
-                    win,
-                    points,
-                    order: &order[c * 1024..c * 1024 + bch.len()],
-                };
-                macro_rules! dispatch {
-                    ($($p:literal),*) => {
-                        match p {
-                            $($p => {
-                                #[cfg(target_arch = "x86_64")]
-                                if wide {
-                                    // SAFETY: `wide` is true only when the CPU has AVX-512F, AVX2
-                                    // and FMA (`wide_available`), the target features of
-                                    // `weights_chunk_wide`, whose body is safe code.
-                                    unsafe { weights_chunk_wide::<$p>(&ch, bch, wch) };
-                                    return;
-                                }
-                                let _ = wide;
-                                weights_chunk::<$p>(&ch, bch, wch);
-                            })*
-                            _ => unreachable!("support checked at plan time"),
-                        }
-                    };
-                }
-                dispatch!(3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16);
-            });
+        let half = 0.5 * p as f64;
+        let first = |x: [f64; 3], d: usize| {
+            let mut t = x[d].rem_euclid(bx.lengths[d]) / g.h[d];
+            if t >= g.m[d] as f64 {
+                t -= g.m[d] as f64;
+            }
+            let i0 = (t - half).ceil();
+            ((i0 as i64 + g.off as i64) as u32, i0, t)
+        };
+        sorted_weights(
+            p,
+            win,
+            points,
+            &self.order,
+            &first,
+            &mut self.base,
+            &mut self.w,
+        );
     }
 
     /// Number of points.
@@ -186,10 +169,62 @@ impl PointWeights {
     }
 }
 
-/// What the weights of one chunk of sorted points read.
-struct WeightChunk<'a> {
-    bx: &'a PeriodicBox,
-    g: &'a GridGeometry,
+/// The first support points `base` and the `3 P` weights `w` (x, y, z) of the sorted points `order`
+/// (original indices into `points`), in parallel over chunks of 1024 points, for support `p`:
+/// `first(x, d)` gives a point's stored first support index in dimension `d` (in the padded grid's
+/// coordinates of the caller), its first support index `i0` and its position `t` in grid spacings, and
+/// the weights are `psi((i0 + j - t)/(P/2))`, `j < P` ([`Window::weights_row`], vectorised over `j`,
+/// in an AVX-512 build where the CPU has it). Shared by [`PointWeights::compute`] and the slab
+/// decomposition's weights (`crate::dist::slab_grid`).
+pub(crate) fn sorted_weights<L>(
+    p: usize,
+    win: &Window,
+    points: &[[f64; 3]],
+    order: &[u32],
+    first: &L,
+    base: &mut [[u32; 3]],
+    w: &mut [f64],
+) where
+    L: Fn([f64; 3], usize) -> (u32, f64, f64) + Sync,
+{
+    let wide = wide_available();
+    base.par_chunks_mut(1024)
+        .zip(w.par_chunks_mut(1024 * 3 * p))
+        .enumerate()
+        .for_each(|(c, (bch, wch))| {
+            let ch = WeightChunk {
+                first,
+                win,
+                points,
+                order: &order[c * 1024..c * 1024 + bch.len()],
+            };
+            macro_rules! dispatch {
+                ($($p:literal),*) => {
+                    match p {
+                        $($p => {
+                            #[cfg(target_arch = "x86_64")]
+                            if wide {
+                                // SAFETY: `wide` is true only when the CPU has AVX-512F, AVX2 and
+                                // FMA (`wide_available`), the target features of
+                                // `weights_chunk_wide`, whose body is safe code.
+                                unsafe { weights_chunk_wide::<$p, L>(&ch, bch, wch) };
+                                return;
+                            }
+                            let _ = wide;
+                            weights_chunk::<$p, L>(&ch, bch, wch);
+                        })*
+                        _ => unreachable!("support checked at plan time"),
+                    }
+                };
+            }
+            dispatch!(3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16);
+        });
+}
+
+/// What the weights of one chunk of sorted points read ([`sorted_weights`]).
+struct WeightChunk<'a, L> {
+    /// `(stored first support index, first support index i0, t)` of a point per dimension.
+    first: &'a L,
     win: &'a Window,
     points: &'a [[f64; 3]],
     /// Original indices of the chunk's sorted points.
@@ -202,31 +237,28 @@ struct WeightChunk<'a> {
 /// The CPU must support AVX-512F, AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx2,fma")]
-unsafe fn weights_chunk_wide<const P: usize>(
-    ch: &WeightChunk<'_>,
+unsafe fn weights_chunk_wide<const P: usize, L>(
+    ch: &WeightChunk<'_, L>,
     base: &mut [[u32; 3]],
     w: &mut [f64],
-) {
-    weights_chunk::<P>(ch, base, w)
+) where
+    L: Fn([f64; 3], usize) -> (u32, f64, f64),
+{
+    weights_chunk::<P, L>(ch, base, w)
 }
 
-/// The first support points `base` and the `3 P` weights `w` of the chunk's points: per dimension,
-/// the point at `t` grid spacings (wrapped into `[0, m)`) has its first support point at
-/// `i0 = ceil(t - P/2)` and the weights `psi((i0 + j - t)/(P/2))`, `j < P`
-/// ([`Window::weights_row`], vectorised over `j`).
+/// The first support points `base` and the `3 P` weights `w` of the chunk's points
+/// ([`sorted_weights`]).
 #[inline(always)]
-fn weights_chunk<const P: usize>(ch: &WeightChunk<'_>, base: &mut [[u32; 3]], w: &mut [f64]) {
-    let g = ch.g;
-    let half = 0.5 * P as f64;
+fn weights_chunk<const P: usize, L>(ch: &WeightChunk<'_, L>, base: &mut [[u32; 3]], w: &mut [f64])
+where
+    L: Fn([f64; 3], usize) -> (u32, f64, f64),
+{
     for ((b, &o), ws) in base.iter_mut().zip(ch.order).zip(w.chunks_exact_mut(3 * P)) {
         let x = ch.points[o as usize];
         for d in 0..3 {
-            let mut t = x[d].rem_euclid(ch.bx.lengths[d]) / g.h[d];
-            if t >= g.m[d] as f64 {
-                t -= g.m[d] as f64;
-            }
-            let i0 = (t - half).ceil();
-            b[d] = (i0 as i64 + g.off as i64) as u32;
+            let (bd, i0, t) = (ch.first)(x, d);
+            b[d] = bd;
             let row: &mut [f64; P] = (&mut ws[d * P..(d + 1) * P]).try_into().unwrap();
             ch.win.weights_row::<P>(i0, t, row);
         }
