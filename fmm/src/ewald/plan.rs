@@ -586,20 +586,40 @@ impl EwaldPlan {
                 // then the x transforms of both line by line chunk, scaled straight into the three
                 // velocity spectra `b[0..3]` (written by the first pair), so that no dipole spectrum
                 // is stored whole
+                // the six components in the sorted order, loaded in one parallel pass (one random
+                // access to the forces and normals per point instead of six)
+                let t = Instant::now();
+                self.qbuf.resize(6 * ns, 0.0);
+                {
+                    let mut comps: Vec<&mut [f64]> = self.qbuf.chunks_mut(ns).collect();
+                    let [c0, c1, c2, c3, c4, c5] = &mut comps[..] else {
+                        unreachable!("six chunks of ns")
+                    };
+                    c0.par_chunks_mut(LOAD_CHUNK)
+                        .zip(c1.par_chunks_mut(LOAD_CHUNK))
+                        .zip(c2.par_chunks_mut(LOAD_CHUNK))
+                        .zip(c3.par_chunks_mut(LOAD_CHUNK))
+                        .zip(c4.par_chunks_mut(LOAD_CHUNK))
+                        .zip(c5.par_chunks_mut(LOAD_CHUNK))
+                        .zip(src_w.order.par_chunks(LOAD_CHUNK))
+                        .for_each(|((((((a0, a1), a2), a3), a4), a5), ord)| {
+                            for (k, &o) in ord.iter().enumerate() {
+                                let o = o as usize;
+                                let q = stresslet::symmetric_dipole(forces[o], n[o]);
+                                a0[k] = q[0];
+                                a1[k] = q[1];
+                                a2[k] = q[2];
+                                a3[k] = q[3];
+                                a4[k] = q[4];
+                                a5[k] = q[5];
+                            }
+                        });
+                }
+                tm.spreading += t.elapsed().as_secs_f64();
                 for (p, pair) in [[0usize, 1], [2, 3], [4, 5]].iter().enumerate() {
                     for (j, &c) in pair.iter().enumerate() {
                         let t = Instant::now();
-                        self.qbuf.resize(ns, 0.0);
-                        self.qbuf
-                            .par_chunks_mut(LOAD_CHUNK)
-                            .zip(src_w.order.par_chunks(LOAD_CHUNK))
-                            .for_each(|(q, ord)| {
-                                for (q, &o) in q.iter_mut().zip(ord) {
-                                    let o = o as usize;
-                                    *q = stresslet::symmetric_dipole(forces[o], n[o])[c];
-                                }
-                            });
-                        spread(&g, src_w, &self.qbuf[..ns], &mut self.real);
+                        spread(&g, src_w, &self.qbuf[c * ns..(c + 1) * ns], &mut self.real);
                         fold(&g, &mut self.real);
                         tm.spreading += t.elapsed().as_secs_f64();
                         let t = Instant::now();
