@@ -1,6 +1,8 @@
 //! One single-layer evaluation of the free-space run operator (`scene::free_space::FreeSpaceDirect`) on
 //! a sphere capsule of radius 1 at mesh levels 3, 4, 5, with the direct and the fast far field: setup and
-//! apply, wall and CPU seconds (CPU from `/proc/self/stat`), and the RMS relative difference of the two.
+//! apply, wall and CPU seconds (CPU from `/proc/self/stat`), and the RMS relative difference of the two;
+//! then the fast operator of the capsule moved a little with the first one's plan re-bound to it
+//! (`FreeSpaceDirect::with_cached_plan`, row `Reused`), as in the next evaluation of a run.
 //!
 //! `cargo run --release --example free_space_far_field [-- TOLERANCE [LEVELS...]]` (default 1e-3, the
 //! capsule runs' quadrature tolerance, levels 3 4 5); `FS_TRACE=1` logs the plan's choice and phases.
@@ -80,6 +82,36 @@ fn main() {
                 "{level:5} {n:8} {:6} {ws:10.3} {cs:9.2} {wa:10.3} {ca:9.2} {e}",
                 format!("{:?}", op.far_field())
             );
+            if far == FarField::Fast {
+                // the next evaluation of a run: the capsule deformed a little (x 0.1 % shorter, the
+                // planning box unchanged), the plan re-bound to it
+                let mut moved = mesh.clone();
+                for p in moved.vertices.iter_mut() {
+                    p[0] *= 0.999;
+                }
+                let g2 = Geometry::new(&[&moved]).expect("geometry");
+                let (w0, c0) = (Instant::now(), cpu_seconds());
+                let op2 = FreeSpaceDirect::with_cached_plan(
+                    &g2,
+                    &near,
+                    &[false],
+                    FarField::Fast,
+                    op.into_plan(),
+                );
+                let (ws, cs) = (w0.elapsed().as_secs_f64(), cpu_seconds() - c0);
+                let mut out = vec![[0.0; 3]; n];
+                let (w1, c1) = (Instant::now(), cpu_seconds());
+                op2.single_layer(&f, &[1.0], &mut out);
+                let (wa, ca) = (w1.elapsed().as_secs_f64(), cpu_seconds() - c1);
+                println!(
+                    "{level:5} {n:8} {:6} {ws:10.3} {cs:9.2} {wa:10.3} {ca:9.2} (moved capsule)",
+                    if op2.fast_plan_reused() {
+                        "Reused"
+                    } else {
+                        "Fast"
+                    }
+                );
+            }
         }
     }
 }

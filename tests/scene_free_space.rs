@@ -196,3 +196,77 @@ fn fast_far_field_matches_the_direct_one_on_a_level_3_capsule() {
         }
     }
 }
+
+/// A cached fast plan re-bound to a moved geometry ([`FreeSpaceDirect::with_cached_plan`]) gives bit for
+/// bit the single layer of a plan made anew for it (the plan's parameters depend on the planning box's
+/// sides and the geometry alone), and the result is within the plan's tolerance of the direct far field
+/// as in the test above. A level-3 capsule (642 vertices) is deformed by 1 % (`x -> 0.99 x + 0.01 y`)
+/// and translated (the planning box's sides are unchanged, which the test checks); a deformation that changes
+/// a side makes a new plan.
+#[test]
+fn a_cached_fast_plan_equals_a_new_one_on_a_moved_capsule() {
+    use hemobim::scene::free_space::planning_box;
+    let tol = 1e-3;
+    let near = NearField::from_tolerance(tol).unwrap();
+    let a = icosphere(3, 1.0).unwrap();
+    let ga = Geometry::new(&[&a]).unwrap();
+    let first = FreeSpaceDirect::with_far_field(&ga, &near, &[false], FarField::Fast);
+    assert!(!first.fast_plan_reused());
+    // x -> stretch x + shear y + shift, y -> y + shift
+    let sheared = |stretch: f64, shear: f64, shift: f64| {
+        let mut b = a.clone();
+        for p in b.vertices.iter_mut() {
+            p[0] = stretch * p[0] + shear * p[1] + shift;
+            p[1] += shift;
+        }
+        Geometry::new(&[&b]).unwrap()
+    };
+    let sides = |g: &Geometry| {
+        let (lo, hi) = planning_box(&g.positions, &g.positions);
+        [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]]
+    };
+    // a shift by a multiple of the quantum (1/16 or 1/8 for sides near 2) keeps the box's sides
+    let gb = sheared(0.99, 0.01, 0.125);
+    assert_eq!(sides(&ga), sides(&gb));
+    let n = gb.n_vertices();
+    let f = random_field(n, 7);
+    let cached =
+        FreeSpaceDirect::with_cached_plan(&gb, &near, &[false], FarField::Fast, first.into_plan());
+    assert!(cached.fast_plan_reused());
+    let fresh = FreeSpaceDirect::with_far_field(&gb, &near, &[false], FarField::Fast);
+    let direct = FreeSpaceDirect::with_far_field(&gb, &near, &[false], FarField::Direct);
+    let (mut yc, mut yf, mut yd) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
+    cached.single_layer(&f, &[1.0], &mut yc);
+    fresh.single_layer(&f, &[1.0], &mut yf);
+    direct.single_layer(&f, &[1.0], &mut yd);
+    assert!(
+        yc.iter()
+            .flatten()
+            .zip(yf.iter().flatten())
+            .all(|(x, y)| x.to_bits() == y.to_bits()),
+        "the re-bound plan differs from a new one"
+    );
+    let (mut e, mut s) = (0.0, 0.0);
+    for (x, y) in yc.iter().flatten().zip(yd.iter().flatten()) {
+        e += (x - y).powi(2);
+        s += y * y;
+    }
+    let e = (e / s).sqrt();
+    assert!(e <= FAST_TOLERANCE_RATIO * tol, "RMS relative {e:e}");
+    // a 30 % stretch changes the box: a new plan, still right
+    let gc = sheared(1.3, 0.0, 0.0);
+    assert_ne!(sides(&ga), sides(&gc));
+    let again =
+        FreeSpaceDirect::with_cached_plan(&gc, &near, &[false], FarField::Fast, cached.into_plan());
+    assert!(!again.fast_plan_reused());
+    let fresh = FreeSpaceDirect::with_far_field(&gc, &near, &[false], FarField::Fast);
+    let (mut ya, mut yf) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
+    again.single_layer(&f, &[1.0], &mut ya);
+    fresh.single_layer(&f, &[1.0], &mut yf);
+    assert!(
+        ya.iter()
+            .flatten()
+            .zip(yf.iter().flatten())
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+    );
+}

@@ -173,3 +173,62 @@ fn bad_input_refused() {
         Err(FmmError::NonFinite { name: "forces", .. })
     ));
 }
+
+/// A plan made in a planning box larger than the points ([`FreeSpacePlan::parameters_in`]) and re-bound
+/// to moved points of other numbers ([`FreeSpacePlan::set_points`]) sums bit for bit what a new plan
+/// with the same parameters over those points sums, and is within the tolerance of the direct sum (the
+/// error model's box is the planning box, which holds the points). Points whose bounding box is wider
+/// than the planned one are refused, naming the field.
+#[test]
+fn a_plan_re_bound_to_moved_points_equals_a_new_one() {
+    let mut rng = ChaCha8Rng::seed_from_u64(14);
+    let tol = 1e-6;
+    let opts = FreeSpaceOptions::new(tol);
+    let src = box_points(&mut rng, 2000, [1.0, 0.8, 0.6]);
+    let tg = box_points(&mut rng, 300, [1.0, 0.8, 0.6]);
+    let (lo, hi) = ([-0.6, -0.5, -0.4], [0.6, 0.5, 0.4]);
+    let params = FreeSpacePlan::parameters_in(&src, &tg, lo, hi, &opts).unwrap();
+    assert_eq!((params.lo, params.hi), (lo, hi));
+    let mut plan = FreeSpacePlan::with_parameters(&src, &tg, opts.clone(), params.clone()).unwrap();
+    // other points, shifted by 3 (the box's position does not matter), still inside a 1.2 x 1 x 0.8 box
+    let src2: Vec<[f64; 3]> = box_points(&mut rng, 2500, [1.1, 0.9, 0.7])
+        .into_iter()
+        .map(|p| [p[0] + 3.0, p[1] - 3.0, p[2]])
+        .collect();
+    let tg2: Vec<[f64; 3]> = box_points(&mut rng, 250, [1.1, 0.9, 0.7])
+        .into_iter()
+        .map(|p| [p[0] + 3.0, p[1] - 3.0, p[2]])
+        .collect();
+    let f2 = strengths(&mut rng, src2.len());
+    plan.set_points(&src2, &tg2).unwrap();
+    assert_eq!((plan.n_sources(), plan.n_targets()), (2500, 250));
+    let mut a = vec![[0.0; 3]; tg2.len()];
+    plan.apply_stokeslet(&f2, &mut a).unwrap();
+    let mut fresh = FreeSpacePlan::with_parameters(&src2, &tg2, opts, params).unwrap();
+    let mut b = vec![[0.0; 3]; tg2.len()];
+    fresh.apply_stokeslet(&f2, &mut b).unwrap();
+    assert!(
+        a.iter()
+            .flatten()
+            .zip(b.iter().flatten())
+            .all(|(x, y)| x.to_bits() == y.to_bits()),
+        "re-bound plan differs from a new one"
+    );
+    let reference = free_space_stokeslet(&src2, &f2, &tg2).unwrap();
+    let e = rms_rel(&a, &reference);
+    assert!(e <= tol, "re-bound plan: {e:e}");
+    // wider than planned along x: refused
+    let wide = box_points(&mut rng, 100, [1.5, 0.5, 0.5]);
+    assert!(matches!(
+        plan.set_points(&wide, &tg2),
+        Err(FmmError::InvalidParameter { name: "points", .. })
+    ));
+    // a planning box that does not hold the points: refused
+    assert!(matches!(
+        FreeSpacePlan::parameters_in(&wide, &tg, lo, hi, &FreeSpaceOptions::new(tol)),
+        Err(FmmError::InvalidParameter {
+            name: "planning box",
+            ..
+        })
+    ));
+}

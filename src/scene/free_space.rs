@@ -40,12 +40,20 @@
 //! is below the direct sum's ([`DIRECT_PAIR_NS`] per target-source pair) and logs the choice; the direct
 //! sum stays the reference ([`FarField::Direct`]). The double layer's far field is always direct (the
 //! free-space stresslet plan is not provided).
+//!
+//! Plan reuse. A run makes one operator per velocity evaluation. The plan's grid, FFT plans and
+//! multiplier table depend on the planning box's sides and the tolerance only ([`planning_box`]: the
+//! points' box rounded outwards to a power-of-two quantum), so [`FreeSpaceDirect::with_cached_plan`]
+//! keeps the previous evaluation's plan when the parameters chosen for the new geometry are the same and
+//! rebuilds only its cell lists and window weights. Measured with `examples/free_space_far_field` on the
+//! level-5 capsule (2026-12-23, load 13, CPU seconds): the plan 0.30 made, 0.05 re-bound; one evaluation
+//! (corrections, plan, apply) 1.55 -> 1.30 (figures in the commit message).
 
 use std::collections::HashMap;
 use std::f64::consts::PI;
 use std::sync::Mutex;
 
-use hemobim_fmm::freespace::{FreeSpaceOptions, FreeSpacePlan};
+use hemobim_fmm::freespace::{FreeSpaceOptions, FreeSpaceParams, FreeSpacePlan, bounding_box};
 
 use rayon::prelude::*;
 
@@ -103,6 +111,43 @@ pub fn fast_setup_ns(grid: [usize; 3], n_points: usize) -> f64 {
     5e7 + 100.0 * modes + 300.0 * n_points as f64
 }
 
+/// The box in which the fast far field is planned: the points' bounding box with its corners rounded
+/// outwards to multiples of the quantum `q = 2^(floor(log2 L) - 4)` (`L` the longest side), so `L/q` is
+/// in `[16, 32)` and each side is at most `2 q <= L/8` longer than the points'. The plan depends on the
+/// sides only (its grids are periodic), so it can be kept while no side of the moving points crosses a
+/// quantum ([`FreeSpaceDirect::with_cached_plan`]). Sides of zero length stay zero.
+pub fn planning_box(sources: &[[f64; 3]], targets: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
+    let (lo, hi) = bounding_box(sources, targets);
+    let ext: [f64; 3] = std::array::from_fn(|d| hi[d] - lo[d]);
+    let lmax = ext.iter().cloned().fold(0.0, f64::max);
+    if !(lmax.is_finite() && lmax > 0.0) {
+        return (lo, hi);
+    }
+    let q = 2f64.powi(lmax.log2().floor() as i32 - 4);
+    // corners on multiples of q (exact: q is a power of two), so the sides are exact multiples too
+    (
+        lo.map(|v| (v / q).floor() * q),
+        hi.map(|v| (v / q).ceil() * q),
+    )
+}
+
+/// Whether a plan made with parameters `a` computes what one with `b` does: equal splitting, cutoff,
+/// truncation, grid, window and boxes (exact comparison: the parameters of a planning box are a
+/// deterministic function of its sides and of the discrete choices of the cost model).
+fn same_plan(a: &FreeSpaceParams, b: &FreeSpaceParams) -> bool {
+    let side = |p: &FreeSpaceParams| -> [f64; 3] { std::array::from_fn(|d| p.hi[d] - p.lo[d]) };
+    a.xi == b.xi
+        && a.r_c == b.r_c
+        && a.truncation_radius == b.truncation_radius
+        && a.margin == b.margin
+        && a.fft_box == b.fft_box
+        && a.real_box == b.real_box
+        && a.grid == b.grid
+        && a.support == b.support
+        && a.beta == b.beta
+        && side(a) == side(b)
+}
+
 /// Matrix-free free-space single and double layer (module docs).
 pub struct FreeSpaceDirect {
     n: usize,
@@ -118,6 +163,8 @@ pub struct FreeSpaceDirect {
     any_dl: bool,
     /// The fast far-field plan of the single layer, when chosen.
     fast: Option<Mutex<FreeSpacePlan>>,
+    /// Whether `fast` is a cached plan re-bound to this geometry.
+    reused: bool,
 }
 
 impl FreeSpaceDirect {
@@ -135,6 +182,23 @@ impl FreeSpaceDirect {
         near: &NearField,
         double_layer: &[bool],
         far: FarField,
+    ) -> Self {
+        Self::with_cached_plan(geometry, near, double_layer, far, None)
+    }
+
+    /// As [`FreeSpaceDirect::with_far_field`], reusing `cached` (a plan of an earlier operator, from
+    /// [`FreeSpaceDirect::into_plan`]) when the parameters chosen for this geometry equal its own: its
+    /// grid, FFT plans and multiplier table are kept and only the point data rebuilt
+    /// ([`FreeSpacePlan::set_points`]). The parameters are chosen for a planning box whose sides are
+    /// the points' rounded up to a power-of-two quantum ([`planning_box`]), so they change only when a
+    /// side crosses a quantum, and they depend on the current geometry alone: the operator, and a run
+    /// resumed from a checkpoint, are bit for bit the same with or without the cache.
+    pub fn with_cached_plan(
+        geometry: &Geometry,
+        near: &NearField,
+        double_layer: &[bool],
+        far: FarField,
+        cached: Option<FreeSpacePlan>,
     ) -> Self {
         let started = std::time::Instant::now();
         let rule = TriangleRule::radon7();
@@ -175,9 +239,13 @@ impl FreeSpaceDirect {
             dl_diag: vec![[[0.0; 3]; 3]; n],
             any_dl,
             fast: None,
+            reused: false,
         };
-        if far != FarField::Direct {
-            op.fast = op.fast_plan(near, far).map(Mutex::new);
+        if far != FarField::Direct
+            && let Some((plan, reused)) = op.fast_plan(near, far, cached)
+        {
+            op.fast = Some(Mutex::new(plan));
+            op.reused = reused;
         }
         let t_fast = started.elapsed().as_secs_f64();
         if any_dl {
@@ -212,12 +280,26 @@ impl FreeSpaceDirect {
         op
     }
 
-    /// The fast plan when `far` asks for it (or, for `Auto`, when it is modelled cheaper), logged.
-    fn fast_plan(&self, near: &NearField, far: FarField) -> Option<FreeSpacePlan> {
+    /// The plan of the fast far field, if any, for reuse by the next operator
+    /// ([`FreeSpaceDirect::with_cached_plan`]).
+    pub fn into_plan(self) -> Option<FreeSpacePlan> {
+        self.fast
+            .map(|m| m.into_inner().unwrap_or_else(|e| e.into_inner()))
+    }
+
+    /// The fast plan when `far` asks for it (or, for `Auto`, when it is modelled cheaper), logged;
+    /// `cached` is re-bound to the points when its parameters are the ones chosen.
+    fn fast_plan(
+        &self,
+        near: &NearField,
+        far: FarField,
+        cached: Option<FreeSpacePlan>,
+    ) -> Option<(FreeSpacePlan, bool)> {
         let started = std::time::Instant::now();
         let tol = (near.tolerance * FAST_TOLERANCE_RATIO).max(1e-12);
         let opts = FreeSpaceOptions::new(tol);
-        let params = match FreeSpacePlan::parameters(&self.q_pos, &self.targets, &opts) {
+        let (lo, hi) = planning_box(&self.q_pos, &self.targets);
+        let params = match FreeSpacePlan::parameters_in(&self.q_pos, &self.targets, lo, hi, &opts) {
             Ok(p) => p,
             Err(e) => {
                 tracing::warn!(error = %e, "free-space operator: no fast far-field plan, direct sums");
@@ -243,6 +325,23 @@ impl FreeSpaceDirect {
         if !use_fast {
             return None;
         }
+        if let Some(mut plan) = cached
+            && *plan.options() == opts
+            && same_plan(plan.params(), &params)
+        {
+            match plan.set_points(&self.q_pos, &self.targets) {
+                Ok(()) => {
+                    tracing::debug!(
+                        seconds = started.elapsed().as_secs_f64(),
+                        "free-space operator: fast far-field plan reused (points re-bound)"
+                    );
+                    return Some((plan, true));
+                }
+                Err(e) => {
+                    tracing::debug!(error = %e, "free-space operator: cached plan not reusable");
+                }
+            }
+        }
         let plan = FreeSpacePlan::with_parameters(&self.q_pos, &self.targets, opts, params);
         match plan {
             Ok(p) => {
@@ -251,13 +350,19 @@ impl FreeSpaceDirect {
                     memory_mib = p.memory_bytes() as f64 / 1048576.0,
                     "free-space operator: fast far-field plan made"
                 );
-                Some(p)
+                Some((p, false))
             }
             Err(e) => {
                 tracing::warn!(error = %e, "free-space operator: no fast far-field plan, direct sums");
                 None
             }
         }
+    }
+
+    /// Whether the fast far field's plan is a cached one re-bound to this geometry
+    /// ([`FreeSpaceDirect::with_cached_plan`]).
+    pub fn fast_plan_reused(&self) -> bool {
+        self.reused
     }
 
     /// The far field in use for the single layer (`Direct` or `Fast`).

@@ -82,7 +82,7 @@ use crate::mesh::TriMesh;
 use crate::mesh::vec3::{add, cross, sub};
 use crate::scene::checks::{IntersectionCheck, StepGuard};
 use crate::scene::drive::{DriveForm, GasPressureBubble, PrescribedDrive};
-use crate::scene::free_space::FreeSpaceDirect;
+use crate::scene::free_space::{FarField, FreeSpaceDirect};
 use crate::scene::integrate::{AdaptiveSettings, ControllerState, Method, adaptive_step, rk_step};
 use crate::scene::mesh_motion::{MeshMotion, normal_relaxed_velocity, one_rings, relaxation_rate};
 use crate::scene::observables::{
@@ -816,6 +816,9 @@ struct Simulation<'a> {
     comm: Option<&'a dyn hemobim_fmm::comm::Comm>,
     /// The contact repulsion (`time.contact`), see [`contact_law`].
     contact: Option<ContactRepulsion>,
+    /// The free-space fast far-field plan of the last evaluation, reused by the next while its
+    /// parameters stay the same ([`FreeSpaceDirect::with_cached_plan`]; bit for bit a new plan's result).
+    free_space_plan: std::cell::RefCell<Option<hemobim_fmm::freespace::FreeSpacePlan>>,
 }
 
 /// The boundary integral backend a run uses (chosen from the domain, logged at the first evaluation).
@@ -1023,7 +1026,14 @@ impl Simulation<'_> {
                     .map(|o| !o.kind.is_wall() && o.kind.lambda_bar() != 1.0)
                     .collect();
                 let started = Instant::now();
-                let op = FreeSpaceDirect::new(&geometry, &near, &double_layer);
+                let cached = self.free_space_plan.borrow_mut().take();
+                let op = FreeSpaceDirect::with_cached_plan(
+                    &geometry,
+                    &near,
+                    &double_layer,
+                    FarField::Auto,
+                    cached,
+                );
                 if log {
                     let (sl, dl) = op.n_corrections();
                     tracing::info!(
@@ -1037,9 +1047,11 @@ impl Simulation<'_> {
                     );
                 }
                 let max_lu = self.options.max_lu_block;
-                Ok(solve_with(scene, &geometry, &op, &self.options, |k| {
+                let solution = solve_with(scene, &geometry, &op, &self.options, |k| {
                     wall_self_block(scene.objects[k].mesh, &near, max_lu)
-                })?)
+                });
+                *self.free_space_plan.borrow_mut() = op.into_plan();
+                Ok(solution?)
             }
             Backend::PeriodicFast if self.comm.is_some_and(|c| c.size() > 1) => {
                 let comm = self.comm.expect("checked in the guard");
@@ -1789,6 +1801,7 @@ fn run_scene_with(
         evaluations: std::cell::Cell::new(0),
         comm,
         contact: None,
+        free_space_plan: std::cell::RefCell::new(None),
     };
     let mut sim = sim;
     sim.contact = contact_law(scene, &sim, time.contact)?;

@@ -15,9 +15,10 @@ use crate::periodic_box::PeriodicBox;
 pub struct KSpace {
     m: [usize; 3],
     mzc: usize,
-    k: [Vec<f64>; 3],
+    /// Wavenumbers per dimension (the last of length `m_z/2 + 1`).
+    pub(crate) k: [Vec<f64>; 3],
     /// `e^{-k_d^2/(4 xi^2)}/F_d(k_d h_d)^2`, zero at the Nyquist index.
-    e: [Vec<f64>; 3],
+    pub(crate) e: [Vec<f64>; 3],
     xi: f64,
     inv_v: f64,
 }

@@ -162,7 +162,12 @@ const COST_FFT: f64 = 0.55;
 const COST_GRID_PASS: f64 = 1.0;
 const COST_WINDOW_POINT: f64 = 300.0;
 
-fn invalid(name: &'static str, value: impl std::fmt::Display, allowed: &str) -> FmmError {
+/// The error of a parameter outside its range (also used by [`crate::freespace::params`]).
+pub(crate) fn invalid(
+    name: &'static str,
+    value: impl std::fmt::Display,
+    allowed: &str,
+) -> FmmError {
     FmmError::InvalidParameter {
         name,
         value: format!("{value}"),
@@ -232,7 +237,7 @@ pub fn fast_size(m: usize) -> usize {
 }
 
 /// Quadrature of `int_a^b f` by composite Simpson with `n` (even) intervals.
-fn simpson(a: f64, b: f64, n: usize, f: impl Fn(f64) -> f64) -> f64 {
+pub(crate) fn simpson(a: f64, b: f64, n: usize, f: impl Fn(f64) -> f64) -> f64 {
     let h = (b - a) / n as f64;
     let mut s = f(a) + f(b);
     for i in 1..n {

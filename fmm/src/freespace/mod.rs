@@ -39,7 +39,10 @@
 //! Plan once, apply many: [`FreeSpacePlan::new`] takes the source and target positions (fixed for the
 //! plan: the cell lists and window weights are computed once), chooses the parameters, plans the FFTs
 //! and tabulates the multiplier; [`FreeSpacePlan::apply_stokeslet`] takes strengths and does not
-//! allocate after its first call. The stresslet is not provided.
+//! allocate after its first call. Points that move within a box of the planned sides (planned with
+//! [`FreeSpacePlan::parameters_in`] in a box larger than the points') are re-bound by
+//! [`FreeSpacePlan::set_points`], which rebuilds only the cell lists and window weights. The stresslet
+//! is not provided.
 
 pub mod params;
 pub mod truncated;
@@ -55,6 +58,7 @@ use crate::error::{FmmError, Result, check_finite, check_len};
 use crate::ewald::PhaseTimings;
 use crate::ewald::fft3d::Fft3d;
 use crate::ewald::gather::{gather, unfold};
+use crate::ewald::kspace::KSpace;
 use crate::ewald::realspace::{CellList, RealScratch, Strengths, TargetCells, real_space_sum};
 use crate::ewald::spread::{GridGeometry, PointWeights, fold, spread};
 use crate::ewald::window::Window;
@@ -121,24 +125,34 @@ impl FreeSpacePlan {
         targets: &[[f64; 3]],
         options: &FreeSpaceOptions,
     ) -> Result<FreeSpaceParams> {
-        check_finite("sources", sources)?;
-        check_finite("targets", targets)?;
-        for (name, set) in [("sources", sources), ("targets", targets)] {
-            if set.is_empty() {
-                return Err(FmmError::InvalidParameter {
-                    name,
-                    value: "0 points".into(),
-                    allowed: "at least one point".into(),
-                });
-            }
-        }
-        let mut lo = [f64::INFINITY; 3];
-        let mut hi = [f64::NEG_INFINITY; 3];
-        for p in sources.iter().chain(targets) {
-            for d in 0..3 {
-                lo[d] = lo[d].min(p[d]);
-                hi[d] = hi[d].max(p[d]);
-            }
+        check_points(sources, targets)?;
+        let (lo, hi) = bounding_box(sources, targets);
+        Self::parameters_in(sources, targets, lo, hi, options)
+    }
+
+    /// The parameters for the points planned in the box `[lo, hi]`, which must hold every source and
+    /// target (a box larger than the points' own lets the plan be reused by [`FreeSpacePlan::set_points`]
+    /// while the points move inside it). The errors and the grid depend on the box only, the choice among
+    /// them on the box and the points' pair counts (cost model).
+    pub fn parameters_in(
+        sources: &[[f64; 3]],
+        targets: &[[f64; 3]],
+        lo: [f64; 3],
+        hi: [f64; 3],
+        options: &FreeSpaceOptions,
+    ) -> Result<FreeSpaceParams> {
+        check_points(sources, targets)?;
+        let (plo, phi) = bounding_box(sources, targets);
+        if (0..3).any(|d| {
+            !(lo[d].is_finite() && hi[d].is_finite() && lo[d] <= plo[d] && phi[d] <= hi[d])
+        }) {
+            return Err(FmmError::InvalidParameter {
+                name: "planning box",
+                value: format!("[{lo:?}, {hi:?}]"),
+                allowed: format!(
+                    "finite corners around the points' bounding box [{plo:?}, {phi:?}]"
+                ),
+            });
         }
         let hist = PairHistogram::new(sources, targets, lo, hi);
         let pairs = |r: f64| hist.mean_within(r);
@@ -213,6 +227,45 @@ impl FreeSpacePlan {
             params,
             timings: PhaseTimings::default(),
         })
+    }
+
+    /// Re-binds the plan to moved points (any numbers of sources and targets): rebuilds the cell lists
+    /// and the window weights and keeps the grid, the FFT plans and the multiplier table. The result is
+    /// bit for bit that of a new plan with the same parameters ([`FreeSpacePlan::with_parameters`]) over
+    /// these points. Refuses non-finite or empty point sets and points whose bounding box is larger, in
+    /// some dimension, than the planned box `[params.lo, params.hi]` (the sum would then see periodic
+    /// images; make a new plan). Where the box lies does not matter (the grids are periodic).
+    pub fn set_points(&mut self, sources: &[[f64; 3]], targets: &[[f64; 3]]) -> Result<()> {
+        check_points(sources, targets)?;
+        if !self.fits(sources, targets) {
+            let (lo, hi) = bounding_box(sources, targets);
+            return Err(FmmError::InvalidParameter {
+                name: "points",
+                value: format!("bounding box [{lo:?}, {hi:?}]"),
+                allowed: format!(
+                    "a box of sides at most the planned {:?}",
+                    std::array::from_fn::<f64, 3, _>(|d| self.params.hi[d] - self.params.lo[d])
+                ),
+            });
+        }
+        let p = &self.params;
+        let fft_box = PeriodicBox::new(p.fft_box)?;
+        let real_box = PeriodicBox::new(p.real_box)?;
+        let window = Window::new(p.support, p.beta);
+        self.cells.build(&real_box, p.r_c, sources);
+        self.tcells.build(&self.cells, targets);
+        self.src_w.compute(&fft_box, &self.geom, &window, sources);
+        self.tgt_w.compute(&fft_box, &self.geom, &window, targets);
+        self.n_sources = sources.len();
+        self.n_targets = targets.len();
+        Ok(())
+    }
+
+    /// Whether the points' bounding box fits the planned box (sides no larger), so that
+    /// [`FreeSpacePlan::set_points`] accepts them.
+    pub fn fits(&self, sources: &[[f64; 3]], targets: &[[f64; 3]]) -> bool {
+        let (lo, hi) = bounding_box(sources, targets);
+        (0..3).all(|d| hi[d] - lo[d] <= self.params.hi[d] - self.params.lo[d])
     }
 
     /// The chosen parameters and their predicted errors.
@@ -350,9 +403,39 @@ impl FreeSpacePlan {
 
 use rayon::prelude::ParallelSlice;
 
+/// Refuses non-finite positions and empty point sets.
+fn check_points(sources: &[[f64; 3]], targets: &[[f64; 3]]) -> Result<()> {
+    check_finite("sources", sources)?;
+    check_finite("targets", targets)?;
+    for (name, set) in [("sources", sources), ("targets", targets)] {
+        if set.is_empty() {
+            return Err(FmmError::InvalidParameter {
+                name,
+                value: "0 points".into(),
+                allowed: "at least one point".into(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The bounding box `(lo, hi)` of the sources and targets together (infinite corners, `lo > hi`, when
+/// both are empty).
+pub fn bounding_box(sources: &[[f64; 3]], targets: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for p in sources.iter().chain(targets) {
+        for d in 0..3 {
+            lo[d] = lo[d].min(p[d]);
+            hi[d] = hi[d].max(p[d]);
+        }
+    }
+    (lo, hi)
+}
+
 /// The scalar multiplier `c(k) = -H(k) B_R^(|k|) e1 e2 e3/V_T` of every mode (layout `[y][kz][x]`) and
 /// the per-dimension wavenumbers, with `e_d = e^{-k_d^2/(4 xi^2)}/F_d(k_d h_d)^2` (zero at the Nyquist
-/// index) as in the periodic plan ([`crate::ewald::kspace`]).
+/// index) of the periodic plan ([`crate::ewald::kspace::KSpace`]).
 fn multiplier(
     bx: &PeriodicBox,
     p: &FreeSpaceParams,
@@ -360,29 +443,9 @@ fn multiplier(
     mzc: usize,
 ) -> (Vec<f64>, [Vec<f64>; 3]) {
     let m = p.grid;
-    let lens = [m[0], m[1], mzc];
-    let mut k: [Vec<f64>; 3] = Default::default();
-    let mut e: [Vec<f64>; 3] = Default::default();
     let xi = p.xi;
-    for d in 0..3 {
-        let h = bx.lengths[d] / m[d] as f64;
-        for i in 0..lens[d] {
-            let n = if i <= m[d] / 2 {
-                i as i64
-            } else {
-                i as i64 - m[d] as i64
-            };
-            let kd = 2.0 * std::f64::consts::PI * n as f64 / bx.lengths[d];
-            let f = win.transform(kd * h);
-            k[d].push(kd);
-            let nyq = m[d].is_multiple_of(2) && i == m[d] / 2;
-            e[d].push(if nyq {
-                0.0
-            } else {
-                (-kd * kd / (4.0 * xi * xi)).exp() / (f * f)
-            });
-        }
-    }
+    let KSpace { k, e, .. } = KSpace::new(bx, m, xi, win);
+    debug_assert_eq!(k[2].len(), mzc);
     let inv_v = 1.0 / bx.volume();
     let cs = mzc * m[0];
     let mut mult = vec![0.0; m[1] * cs];

@@ -59,7 +59,7 @@
 //! chose that cutoff, with 25 a grid of 216^3 and `r_c = 0.31`, for about the same total.
 
 use crate::error::{FmmError, Result};
-use crate::ewald::params::fast_size;
+use crate::ewald::params::{fast_size, invalid, simpson};
 use crate::ewald::window::Window;
 use crate::kernels::stokeslet;
 
@@ -149,14 +149,6 @@ const MAX_GRID_BYTES: f64 = 1.5 * (1u64 << 30) as f64;
 /// Points of the alias tables on `[0, pi]`.
 const ALIAS_POINTS: usize = 48;
 
-fn invalid(name: &'static str, value: impl std::fmt::Display, allowed: &str) -> FmmError {
-    FmmError::InvalidParameter {
-        name,
-        value: format!("{value}"),
-        allowed: allowed.into(),
-    }
-}
-
 /// Checks the options.
 pub fn validate(opts: &FreeSpaceOptions) -> Result<()> {
     let t = opts.tolerance;
@@ -178,16 +170,6 @@ pub fn validate(opts: &FreeSpaceOptions) -> Result<()> {
         return Err(invalid("support", p, "an integer in [3, 16]"));
     }
     Ok(())
-}
-
-/// Composite Simpson of `f` on `[a, b]` with `n` (even) intervals.
-fn simpson(a: f64, b: f64, n: usize, f: impl Fn(f64) -> f64) -> f64 {
-    let h = (b - a) / n as f64;
-    let mut s = f(a) + f(b);
-    for i in 1..n {
-        s += if i % 2 == 1 { 4.0 } else { 2.0 } * f(a + i as f64 * h);
-    }
-    s * h / 3.0
 }
 
 /// `H(k)^2`, the squared Hasimoto screening.
