@@ -46,8 +46,9 @@
 //! points' box rounded outwards to a power-of-two quantum), so [`FreeSpaceDirect::with_cached_plan`]
 //! keeps the previous evaluation's plan when the parameters chosen for the new geometry are the same and
 //! rebuilds only its cell lists and window weights. Measured with `examples/free_space_far_field` on the
-//! level-5 capsule (2026-12-23, load 13, CPU seconds): the plan 0.30 made, 0.05 re-bound; one evaluation
-//! (corrections, plan, apply) 1.55 -> 1.30 (figures in the commit message).
+//! level-5 capsule (2026-12-23, load 13, CPU seconds, one run): operator setup (corrections 0.5 plus
+//! the plan) 0.86 with a new plan, 0.56 with the re-bound one; apply 0.74 and 0.70; one evaluation
+//! 1.60 -> 1.26.
 
 use std::collections::HashMap;
 use std::f64::consts::PI;
