@@ -49,8 +49,7 @@ use super::error::{BimError, Result};
 use super::geometry::Geometry;
 use super::green::{GreensFunction, Mat3, stokeslet_free, stresslet_n_free};
 use super::operator::LayerOperator;
-use super::quadrature::{NearField, point};
-use super::rules::TriangleRule;
+use super::quadrature::{NearField, QPoint, regular_points};
 use super::system::{
     Domain, Scene, Solution, SolverOptions, needs_double_layer, solve_with, validate_scene,
 };
@@ -223,16 +222,6 @@ const MAX_IMAGES: f64 = 1e5;
 /// Most half-space modes a k-space sum may have ([`EwaldReference::new`] refuses larger `xi`).
 const MAX_MODES: f64 = 1e7;
 
-/// One regular-rule point of a triangle, a k-space point source.
-#[derive(Clone, Copy, Debug)]
-struct Source {
-    object: usize,
-    vertices: [usize; 3],
-    phi: [f64; 3],
-    weight: f64,
-    normal: [f64; 3],
-}
-
 /// Products assumed by [`EwaldReference::balanced_xi`]: three for the singularity subtraction and a few
 /// dozen GMRES iterations of a second-kind solve to 1e-9.
 const ASSUMED_PRODUCTS: f64 = 60.0;
@@ -250,7 +239,7 @@ pub struct EwaldReference {
     targets: Vec<[f64; 3]>,
     object_of: Vec<usize>,
     src_pos: Vec<[f64; 3]>,
-    src: Vec<Source>,
+    src: Vec<QPoint>,
     /// k-space share of the singularity subtraction, `-int_own T^k n dS` per target (zero elsewhere).
     dl_diag: Vec<Mat3>,
     /// Whether each object's double layer is assembled.
@@ -300,23 +289,7 @@ impl EwaldReference {
                 format!("one flag per object ({})", geometry.n_objects()),
             ));
         }
-        let rule = TriangleRule::radon7();
-        let mut src_pos = Vec::new();
-        let mut src = Vec::new();
-        for (k, faces) in geometry.faces.iter().enumerate() {
-            for f in faces {
-                for (p, &w) in rule.points.iter().zip(&rule.weights) {
-                    src_pos.push(point(&f.corners, *p));
-                    src.push(Source {
-                        object: k,
-                        vertices: f.vertices,
-                        phi: *p,
-                        weight: w * f.area,
-                        normal: f.normal,
-                    });
-                }
-            }
-        }
+        let (src_pos, src) = regular_points(geometry, 0..geometry.n_objects());
         let n = geometry.n_vertices();
         let xi = xi.unwrap_or_else(|| Self::balanced_xi(&bx, src.len(), n));
         if !(xi > 0.0 && xi.is_finite()) {

@@ -130,7 +130,7 @@ use super::error::{BimError, Result};
 use super::geometry::Geometry;
 use super::green::{Mat3, stokeslet_free};
 use super::operator::LayerOperator;
-use super::quadrature::{NearField, point};
+use super::quadrature::{NearField, QPoint, point, regular_points};
 use super::rules::TriangleRule;
 use crate::mesh::vec3::{add, dist, sub};
 use hemobim_fmm::direct::EwaldPart;
@@ -140,16 +140,6 @@ use rayon::prelude::*;
 use std::f64::consts::PI;
 use std::sync::{Mutex, OnceLock};
 use std::time::Instant;
-
-/// One quadrature-point source of the fast sums.
-#[derive(Clone, Copy, Debug)]
-struct QPoint {
-    object: usize,
-    vertices: [usize; 3],
-    phi: [f64; 3],
-    weight: f64,
-    normal: [f64; 3],
-}
 
 /// A symmetric 3x3 block `[xx, yy, zz, xy, xz, yz]`.
 type Sym3 = [f64; 6];
@@ -566,23 +556,7 @@ impl Fast {
         fold_single: bool,
     ) -> Result<Self> {
         let t_plans = Instant::now();
-        let rule = TriangleRule::radon7();
-        let mut q_pos = Vec::new();
-        let mut q = Vec::new();
-        for (k, faces) in geometry.faces.iter().enumerate() {
-            for f in faces {
-                for (p, &w) in rule.points.iter().zip(&rule.weights) {
-                    q_pos.push(point(&f.corners, *p));
-                    q.push(QPoint {
-                        object: k,
-                        vertices: f.vertices,
-                        phi: *p,
-                        weight: w * f.area,
-                        normal: f.normal,
-                    });
-                }
-            }
-        }
+        let (q_pos, q) = regular_points(geometry, 0..geometry.n_objects());
         let fmm_err =
             |e: hemobim_fmm::FmmError| BimError::invalid("fast layer", "EwaldPlan", e.to_string());
         let mut opts = EwaldOptions::new(tolerance, q_pos.len());

@@ -198,6 +198,50 @@ pub fn point(tri: &[[f64; 3]; 3], l: [f64; 3]) -> [f64; 3] {
     add_scaled(p, l[2], tri[2])
 }
 
+/// One point of the regular rule ([`TriangleRule::radon7`]) on one triangle, as a point source of the far
+/// field: its strength is `weight * sum_a phi_a q_a` for vertex densities `q` (a traction jump, or a velocity
+/// with `normal` for the double layer), `weight = w_q A_T`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct QPoint {
+    /// The object the triangle belongs to.
+    pub object: usize,
+    /// The triangle's vertices (global indices).
+    pub vertices: [usize; 3],
+    /// The point's barycentric coordinates, the hat functions' values there.
+    pub phi: [f64; 3],
+    /// Rule weight times triangle area (um^2 in the run's units).
+    pub weight: f64,
+    /// The triangle's outward unit normal.
+    pub normal: [f64; 3],
+}
+
+/// The regular rule's points on every face of the objects `objects` of `geometry`, object by object and face
+/// by face: their positions and their sources. Shared by every far-field sum over the quadrature points
+/// (Fast, the distributed layers, the Ewald reference, the free-space run operator).
+pub(crate) fn regular_points(
+    geometry: &super::Geometry,
+    objects: impl IntoIterator<Item = usize>,
+) -> (Vec<[f64; 3]>, Vec<QPoint>) {
+    let rule = TriangleRule::radon7();
+    let mut q_pos = Vec::new();
+    let mut q = Vec::new();
+    for k in objects {
+        for f in &geometry.faces[k] {
+            for (p, &w) in rule.points.iter().zip(&rule.weights) {
+                q_pos.push(point(&f.corners, *p));
+                q.push(QPoint {
+                    object: k,
+                    vertices: f.vertices,
+                    phi: *p,
+                    weight: w * f.area,
+                    normal: f.normal,
+                });
+            }
+        }
+    }
+    (q_pos, q)
+}
+
 /// Centroid of a triangle and the largest centroid-vertex distance.
 #[inline]
 pub fn centroid_radius(tri: &[[f64; 3]; 3]) -> ([f64; 3], f64) {

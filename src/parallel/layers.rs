@@ -24,20 +24,9 @@ use crate::bim::fast::{
     OwnedCorrections, RealSpace, correction_radii, dl_diag_blocks, single_options, split_options,
 };
 use crate::bim::green::Mat3;
-use crate::bim::quadrature::{NearField, point};
+use crate::bim::quadrature::{NearField, QPoint, regular_points};
 use crate::bim::rules::TriangleRule;
 use crate::bim::{BimError, Geometry};
-
-/// One quadrature-point source of an owned triangle: strength `w_q A_T sum_a phi_a x_a` (Radon's 7-point
-/// rule, as [`crate::bim::Fast`]).
-#[derive(Clone, Copy, Debug)]
-struct QPoint {
-    object: usize,
-    vertices: [usize; 3],
-    phi: [f64; 3],
-    weight: f64,
-    normal: [f64; 3],
-}
 
 /// The distributed matrix-free single and double layer in a periodic box (module docs). Densities are
 /// given in the global vertex numbering (replicated); results are this rank's owned rows.
@@ -82,22 +71,7 @@ impl DistFast {
         let rule = TriangleRule::radon7();
         let n = geometry.n_vertices();
         let owned = ownership.vertices(rank);
-        let mut q_pos = Vec::new();
-        let mut q = Vec::new();
-        for k in ownership.objects(rank) {
-            for f in &geometry.faces[k] {
-                for (p, &w) in rule.points.iter().zip(&rule.weights) {
-                    q_pos.push(point(&f.corners, *p));
-                    q.push(QPoint {
-                        object: k,
-                        vertices: f.vertices,
-                        phi: *p,
-                        weight: w * f.area,
-                        normal: f.normal,
-                    });
-                }
-            }
-        }
+        let (q_pos, q) = regular_points(geometry, ownership.objects(rank));
         let n_sources: usize =
             geometry.faces.iter().map(|f| f.len()).sum::<usize>() * rule.weights.len();
         if u32::try_from(n).is_err() {

@@ -59,23 +59,13 @@ use hemobim_fmm::freespace::{FreeSpaceOptions, FreeSpaceParams, FreeSpacePlan, b
 use rayon::prelude::*;
 
 use crate::bim::green::{Mat3, stokeslet_free, stresslet_n_free};
-use crate::bim::quadrature::point;
+use crate::bim::quadrature::{QPoint, point, regular_points};
 use crate::bim::rules::TriangleRule;
 use crate::bim::{Geometry, LayerOperator, NearField};
 use crate::mesh::vec3::{dist, sub};
 
 /// Sparse correction row of one target: `(source vertex, 3x3 block)`.
 type CorrectionRow = Vec<(usize, Mat3)>;
-
-/// One quadrature-point source of the far field, without its position (kept apart for the sums).
-#[derive(Clone, Copy, Debug)]
-struct QPoint {
-    object: usize,
-    vertices: [usize; 3],
-    phi: [f64; 3],
-    weight: f64,
-    normal: [f64; 3],
-}
 
 /// Targets per parallel task of the blocked direct sums.
 const TASK: usize = 64;
@@ -203,22 +193,7 @@ impl FreeSpaceDirect {
     ) -> Self {
         let started = std::time::Instant::now();
         let rule = TriangleRule::radon7();
-        let mut q = Vec::new();
-        let mut q_pos = Vec::new();
-        for (k, faces) in geometry.faces.iter().enumerate() {
-            for f in faces {
-                for (p, &w) in rule.points.iter().zip(&rule.weights) {
-                    q_pos.push(point(&f.corners, *p));
-                    q.push(QPoint {
-                        object: k,
-                        vertices: f.vertices,
-                        phi: *p,
-                        weight: w * f.area,
-                        normal: f.normal,
-                    });
-                }
-            }
-        }
+        let (q_pos, q) = regular_points(geometry, 0..geometry.n_objects());
         let n = geometry.n_vertices();
         let object_of: Vec<usize> = (0..n).map(|v| geometry.object_of(v)).collect();
         let bins = FaceBins::new(geometry, near);
