@@ -50,6 +50,7 @@ use super::geometry::Geometry;
 use super::green::{GreensFunction, Mat3, stokeslet_free, stresslet_n_free};
 use super::operator::LayerOperator;
 use super::quadrature::{NearField, QPoint, regular_points};
+use super::reference::object_block;
 use super::system::{
     Domain, Scene, Solution, SolverOptions, needs_double_layer, solve_with, validate_scene,
 };
@@ -571,15 +572,7 @@ impl EwaldReferenceSolver {
         let n3 = 3 * g.n_vertices();
         let single = self.operator.dense.single_matrix();
         solve_with(scene, g, &self.operator, options, |k| {
-            let r = g.ranges[k].clone();
-            let m = 3 * r.len();
-            let mut block = vec![0.0; m * m];
-            for i in 0..m {
-                let row = 3 * r.start + i;
-                block[i * m..(i + 1) * m]
-                    .copy_from_slice(&single[row * n3 + 3 * r.start..row * n3 + 3 * r.end]);
-            }
-            Some(block)
+            Some(object_block(single, n3, g.ranges[k].clone()))
         })
     }
 }

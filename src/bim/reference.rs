@@ -100,15 +100,7 @@ impl DenseSolver {
         let n3 = 3 * g.n_vertices();
         let single = self.dense.single_matrix();
         solve_with(scene, g, &self.dense, options, |k| {
-            let r = g.ranges[k].clone();
-            let m = 3 * r.len();
-            let mut block = vec![0.0; m * m];
-            for i in 0..m {
-                let row = 3 * r.start + i;
-                block[i * m..(i + 1) * m]
-                    .copy_from_slice(&single[row * n3 + 3 * r.start..row * n3 + 3 * r.end]);
-            }
-            Some(block)
+            Some(object_block(single, n3, g.ranges[k].clone()))
         })
     }
 }
@@ -196,4 +188,17 @@ impl FastSolver {
             super::fast::wall_self_block(&self.geometry, &self.bx, &near, k, options.max_lu_block)
         })
     }
+}
+
+/// The diagonal block of object vertices `r` in a dense `n3 x n3` row-major matrix (`3 r.len()` square,
+/// row-major): the wall preconditioner's self block of the first-kind single layer.
+pub(crate) fn object_block(matrix: &[f64], n3: usize, r: std::ops::Range<usize>) -> Vec<f64> {
+    let m = 3 * r.len();
+    let mut block = vec![0.0; m * m];
+    for i in 0..m {
+        let row = 3 * r.start + i;
+        block[i * m..(i + 1) * m]
+            .copy_from_slice(&matrix[row * n3 + 3 * r.start..row * n3 + 3 * r.end]);
+    }
+    block
 }
