@@ -56,7 +56,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let c: f64 = args.get(3).map_or(Ok(10.0), |s| s.parse())?;
     let kb: f64 = args.get(4).map_or(Ok(2e-19), |s| s.parse())?;
     let entries = read_pvd(dir.join("scene.pvd"))?;
-    let r_um = read_vtp(dir.join(&entries[0].file))?.mesh;
+    let r_um = read_vtp(&entries[0].file)?.mesh;
     let reference = si(&r_um);
     let skalak = ElasticMembrane::skalak(&reference, gs, c)?;
     let params = HelfrichParams::new(kb, 0.0)?;
@@ -84,7 +84,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "time_ms min_nn pair min_angle_deg max_angle_deg max_stretch min_stretch | worst pair: rho(um) y(um) | rms/max |df| skalak, C, E (Pa) | at pair vertices skalak C E"
     );
     for e in &entries {
-        let m_um = read_vtp(dir.join(&e.file))?.mesh;
+        let m_um = read_vtp(&e.file)?.mesh;
         let m = si(&m_um);
         let an = m.face_area_vectors();
         let mut worst = (f64::INFINITY, 0, 0);
