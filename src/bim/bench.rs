@@ -537,7 +537,7 @@ fn fields(r: &BenchRow) -> [String; 22] {
 }
 
 /// Column names of the phase split ([`split_rows`]), in order.
-pub const SPLIT_COLUMNS: [&str; 24] = [
+pub const SPLIT_COLUMNS: [&str; 25] = [
     "cells",
     "relax",
     "threads",
@@ -562,6 +562,7 @@ pub const SPLIT_COLUMNS: [&str; 24] = [
     "solve_kspace_s",
     "solve_gather_s",
     "solve_corr_s",
+    "solve_planning_s",
 ];
 
 fn split_fields(r: &BenchRow) -> Vec<String> {
@@ -594,6 +595,7 @@ fn split_fields(r: &BenchRow) -> Vec<String> {
             .map(f),
         );
     }
+    v.push(f(r.solve_profile.planning_s));
     v
 }
 
@@ -601,7 +603,8 @@ fn split_fields(r: &BenchRow) -> Vec<String> {
 /// diagonal), the timed double-layer apply (interpolation to the quadrature sources, the Ewald phases of
 /// hemobim-fmm: real space with its cell list, window weights, spreading, FFTs, k-space scaling,
 /// gathering; the near-field corrections with the diagonal) and the same summed over all applies of the
-/// solve, with the number of applies and how many used a relaxed plan. What the solve spends outside
+/// solve, with the number of applies and how many used a relaxed plan, and the Ewald plans the solve's
+/// applies made on demand (the unfolded single layer's, the relaxed levels'). What the solve spends outside
 /// its applies is the GMRES overhead (Arnoldi, preconditioner, right-hand side assembly).
 pub fn split_rows(rows: &[BenchRow]) -> String {
     let mut s = "# fast_solve_s is one solve with the operator built (right-hand side and GMRES); \

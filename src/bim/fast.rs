@@ -163,53 +163,150 @@ fn sym_apply(m: &Sym3, x: [f64; 3]) -> [f64; 3] {
     ]
 }
 
-/// The correction blocks of one layer in compressed rows: row `t` holds the source vertices
-/// `sources[offsets[t]..offsets[t + 1]]` and their blocks; only nonzero blocks are stored.
-#[derive(Debug, Default)]
-struct Rows {
-    offsets: Vec<usize>,
-    sources: Vec<u32>,
-    blocks: Vec<Sym3>,
+/// Unit roundoff of `f32`, `2^-24`: a block component stored narrow is off by at most this fraction.
+const F32_ROUNDOFF: f64 = 5.960464477539063e-8;
+
+/// Share of the tolerance that storing double-layer blocks as `f32` may add to a product, in the
+/// worst case (module docs, "Storage"); [`narrow_budget`].
+const ROUNDING_SHARE: f64 = 0.1;
+
+/// The largest row sum `B_t` of a double-layer row ([`row_sum`]) whose blocks are stored as `f32` at
+/// tolerance `tol`: `2^-24 B_t <= ROUNDING_SHARE 4 pi tol` (module docs, "Storage").
+fn narrow_budget(tol: f64) -> f64 {
+    ROUNDING_SHARE * 4.0 * PI * tol / F32_ROUNDOFF
 }
 
-impl Rows {
+/// `B_t = max_i sum_s sum_j |M_ts,ij|`, the infinity norm of the row's 3x3 blocks side by side: the
+/// product's component `i` changes by at most `2^-24 B_t max_s |x_s|` when the blocks are rounded to
+/// `f32`.
+fn row_sum(row: &[(u32, Sym3)]) -> f64 {
+    let mut r = [0.0f64; 3];
+    for (_, m) in row {
+        r[0] += m[0].abs() + m[3].abs() + m[4].abs();
+        r[1] += m[3].abs() + m[1].abs() + m[5].abs();
+        r[2] += m[4].abs() + m[5].abs() + m[2].abs();
+    }
+    r[0].max(r[1]).max(r[2])
+}
+
+/// Compressed rows with blocks of component type `T` (`f64` or `f32`): row `t` holds the source
+/// vertices `sources[offsets[t]..offsets[t + 1]]` and their blocks.
+#[derive(Debug)]
+struct Csr<T> {
+    offsets: Vec<usize>,
+    sources: Vec<u32>,
+    blocks: Vec<[T; 6]>,
+}
+
+impl<T> Default for Csr<T> {
+    fn default() -> Self {
+        Self {
+            offsets: vec![0],
+            sources: Vec::new(),
+            blocks: Vec::new(),
+        }
+    }
+}
+
+impl<T: Copy + Into<f64>> Csr<T> {
     fn bytes(&self) -> usize {
-        self.offsets.capacity() * 8 + self.sources.capacity() * 4 + self.blocks.capacity() * 48
+        self.offsets.capacity() * 8
+            + self.sources.capacity() * 4
+            + self.blocks.capacity() * std::mem::size_of::<[T; 6]>()
     }
 
-    /// Appends one target's row from `(source, block)` pairs, skipping blocks that are exactly zero.
-    fn push_row(&mut self, row: impl Iterator<Item = (u32, Sym3)>) {
-        if self.offsets.is_empty() {
-            self.offsets.push(0);
-        }
+    fn push_row(&mut self, row: impl Iterator<Item = (u32, [T; 6])>) {
         for (s, m) in row {
-            if m.iter().any(|c| *c != 0.0) {
-                self.sources.push(s);
-                self.blocks.push(m);
-            }
+            self.sources.push(s);
+            self.blocks.push(m);
         }
         self.offsets.push(self.sources.len());
     }
 
     fn shrink_to_fit(&mut self) {
+        self.offsets.shrink_to_fit();
         self.sources.shrink_to_fit();
         self.blocks.shrink_to_fit();
     }
 
+    /// Row `t` as `(source, block)` pairs, the block widened to `f64`.
+    fn row(&self, t: usize) -> impl Iterator<Item = (u32, Sym3)> + '_ {
+        let r = self.offsets[t]..self.offsets[t + 1];
+        self.sources[r.clone()]
+            .iter()
+            .zip(&self.blocks[r])
+            .map(|(s, m)| (*s, m.map(Into::into)))
+    }
+}
+
+/// The correction blocks of one layer in compressed rows, only nonzero blocks stored. Each row is held
+/// in one of two precisions: `f64` (`wide`), or `f32` (`narrow`) when the rows were assembled with a
+/// budget and the row's sum [`row_sum`] is within it (module docs, "Storage"); the other set holds an
+/// empty row for that target.
+#[derive(Debug, Default)]
+struct Rows {
+    wide: Csr<f64>,
+    narrow: Csr<f32>,
+}
+
+impl Rows {
+    fn bytes(&self) -> usize {
+        self.wide.bytes() + self.narrow.bytes()
+    }
+
+    /// Stored blocks.
+    fn len(&self) -> usize {
+        self.wide.sources.len() + self.narrow.sources.len()
+    }
+
+    /// Blocks stored as `f32`.
+    fn len_narrow(&self) -> usize {
+        self.narrow.sources.len()
+    }
+
+    /// Targets with a row.
+    fn n_rows(&self) -> usize {
+        self.wide.offsets.len() - 1
+    }
+
+    /// Appends one target's row from `(source, block)` pairs, skipping blocks that are exactly zero; as
+    /// `f32` when `budget` is given and the row sum is within it.
+    fn push_row(&mut self, row: impl Iterator<Item = (u32, Sym3)>, budget: Option<f64>) {
+        let row: Vec<(u32, Sym3)> = row.filter(|(_, m)| m.iter().any(|c| *c != 0.0)).collect();
+        if budget.is_some_and(|b| row_sum(&row) <= b) {
+            self.narrow
+                .push_row(row.iter().map(|(s, m)| (*s, m.map(|c| c as f32))));
+            self.wide.push_row(std::iter::empty());
+        } else {
+            self.wide.push_row(row.into_iter());
+            self.narrow.push_row(std::iter::empty());
+        }
+    }
+
+    fn shrink_to_fit(&mut self) {
+        self.wide.shrink_to_fit();
+        self.narrow.shrink_to_fit();
+    }
+
+    /// Row `t` as `(source, block)` pairs in `f64`.
+    #[cfg(test)]
+    fn row(&self, t: usize) -> impl Iterator<Item = (u32, Sym3)> + '_ {
+        self.wide.row(t).chain(self.narrow.row(t))
+    }
+
     /// `out[t] += sum_s w_{q(s)} M_ts x_s` over row `t` of every target (`x` in the global numbering).
     fn add(&self, object_of: &[usize], x: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
-        if self.offsets.is_empty() {
+        if self.n_rows() == 0 {
             return;
         }
         out.par_iter_mut().enumerate().for_each(|(t, o)| {
-            let row = self.offsets[t]..self.offsets[t + 1];
-            for (s, m) in self.sources[row.clone()].iter().zip(&self.blocks[row]) {
-                let s = *s as usize;
+            for (s, m) in self.wide.row(t).chain(self.narrow.row(t)) {
+                let s = s as usize;
                 let w = weights[object_of[s]];
                 if w == 0.0 {
                     continue;
                 }
-                let y = sym_apply(m, x[s]);
+                let y = sym_apply(&m, x[s]);
                 for j in 0..3 {
                     o[j] += w * y[j];
                 }
@@ -236,7 +333,7 @@ impl Corrections {
 
     /// Stored blocks of both layers.
     fn n_blocks(&self) -> usize {
-        self.single.sources.len() + self.double.sources.len()
+        self.single.len() + self.double.len()
     }
 }
 
@@ -407,7 +504,10 @@ struct RelaxedPlans {
     tolerance: f64,
     /// Planned on first use (only scenes with walls apply the single layer inside GMRES).
     sl: OnceLock<Option<Mutex<Planned>>>,
-    dl: Option<Mutex<Planned>>,
+    /// The double layer's plan, made on first use and dropped before an unfolded single-layer product
+    /// plans its transient Ewald sum (module docs, "Memory"); always `None` when no double layer is
+    /// needed.
+    dl: Mutex<Option<Planned>>,
 }
 
 /// Wall-clock seconds of the phases of [`Fast::new`].
@@ -436,6 +536,9 @@ pub struct FastProfile {
     pub ewald: PhaseTimings,
     /// Near-field corrections and the double layer's diagonal (singularity subtraction).
     pub corrections_s: f64,
+    /// Ewald plans made inside applies (the unfolded single layer's, the relaxed double layer's on first
+    /// use; module docs, "Memory"), included in `total_s`.
+    pub planning_s: f64,
     /// Whole applies.
     pub total_s: f64,
 }
@@ -468,8 +571,17 @@ pub struct Fast {
     targets: Vec<[f64; 3]>,
     q_pos: Vec<[f64; 3]>,
     q: Vec<QPoint>,
-    sl_plan: Mutex<Planned>,
+    /// The single layer's plan when its real space is folded into the rows (it is then applied inside
+    /// GMRES); `None` when unfolded, and each single-layer product plans, applies and drops its own sum
+    /// with [`Fast::sl_options`] (module docs, "Memory").
+    sl_plan: Option<Mutex<Planned>>,
+    /// Options of the single layer's Ewald plan (made at each product when `sl_plan` is `None`).
+    sl_options: EwaldOptions,
+    /// `(xi, r_c, grid)` of the single layer's plan.
+    sl_params: (f64, f64, [usize; 3]),
     dl_plan: Option<Mutex<Planned>>,
+    /// Whether a double layer is needed (the relaxed double-layer plans are made on first use).
+    any_dl: bool,
     corr: Corrections,
     zone: Vec<f64>,
     dl_diag: Vec<Mat3>,
@@ -574,12 +686,17 @@ impl Fast {
             Ok(p)
         };
         let sl_opts = single_options(&bx, &opts, fold_single).map_err(fmm_err)?;
-        let sl_part = if fold_single {
-            EwaldPart::Fourier
+        // Folded, the single layer is applied inside GMRES and its plan is kept; unfolded, each product
+        // plans its own sum (module docs, "Memory"), and only the parameters are chosen here, so that a
+        // request the fast layer cannot plan is refused at setup.
+        let (sl_plan, sl_params) = if fold_single {
+            let p = plan(KernelKind::Stokeslet, EwaldPart::Fourier, sl_opts.clone())?;
+            let q = (p.plan.xi(), p.plan.r_c(), p.plan.params().grid);
+            (Some(p), q)
         } else {
-            EwaldPart::Total
+            let p = cached_params(&bx, KernelKind::Stokeslet, &sl_opts).map_err(fmm_err)?;
+            (None, (p.xi, p.r_c, p.grid))
         };
-        let sl_plan = plan(KernelKind::Stokeslet, sl_part, sl_opts)?;
         let any_dl = double_layer.iter().any(|d| *d);
         let dl_plan = if any_dl {
             Some(plan(
@@ -591,35 +708,22 @@ impl Fast {
             None
         };
         let real = RealSpace {
-            sl: fold_single.then(|| (sl_plan.plan.xi(), sl_plan.plan.r_c())),
+            sl: fold_single.then_some((sl_params.0, sl_params.1)),
             dl: dl_plan.as_ref().map(|p| (p.plan.xi(), p.plan.r_c())),
         };
         let dl_plan = dl_plan.map(Mutex::new);
-        let mut relaxed = Vec::new();
-        for factor in RELAXED_FACTORS.into_iter().filter(|_| relaxation) {
-            let t = factor * tolerance;
-            if t > super::system::MAX_RELAXED_ACCURACY {
-                break;
-            }
-            let mut o = opts.clone();
-            o.tolerance = t;
-            // Same splitting as the full plan: only its k-space part is used (module docs).
-            o.xi = real.dl.map(|d| d.0);
-            let dl = if any_dl {
-                Some(Mutex::new(plan(
-                    KernelKind::Stresslet,
-                    EwaldPart::Fourier,
-                    o,
-                )?))
-            } else {
-                None
-            };
-            relaxed.push(RelaxedPlans {
+        // The relaxed levels; their double-layer plans are made on first use (module docs, "Memory").
+        let relaxed: Vec<RelaxedPlans> = RELAXED_FACTORS
+            .into_iter()
+            .filter(|_| relaxation)
+            .map(|factor| factor * tolerance)
+            .take_while(|t| *t <= super::system::MAX_RELAXED_ACCURACY)
+            .map(|t| RelaxedPlans {
                 tolerance: t,
                 sl: OnceLock::new(),
-                dl,
-            });
-        }
+                dl: Mutex::new(None),
+            })
+            .collect();
         let plans_s = t_plans.elapsed().as_secs_f64();
         let t_corr = Instant::now();
         let n = geometry.n_vertices();
@@ -632,11 +736,12 @@ impl Fast {
         }
         let object_of: Vec<usize> = (0..n).map(|v| geometry.object_of(v)).collect();
         let zone = correction_radii(geometry, tolerance);
-        let corr = assemble_rows(geometry, &bx, near, &zone, &real, double_layer, 0..n);
+        let corr = assemble_rows(geometry, &bx, near, &zone, &real, double_layer, 0..n, true);
         let corrections_s = t_corr.elapsed().as_secs_f64();
         tracing::debug!(
-            single_blocks = corr.single.sources.len(),
-            double_blocks = corr.double.sources.len(),
+            single_blocks = corr.single.len(),
+            double_blocks = corr.double.len(),
+            double_blocks_f32 = corr.double.len_narrow(),
             mib = corr.bytes() as f64 / 1048576.0,
             seconds = corrections_s,
             "bim fast: correction rows (near field and Ewald real space)"
@@ -647,8 +752,11 @@ impl Fast {
             targets: geometry.positions.clone(),
             q_pos,
             q,
-            sl_plan: Mutex::new(sl_plan),
+            sl_plan: sl_plan.map(Mutex::new),
+            sl_options: sl_opts,
+            sl_params,
             dl_plan,
+            any_dl,
             corr,
             zone,
             dl_diag: vec![[[0.0; 3]; 3]; n],
@@ -768,18 +876,24 @@ impl Fast {
         &self.zone
     }
 
-    /// Bytes held by the correction rows, the sources and the Ewald plans' grids.
+    /// Bytes held by the correction rows, the sources and the Ewald plans' grids at this moment: the
+    /// relaxed double-layer plans count only while they exist, an unfolded single layer's plan (made
+    /// and dropped within each product) never (module docs, "Memory").
     pub fn memory_bytes(&self) -> usize {
         let bytes = |p: &Mutex<Planned>| p.lock().map(|p| p.bytes()).unwrap_or(0);
         let relaxed: usize = self
             .relaxed
             .iter()
             .map(|r| {
-                r.dl.as_ref().map_or(0, bytes)
+                r.dl.lock()
+                    .map(|p| p.as_ref().map_or(0, Planned::bytes))
+                    .unwrap_or(0)
                     + r.sl.get().and_then(|p| p.as_ref()).map_or(0, bytes)
             })
             .sum();
-        let plans = bytes(&self.sl_plan) + self.dl_plan.as_ref().map_or(0, bytes) + relaxed;
+        let plans = self.sl_plan.as_ref().map_or(0, bytes)
+            + self.dl_plan.as_ref().map_or(0, bytes)
+            + relaxed;
         self.corr.bytes()
             + self.q.capacity() * std::mem::size_of::<QPoint>()
             + self.q_pos.capacity() * 24
@@ -789,11 +903,40 @@ impl Fast {
 
     /// The fast layer's parameters: `(xi, r_c, grid)` of the Stokeslet plan.
     pub fn ewald_parameters(&self) -> (f64, f64, [usize; 3]) {
-        let p = self
-            .sl_plan
-            .lock()
-            .map(|p| (p.plan.xi(), p.plan.r_c(), p.plan.params().grid));
-        p.unwrap_or((0.0, 0.0, [0; 3]))
+        self.sl_params
+    }
+
+    /// Drops the relaxed double-layer plans (remade on their next use).
+    fn release_relaxed(&self) {
+        for r in &self.relaxed {
+            *r.dl.lock().unwrap_or_else(|e| e.into_inner()) = None;
+        }
+    }
+
+    /// An Ewald plan for `kind` with options `o`, its points prepared for `part`, made during an apply
+    /// (the unfolded single layer, the relaxed double layer): `None`, logged, when the fast layer refuses
+    /// it (it accepted the same parameters at setup, so this is not expected).
+    fn plan_now(&self, kind: KernelKind, part: EwaldPart, o: EwaldOptions) -> Option<Planned> {
+        let t = Instant::now();
+        let p = cached_plan(&self.bx, kind, o)
+            .and_then(|p| Planned::new(p, part, &self.q_pos, &self.targets));
+        match p {
+            Ok(p) => {
+                let seconds = t.elapsed().as_secs_f64();
+                tracing::debug!(kernel = ?kind, tolerance = p.plan.options().tolerance,
+                    grid = ?p.plan.params().grid, support = p.plan.params().support,
+                    mib = p.bytes() as f64 / 1048576.0, seconds,
+                    "bim fast: Ewald plan made on demand");
+                let mut prof = self.profile.lock().unwrap_or_else(|e| e.into_inner());
+                prof.planning_s += seconds;
+                prof.total_s += seconds;
+                Some(p)
+            }
+            Err(e) => {
+                tracing::error!("fast layer: on-demand Ewald plan for {kind:?}: {e}");
+                None
+            }
+        }
     }
 
     fn interpolate(&self, x: &[[f64; 3]], weights: &[f64], s: &mut Scratch, with_normals: bool) {
@@ -827,41 +970,40 @@ impl Fast {
 }
 
 impl Fast {
-    /// The single layer with Ewald plan `plan` (full or relaxed).
+    /// The single layer's Ewald part `part` with the plan and points `planned` (full or relaxed, or one
+    /// half of an unfolded product, [`Fast::single_layer_unfolded`]), plus the correction rows unless
+    /// `part` is the real space alone (the first half of an unfolded product; its k-space half adds them).
     fn single_layer_with(
         &self,
-        plan: &Mutex<Planned>,
+        planned: &mut Planned,
+        part: EwaldPart,
         relaxed: bool,
         f: &[[f64; 3]],
         weights: &[f64],
         out: &mut [[f64; 3]],
     ) {
         let t0 = Instant::now();
-        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
-        let s = &mut *guard;
+        let mut scratch = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        let s = &mut *scratch;
         self.interpolate(f, weights, s, false);
         let t_interp = t0.elapsed().as_secs_f64();
-        let mut guard = plan.lock().unwrap_or_else(|e| e.into_inner());
-        let Planned { plan, prep } = &mut *guard;
+        let Planned { plan, prep } = planned;
         // Inputs are finite and sized by construction; an error here is a bug in this module.
-        // The k-space part only when the real-space part is in the correction rows (module docs).
-        let part = if self.real.sl.is_some() {
-            EwaldPart::Fourier
-        } else {
-            EwaldPart::Total
-        };
         if let Err(e) = plan.apply_prepared_part(part, prep, &s.strength, None, out) {
             tracing::error!("fast single layer: {e}");
             out.fill([f64::NAN; 3]);
             return;
         }
         let ewald = plan.timings();
-        drop(guard);
+        drop(scratch);
         let t1 = Instant::now();
-        self.add_corrections(false, f, weights, out);
+        let whole = part != EwaldPart::Real;
+        if whole {
+            self.add_corrections(false, f, weights, out);
+        }
         let t_corr = t1.elapsed().as_secs_f64();
         let mut p = self.profile.lock().unwrap_or_else(|e| e.into_inner());
-        p.single_applies += 1;
+        p.single_applies += usize::from(whole);
         p.relaxed_applies += usize::from(relaxed);
         p.interpolation_s += t_interp;
         p.add_ewald(&ewald);
@@ -869,22 +1011,73 @@ impl Fast {
         p.total_s += t0.elapsed().as_secs_f64();
     }
 
+    /// The unfolded single layer (module docs, "Memory"): an Ewald sum planned for this product, the
+    /// relaxed double-layer plans dropped first; its real space and then its k space, each with its own
+    /// prepared points dropped after use, so that the real-space cell lists and the plan's grids (written
+    /// by the k-space part only, so not resident before it) are never held together.
+    fn single_layer_unfolded(&self, f: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
+        self.release_relaxed();
+        let t = Instant::now();
+        let mut plan = match cached_plan(&self.bx, KernelKind::Stokeslet, self.sl_options.clone()) {
+            Ok(p) => p,
+            Err(e) => {
+                tracing::error!("fast single layer: Ewald plan: {e}");
+                out.fill([f64::NAN; 3]);
+                return;
+            }
+        };
+        let mut seconds = t.elapsed().as_secs_f64();
+        let mut kspace = vec![[0.0; 3]; self.n];
+        for part in [EwaldPart::Real, EwaldPart::Fourier] {
+            let t = Instant::now();
+            let prep = match plan.prepare_part(part, &self.q_pos, Some(&self.targets)) {
+                Ok(p) => p,
+                Err(e) => {
+                    tracing::error!("fast single layer: prepared points: {e}");
+                    out.fill([f64::NAN; 3]);
+                    return;
+                }
+            };
+            seconds += t.elapsed().as_secs_f64();
+            let mut planned = Planned { plan, prep };
+            let dst = if part == EwaldPart::Real {
+                &mut *out
+            } else {
+                &mut kspace
+            };
+            self.single_layer_with(&mut planned, part, false, f, weights, dst);
+            plan = planned.plan;
+        }
+        out.par_iter_mut()
+            .zip(&kspace)
+            .for_each(|(o, k)| *o = add(*o, *k));
+        tracing::debug!(
+            grid = ?plan.params().grid,
+            support = plan.params().support,
+            plan_mib = plan.memory_bytes() as f64 / 1048576.0,
+            seconds,
+            "bim fast: unfolded single layer, Ewald plan and points made for the product"
+        );
+        let mut prof = self.profile.lock().unwrap_or_else(|e| e.into_inner());
+        prof.planning_s += seconds;
+        prof.total_s += seconds;
+    }
+
     /// The double layer with Ewald plan `plan` (full or relaxed).
     fn double_layer_with(
         &self,
-        plan: &Mutex<Planned>,
+        planned: &mut Planned,
         relaxed: bool,
         u: &[[f64; 3]],
         weights: &[f64],
         out: &mut [[f64; 3]],
     ) {
         let t0 = Instant::now();
-        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
-        let s = &mut *guard;
+        let mut scratch = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        let s = &mut *scratch;
         self.interpolate(u, weights, s, true);
         let t_interp = t0.elapsed().as_secs_f64();
-        let mut guard = plan.lock().unwrap_or_else(|e| e.into_inner());
-        let Planned { plan, prep } = &mut *guard;
+        let Planned { plan, prep } = planned;
         if let Err(e) =
             plan.apply_prepared_part(EwaldPart::Fourier, prep, &s.strength, Some(&s.normals), out)
         {
@@ -893,7 +1086,7 @@ impl Fast {
             return;
         }
         let ewald = plan.timings();
-        drop(guard);
+        drop(scratch);
         let t1 = Instant::now();
         // K u = - (stresslet sum with r = x_t - x_s).
         out.par_iter_mut().for_each(|o| *o = o.map(|c| -c));
@@ -924,8 +1117,16 @@ impl LayerOperator for Fast {
         self.n
     }
 
+    /// Folded, with the kept plan; unfolded, with an Ewald sum planned for this product and dropped after
+    /// it, the relaxed double-layer plans dropped first (module docs, "Memory").
     fn single_layer(&self, f: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
-        self.single_layer_with(&self.sl_plan, false, f, weights, out);
+        match &self.sl_plan {
+            Some(p) => {
+                let mut p = p.lock().unwrap_or_else(|e| e.into_inner());
+                self.single_layer_with(&mut p, EwaldPart::Fourier, false, f, weights, out);
+            }
+            None => self.single_layer_unfolded(f, weights, out),
+        }
     }
 
     fn double_layer(&self, u: &[[f64; 3]], weights: &[f64], out: &mut [[f64; 3]]) {
@@ -933,7 +1134,8 @@ impl LayerOperator for Fast {
             out.fill([0.0; 3]);
             return;
         };
-        self.double_layer_with(plan, false, u, weights, out);
+        let mut p = plan.lock().unwrap_or_else(|e| e.into_inner());
+        self.double_layer_with(&mut p, false, u, weights, out);
     }
 
     /// A looser Ewald plan (module docs, "Inexact products") when `accuracy` allows one; the near-field
@@ -954,19 +1156,21 @@ impl LayerOperator for Fast {
                 let mut o = self.opts.clone();
                 o.tolerance = r.tolerance;
                 o.xi = Some(xi);
-                cached_plan(&self.bx, KernelKind::Stokeslet, o)
-                    .and_then(|p| Planned::new(p, EwaldPart::Fourier, &self.q_pos, &self.targets))
-                    .ok()
+                self.plan_now(KernelKind::Stokeslet, EwaldPart::Fourier, o)
                     .map(Mutex::new)
             })
             .as_ref()
         });
         match plan {
-            Some(p) => self.single_layer_with(p, true, f, weights, out),
+            Some(p) => {
+                let mut p = p.lock().unwrap_or_else(|e| e.into_inner());
+                self.single_layer_with(&mut p, EwaldPart::Fourier, true, f, weights, out);
+            }
             None => self.single_layer(f, weights, out),
         }
     }
 
+    /// A looser Ewald plan when `accuracy` allows one, made on its first use (module docs, "Memory").
     fn double_layer_relaxed(
         &self,
         u: &[[f64; 3]],
@@ -974,10 +1178,27 @@ impl LayerOperator for Fast {
         out: &mut [[f64; 3]],
         accuracy: f64,
     ) {
-        match self.relaxed_level(accuracy).and_then(|r| r.dl.as_ref()) {
-            Some(p) => self.double_layer_with(p, true, u, weights, out),
-            None => self.double_layer(u, weights, out),
+        let level = self.relaxed_level(accuracy).filter(|_| self.any_dl);
+        if let Some(r) = level {
+            // GMRES asks for looser products as its residual falls, so the tighter levels are done
+            // with for this solve: dropped, one relaxed plan at a time (module docs, "Memory").
+            for tighter in self.relaxed.iter().filter(|l| l.tolerance < r.tolerance) {
+                *tighter.dl.lock().unwrap_or_else(|e| e.into_inner()) = None;
+            }
+            let mut slot = r.dl.lock().unwrap_or_else(|e| e.into_inner());
+            if slot.is_none() {
+                let mut o = self.opts.clone();
+                o.tolerance = r.tolerance;
+                // Same splitting as the full plan: only its k-space part is used (module docs).
+                o.xi = self.real.dl.map(|d| d.0);
+                *slot = self.plan_now(KernelKind::Stresslet, EwaldPart::Fourier, o);
+            }
+            if let Some(p) = slot.as_mut() {
+                self.double_layer_with(p, true, u, weights, out);
+                return;
+            }
         }
+        self.double_layer(u, weights, out);
     }
 }
 
@@ -1085,7 +1306,9 @@ fn max_face_radius(geometry: &Geometry) -> f64 {
 /// The correction rows of `targets` (global vertex numbers; row `i` is target `targets.start + i`):
 /// near field within the zones `zone` plus the Ewald real space `real` (module docs). Serial [`Fast`] and
 /// the distributed operator of `crate::parallel` both assemble their rows here, so that a target's row is
-/// the same, bit for bit, whichever process owns it.
+/// the same, bit for bit, whichever process owns it. With `narrow`, double-layer rows within
+/// [`narrow_budget`] of the near field's tolerance are stored as `f32` (module docs, "Storage").
+#[allow(clippy::too_many_arguments)]
 fn assemble_rows(
     geometry: &Geometry,
     bx: &PeriodicBox,
@@ -1094,8 +1317,12 @@ fn assemble_rows(
     real: &RealSpace,
     double_layer: &[bool],
     targets: std::ops::Range<usize>,
+    narrow: bool,
 ) -> Corrections {
     let rule = TriangleRule::radon7();
+    // Double-layer rows within the budget of [`narrow_budget`] are stored as f32 (module docs,
+    // "Storage"); the single layer's always as f64.
+    let budget = narrow.then(|| narrow_budget(near.tolerance));
     let n = geometry.n_vertices();
     let any_dl = double_layer.iter().any(|d| *d);
     let reach = zone
@@ -1106,10 +1333,6 @@ fn assemble_rows(
     let bins = FaceBins::new(geometry, bx, reach);
     let kernels = RealKernels::new(real);
     let mut corr = Corrections::default();
-    corr.single.offsets.reserve(targets.len() + 1);
-    if any_dl {
-        corr.double.offsets.reserve(targets.len() + 1);
-    }
     // In chunks of targets, so that the rows are held twice (as rows and compressed) for one chunk only.
     for chunk in targets.clone().step_by(ROW_CHUNK) {
         let rows: Vec<CorrectionRow> = (chunk..(chunk + ROW_CHUNK).min(targets.end))
@@ -1133,14 +1356,11 @@ fn assemble_rows(
             )
             .collect();
         for row in rows {
-            corr.single.push_row(row.iter().map(|e| (e.0, e.1)));
+            corr.single.push_row(row.iter().map(|e| (e.0, e.1)), None);
             if any_dl {
-                corr.double.push_row(row.iter().map(|e| (e.0, e.2)));
+                corr.double.push_row(row.iter().map(|e| (e.0, e.2)), budget);
             }
         }
-    }
-    if corr.single.offsets.is_empty() {
-        corr.single.offsets.push(0);
     }
     corr.single.shrink_to_fit();
     corr.double.shrink_to_fit();
@@ -1479,7 +1699,7 @@ impl OwnedCorrections {
         targets: std::ops::Range<usize>,
     ) -> Self {
         Self {
-            corr: assemble_rows(geometry, bx, near, zone, real, double_layer, targets),
+            corr: assemble_rows(geometry, bx, near, zone, real, double_layer, targets, true),
         }
     }
 
@@ -1604,6 +1824,7 @@ mod tests {
             &real,
             &[true, true],
             targets.clone(),
+            false,
         );
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let f: Vec<[f64; 3]> = (0..geometry.n_vertices())
@@ -1615,10 +1836,10 @@ mod tests {
             (0..targets.len())
                 .map(|t| {
                     let mut u = [0.0; 3];
-                    for e in layer.offsets[t]..layer.offsets[t + 1] {
-                        let s = layer.sources[e] as usize;
+                    for (s, m) in layer.row(t) {
+                        let s = s as usize;
                         if own0.contains(&s) {
-                            u = add(u, sym_apply(&layer.blocks[e], f[s]));
+                            u = add(u, sym_apply(&m, f[s]));
                         }
                     }
                     u
@@ -1692,5 +1913,80 @@ mod tests {
             "the box does not test the images: {e_nearest:e}"
         );
         assert!(p_sl < 1e-13 && p_dl < 1e-13, "EwaldPlan: {p_sl:e} {p_dl:e}");
+    }
+
+    /// Double-layer rows stored as `f32` (module docs, "Storage"): a row is narrow exactly when its sum
+    /// `B_t` is within [`narrow_budget`] of the tolerance, and its product then differs from the `f64`
+    /// row's by at most `2^-24 B_t max |x|`, the bound the budget is set by (plus the `f64` round-off of
+    /// the two sums, ~1e-16 B_t |x|, covered by the factor 1 + 1e-9). Checked at a tolerance where the
+    /// rows are narrow (1e-6: budget 21, row sums ~10) and one where they are not (1e-9: budget 0.02).
+    #[test]
+    fn narrow_rows_stay_within_their_rounding_bound() {
+        let bx = PeriodicBox::new([2.0, 2.2, 2.4]).unwrap();
+        let (xi, rc) = (4.0, 0.9);
+        let a = icosphere(2, 0.5).unwrap();
+        let mut b = icosphere(2, 0.3).unwrap();
+        for v in &mut b.vertices {
+            *v = add(*v, [1.0, 0.1, 1.2]);
+        }
+        let geometry = Geometry::new(&[&a, &b]).unwrap();
+        let n = geometry.n_vertices();
+        let real = RealSpace::of(Some((xi, rc)), Some((xi, rc)));
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let f: Vec<[f64; 3]> = (0..n)
+            .map(|_| std::array::from_fn(|_| rng.gen_range(-1.0..1.0)))
+            .collect();
+        let fmax = f.iter().flatten().fold(0.0f64, |m, c| m.max(c.abs()));
+        let product = |row: &mut dyn Iterator<Item = (u32, Sym3)>| {
+            row.fold([0.0; 3], |u, (s, m)| add(u, sym_apply(&m, f[s as usize])))
+        };
+        for (tol, expect_narrow) in [(1e-6, true), (1e-9, false)] {
+            let near = NearField::from_tolerance(tol).unwrap();
+            let zone = correction_radii(&geometry, tol);
+            let assemble = |narrow| {
+                assemble_rows(
+                    &geometry,
+                    &bx,
+                    &near,
+                    &zone,
+                    &real,
+                    &[true, true],
+                    0..n,
+                    narrow,
+                )
+            };
+            let (wide, narrow) = (assemble(false), assemble(true));
+            assert_eq!(wide.double.len_narrow(), 0);
+            let budget = narrow_budget(tol);
+            let (mut n_narrow, mut worst) = (0, 0.0f64);
+            for t in 0..n {
+                let row: Vec<(u32, Sym3)> = wide.double.row(t).collect();
+                let bt = row_sum(&row);
+                let is_narrow = narrow.double.narrow.row(t).next().is_some();
+                assert_eq!(
+                    is_narrow,
+                    bt <= budget,
+                    "target {t}: B = {bt}, budget {budget}"
+                );
+                n_narrow += usize::from(is_narrow);
+                let (x, y) = (
+                    product(&mut row.into_iter()),
+                    product(&mut narrow.double.row(t)),
+                );
+                let err = (0..3).map(|i| (x[i] - y[i]).abs()).fold(0.0, f64::max);
+                let bound = F32_ROUNDOFF * bt * fmax * (1.0 + 1e-9);
+                assert!(err <= bound, "target {t}: {err:e} > {bound:e}");
+                if bound > 0.0 {
+                    worst = worst.max(err / bound);
+                }
+            }
+            eprintln!(
+                "tol {tol:e}: {n_narrow} of {n} rows narrow, error at most {worst:.2} of the bound"
+            );
+            assert_eq!(n_narrow > 0, expect_narrow);
+            if !expect_narrow {
+                assert_eq!(n_narrow, 0);
+            }
+        }
     }
 }
