@@ -89,6 +89,31 @@
 //! 543 + points 530 (for one product per solve), quadrature sources and the rest ~370, transients ~410.
 //! Before (same cells, idle, session 5): peak 444, 2212, 4199, 9178 MiB.
 //!
+//! Session 7 (`bim::fast` module docs, "Memory" and "Storage": the unfolded single layer planned per
+//! product, the relaxed levels planned on first use and held one at a time, `f32` double-layer rows
+//! within their rounding bound), the same two commands, 2026-12-24 02:13-02:24 UTC, machine at load 8-9
+//! (wall times ~2-3 times idle; the CPU columns are the load-independent figures):
+//!
+//! ```text
+//! cells  setup_s  dl_apply_s  fast_solve_s  dl_apply_cpu_s  fast_solve_cpu_s  iter  corr_blocks  fast_MiB  peak_MiB
+//! 10       8.44     0.184        2.48          0.08             1.11          13     1914880      144       202
+//! 50      33.07     0.908       14.59          0.42             5.81          13     9343858      704       955
+//! 100     67.58     2.034       27.10          0.87            11.35          13    18468200     1399      1834
+//! 200    131.80     4.391       47.62          1.78            20.02          10    36830800     2777      3422
+//! ```
+//!
+//! The old binary at 100 cells right after (load 9.9): setup 64.9 s, double-layer apply 2.28 s (0.89 CPU
+//! s), solve 25.5 s (10.40 CPU s), peak 2914 MiB. The solve now includes the plans made inside it (2.9 s
+//! at 100 cells: the single layer's for the right-hand side, the two relaxed levels'), which the setup
+//! no longer makes (its plan phase 3.5 -> 2.1 s): setup plus solve 90.4 -> 94.7 s, within the run-to-run
+//! noise of the correction rows (54.9 and 59.3 s for the same rows). `fast_MiB` is what the operator holds
+//! after the solve (the last relaxed level included); the peak is reached during the right-hand side's
+//! single-layer product. Growth exponents 10 -> 200 cells (N log N 1.10): setup 0.92, double-layer apply
+//! CPU 1.04, solve CPU 0.96. At 200 cells (MiB): rows 1120 (31.0 M `f32` double-layer blocks at 28 bytes,
+//! 5.8 M `f64` single-layer blocks at 52), the double-layer plan 378 + points 407 + scratch 86, sources
+//! and geometry ~370; transient: the single layer's plan and points ~1030 (right-hand side), one relaxed
+//! level 469-594 plus its 86 of scratch (GMRES).
+//!
 //! The 1e-8 floor (`cargo run --release --example fast_floor`, two level-1 spheres, pointwise reference):
 //! the single layer follows the tolerance to 9e-12 at 1e-10, the double layer stops at 1.7e-8 RMS. Half of
 //! it is the constant-density part: Fast subtracts the other closed surfaces' share of the double-layer

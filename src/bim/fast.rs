@@ -93,7 +93,20 @@
 //!
 //! **Storage.** Per target and per layer, the source vertices of its nonzero blocks (compressed rows, `u32`
 //! indices) and one symmetric 3x3 block per source (`S_ij` and `T_ijk n_k` are symmetric in `i, j`):
-//! 6 `f64`, 52 bytes per (target, source) block. The layers keep separate rows, since their reaches
+//! 6 `f64`, 52 bytes per (target, source) block, or 6 `f32`, 28 bytes, for a double-layer row whose
+//! rounding is bounded well below the tolerance. Rounding a block to `f32` changes each component by at
+//! most `2^-24` of itself, so row `t`'s product changes by at most `2^-24 B_t max_s |u_s|`, with
+//! `B_t = max_i sum_s sum_j |M_ts,ij|` its absolute row sum. In eq. (3.5) a second-kind row carries
+//! `K u` times `2 (1 - lambda)/((1 + lambda) 8 pi)`, at most `1/(4 pi)` in magnitude, so a row is stored
+//! as `f32` when `2^-24 B_t <= 0.1 * 4 pi tol` (`ROUNDING_SHARE`): its rounding then adds at most a
+//! tenth of the tolerance to that row of the system, relative to the largest density, in the worst case
+//! of aligned rounding errors (a wall row carries `(1 - lambda)/(8 pi)` times `K u` of the other objects,
+//! so there the share is `|1 - lambda|/2` of that tenth). On 642-vertex RBCs `B_t` is 8.7 on average
+//! and 13 at most (10 cells, 1e-6), against a budget of 21 at 1e-6 and 2.1 at 1e-7: every double-layer
+//! row is `f32` at 1e-6 and above, none at 1e-7 and below (the unit test holds the narrow rows to the
+//! bound; the measured difference is below a tenth of it). The single layer's rows stay `f64` (their
+//! sum has units of length, and they are a sixth of the blocks). At 200 RBCs and 1e-6 the rows take
+//! 1120 MiB instead of 1828. The layers keep separate rows, since their reaches
 //! differ: the single layer's cutoff is shorter than the double layer's at the same tolerance, and when
 //! its real space is not folded ([`Fast::with_options`], scenes without walls, which apply the single
 //! layer once per solve) its rows hold the near zone alone and its plan sums the real space at that apply.
@@ -116,15 +129,38 @@
 //! seconds of one double-layer apply / one solve with the operator built: 0.81 / 9.3 (10 cells), 3.65 / 38.6
 //! (50), 8.69 / 97 (100): idle 2-thread estimates 0.4 / 4.7, 1.8 / 19, 4.3 / 48 s, about linear in `N`.
 //!
-//! **Inexact products.** Besides the plans at the requested tolerance `tol`, the double layer is planned at
-//! `100 tol` and `1000 tol` (levels above 1e-2 are left out; the single layer's looser plans are
-//! made on first use, since only walls apply it inside GMRES). A product asked for a relative accuracy
+//! **Inexact products.** Besides the plans at the requested tolerance `tol`, the double layer has levels
+//! at `100 tol` and `1000 tol` (levels above 1e-2 are left out), each planned on its first use (the
+//! single layer's looser plans too, since only walls apply it inside GMRES). A product asked for a relative accuracy
 //! `eps` ([`LayerOperator::double_layer_relaxed`], from [`super::gmres::gmres_relaxed`]) uses the loosest
 //! plan whose tolerance is at most `eps`. Only the Ewald error is loosened: the sources, the 7-point rule
 //! and the near-field corrections are the same, so the far-field quadrature error (which is not random
 //! and would not be damped by GMRES) stays at the requested tolerance. A `10 tol` level was dropped in
 //! session 6: on 10 RBCs at 1e-6 it had the full plan's grid (72^3, support 6 against 7) and cost
 //! 37 MiB, 12 % of the operator's memory, for products about 15 % cheaper than the full plan's.
+//!
+//! **Memory** (session 7; issue 5 asks for a peak below 4 GiB at 200 RBCs). What is held for the life
+//! of the operator is the rows, the double layer's full-accuracy plan with its prepared points, and the
+//! sources; the other plans exist only while they are used, and never two of them at once:
+//! - the unfolded single layer (scenes without walls apply it once per solve, for the right-hand side)
+//!   is planned at each product and dropped after it (`Fast::single_layer_unfolded`): first its real
+//!   space, with the cell lists prepared for it, then its k space, with the window weights; the
+//!   plan's grids are written by the k-space part only, so they are not resident before it. The
+//!   relaxed double-layer plans are dropped before it. At 200 RBCs the plan and its points were
+//!   1073 MiB held from setup to the end; the product now makes them in 2-4 s (machine at load 10),
+//!   paid in the solve instead of the setup, and twice in `bench bim` (which times one single-layer
+//!   product before the solve);
+//! - a relaxed double-layer level is planned at its first use and the tighter levels are dropped then:
+//!   GMRES asks for looser products as its residual falls (module docs of [`super::gmres`]), so within
+//!   a solve a tighter level is not asked for again (after a restart it would be remade). At 200 RBCs
+//!   the two levels were 1062 MiB of plans and points from the setup on; now at most 594 MiB at a time,
+//!   and their planning (1.2-1.8 s each, load 10) moved from the setup into the solve.
+//!
+//! The peak of `hemobim -v bench bim --cells 200 --dense-max-vertices 0` (VmHWM, sampled over the run)
+//! went from 5738 MiB, reached at the end of the solve with every plan resident, to 3421 MiB, reached
+//! during the right-hand side's single-layer product (rows 1120, double-layer plan and points 871,
+//! sources and geometry ~370, the transient single-layer plan and points ~1030); the relaxed levels'
+//! peak during GMRES is ~3310 MiB.
 
 use super::error::{BimError, Result};
 use super::geometry::Geometry;
@@ -513,7 +549,9 @@ struct RelaxedPlans {
 /// Wall-clock seconds of the phases of [`Fast::new`].
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FastSetup {
-    /// Quadrature sources and the Ewald plans (full accuracy and the relaxed levels).
+    /// Quadrature sources and the Ewald plans kept for the operator's life: the double layer's at full
+    /// accuracy and the folded single layer's (the others are made inside the products, module docs,
+    /// "Memory").
     pub plans_s: f64,
     /// Near-field correction rows (accurate minus 7-point free-space integrals), in parallel over targets.
     pub corrections_s: f64,
@@ -573,7 +611,7 @@ pub struct Fast {
     q: Vec<QPoint>,
     /// The single layer's plan when its real space is folded into the rows (it is then applied inside
     /// GMRES); `None` when unfolded, and each single-layer product plans, applies and drops its own sum
-    /// with [`Fast::sl_options`] (module docs, "Memory").
+    /// with `sl_options` (module docs, "Memory").
     sl_plan: Option<Mutex<Planned>>,
     /// Options of the single layer's Ewald plan (made at each product when `sl_plan` is `None`).
     sl_options: EwaldOptions,
@@ -632,7 +670,8 @@ impl Fast {
     }
 
     /// [`Fast::new`], with the relaxed Ewald plans of inexact GMRES (module docs) only when `relaxation`:
-    /// without them every product is at full accuracy and the plans' memory (about a third of it) is saved.
+    /// without them every product is at full accuracy (the plans are made on first use and held one at a
+    /// time, module docs, "Memory").
     pub fn with_relaxation(
         geometry: &Geometry,
         bx: PeriodicBox,
@@ -654,9 +693,10 @@ impl Fast {
 
     /// [`Fast::with_relaxation`], with the single layer's Ewald real space folded into its correction rows
     /// only when `fold_single` (module docs, "Storage"). Unfolded, the single layer's rows hold the near
-    /// zone alone (about a fifth of the pairs) and its plan, hemobim-fmm's own choice, sums the real space
-    /// at each apply: for scenes that apply the single layer once per solve (the right-hand side; no
-    /// walls), where the rows would cost memory for one product. [`super::FastSolver`] folds it when the
+    /// zone alone (about a fifth of the pairs) and its plan, hemobim-fmm's own choice, made at each product
+    /// and dropped after it (module docs, "Memory"), sums the real space there: for scenes that apply
+    /// the single layer once per solve (the right-hand side; no walls), where the rows would cost memory
+    /// for one product. [`super::FastSolver`] folds it when the
     /// scene has walls, whose first-kind rows apply it at every GMRES iteration.
     pub fn with_options(
         geometry: &Geometry,
@@ -866,7 +906,7 @@ impl Fast {
     }
 
     /// Stored correction blocks (target, source vertex) of both layers: each layer keeps the pairs where its
-    /// block is nonzero (module docs, "Storage"), 52 bytes each.
+    /// block is nonzero (module docs, "Storage"), 52 bytes each (28 for an `f32` double-layer row).
     pub fn n_corrections(&self) -> usize {
         self.corr.n_blocks()
     }
