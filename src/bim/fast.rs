@@ -104,7 +104,10 @@
 //! so there the share is `|1 - lambda|/2` of that tenth). On 642-vertex RBCs `B_t` is 8.7 on average
 //! and 13 at most (10 cells, 1e-6), against a budget of 21 at 1e-6 and 2.1 at 1e-7: every double-layer
 //! row is `f32` at 1e-6 and above, none at 1e-7 and below (the unit test holds the narrow rows to the
-//! bound; the measured difference is below a tenth of it). The single layer's rows stay `f64` (their
+//! bound; the measured difference is below a tenth of it). Against the Ewald reference at the issue's
+//! resolution (`hemobim -q bench bim --cells 2 --level 3 --tol 1e-5,1e-6 --ewald-reference`, load 9)
+//! the solve's RMS error is 5.30e-6 and 3.55e-7 with `f32` rows (session 6, `f64` rows: 5.5e-6 and
+//! 3.9e-7). The single layer's rows stay `f64` (their
 //! sum has units of length, and they are a sixth of the blocks). At 200 RBCs and 1e-6 the rows take
 //! 1120 MiB instead of 1828. The layers keep separate rows, since their reaches
 //! differ: the single layer's cutoff is shorter than the double layer's at the same tolerance, and when
