@@ -11,7 +11,9 @@
 use std::cell::RefCell;
 use std::sync::Arc;
 
-use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSliceMut};
+use rayon::prelude::{
+    IndexedParallelIterator, IntoParallelIterator, ParallelIterator, ParallelSliceMut,
+};
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
 use rustfft::num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
@@ -59,10 +61,17 @@ impl std::fmt::Debug for Fft3d {
     }
 }
 
+/// Base pointers of the grids of [`Fft3d::x_fused`], shared by its tasks, which touch disjoint lines.
+struct Grids(Vec<*mut Complex64>);
+
+// SAFETY: the pointers are only dereferenced inside `Fft3d::x_fused`, whose tasks read and write
+// disjoint sets of elements (their own chunks of lines) while the grids are mutably borrowed by it.
+unsafe impl Sync for Grids {}
+
 /// Planes per parallel task in the inverse transpose (a cache line holds 4 complex numbers).
 const XB: usize = 4;
 
-/// x-lines per task in [`Fft3d::forward_x_visit`] (16 lines of 16 bytes per x: a contiguous read of
+/// x-lines per task in [`Fft3d::x_fused`] (16 lines of 16 bytes per x: a contiguous read of
 /// 256 bytes from each x-row of the intermediate buffer).
 pub const LINES: usize = 16;
 
@@ -154,46 +163,70 @@ impl Fft3d {
             });
     }
 
-    /// The last stage of [`Fft3d::forward`] for several grids at once, without writing their spectra:
-    /// the x transforms of the lines `l = y mzc + kz` of each `zy[j]` (made by [`Fft3d::forward_zy`])
-    /// are done in a per-thread buffer, [`LINES`] lines at a time, and handed to
-    /// `visit(l0, lines, outs)`, where `lines[(j * n + i) * m1 + x]` is mode `x` of line `l0 + i` of
-    /// grid `j` (`n = outs[0].len() / m1` lines) and `outs` are the matching chunks of the three
-    /// spectra `out` (layout `[y][kz][x]`, as `forward`'s `b`).
-    pub fn forward_x_visit<F>(&self, zy: &[&[Complex64]], out: &mut [Vec<Complex64>], visit: F)
+    /// The x stages of a forward transform, a k-space map and an inverse transform in one pass over
+    /// memory, for grids made by [`Fft3d::forward_zy`] (layout `[x][y][kz]`): for each chunk of
+    /// [`LINES`] x-lines `l = y mzc + kz`, the lines of every `zy[j]` are copied into a per-thread
+    /// buffer and transformed along x, `visit(l0, ins, outs)` maps them to `outs.len()/(n m1)` output
+    /// spectra (`ins[(j * n + i) * m1 + x]` is mode `x` of line `l0 + i` of grid `j`, `n` lines in the
+    /// chunk, `outs` the same layout), and the outputs are inverse transformed along x and written over
+    /// the lines of `zy[0..nout]`, ready for [`Fft3d::inverse_zy`]. Neither the spectra nor their
+    /// transposes are stored whole: each grid is read once and each output written once.
+    pub fn x_fused<F>(&self, zy: &mut [&mut [Complex64]], nout: usize, visit: F)
     where
-        F: Fn(usize, &[Complex64], [&mut [Complex64]; 3]) + Sync,
+        F: Fn(usize, &[Complex64], &mut [Complex64]) + Sync,
     {
         let [m1, m2, _] = self.m;
-        let mzc = self.mzc;
-        let nl = m2 * mzc;
+        let nl = m2 * self.mzc;
         let k = zy.len();
-        let fs = self.fx.get_inplace_scratch_len();
-        let (o0, rest) = out.split_at_mut(1);
-        let (o1, o2) = rest.split_at_mut(1);
-        let cs = LINES * m1;
-        o0[0]
-            .par_chunks_mut(cs)
-            .zip(o1[0].par_chunks_mut(cs))
-            .zip(o2[0].par_chunks_mut(cs))
-            .enumerate()
-            .for_each(|(c, ((c0, c1), c2))| {
-                let l0 = c * LINES;
-                let n = c0.len() / m1;
-                with_scratch(k * n * m1, fs, |lines, scr| {
-                    for (j, src) in zy.iter().enumerate() {
-                        let dst = &mut lines[j * n * m1..(j + 1) * n * m1];
-                        for x in 0..m1 {
-                            let row = &src[x * nl + l0..x * nl + l0 + n];
-                            for (i, v) in row.iter().enumerate() {
-                                dst[i * m1 + x] = *v;
-                            }
+        assert!(nout <= k, "x_fused: {nout} outputs written over {k} grids");
+        assert!(
+            zy.iter().all(|v| v.len() == m1 * nl),
+            "x_fused: every grid has M1 M2 (M3/2 + 1) = {} modes",
+            m1 * nl
+        );
+        let fs = self
+            .fx
+            .get_inplace_scratch_len()
+            .max(self.ix.get_inplace_scratch_len());
+        let grids = Grids(zy.iter_mut().map(|v| v.as_mut_ptr()).collect());
+        let grids = &grids;
+        (0..nl.div_ceil(LINES)).into_par_iter().for_each(|c| {
+            let l0 = c * LINES;
+            let n = LINES.min(nl - l0);
+            with_scratch((k + nout) * n * m1, fs, |buf, scr| {
+                let (ins, outs) = buf.split_at_mut(k * n * m1);
+                for j in 0..k {
+                    let dst = &mut ins[j * n * m1..(j + 1) * n * m1];
+                    for x in 0..m1 {
+                        // SAFETY: grid j has m1 nl elements (asserted), and x nl + l0 + n <= m1 nl;
+                        // the lines l0..l0 + n are this task's alone (tasks own disjoint chunks of
+                        // lines), so no other task writes the elements read here, and no reference
+                        // to the grids is alive during the pass (`zy` is borrowed mutably).
+                        let row =
+                            unsafe { std::slice::from_raw_parts(grids.0[j].add(x * nl + l0), n) };
+                        for (i, v) in row.iter().enumerate() {
+                            dst[i * m1 + x] = *v;
                         }
-                        self.fx.process_with_scratch(dst, scr);
                     }
-                    visit(l0, lines, [c0, c1, c2]);
-                });
+                    self.fx.process_with_scratch(dst, scr);
+                }
+                visit(l0, ins, outs);
+                for j in 0..nout {
+                    let src = &mut outs[j * n * m1..(j + 1) * n * m1];
+                    self.ix.process_with_scratch(src, scr);
+                    for x in 0..m1 {
+                        // SAFETY: as for the reads above: in bounds, and these elements (lines
+                        // l0..l0 + n of grid j) are read and written by this task only.
+                        let row = unsafe {
+                            std::slice::from_raw_parts_mut(grids.0[j].add(x * nl + l0), n)
+                        };
+                        for (i, v) in row.iter_mut().enumerate() {
+                            *v = src[i * m1 + x];
+                        }
+                    }
+                }
             });
+        });
     }
 
     /// Inverse transform of the spectrum `b` (destroyed) into the main region of the padded real grid,
@@ -205,7 +238,7 @@ impl Fft3d {
         a: &mut [Complex64],
         real: &mut [f64],
     ) {
-        let [m1, m2, m3] = self.m;
+        let [m1, m2, _] = self.m;
         let mzc = self.mzc;
         let fs = self.ix.get_inplace_scratch_len();
         b.par_chunks_mut(m1 * 16).for_each(|c| {
@@ -226,6 +259,15 @@ impl Fft3d {
                     }
                 }
             });
+        self.inverse_zy(g, a, real);
+    }
+
+    /// The last two stages of [`Fft3d::inverse`]: the inverse y and z (complex-to-real) transforms of
+    /// `a` (destroyed), laid out `[x][y][kz]` with the x transforms done, into the main region of the
+    /// padded real grid. The padding is left untouched.
+    pub fn inverse_zy(&self, g: &GridGeometry, a: &mut [Complex64], real: &mut [f64]) {
+        let [m1, m2, m3] = self.m;
+        let mzc = self.mzc;
         let plane_p = g.plane();
         let (off, m3p) = (g.off, g.mp[2]);
         let main = &mut real[off * plane_p..(off + m1) * plane_p];
@@ -252,5 +294,62 @@ impl Fft3d {
                     }
                 });
             });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::periodic_box::PeriodicBox;
+    use rand::{Rng, SeedableRng};
+
+    /// The fused x pass with the identity map between a forward z-y and an inverse y-z transform is
+    /// the unnormalised inverse of the forward transform: `M1 M2 M3` times the grid, to round-off
+    /// (`1e-12` relative to that factor: a few hundred roundings of `1e-16` in each of the transforms
+    /// of lengths 9, 10 and 12). Three grids in, two written back; odd and even sizes.
+    #[test]
+    fn fused_identity_is_inverse_of_forward() {
+        let bx = PeriodicBox::new([1.0, 1.5, 2.0]).unwrap();
+        for m in [[9, 10, 12], [8, 7, 11]] {
+            let g = GridGeometry::new(&bx, m, 4);
+            let fft = Fft3d::new(m);
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+            let grids: Vec<Vec<f64>> = (0..3)
+                .map(|_| (0..g.len()).map(|_| rng.gen_range(-1.0..1.0)).collect())
+                .collect();
+            let mut zy: Vec<Vec<Complex64>> = grids
+                .iter()
+                .map(|r| {
+                    let mut r = r.clone();
+                    let mut a = vec![Complex64::default(); fft.complex_len()];
+                    fft.forward_zy(&g, &mut r, &mut a);
+                    a
+                })
+                .collect();
+            let mut refs: Vec<&mut [Complex64]> = zy.iter_mut().map(|v| &mut v[..]).collect();
+            fft.x_fused(&mut refs, 2, |_, ins, outs| {
+                let len = outs.len();
+                outs.copy_from_slice(&ins[..len]);
+            });
+            let total = (m[0] * m[1] * m[2]) as f64;
+            for j in 0..2 {
+                let mut back = vec![0.0; g.len()];
+                fft.inverse_zy(&g, &mut zy[j], &mut back);
+                let plane = g.plane();
+                for x in 0..m[0] {
+                    for y in 0..m[1] {
+                        for z in 0..m[2] {
+                            let i = (x + g.off) * plane + (y + g.off) * g.mp[2] + z + g.off;
+                            assert!(
+                                (back[i] - total * grids[j][i]).abs() <= 1e-12 * total,
+                                "grid {j} at {x} {y} {z}: {} against {}",
+                                back[i],
+                                total * grids[j][i]
+                            );
+                        }
+                    }
+                }
+            }
+        }
     }
 }

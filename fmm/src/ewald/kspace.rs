@@ -144,57 +144,30 @@ impl KSpace {
     }
 
     /// The stresslet's velocity spectra on the x-lines `l0..l0 + n` (`l = y mzc + kz`) from the
-    /// spectra of the symmetric dipole components `comps` (layout `[xx, yy, zz, xy, xz, yz]`):
-    /// `lines[(j * n + i) * m1 + x]` is mode `x` of line `l0 + i` of component `comps[j]`, and `outs`
-    /// (three chunks of `n m1` modes) receive the part of [`Self::scale_stresslet`] that is linear in
-    /// those components, added to them, or written when `first`. Summed over a partition of the six
-    /// components it equals [`Self::scale_stresslet`] (the same linear map).
-    pub fn stresslet_lines(
-        &self,
-        comps: [usize; 2],
-        l0: usize,
-        lines: &[Complex64],
-        outs: [&mut [Complex64]; 3],
-        first: bool,
-    ) {
-        match comps {
-            [0, 1] => self.stresslet_lines_c::<0, 1>(l0, lines, outs, first),
-            [2, 3] => self.stresslet_lines_c::<2, 3>(l0, lines, outs, first),
-            [4, 5] => self.stresslet_lines_c::<4, 5>(l0, lines, outs, first),
-            [a, b] => {
-                // any other pair: the same map, by the general components
-                self.stresslet_lines_any(a, b, l0, lines, outs, first)
-            }
-        }
-    }
-
-    /// [`Self::stresslet_lines`] for the components `A`, `B` known at compile time (the zero entries
-    /// of the dipole fold away); the per-line factors are taken out of the x loop.
-    #[inline(always)]
-    fn stresslet_lines_c<const A: usize, const B: usize>(
-        &self,
-        l0: usize,
-        lines: &[Complex64],
-        outs: [&mut [Complex64]; 3],
-        first: bool,
-    ) {
+    /// spectra of the six symmetric dipole components (layout `[xx, yy, zz, xy, xz, yz]`), the map of
+    /// [`Self::scale_stresslet`] on those lines: `ins[(j * n + i) * m1 + x]` is mode `x` of line
+    /// `l0 + i` of component `j`, and `outs[(e * n + i) * m1 + x]` receives velocity component `e`
+    /// there (the visitor of [`super::fft3d::Fft3d::x_fused`]). The per-line factors are taken out of
+    /// the x loop.
+    pub fn stresslet_lines(&self, l0: usize, ins: &[Complex64], outs: &mut [Complex64]) {
         let m1 = self.m[0];
         let mzc = self.mzc;
-        let [c0, c1, c2] = outs;
-        let n = c0.len() / m1;
+        let n = outs.len() / (3 * m1);
+        debug_assert_eq!(ins.len(), 6 * n * m1);
         let f0 = 8.0 * std::f64::consts::PI * self.inv_v;
         let i4x = 1.0 / (4.0 * self.xi * self.xi);
+        let (o0, rest) = outs.split_at_mut(n * m1);
+        let (o1, o2) = rest.split_at_mut(n * m1);
         for i in 0..n {
             let l = l0 + i;
             let (y, z) = (l / mzc, l % mzc);
             let (ky, kz) = (self.k[1][y], self.k[2][z]);
             let kyz2 = ky * ky + kz * kz;
             let eyz = f0 * self.e[1][y] * self.e[2][z];
-            let la = &lines[i * m1..(i + 1) * m1];
-            let lb = &lines[(n + i) * m1..(n + i + 1) * m1];
-            let o0 = &mut c0[i * m1..(i + 1) * m1];
-            let o1 = &mut c1[i * m1..(i + 1) * m1];
-            let o2 = &mut c2[i * m1..(i + 1) * m1];
+            let q: [&[Complex64]; 6] =
+                std::array::from_fn(|j| &ins[(j * n + i) * m1..(j * n + i + 1) * m1]);
+            let r = i * m1..(i + 1) * m1;
+            let (o0, o1, o2) = (&mut o0[r.clone()], &mut o1[r.clone()], &mut o2[r]);
             for x in 0..m1 {
                 let kx = self.k[0][x];
                 let k2 = kx * kx + kyz2;
@@ -204,70 +177,12 @@ impl KSpace {
                     (1.0 + k2 * i4x) * eyz * self.e[0][x] / (k2 * k2)
                 };
                 let k = [kx, ky, kz];
-                let mut qr = [0.0; 6];
-                let mut qi = [0.0; 6];
-                qr[A] = la[x].re;
-                qi[A] = la[x].im;
-                qr[B] = lb[x].re;
-                qi[B] = lb[x].im;
-                let re = stresslet::fourier_sym_unscaled(k, k2, qr);
-                let im = stresslet::fourier_sym_unscaled(k, k2, qi);
+                let re = stresslet::fourier_sym_unscaled(k, k2, q.map(|c| c[x].re));
+                let im = stresslet::fourier_sym_unscaled(k, k2, q.map(|c| c[x].im));
                 // i cf (re + i im) = cf (-im + i re)
-                let v0 = Complex64::new(-im[0] * cf, re[0] * cf);
-                let v1 = Complex64::new(-im[1] * cf, re[1] * cf);
-                let v2 = Complex64::new(-im[2] * cf, re[2] * cf);
-                if first {
-                    o0[x] = v0;
-                    o1[x] = v1;
-                    o2[x] = v2;
-                } else {
-                    o0[x] += v0;
-                    o1[x] += v1;
-                    o2[x] += v2;
-                }
-            }
-        }
-    }
-
-    /// [`Self::stresslet_lines`] for any two components `a`, `b` (not used by the plan).
-    fn stresslet_lines_any(
-        &self,
-        a: usize,
-        b: usize,
-        l0: usize,
-        lines: &[Complex64],
-        outs: [&mut [Complex64]; 3],
-        first: bool,
-    ) {
-        let m1 = self.m[0];
-        let mzc = self.mzc;
-        let [c0, c1, c2] = outs;
-        let n = c0.len() / m1;
-        for i in 0..n {
-            let l = l0 + i;
-            let (y, z) = (l / mzc, l % mzc);
-            for x in 0..m1 {
-                let (cf, k, k2) = self.coef(x, y, z);
-                let mut qr = [0.0; 6];
-                let mut qi = [0.0; 6];
-                for (j, c) in [a, b].into_iter().enumerate() {
-                    let v = lines[(j * n + i) * m1 + x];
-                    qr[c] += v.re;
-                    qi[c] += v.im;
-                }
-                let re = stresslet::fourier_sym_unscaled(k, k2, qr);
-                let im = stresslet::fourier_sym_unscaled(k, k2, qi);
-                let o = i * m1 + x;
-                let v = [0, 1, 2].map(|d| Complex64::new(-im[d] * cf, re[d] * cf));
-                if first {
-                    c0[o] = v[0];
-                    c1[o] = v[1];
-                    c2[o] = v[2];
-                } else {
-                    c0[o] += v[0];
-                    c1[o] += v[1];
-                    c2[o] += v[2];
-                }
+                o0[x] = Complex64::new(-im[0] * cf, re[0] * cf);
+                o1[x] = Complex64::new(-im[1] * cf, re[1] * cf);
+                o2[x] = Complex64::new(-im[2] * cf, re[2] * cf);
             }
         }
     }
@@ -279,10 +194,10 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
-    /// Accumulating the six dipole components two at a time, line chunk by line chunk, equals the
-    /// all-at-once scaling (the same linear map; round-off only).
+    /// The line-by-line map of the fused pass equals the all-at-once scaling (the same arithmetic on
+    /// the same modes: equal to round-off, `1e-13` of the largest output).
     #[test]
-    fn accumulated_stresslet_equals_scaled() {
+    fn stresslet_lines_equal_scaled() {
         let bx = PeriodicBox::new([1.0, 1.5, 2.0]).unwrap();
         let m = [8, 10, 12];
         let ks = KSpace::new(&bx, m, 6.0, &Window::new(6, 13.8));
@@ -297,39 +212,30 @@ mod tests {
             .collect();
         let mut all = q.clone();
         ks.scale_stresslet(&mut all);
-        // the plan's order (components in pairs, lines in chunks of `LINES`, the first pair written),
-        // then a general pair order through `stresslet_lines_any`
+        // spectra in the layout `[y][kz][x]`, so that a chunk of lines is contiguous in each
         let m1 = m[0];
-        for order in [[[0, 1], [2, 3], [4, 5]], [[5, 0], [3, 1], [2, 4]]] {
-            let mut acc = vec![vec![Complex64::default(); len]; 3];
-            for (p, pair) in order.iter().enumerate() {
-                let (a0, rest) = acc.split_at_mut(1);
-                let (a1, a2) = rest.split_at_mut(1);
-                let cs = LINES * m1;
-                for (c, ((o0, o1), o2)) in a0[0]
-                    .chunks_mut(cs)
-                    .zip(a1[0].chunks_mut(cs))
-                    .zip(a2[0].chunks_mut(cs))
-                    .enumerate()
-                {
-                    let n = o0.len() / m1;
-                    let l0 = c * LINES;
-                    let mut lines = Vec::new();
-                    for &comp in pair {
-                        lines.extend_from_slice(&q[comp][l0 * m1..(l0 + n) * m1]);
-                    }
-                    ks.stresslet_lines(*pair, l0, &lines, [o0, o1, o2], p == 0);
-                }
+        let nl = len / m1;
+        let mut acc = vec![vec![Complex64::default(); len]; 3];
+        for l0 in (0..nl).step_by(LINES) {
+            let n = LINES.min(nl - l0);
+            let mut ins = Vec::new();
+            for comp in &q {
+                ins.extend_from_slice(&comp[l0 * m1..(l0 + n) * m1]);
             }
-            let scale = all[..3]
-                .iter()
-                .flatten()
-                .map(|v| v.norm())
-                .fold(0.0, f64::max);
-            for j in 0..3 {
-                for i in 0..len {
-                    assert!((all[j][i] - acc[j][i]).norm() <= 1e-13 * scale);
-                }
+            let mut outs = vec![Complex64::default(); 3 * n * m1];
+            ks.stresslet_lines(l0, &ins, &mut outs);
+            for (e, a) in acc.iter_mut().enumerate() {
+                a[l0 * m1..(l0 + n) * m1].copy_from_slice(&outs[e * n * m1..(e + 1) * n * m1]);
+            }
+        }
+        let scale = all[..3]
+            .iter()
+            .flatten()
+            .map(|v| v.norm())
+            .fold(0.0, f64::max);
+        for j in 0..3 {
+            for i in 0..len {
+                assert!((all[j][i] - acc[j][i]).norm() <= 1e-13 * scale);
             }
         }
     }

@@ -38,10 +38,10 @@ pub struct PhaseTimings {
     pub weights: f64,
     /// Spreading and folding.
     pub spreading: f64,
-    /// Forward and inverse FFTs (for the stresslet without the x transforms of the forward ones).
+    /// Forward and inverse FFTs (for the stresslet without the x transforms).
     pub fft: f64,
-    /// k-space scaling (for the stresslet it includes the x transforms of the forward FFTs, which are
-    /// fused with it, [`super::fft3d::Fft3d::forward_x_visit`]).
+    /// k-space scaling (for the stresslet it includes the x transforms, forward and inverse, which are
+    /// fused with it, [`super::fft3d::Fft3d::x_fused`]).
     pub kspace: f64,
     /// Unfolding and gathering.
     pub gathering: f64,
@@ -152,10 +152,10 @@ impl EwaldPlan {
         let fft = Fft3d::new(params.grid);
         let ks = KSpace::new(bx, params.grid, params.xi, &window);
         // the Stokeslet's three force spectra are scaled in place; the stresslet's six dipole
-        // components go two at a time through `a` and a fourth spectrum into three velocity spectra
+        // components are held in `b[0..5]` and `a` after their z and y transforms
         let ncomp = match kernel {
             KernelKind::Stokeslet => 3,
-            KernelKind::Stresslet => 4,
+            KernelKind::Stresslet => 5,
         };
         let cl = fft.complex_len();
         let table = match kernel {
@@ -623,10 +623,10 @@ impl EwaldPlan {
                 tm.kspace += t.elapsed().as_secs_f64();
             }
             Some(n) => {
-                // the six dipole components two at a time: z and y transforms into `a` and `b[3]`,
-                // then the x transforms of both line by line chunk, scaled straight into the three
-                // velocity spectra `b[0..3]` (written by the first pair), so that no dipole spectrum
-                // is stored whole
+                // the z and y transforms of the six dipole components into `b[0..5]` and `a`, then
+                // one pass over them line chunk by line chunk (`Fft3d::x_fused`): their x transforms,
+                // the multiplier and the inverse x transforms of the three velocity components,
+                // written over `b[0..3]`; no spectrum is stored whole or transposed
                 // the six components in the sorted order, loaded in one parallel pass (one random
                 // access to the forces and normals per point instead of six)
                 let t = Instant::now();
@@ -657,26 +657,26 @@ impl EwaldPlan {
                         });
                 }
                 tm.spreading += t.elapsed().as_secs_f64();
-                for (p, pair) in [[0usize, 1], [2, 3], [4, 5]].iter().enumerate() {
-                    for (j, &c) in pair.iter().enumerate() {
-                        let t = Instant::now();
-                        spread(&g, src_w, &self.qbuf[c * ns..(c + 1) * ns], &mut self.real);
-                        fold(&g, &mut self.real);
-                        tm.spreading += t.elapsed().as_secs_f64();
-                        let t = Instant::now();
-                        let zy = if j == 0 { &mut self.a } else { &mut self.b[3] };
-                        self.fft.forward_zy(&g, &mut self.real, zy);
-                        tm.fft += t.elapsed().as_secs_f64();
-                    }
+                for c in 0..6 {
                     let t = Instant::now();
-                    let (out3, work) = self.b.split_at_mut(3);
-                    let ks = &self.ks;
-                    self.fft
-                        .forward_x_visit(&[&self.a, &work[0]], out3, |l0, lines, outs| {
-                            ks.stresslet_lines(*pair, l0, lines, outs, p == 0)
-                        });
-                    tm.kspace += t.elapsed().as_secs_f64();
+                    spread(&g, src_w, &self.qbuf[c * ns..(c + 1) * ns], &mut self.real);
+                    fold(&g, &mut self.real);
+                    tm.spreading += t.elapsed().as_secs_f64();
+                    let t = Instant::now();
+                    let zy = if c < 5 { &mut self.b[c] } else { &mut self.a };
+                    self.fft.forward_zy(&g, &mut self.real, zy);
+                    tm.fft += t.elapsed().as_secs_f64();
                 }
+                // the x transforms of the six, the multiplier and the inverse x transforms of the
+                // three velocity components in one pass, written over `b[0..3]`
+                let t = Instant::now();
+                let ks = &self.ks;
+                let mut zy: Vec<&mut [Complex64]> = self.b.iter_mut().map(|v| &mut v[..]).collect();
+                zy.push(&mut self.a);
+                self.fft.x_fused(&mut zy, 3, |l0, ins, outs| {
+                    ks.stresslet_lines(l0, ins, outs)
+                });
+                tm.kspace += t.elapsed().as_secs_f64();
             }
         }
         let pw = tgt_w.unwrap_or(src_w);
@@ -684,8 +684,13 @@ impl EwaldPlan {
         self.gbuf.resize(3 * nt, 0.0);
         for j in 0..3 {
             let t = Instant::now();
-            self.fft
-                .inverse(&g, &mut self.b[j], &mut self.a, &mut self.real);
+            if normals.is_some() {
+                // the x transforms are done (`x_fused`)
+                self.fft.inverse_zy(&g, &mut self.b[j], &mut self.real);
+            } else {
+                self.fft
+                    .inverse(&g, &mut self.b[j], &mut self.a, &mut self.real);
+            }
             tm.fft += t.elapsed().as_secs_f64();
             let t = Instant::now();
             unfold(&g, &mut self.real);
