@@ -143,6 +143,47 @@ impl KSpace {
             });
     }
 
+    /// The Stokeslet's velocity spectra on the x-lines `l0..l0 + n` (`l = y mzc + kz`) from the three
+    /// force spectra, the map of [`Self::scale_stokeslet`] on those lines: `ins[(j * n + i) * m1 + x]`
+    /// is mode `x` of line `l0 + i` of force component `j`, and `outs` (the same layout) receives the
+    /// velocity components (the visitor of [`super::fft3d::Fft3d::x_fused`]). The per-line factors are
+    /// taken out of the x loop.
+    pub fn stokeslet_lines(&self, l0: usize, ins: &[Complex64], outs: &mut [Complex64]) {
+        let m1 = self.m[0];
+        let mzc = self.mzc;
+        let n = outs.len() / (3 * m1);
+        debug_assert_eq!(ins.len(), 3 * n * m1);
+        let f0 = 8.0 * std::f64::consts::PI * self.inv_v;
+        let i4x = 1.0 / (4.0 * self.xi * self.xi);
+        let (o0, rest) = outs.split_at_mut(n * m1);
+        let (o1, o2) = rest.split_at_mut(n * m1);
+        for i in 0..n {
+            let l = l0 + i;
+            let (y, z) = (l / mzc, l % mzc);
+            let (ky, kz) = (self.k[1][y], self.k[2][z]);
+            let kyz2 = ky * ky + kz * kz;
+            let eyz = f0 * self.e[1][y] * self.e[2][z];
+            let q: [&[Complex64]; 3] =
+                std::array::from_fn(|j| &ins[(j * n + i) * m1..(j * n + i + 1) * m1]);
+            let r = i * m1..(i + 1) * m1;
+            let (o0, o1, o2) = (&mut o0[r.clone()], &mut o1[r.clone()], &mut o2[r]);
+            for x in 0..m1 {
+                let kx = self.k[0][x];
+                let k2 = kx * kx + kyz2;
+                let c = if k2 == 0.0 {
+                    0.0
+                } else {
+                    (1.0 + k2 * i4x) * eyz * self.e[0][x] / (k2 * k2)
+                };
+                let g = [q[0][x], q[1][x], q[2][x]];
+                let kg = g[0] * kx + g[1] * ky + g[2] * kz;
+                o0[x] = (g[0] * k2 - kg * kx) * c;
+                o1[x] = (g[1] * k2 - kg * ky) * c;
+                o2[x] = (g[2] * k2 - kg * kz) * c;
+            }
+        }
+    }
+
     /// The stresslet's velocity spectra on the x-lines `l0..l0 + n` (`l = y mzc + kz`) from the
     /// spectra of the six symmetric dipole components (layout `[xx, yy, zz, xy, xz, yz]`), the map of
     /// [`Self::scale_stresslet`] on those lines: `ins[(j * n + i) * m1 + x]` is mode `x` of line
@@ -194,48 +235,62 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
-    /// The line-by-line map of the fused pass equals the all-at-once scaling (the same arithmetic on
-    /// the same modes: equal to round-off, `1e-13` of the largest output).
+    /// The line-by-line maps of the fused pass equal the all-at-once scalings, for both kernels (the
+    /// same arithmetic on the same modes, factored differently: equal to round-off, `1e-13` of the
+    /// largest output).
     #[test]
-    fn stresslet_lines_equal_scaled() {
+    fn lines_equal_scaled() {
         let bx = PeriodicBox::new([1.0, 1.5, 2.0]).unwrap();
         let m = [8, 10, 12];
         let ks = KSpace::new(&bx, m, 6.0, &Window::new(6, 13.8));
         let len = m[0] * m[1] * (m[2] / 2 + 1);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        let q: Vec<Vec<Complex64>> = (0..6)
-            .map(|_| {
-                (0..len)
-                    .map(|_| Complex64::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)))
-                    .collect()
-            })
-            .collect();
-        let mut all = q.clone();
-        ks.scale_stresslet(&mut all);
-        // spectra in the layout `[y][kz][x]`, so that a chunk of lines is contiguous in each
-        let m1 = m[0];
-        let nl = len / m1;
-        let mut acc = vec![vec![Complex64::default(); len]; 3];
-        for l0 in (0..nl).step_by(LINES) {
-            let n = LINES.min(nl - l0);
-            let mut ins = Vec::new();
-            for comp in &q {
-                ins.extend_from_slice(&comp[l0 * m1..(l0 + n) * m1]);
+        for ncomp in [3, 6] {
+            let q: Vec<Vec<Complex64>> = (0..ncomp)
+                .map(|_| {
+                    (0..len)
+                        .map(|_| Complex64::new(rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0)))
+                        .collect()
+                })
+                .collect();
+            let mut all = q.clone();
+            if ncomp == 3 {
+                ks.scale_stokeslet(&mut all);
+            } else {
+                ks.scale_stresslet(&mut all);
             }
-            let mut outs = vec![Complex64::default(); 3 * n * m1];
-            ks.stresslet_lines(l0, &ins, &mut outs);
-            for (e, a) in acc.iter_mut().enumerate() {
-                a[l0 * m1..(l0 + n) * m1].copy_from_slice(&outs[e * n * m1..(e + 1) * n * m1]);
+            // spectra in the layout `[y][kz][x]`, so that a chunk of lines is contiguous in each
+            let m1 = m[0];
+            let nl = len / m1;
+            let mut acc = vec![vec![Complex64::default(); len]; 3];
+            for l0 in (0..nl).step_by(LINES) {
+                let n = LINES.min(nl - l0);
+                let mut ins = Vec::new();
+                for comp in &q {
+                    ins.extend_from_slice(&comp[l0 * m1..(l0 + n) * m1]);
+                }
+                let mut outs = vec![Complex64::default(); 3 * n * m1];
+                if ncomp == 3 {
+                    ks.stokeslet_lines(l0, &ins, &mut outs);
+                } else {
+                    ks.stresslet_lines(l0, &ins, &mut outs);
+                }
+                for (e, a) in acc.iter_mut().enumerate() {
+                    a[l0 * m1..(l0 + n) * m1].copy_from_slice(&outs[e * n * m1..(e + 1) * n * m1]);
+                }
             }
-        }
-        let scale = all[..3]
-            .iter()
-            .flatten()
-            .map(|v| v.norm())
-            .fold(0.0, f64::max);
-        for j in 0..3 {
-            for i in 0..len {
-                assert!((all[j][i] - acc[j][i]).norm() <= 1e-13 * scale);
+            let scale = all[..3]
+                .iter()
+                .flatten()
+                .map(|v| v.norm())
+                .fold(0.0, f64::max);
+            for j in 0..3 {
+                for i in 0..len {
+                    assert!(
+                        (all[j][i] - acc[j][i]).norm() <= 1e-13 * scale,
+                        "{ncomp} components, spectrum {j}, mode {i}"
+                    );
+                }
             }
         }
     }

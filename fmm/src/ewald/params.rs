@@ -124,15 +124,13 @@ pub struct EwaldParams {
 /// Largest memory of the grids of a plan (1.5 GiB), so that a plan at N = 1e6 stays below 2 GiB.
 const MAX_GRID_BYTES: usize = 3 << 29;
 
-/// Bytes of the grids of a plan for `ncomp` strength components: the padded real grid and the
-/// spectra: for the Stokeslet the FFT's intermediate spectrum and three; for the stresslet the six
-/// dipole components after their z and y transforms, which the fused x pass
-/// ([`super::fft3d::Fft3d::x_fused`]) overwrites with the three velocity components.
+/// Bytes of the grids of a plan for `ncomp` strength components: the padded real grid and one
+/// spectrum per component (after the z and y transforms; the fused x pass,
+/// [`super::fft3d::Fft3d::x_fused`], overwrites the first three with the velocity components).
 pub fn grid_memory(grid: [usize; 3], support: usize, ncomp: usize) -> usize {
     let real: usize = grid.iter().map(|m| m + support + 2).product::<usize>() * 8;
     let complex = grid[0] * grid[1] * (grid[2] / 2 + 1) * 16;
-    let spectra = if ncomp > 3 { 6 } else { 1 + ncomp };
-    real + spectra * complex
+    real + ncomp * complex
 }
 
 /// Candidate window shapes `beta/P` of the ES window.

@@ -38,10 +38,10 @@ pub struct PhaseTimings {
     pub weights: f64,
     /// Spreading and folding.
     pub spreading: f64,
-    /// Forward and inverse FFTs (for the stresslet without the x transforms).
+    /// The z and y stages of the forward and inverse FFTs.
     pub fft: f64,
-    /// k-space scaling (for the stresslet it includes the x transforms, forward and inverse, which are
-    /// fused with it, [`super::fft3d::Fft3d::x_fused`]).
+    /// k-space scaling with the x stages of the forward and inverse FFTs, which are fused with it
+    /// ([`super::fft3d::Fft3d::x_fused`]).
     pub kspace: f64,
     /// Unfolding and gathering.
     pub gathering: f64,
@@ -121,7 +121,6 @@ pub struct EwaldPlan {
     fft: Fft3d,
     ks: KSpace,
     real: Vec<f64>,
-    a: Vec<Complex64>,
     b: Vec<Vec<Complex64>>,
     /// The points of the last [`EwaldPlan::apply_part`].
     own: PreparedPoints,
@@ -151,11 +150,12 @@ impl EwaldPlan {
         let window = Window::with_kind(params.window, params.support, params.beta);
         let fft = Fft3d::new(params.grid);
         let ks = KSpace::new(bx, params.grid, params.xi, &window);
-        // the Stokeslet's three force spectra are scaled in place; the stresslet's six dipole
-        // components are held in `b[0..5]` and `a` after their z and y transforms
+        // the strength components after their z and y transforms (three forces, or the stresslet's
+        // six dipole components), of which the fused x pass overwrites the first three with the
+        // velocity components
         let ncomp = match kernel {
             KernelKind::Stokeslet => 3,
-            KernelKind::Stresslet => 5,
+            KernelKind::Stresslet => 6,
         };
         let cl = fft.complex_len();
         let table = match kernel {
@@ -167,7 +167,6 @@ impl EwaldPlan {
             kind: kernel,
             opts: options,
             real: vec![0.0; geom.len()],
-            a: vec![Complex64::default(); cl],
             b: (0..ncomp).map(|_| vec![Complex64::default(); cl]).collect(),
             params,
             geom,
@@ -240,7 +239,7 @@ impl EwaldPlan {
     /// Bytes held by the plan's grids and scratch.
     pub fn memory_bytes(&self) -> usize {
         self.real.capacity() * 8
-            + (self.a.capacity() + self.b.iter().map(|v| v.capacity()).sum::<usize>()) * 16
+            + self.b.iter().map(|v| v.capacity()).sum::<usize>() * 16
             + self.own.memory_bytes()
             + self.rscratch.bytes()
             + (self.qbuf.capacity() + self.gbuf.capacity()) * 8
@@ -614,16 +613,20 @@ impl EwaldPlan {
                     fold(&g, &mut self.real);
                     tm.spreading += t.elapsed().as_secs_f64();
                     let t = Instant::now();
-                    self.fft
-                        .forward(&g, &mut self.real, &mut self.a, &mut self.b[c]);
+                    self.fft.forward_zy(&g, &mut self.real, &mut self.b[c]);
                     tm.fft += t.elapsed().as_secs_f64();
                 }
+                // the x transforms, the multiplier and the inverse x transforms in one pass
                 let t = Instant::now();
-                self.ks.scale_stokeslet(&mut self.b);
+                let ks = &self.ks;
+                let mut zy: Vec<&mut [Complex64]> = self.b.iter_mut().map(|v| &mut v[..]).collect();
+                self.fft.x_fused(&mut zy, 3, |l0, ins, outs| {
+                    ks.stokeslet_lines(l0, ins, outs)
+                });
                 tm.kspace += t.elapsed().as_secs_f64();
             }
             Some(n) => {
-                // the z and y transforms of the six dipole components into `b[0..5]` and `a`, then
+                // the z and y transforms of the six dipole components into `b`, then
                 // one pass over them line chunk by line chunk (`Fft3d::x_fused`): their x transforms,
                 // the multiplier and the inverse x transforms of the three velocity components,
                 // written over `b[0..3]`; no spectrum is stored whole or transposed
@@ -663,8 +666,7 @@ impl EwaldPlan {
                     fold(&g, &mut self.real);
                     tm.spreading += t.elapsed().as_secs_f64();
                     let t = Instant::now();
-                    let zy = if c < 5 { &mut self.b[c] } else { &mut self.a };
-                    self.fft.forward_zy(&g, &mut self.real, zy);
+                    self.fft.forward_zy(&g, &mut self.real, &mut self.b[c]);
                     tm.fft += t.elapsed().as_secs_f64();
                 }
                 // the x transforms of the six, the multiplier and the inverse x transforms of the
@@ -672,7 +674,6 @@ impl EwaldPlan {
                 let t = Instant::now();
                 let ks = &self.ks;
                 let mut zy: Vec<&mut [Complex64]> = self.b.iter_mut().map(|v| &mut v[..]).collect();
-                zy.push(&mut self.a);
                 self.fft.x_fused(&mut zy, 3, |l0, ins, outs| {
                     ks.stresslet_lines(l0, ins, outs)
                 });
@@ -684,13 +685,8 @@ impl EwaldPlan {
         self.gbuf.resize(3 * nt, 0.0);
         for j in 0..3 {
             let t = Instant::now();
-            if normals.is_some() {
-                // the x transforms are done (`x_fused`)
-                self.fft.inverse_zy(&g, &mut self.b[j], &mut self.real);
-            } else {
-                self.fft
-                    .inverse(&g, &mut self.b[j], &mut self.a, &mut self.real);
-            }
+            // the x transforms are done (`x_fused`)
+            self.fft.inverse_zy(&g, &mut self.b[j], &mut self.real);
             tm.fft += t.elapsed().as_secs_f64();
             let t = Instant::now();
             unfold(&g, &mut self.real);
