@@ -38,10 +38,10 @@ pub struct PhaseTimings {
     pub weights: f64,
     /// Spreading and folding.
     pub spreading: f64,
-    /// Forward and inverse FFTs (for the stresslet without the x transforms of the forward ones).
+    /// The z and y stages of the forward and inverse FFTs.
     pub fft: f64,
-    /// k-space scaling (for the stresslet it includes the x transforms of the forward FFTs, which are
-    /// fused with it, [`super::fft3d::Fft3d::forward_x_visit`]).
+    /// k-space scaling with the x stages of the forward and inverse FFTs, which are fused with it
+    /// ([`super::fft3d::Fft3d::x_fused`]).
     pub kspace: f64,
     /// Unfolding and gathering.
     pub gathering: f64,
@@ -121,7 +121,6 @@ pub struct EwaldPlan {
     fft: Fft3d,
     ks: KSpace,
     real: Vec<f64>,
-    a: Vec<Complex64>,
     b: Vec<Vec<Complex64>>,
     /// The points of the last [`EwaldPlan::apply_part`].
     own: PreparedPoints,
@@ -151,11 +150,12 @@ impl EwaldPlan {
         let window = Window::with_kind(params.window, params.support, params.beta);
         let fft = Fft3d::new(params.grid);
         let ks = KSpace::new(bx, params.grid, params.xi, &window);
-        // the Stokeslet's three force spectra are scaled in place; the stresslet's six dipole
-        // components go two at a time through `a` and a fourth spectrum into three velocity spectra
+        // the strength components after their z and y transforms (three forces, or the stresslet's
+        // six dipole components), of which the fused x pass overwrites the first three with the
+        // velocity components
         let ncomp = match kernel {
             KernelKind::Stokeslet => 3,
-            KernelKind::Stresslet => 4,
+            KernelKind::Stresslet => 6,
         };
         let cl = fft.complex_len();
         let table = match kernel {
@@ -167,7 +167,6 @@ impl EwaldPlan {
             kind: kernel,
             opts: options,
             real: vec![0.0; geom.len()],
-            a: vec![Complex64::default(); cl],
             b: (0..ncomp).map(|_| vec![Complex64::default(); cl]).collect(),
             params,
             geom,
@@ -240,7 +239,7 @@ impl EwaldPlan {
     /// Bytes held by the plan's grids and scratch.
     pub fn memory_bytes(&self) -> usize {
         self.real.capacity() * 8
-            + (self.a.capacity() + self.b.iter().map(|v| v.capacity()).sum::<usize>()) * 16
+            + self.b.iter().map(|v| v.capacity()).sum::<usize>() * 16
             + self.own.memory_bytes()
             + self.rscratch.bytes()
             + (self.qbuf.capacity() + self.gbuf.capacity()) * 8
@@ -614,19 +613,23 @@ impl EwaldPlan {
                     fold(&g, &mut self.real);
                     tm.spreading += t.elapsed().as_secs_f64();
                     let t = Instant::now();
-                    self.fft
-                        .forward(&g, &mut self.real, &mut self.a, &mut self.b[c]);
+                    self.fft.forward_zy(&g, &mut self.real, &mut self.b[c]);
                     tm.fft += t.elapsed().as_secs_f64();
                 }
+                // the x transforms, the multiplier and the inverse x transforms in one pass
                 let t = Instant::now();
-                self.ks.scale_stokeslet(&mut self.b);
+                let ks = &self.ks;
+                let mut zy: Vec<&mut [Complex64]> = self.b.iter_mut().map(|v| &mut v[..]).collect();
+                self.fft.x_fused(&mut zy, 3, |l0, ins, outs| {
+                    ks.stokeslet_lines(l0, ins, outs)
+                });
                 tm.kspace += t.elapsed().as_secs_f64();
             }
             Some(n) => {
-                // the six dipole components two at a time: z and y transforms into `a` and `b[3]`,
-                // then the x transforms of both line by line chunk, scaled straight into the three
-                // velocity spectra `b[0..3]` (written by the first pair), so that no dipole spectrum
-                // is stored whole
+                // the z and y transforms of the six dipole components into `b`, then
+                // one pass over them line chunk by line chunk (`Fft3d::x_fused`): their x transforms,
+                // the multiplier and the inverse x transforms of the three velocity components,
+                // written over `b[0..3]`; no spectrum is stored whole or transposed
                 // the six components in the sorted order, loaded in one parallel pass (one random
                 // access to the forces and normals per point instead of six)
                 let t = Instant::now();
@@ -657,26 +660,24 @@ impl EwaldPlan {
                         });
                 }
                 tm.spreading += t.elapsed().as_secs_f64();
-                for (p, pair) in [[0usize, 1], [2, 3], [4, 5]].iter().enumerate() {
-                    for (j, &c) in pair.iter().enumerate() {
-                        let t = Instant::now();
-                        spread(&g, src_w, &self.qbuf[c * ns..(c + 1) * ns], &mut self.real);
-                        fold(&g, &mut self.real);
-                        tm.spreading += t.elapsed().as_secs_f64();
-                        let t = Instant::now();
-                        let zy = if j == 0 { &mut self.a } else { &mut self.b[3] };
-                        self.fft.forward_zy(&g, &mut self.real, zy);
-                        tm.fft += t.elapsed().as_secs_f64();
-                    }
+                for c in 0..6 {
                     let t = Instant::now();
-                    let (out3, work) = self.b.split_at_mut(3);
-                    let ks = &self.ks;
-                    self.fft
-                        .forward_x_visit(&[&self.a, &work[0]], out3, |l0, lines, outs| {
-                            ks.stresslet_lines(*pair, l0, lines, outs, p == 0)
-                        });
-                    tm.kspace += t.elapsed().as_secs_f64();
+                    spread(&g, src_w, &self.qbuf[c * ns..(c + 1) * ns], &mut self.real);
+                    fold(&g, &mut self.real);
+                    tm.spreading += t.elapsed().as_secs_f64();
+                    let t = Instant::now();
+                    self.fft.forward_zy(&g, &mut self.real, &mut self.b[c]);
+                    tm.fft += t.elapsed().as_secs_f64();
                 }
+                // the x transforms of the six, the multiplier and the inverse x transforms of the
+                // three velocity components in one pass, written over `b[0..3]`
+                let t = Instant::now();
+                let ks = &self.ks;
+                let mut zy: Vec<&mut [Complex64]> = self.b.iter_mut().map(|v| &mut v[..]).collect();
+                self.fft.x_fused(&mut zy, 3, |l0, ins, outs| {
+                    ks.stresslet_lines(l0, ins, outs)
+                });
+                tm.kspace += t.elapsed().as_secs_f64();
             }
         }
         let pw = tgt_w.unwrap_or(src_w);
@@ -684,8 +685,8 @@ impl EwaldPlan {
         self.gbuf.resize(3 * nt, 0.0);
         for j in 0..3 {
             let t = Instant::now();
-            self.fft
-                .inverse(&g, &mut self.b[j], &mut self.a, &mut self.real);
+            // the x transforms are done (`x_fused`)
+            self.fft.inverse_zy(&g, &mut self.b[j], &mut self.real);
             tm.fft += t.elapsed().as_secs_f64();
             let t = Instant::now();
             unfold(&g, &mut self.real);
