@@ -1,7 +1,7 @@
 //! Mesh motion of `hemobim run` (module `hemobim::scene::mesh_motion`): a drop in shear whose vertices move
 //! with the normal velocity plus a tangential relaxation keeps a regular mesh and settles at Taylor's
 //! deformation, and its shape follows the material-vertex run while that one's mesh is still regular. The
-//! scene option is refused where it would be wrong (elastic membranes).
+//! scene option is refused where it would be wrong (rigid particles).
 //!
 //! The drop: radius a = 2 um, Ca = mu gamma a/sigma = 0.05, lambda = 1, level 2 (162 vertices), RK2 at half
 //! the tension stability limit. Small-deformation theory (Taylor 1932; Cox 1969 for the transient):
@@ -151,18 +151,19 @@ fn relaxed_and_material_drops_agree_while_the_mesh_is_regular() {
     );
 }
 
+/// A rigid particle moves rigidly: `"normal_relaxed"` is refused (elastic membranes take it as an ALE mesh,
+/// tests/run_ale.rs).
 #[test]
-fn normal_relaxed_is_refused_for_elastic_membranes() {
+fn normal_relaxed_is_refused_for_rigid_particles() {
     let text = r#"
 [domain]
 kind = "free_space"
 [[objects]]
-type = "capsule"
+type = "rigid"
 mesh_motion = "normal_relaxed"
 shape = { kind = "sphere", radius = 2.0 }
 mesh = { level = 2 }
 position = [0.0, 0.0, 0.0]
-membrane = { shear_modulus_n_per_m = 1e-5 }
 "#;
     let e = parse_scene(text, Path::new("<t>"), Path::new("."))
         .unwrap_err()

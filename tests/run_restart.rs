@@ -6,10 +6,11 @@
 use std::path::{Path, PathBuf};
 
 use hemobim::config::parse_scene;
+use hemobim::io::checkpoint::read_checkpoint;
 use hemobim::scene::run::{RunOptions, RunSummary, run_scene};
 
 /// A tiny RBC (icosphere level 1, 42 vertices) in shear with a Skalak membrane, bending and lambda = 1.
-fn scene_text(steps: u64, step: &str, integrator: &str) -> String {
+fn scene_text(steps: u64, step: &str, integrator: &str, motion: &str) -> String {
     format!(
         r#"
 tolerance = 1e-3
@@ -35,6 +36,7 @@ mesh = {{ level = 1 }}
 position = [0.0, 0.0, 0.0]
 orientation = {{ axis = [1.0, 0.0, 0.0], angle_deg = 60.0 }}
 viscosity_ratio = 1.0
+mesh_motion = "{motion}"
 membrane = {{ area_ratio = 10.0 }}
 "#
     )
@@ -58,20 +60,24 @@ fn bits(p: &[Vec<[f64; 3]>]) -> Vec<u64> {
 }
 
 fn straight_and_resumed(step: &str, integrator: &str, tag: &str) {
+    straight_and_resumed_with(step, integrator, "material", tag);
+}
+
+fn straight_and_resumed_with(step: &str, integrator: &str, motion: &str, tag: &str) {
     let tmp = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("run_restart_{tag}"));
     let _ = std::fs::remove_dir_all(&tmp);
     let straight = run(
-        &scene_text(6, step, integrator),
+        &scene_text(6, step, integrator, motion),
         &tmp.join("straight"),
         None,
     );
     assert_eq!(straight.steps, 6);
     // The interrupted run: the same scene stopped after 3 steps (it ends with a checkpoint) ...
-    let first = run(&scene_text(3, step, integrator), &tmp.join("resumed"), None);
+    let first = run(&scene_text(3, step, integrator, motion), &tmp.join("resumed"), None);
     assert_eq!(first.steps, 3);
     // ... then resumed to 6 steps in the same folder.
     let resumed = run(
-        &scene_text(6, step, integrator),
+        &scene_text(6, step, integrator, motion),
         &tmp.join("resumed"),
         Some(tmp.join("resumed/checkpoint.hcp")),
     );
@@ -94,6 +100,14 @@ fn straight_and_resumed(step: &str, integrator: &str, tag: &str) {
             .collect()
     };
     assert_eq!(times("resumed"), times("straight"));
+    // The final checkpoints agree bit for bit, the ALE reference points included.
+    let ck = |dir: &str| read_checkpoint(tmp.join(dir).join("checkpoint.hcp")).unwrap();
+    let (a, b) = (ck("resumed"), ck("straight"));
+    assert_eq!(bits(&a.references), bits(&b.references));
+    assert_eq!(bits(&a.objects), bits(&b.objects));
+    if motion == "normal_relaxed" {
+        assert_eq!(a.references[0].len(), a.objects[0].len());
+    }
 }
 
 #[test]
@@ -115,4 +129,11 @@ fn resumed_embedded_pair_run_is_bit_identical() {
         "bogacki_shampine",
         "embedded_bs32",
     );
+}
+
+/// An ALE mesh (`mesh_motion = "normal_relaxed"` on an RBC): the reference points `X_v` are integrated with
+/// the positions and stored in the checkpoint (format version 2), so the resumed run is bit-identical too.
+#[test]
+fn resumed_ale_run_is_bit_identical() {
+    straight_and_resumed_with("safety = 0.5", "rk2", "normal_relaxed", "ale_rk2");
 }

@@ -47,6 +47,16 @@ fn sample() -> Checkpoint {
     ];
     objects[1][2] = [f64::INFINITY, f64::MIN_POSITIVE, 0.1 + 0.2];
     objects.push(Vec::new());
+    // ALE reference points for object 1 only (the others are material).
+    let references = vec![
+        Vec::new(),
+        objects[1]
+            .iter()
+            .map(|p| [p[1], -p[0], 0.5 * p[2]])
+            .collect(),
+        Vec::new(),
+        Vec::new(),
+    ];
     Checkpoint {
         time: 12.345678901234567,
         step: 987_654_321,
@@ -58,6 +68,7 @@ fn sample() -> Checkpoint {
             last_error_norm: 0.71,
         },
         objects,
+        references,
         scalars: vec![1.0e-7, -2.5, std::f64::consts::PI],
         rng: vec![0, u64::MAX, 0x0123_4567_89ab_cdef],
     }
@@ -77,6 +88,11 @@ fn bits(c: &Checkpoint) -> Vec<u64> {
     for o in &c.objects {
         b.push(o.len() as u64);
         b.extend(o.iter().flatten().map(|x| x.to_bits()));
+    }
+    b.push(c.references.len() as u64);
+    for r in &c.references {
+        b.push(r.len() as u64);
+        b.extend(r.iter().flatten().map(|x| x.to_bits()));
     }
     b.push(c.scalars.len() as u64);
     b.extend(c.scalars.iter().map(|x| x.to_bits()));
@@ -113,16 +129,29 @@ fn damaged_old_and_foreign_files_are_refused() {
     let text = sample().to_text();
     let p = std::path::Path::new("test.ckpt");
     // Another version.
-    let other = text.replacen("hemobim-checkpoint 1\n", "hemobim-checkpoint 2\n", 1);
-    let e = Checkpoint::from_text(&other, p).unwrap_err();
-    assert!(
-        matches!(e, CheckpointError::UnsupportedVersion { .. }),
-        "{e}"
-    );
-    assert!(
-        e.to_string().contains("version 2") && e.to_string().contains("version 1"),
-        "{e}"
-    );
+    // Version 1 (before the ALE reference points) and a future version 3 are refused, naming both.
+    for old in ["1", "3"] {
+        let other = text.replacen(
+            "hemobim-checkpoint 2\n",
+            &format!("hemobim-checkpoint {old}\n"),
+            1,
+        );
+        let e = Checkpoint::from_text(&other, p).unwrap_err();
+        assert!(
+            matches!(e, CheckpointError::UnsupportedVersion { .. }),
+            "{e}"
+        );
+        assert!(
+            e.to_string().contains(&format!("version {old}"))
+                && e.to_string().contains("version 2"),
+            "{e}"
+        );
+    }
+    // A reference block whose count is neither 0 nor the vertex count is malformed.
+    let bad = text.replacen("reference 1 12\n", "reference 1 11\n", 1);
+    assert_ne!(bad, text);
+    let e = Checkpoint::from_text(&bad, p).unwrap_err();
+    assert!(matches!(e, CheckpointError::Malformed { .. }), "{e}");
     // Not a checkpoint.
     let e = Checkpoint::from_text("solid cube\n", p).unwrap_err();
     assert!(matches!(e, CheckpointError::NotACheckpoint { .. }), "{e}");
@@ -152,6 +181,11 @@ fn velocity(_t: f64, y: &SceneState) -> Result<SceneState, Infallible> {
             *p = [2.0 * p[1], -0.5 * p[0], 0.1 * p[2]];
         }
     }
+    for o in &mut v.references {
+        for p in o.iter_mut() {
+            *p = [-p[1], p[0], -0.2 * p[2]];
+        }
+    }
     for r in &mut v.scalars {
         *r *= -0.3;
     }
@@ -164,6 +198,8 @@ fn start() -> SceneState {
             vec![[1.0, 0.0, 0.3], [0.2, -0.7, 1.1]],
             vec![[-1.3, 0.45, -0.2]],
         ],
+        // ALE reference points of object 0 (integrated and checkpointed like the positions).
+        references: vec![vec![[0.9, 0.1, 0.3], [0.25, -0.6, 1.0]], Vec::new()],
         scalars: vec![1.7],
     }
 }

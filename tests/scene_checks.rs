@@ -15,6 +15,7 @@ fn two_spheres() -> (StepGuard, SceneState) {
     .unwrap();
     let state = SceneState {
         objects: vec![a.vertices, b.vertices],
+        references: vec![],
         scalars: vec![],
     };
     (guard, state)

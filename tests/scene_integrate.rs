@@ -321,6 +321,7 @@ fn a_blow_up_ends_below_the_minimum_step() {
 fn non_finite_and_misshapen_velocities_are_typed_errors() {
     let y0 = SceneState {
         objects: vec![points(), points()],
+        references: vec![],
         scalars: vec![1.0],
     };
     let mut nan = |_t: f64, y: &SceneState| {

@@ -33,9 +33,11 @@
 //! orientation = { axis = [1.0, 0.0, 0.0], angle_deg = 90.0 }  # optional, right-handed, about the centroid
 //! # or orientation = { euler_zyz_deg = [alpha, beta, gamma] }: R = Rz(alpha) Ry(beta) Rz(gamma)
 //! scale = 1.0                 # optional uniform factor about the centroid
-//! mesh_motion = "material"    # optional: "material" (vertices move with the fluid; RBC, capsule, rigid:
-//! #   the default and the only choice) or "normal_relaxed" (normal velocity plus tangential mesh
-//! #   relaxation; the default for drop, vesicle, bubble), see crate::scene::mesh_motion
+//! mesh_motion = "material"    # optional: "material" (vertices move with the fluid; the default for RBC,
+//! #   capsule, rigid, and the only choice for rigid) or "normal_relaxed" (normal velocity plus tangential
+//! #   mesh relaxation; the default for drop, vesicle, bubble; for RBC and capsule an ALE mesh whose
+//! #   vertices carry their material points on the analytic stress-free shape, not "off"), see
+//! #   crate::scene::mesh_motion
 //!
 //! [[walls]]                   # any number
 //! kind = "channel"            # rectangular duct, periodic along `axis` with the box length as period

@@ -692,8 +692,10 @@ fn bending_method(
 /// Validates `mesh_motion` of object `path` (`objects[2]`) against its physics and gives the default by type
 /// ([`crate::scene::mesh_motion`]): `"normal_relaxed"` for drops, vesicles and bubbles (no reference
 /// state: the normal velocity plus a tangential mesh relaxation keeps the mesh regular), `"material"` for
-/// RBCs, capsules and rigid particles, which it must be (elastic energies are referenced to material points;
-/// a rigid particle moves rigidly). An object without `type` is geometry only and stays `"material"`.
+/// RBCs, capsules and rigid particles. RBCs and capsules may also take `"normal_relaxed"`: an ALE mesh,
+/// whose vertices carry their material points on the stress-free surface (the shape must then be analytic;
+/// checked with the shape by [`super::validate`]). A rigid particle moves rigidly and must be `"material"`.
+/// An object without `type` is geometry only and stays `"material"`.
 pub fn mesh_motion(
     path: &str,
     spec: &ObjectSpec,
@@ -709,6 +711,10 @@ pub fn mesh_motion(
                 | ObjectPhysics::Bubble { .. }
         )
     );
+    let elastic = matches!(
+        physics,
+        Some(ObjectPhysics::RedBloodCell { .. } | ObjectPhysics::Capsule { .. })
+    );
     let given = match spec.mesh_motion.as_deref() {
         None => None,
         Some("material") => Some(MeshMotion::Material),
@@ -718,19 +724,20 @@ pub fn mesh_motion(
                 field,
                 format!("{other:?}"),
                 "\"material\" (vertices move with the fluid) or \"normal_relaxed\" (normal velocity plus a \
-                 tangential mesh relaxation; drops, vesicles and bubbles only)",
+                 tangential mesh relaxation; drops, vesicles, bubbles, and RBCs and capsules with an ALE \
+                 reference)",
             ));
         }
     };
-    match (given, free) {
-        (None, true) => Ok(MeshMotion::NormalRelaxed),
-        (None, false) => Ok(MeshMotion::Material),
+    match (given, free || elastic) {
+        (None, _) if free => Ok(MeshMotion::NormalRelaxed),
+        (None, _) => Ok(MeshMotion::Material),
         (Some(MeshMotion::NormalRelaxed), false) => Err(ConfigError::invalid(
             field,
             "\"normal_relaxed\"",
             format!(
-                "only \"material\" for type = \"{}\": its force law is referenced to material points \
-                 (elastic membranes) or it moves rigidly; \"normal_relaxed\" is for drops, vesicles and bubbles",
+                "only \"material\" for type = \"{}\": it moves rigidly (or has no physics); \
+                 \"normal_relaxed\" is for drops, vesicles, bubbles, RBCs and capsules",
                 physics.map_or("(none)", ObjectPhysics::type_name)
             ),
         )),

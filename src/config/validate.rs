@@ -298,6 +298,25 @@ fn object(i: usize, spec: &ObjectSpec, units: &Units, base_dir: &Path) -> Result
     let mesh_motion = super::physics::mesh_motion(&path, spec, physics.as_ref())?;
     let name = checked_name(&format!("{path}.name"), &spec.name, format!("object{i}"))?;
     let shape = shape(&format!("{path}.shape"), &spec.shape, units, base_dir)?;
+    let elastic = matches!(
+        physics,
+        Some(
+            super::physics::ObjectPhysics::RedBloodCell { .. }
+                | super::physics::ObjectPhysics::Capsule { .. }
+        )
+    );
+    if elastic
+        && mesh_motion == crate::scene::mesh_motion::MeshMotion::NormalRelaxed
+        && matches!(shape, Shape::OffFile { .. })
+    {
+        return Err(ConfigError::invalid(
+            format!("{path}.mesh_motion"),
+            "\"normal_relaxed\"",
+            "an elastic membrane with an ALE mesh needs an analytic stress-free surface to keep its \
+             material points on: shape kind \"sphere\", \"ellipsoid\", \"spheroid\" or \"discocyte\"; \
+             a shape read from an OFF file has none, so use mesh_motion = \"material\"",
+        ));
+    }
     let level = match (&shape, &spec.mesh) {
         (Shape::OffFile { .. }, Some(_)) => {
             return Err(ConfigError::conflict(

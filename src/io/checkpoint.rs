@@ -1,13 +1,13 @@
 //! Checkpoints: the full dynamical state of a run, written atomically and read back bit for bit.
 //!
-//! # Format, version 1
+//! # Format, version 2
 //!
 //! A UTF-8 text file of lines separated by `\n`. Every `f64` is written exactly as the 16 hexadecimal digits
 //! of its IEEE 754 bit pattern (`f64::to_bits`, lower case), so a round trip is bitwise identical, NaN
 //! payloads and signed zeros included. Integers are decimal. The lines are, in this order:
 //!
 //! ```text
-//! hemobim-checkpoint 1                     magic word and format version
+//! hemobim-checkpoint 2                     magic word and format version
 //! time <f64>                               simulation time (internal units T0)
 //! step <u64>                               accepted steps so far
 //! dt <f64>                                 size of the last accepted step
@@ -15,6 +15,10 @@
 //! objects <n>                              number of moving objects, then for each object k = 0..n:
 //! object <k> <m>                             its index and vertex count, then m lines
 //! <f64> <f64> <f64>                          vertex position x y z (internal units L0)
+//! references <n>                           the same number of objects, then for each object k = 0..n:
+//! reference <k> <m>                          its index and count of ALE reference points (0, or the vertex
+//! <f64> <f64> <f64>                          count), then m lines: the material point X_v on the stress-free
+//!                                            surface under vertex v (internal units L0)
 //! scalars <n>                              scalar degrees of freedom (e.g. gas-law bubble radii), then n lines
 //! <f64>
 //! rng <n> <u64 hex> ...                    random generator state as n 64-bit words (n = 0: none)
@@ -26,6 +30,14 @@
 //! one; the checksum still catches a file damaged later. Reading checks the magic word, the version (only
 //! version [`CHECKPOINT_VERSION`] is read), every field's syntax and count, and the checksum; each error
 //! names the line.
+//!
+//! # Versions
+//!
+//! - 1: without the `references` block.
+//! - 2 (current): the `references` block, for elastic membranes with an ALE mesh (`mesh_motion =
+//!   "normal_relaxed"`, [`crate::scene::mesh_motion`]), whose vertices are not material points. A version 1
+//!   checkpoint is refused with [`CheckpointError::UnsupportedVersion`]; the run it came from can be
+//!   restarted from the scene file with this build.
 
 use std::fs::File;
 use std::io::Write;
@@ -34,7 +46,7 @@ use std::path::{Path, PathBuf};
 use crate::io::observables::temporary_path;
 
 /// The format version this code writes and reads.
-pub const CHECKPOINT_VERSION: u32 = 1;
+pub const CHECKPOINT_VERSION: u32 = 2;
 
 const MAGIC: &str = "hemobim-checkpoint";
 
@@ -60,7 +72,8 @@ pub enum CheckpointError {
         first_line: String,
     },
     /// The version is not the one this code reads.
-    #[error("{}: checkpoint format version {found} is not supported; this build reads version {supported}", path.display())]
+    #[error("{}: checkpoint format version {found} is not supported; this build reads version {supported} (version 1 \
+             lacks the ALE reference points of version 2: rerun the scene from its start)", path.display())]
     UnsupportedVersion {
         /// The file.
         path: PathBuf,
@@ -121,6 +134,9 @@ pub struct Checkpoint {
     pub controller: ControllerRecord,
     /// Vertex positions of every moving object.
     pub objects: Vec<Vec<[f64; 3]>>,
+    /// Per object, the ALE reference points (empty for objects whose vertices are material points); an
+    /// empty list is written as one empty list per object.
+    pub references: Vec<Vec<[f64; 3]>>,
     /// Scalar degrees of freedom (gas-law bubble radii, in scene order).
     pub scalars: Vec<f64>,
     /// Random generator state words (empty when the run uses none).
@@ -161,6 +177,14 @@ impl Checkpoint {
         for (k, o) in self.objects.iter().enumerate() {
             s.push_str(&format!("object {k} {}\n", o.len()));
             for p in o {
+                s.push_str(&format!("{} {} {}\n", hex(p[0]), hex(p[1]), hex(p[2])));
+            }
+        }
+        s.push_str(&format!("references {}\n", self.objects.len()));
+        for k in 0..self.objects.len() {
+            let r = self.references.get(k).map_or(&[][..], Vec::as_slice);
+            s.push_str(&format!("reference {k} {}\n", r.len()));
+            for p in r {
                 s.push_str(&format!("{} {} {}\n", hex(p[0]), hex(p[1]), hex(p[2])));
             }
         }
@@ -235,6 +259,33 @@ impl Checkpoint {
             }
             objects.push(o);
         }
+        let n_references = p.keyed_count("references")?;
+        if n_references != n_objects {
+            return Err(p.malformed(format!(
+                "references {n_references} does not match objects {n_objects}"
+            )));
+        }
+        let mut references = Vec::with_capacity(n_objects.min(1 << 20));
+        for (k, object) in objects.iter().enumerate() {
+            let h = p.keyed("reference", 2)?;
+            let index = p.count(&h[0])?;
+            if index != k {
+                return Err(p.malformed(format!("expected reference {k}, found reference {index}")));
+            }
+            let m = p.count(&h[1])?;
+            if m != 0 && m != object.len() {
+                return Err(p.malformed(format!(
+                    "object {k} has {} vertices but {m} reference points (0 or the vertex count)",
+                    object.len()
+                )));
+            }
+            let mut r = Vec::with_capacity(m.min(1 << 24));
+            for _ in 0..m {
+                let f = p.fields(3)?;
+                r.push([p.float(&f[0])?, p.float(&f[1])?, p.float(&f[2])?]);
+            }
+            references.push(r);
+        }
         let n_scalars = p.keyed_count("scalars")?;
         let mut scalars = Vec::with_capacity(n_scalars.min(1 << 20));
         for _ in 0..n_scalars {
@@ -272,6 +323,7 @@ impl Checkpoint {
             dt,
             controller,
             objects,
+            references,
             scalars,
             rng,
         })

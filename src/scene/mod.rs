@@ -46,7 +46,7 @@
 //! let settings = AdaptiveSettings::new(1e-8, 1e-8, 1e-9, 1.0)?;
 //! let mut ctrl = ControllerState::new(0.01);
 //! let mut guard = StepGuard::new(vec![mesh.faces.clone()], vec![mesh.vertices.clone()])?;
-//! let y0 = SceneState { objects: vec![mesh.vertices.clone()], scalars: vec![] };
+//! let y0 = SceneState { objects: vec![mesh.vertices.clone()], references: vec![], scalars: vec![] };
 //! let mut previous = y0.clone();
 //! let (t, y) = integrate_adaptive(
 //!     method, &settings, &mut ctrl, 0.0, y0, 1.0,

@@ -61,6 +61,7 @@ impl RunState {
             dt: self.dt,
             controller: self.controller.into(),
             objects: self.state.objects.clone(),
+            references: self.state.references.clone(),
             scalars: self.state.scalars.clone(),
             rng: self.rng.clone(),
         }
@@ -113,6 +114,7 @@ impl RunState {
             controller: c.controller.into(),
             state: SceneState {
                 objects: c.objects,
+                references: c.references,
                 scalars: c.scalars,
             },
             rng: c.rng,

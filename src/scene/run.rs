@@ -75,7 +75,7 @@ use crate::io::vtk::{Field, write_vtp};
 use crate::mechanics::bending::{BendingLaw, BendingMethod, HelfrichParams};
 use crate::mechanics::constraints::{AreaPenalty, VolumePenalty, correct_volume};
 use crate::mechanics::contact::ContactRepulsion;
-use crate::mechanics::elastic::ElasticMembrane;
+use crate::mechanics::elastic::{ElasticMembrane, ReferenceElastic};
 use crate::mechanics::intersection::{IntersectionOptions, check_no_intersection};
 use crate::mechanics::shell::{BubbleShell, MarmottantShell, TensionLaw, area_radius};
 use crate::mechanics::{ForceLaw, MechanicsError, SurfaceForce};
@@ -85,7 +85,10 @@ use crate::scene::checks::{IntersectionCheck, StepGuard};
 use crate::scene::drive::{DriveForm, GasPressureBubble, PrescribedDrive};
 use crate::scene::free_space::{FarField, FreeSpaceDirect};
 use crate::scene::integrate::{AdaptiveSettings, ControllerState, Method, adaptive_step, rk_step};
-use crate::scene::mesh_motion::{MeshMotion, normal_relaxed_velocity, one_rings, relaxation_rate};
+use crate::scene::mesh_motion::{
+    MeshMotion, ReferenceSurface, normal_relaxed_velocity, one_rings, reference_velocity,
+    relaxation_rate,
+};
 use crate::scene::observables::{
     ObjectObservables, ReferenceMeasures, ShearPlane, particle_stresslet,
 };
@@ -226,9 +229,14 @@ const STEPS_PER_DRIVE_PERIOD: f64 = 32.0;
 struct ObjectModel {
     name: String,
     faces: Vec<[usize; 3]>,
+    n_vertices: usize,
     viscosity_ratio: f64,
     motion: Motion,
-    elastic: Option<Box<dyn ForceLaw>>,
+    elastic: Option<Box<dyn ReferenceElastic>>,
+    /// The analytic stress-free surface of an elastic membrane with an ALE mesh
+    /// ([`MeshMotion::NormalRelaxed`]; module [`crate::scene::mesh_motion`]): its vertices carry their
+    /// material points ([`SceneState::references`]), kept on this surface. `None` otherwise.
+    surface: Option<ReferenceSurface>,
     /// Effective in-plane modulus `max(G_s, (K_s + G_s)/2)` for the stability limit.
     in_plane_modulus: Option<f64>,
     bending: Option<Box<dyn BendingLaw>>,
@@ -301,9 +309,11 @@ impl ObjectModel {
         let mut model = ObjectModel {
             name: o.name.clone(),
             faces: m.faces.clone(),
+            n_vertices: m.vertices.len(),
             viscosity_ratio: physics.viscosity_ratio(),
             motion: Motion::Solved,
             elastic: None,
+            surface: None,
             in_plane_modulus: None,
             bending: None,
             penalties: Vec::new(),
@@ -475,7 +485,101 @@ impl ObjectModel {
                 model.motion = Motion::Bubble(drive);
             }
         }
+        if model.mesh_motion == MeshMotion::NormalRelaxed && model.elastic.is_some() {
+            model.surface = Some(Self::ale_surface(k, o)?);
+        }
         Ok(model)
+    }
+
+    /// The stress-free surface of an ALE elastic membrane, checked against the object's initial mesh: every
+    /// vertex must project onto itself within `1e-9` of the surface's size (round-off of the placement; a
+    /// larger distance means the mesh is not the analytic shape).
+    fn ale_surface(k: usize, o: &ObjectConfig) -> Result<ReferenceSurface> {
+        let field = format!("objects[{k}].mesh_motion");
+        let surface = ReferenceSurface::of_object(o).map_err(|message| RunError::BadScene {
+            field: field.clone(),
+            message,
+        })?;
+        let tol = 1e-9 * surface.size();
+        for (v, x) in o.mesh.vertices.iter().enumerate() {
+            let d = surface
+                .project(*x)
+                .map(|p| crate::mesh::vec3::norm(sub(p, *x)));
+            if !d.is_some_and(|d| d <= tol) {
+                return Err(RunError::BadScene {
+                    field,
+                    message: format!(
+                        "vertex {v} of the initial mesh lies {d:?} from the analytic {} surface (allowed \
+                         {tol:e}); an ALE mesh (\"normal_relaxed\") needs the generated mesh of the shape",
+                        o.shape.kind_name()
+                    ),
+                });
+            }
+        }
+        Ok(surface)
+    }
+
+    /// The reference points of an ALE membrane at the positions `x` (their projections onto the stress-free
+    /// surface): the initial state. Empty for every other object.
+    fn initial_references(&self, x: &[[f64; 3]]) -> Vec<[f64; 3]> {
+        match &self.surface {
+            None => Vec::new(),
+            Some(s) => x.iter().map(|p| s.project(*p).unwrap_or(*p)).collect(),
+        }
+    }
+
+    /// The reference points `reference` projected onto the stress-free surface (module
+    /// [`crate::scene::mesh_motion`]); empty when the object has no ALE reference. Errors on a point that
+    /// does not project (not finite, or at the centre of the shape) and on a count that is not the vertex
+    /// count.
+    fn project_references(&self, k: usize, reference: &[[f64; 3]]) -> Result<Vec<[f64; 3]>> {
+        let Some(s) = &self.surface else {
+            return Ok(Vec::new());
+        };
+        let bad = |message: String| RunError::Step {
+            step: 0,
+            time_s: 0.0,
+            message: format!("ALE reference of object {k} ({}): {message}", self.name),
+        };
+        if reference.len() != self.n_vertices {
+            return Err(bad(format!(
+                "{} reference points for {} vertices",
+                reference.len(),
+                self.n_vertices
+            )));
+        }
+        reference
+            .iter()
+            .enumerate()
+            .map(|(v, x)| {
+                s.project(*x).ok_or_else(|| {
+                    bad(format!(
+                        "the reference point {x:?} of vertex {v} does not project onto the stress-free surface"
+                    ))
+                })
+            })
+            .collect()
+    }
+
+    /// Calls `f` with the elastic law evaluated at its stress-free shape: the object's own reference (the
+    /// initial mesh), or for an ALE membrane the triangulation of the (projected) reference points
+    /// `reference`. `None` without an elastic law.
+    fn with_elastic<R>(
+        &self,
+        k: usize,
+        reference: &[[f64; 3]],
+        f: impl FnOnce(&dyn ForceLaw) -> Result<R>,
+    ) -> Result<Option<R>> {
+        let Some(law) = &self.elastic else {
+            return Ok(None);
+        };
+        if self.surface.is_none() {
+            return f(law.as_ref()).map(Some);
+        }
+        let moved = law
+            .with_reference(&TriMesh::new(reference.to_vec(), self.faces.clone()))
+            .map_err(mech(k, &self.name))?;
+        f(moved.as_ref()).map(Some)
     }
 
     /// The volume flux `Q(t)` out of the object at its current shape (bubbles; 0 otherwise).
@@ -509,7 +613,15 @@ impl ObjectModel {
             .collect()
     }
 
-    fn forces(&self, k: usize, mesh: &TriMesh, t: f64) -> Result<ObjectForces> {
+    /// The forces on object `k` at `mesh` and time `t`; `reference` holds the projected reference points of
+    /// an ALE membrane (empty otherwise).
+    fn forces(
+        &self,
+        k: usize,
+        mesh: &TriMesh,
+        reference: &[[f64; 3]],
+        t: f64,
+    ) -> Result<ObjectForces> {
         let err = mech(k, &self.name);
         let n = mesh.vertices.len();
         let mut total = SurfaceForce::zeros(n);
@@ -526,8 +638,7 @@ impl ObjectModel {
             surface_energy: 0.0,
             flux,
         };
-        if let Some(law) = &self.elastic {
-            let f = law.forces(mesh).map_err(&err)?;
+        if let Some(f) = self.with_elastic(k, reference, |law| law.forces(mesh).map_err(&err))? {
             out.elastic_energy = f.energy.unwrap_or(0.0);
             total.add(&f).map_err(&err)?;
         }
@@ -652,12 +763,17 @@ impl ObjectModel {
     /// energies split equally over their vertices, plus the global penalties of a vesicle split by vertex
     /// area `W A_i/A`; the Helfrich energy `2 kappa_B (H_i - H0)^2 A_i` with the bending method's curvature and the
     /// mixed area `A_i`. Each sums to the object's energy in the observables. Zero where a law is absent.
-    fn vertex_energies(&self, k: usize, mesh: &TriMesh) -> Result<[Vec<f64>; 2]> {
+    fn vertex_energies(
+        &self,
+        k: usize,
+        mesh: &TriMesh,
+        reference: &[[f64; 3]],
+    ) -> Result<[Vec<f64>; 2]> {
         let err = mech(k, &self.name);
         let n = mesh.vertices.len();
         let mut elastic = vec![0.0; n];
-        if let Some(law) = &self.elastic
-            && let Some(w) = law.vertex_energies(mesh).map_err(&err)?
+        if let Some(Some(w)) =
+            self.with_elastic(k, reference, |law| law.vertex_energies(mesh).map_err(&err))?
         {
             elastic = w;
         }
@@ -853,6 +969,16 @@ impl Simulation<'_> {
             .collect()
     }
 
+    /// The reference points of every object at `state`, projected onto their stress-free surfaces (empty
+    /// for objects without an ALE reference).
+    fn references(&self, state: &SceneState) -> Result<Vec<Vec<[f64; 3]>>> {
+        self.models
+            .iter()
+            .enumerate()
+            .map(|(k, m)| m.project_references(k, state.reference(k)))
+            .collect()
+    }
+
     fn backend(&self) -> Backend {
         match self.domain {
             BimDomain::FreeSpace => Backend::FreeSpaceDirect,
@@ -862,7 +988,8 @@ impl Simulation<'_> {
 
     fn evaluate(&self, t: f64, state: &SceneState) -> Result<Evaluation> {
         let meshes = self.meshes(state);
-        let mut forces = self.object_forces(&meshes, t)?;
+        let references = self.references(state)?;
+        let mut forces = self.object_forces(&meshes, &references, t)?;
         let mut objects: Vec<Object<'_>> = meshes
             .iter()
             .zip(&self.models)
@@ -933,6 +1060,22 @@ impl Simulation<'_> {
             .enumerate()
             .map(|(k, ((mesh, model), u))| model.mesh_velocity(k, mesh, u))
             .collect::<Result<Vec<_>>>()?;
+        // ALE membranes: dX_v/dt = G (w_v - u_v) (module crate::scene::mesh_motion).
+        let reference_rates = meshes
+            .iter()
+            .zip(&self.models)
+            .enumerate()
+            .map(|(k, (mesh, model))| match model.surface {
+                Some(_) => reference_velocity(
+                    mesh,
+                    &references[k],
+                    &model.rings,
+                    &mesh_velocity[k],
+                    &velocity[k],
+                ),
+                None => Vec::new(),
+            })
+            .collect();
         // A rigid particle's traction is the solver's unknown: report the solved one.
         for (k, model) in self.models.iter().enumerate() {
             if let Motion::Rigid(_) = model.motion {
@@ -942,10 +1085,12 @@ impl Simulation<'_> {
         Ok(Evaluation {
             velocity: SceneState {
                 objects: velocity,
+                references: Vec::new(),
                 scalars: Vec::new(),
             },
             mesh_velocity: SceneState {
                 objects: mesh_velocity,
+                references: reference_rates,
                 scalars: Vec::new(),
             },
             forces,
@@ -958,13 +1103,18 @@ impl Simulation<'_> {
     /// solver's numbering, the same blocks as the distributed solver's) and the results (traction jumps,
     /// curvatures, energies, fluxes) are all-gathered, exactly, so that every rank holds the same bits as a
     /// serial evaluation; a failure on any rank stops every rank with the same error.
-    fn object_forces(&self, meshes: &[TriMesh], t: f64) -> Result<Vec<ObjectForces>> {
+    fn object_forces(
+        &self,
+        meshes: &[TriMesh],
+        references: &[Vec<[f64; 3]>],
+        t: f64,
+    ) -> Result<Vec<ObjectForces>> {
         let started = Instant::now();
         let comm = match self.comm {
             Some(c) if c.size() > 1 => c,
             _ => {
                 let f = (0..meshes.len())
-                    .map(|k| self.forces_of(k, meshes, t))
+                    .map(|k| self.forces_of(k, meshes, references, t))
                     .collect::<Result<Vec<_>>>()?;
                 tracing::debug!(
                     objects = f.len(),
@@ -984,7 +1134,7 @@ impl Simulation<'_> {
         let owned = owned.start.min(meshes.len())..owned.end.min(meshes.len());
         let local = owned
             .clone()
-            .map(|k| self.forces_of(k, meshes, t))
+            .map(|k| self.forces_of(k, meshes, references, t))
             .collect::<Result<Vec<_>>>();
         let local = agree_all(self.comm, local)?;
         let seconds = started.elapsed().as_secs_f64();
@@ -1104,8 +1254,14 @@ impl Simulation<'_> {
 
     /// The force laws of object `k` at `meshes[k]` (time `t`), with the contact repulsion of its pairs added
     /// to its traction jump.
-    fn forces_of(&self, k: usize, meshes: &[TriMesh], t: f64) -> Result<ObjectForces> {
-        let mut f = self.models[k].forces(k, &meshes[k], t)?;
+    fn forces_of(
+        &self,
+        k: usize,
+        meshes: &[TriMesh],
+        references: &[Vec<[f64; 3]>],
+        t: f64,
+    ) -> Result<ObjectForces> {
+        let mut f = self.models[k].forces(k, &meshes[k], &references[k], t)?;
         self.add_contact(k, meshes, &meshes[k], &mut f.traction_jump)?;
         Ok(f)
     }
@@ -1294,7 +1450,8 @@ impl Outputs {
                 .collect();
             let h: Vec<f64> = f.mean_curvature.iter().map(|c| c / l_um).collect();
             let tri = TriMesh::new(state.objects[k].clone(), model.faces.clone());
-            let [w_el, w_b] = model.vertex_energies(k, &tri)?;
+            let reference = model.project_references(k, state.reference(k))?;
+            let [w_el, w_b] = model.vertex_energies(k, &tri, &reference)?;
             let e_j = u.energy_scale_j();
             let w_el: Vec<f64> = w_el.iter().map(|w| w * e_j).collect();
             let w_b: Vec<f64> = w_b.iter().map(|w| w * e_j).collect();
@@ -1444,6 +1601,7 @@ fn checkpoint_of(
             last_error_norm: ctrl.last_error_norm,
         },
         objects: state.objects.clone(),
+        references: state.references.clone(),
         scalars: Vec::new(),
         rng: Vec::new(),
     }
@@ -1884,6 +2042,12 @@ fn integrate(
             .iter()
             .map(|o| o.mesh.vertices.clone())
             .collect(),
+        references: scene
+            .objects
+            .iter()
+            .zip(&sim.models)
+            .map(|(o, m)| m.initial_references(&o.mesh.vertices))
+            .collect(),
         scalars: Vec::new(),
     };
     let mut ctrl = ControllerState::new(0.0);
@@ -1896,6 +2060,22 @@ fn integrate(
                     .iter()
                     .zip(&initial.objects)
                     .all(|(a, b)| a.len() == b.len());
+            let references_match = c.references.len() == initial.references.len()
+                && c.references
+                    .iter()
+                    .zip(&initial.references)
+                    .all(|(a, b)| a.len() == b.len());
+            if shapes_match && !references_match {
+                return Err(RunError::Resume {
+                    path: path.clone(),
+                    message: format!(
+                        "it holds ALE reference points for {:?} vertices per object, the scene needs {:?} \
+                         (an object's mesh_motion differs between the checkpoint's run and this scene)",
+                        c.references.iter().map(Vec::len).collect::<Vec<_>>(),
+                        initial.references.iter().map(Vec::len).collect::<Vec<_>>()
+                    ),
+                });
+            }
             if !shapes_match {
                 return Err(RunError::Resume {
                     path: path.clone(),
@@ -1923,6 +2103,7 @@ fn integrate(
             (
                 SceneState {
                     objects: c.objects,
+                    references: c.references,
                     scalars: Vec::new(),
                 },
                 c.time,
@@ -2187,6 +2368,20 @@ fn integrate(
             Some(dt) => (step + 1) as f64 * dt,
             None => t + dt,
         };
+        // ALE reference points back onto their stress-free surfaces (a second-order drift per step).
+        match sim.references(&next) {
+            Ok(r) => next.references = r,
+            Err(e) => {
+                return Err(failure(
+                    RunError::Step {
+                        step,
+                        time_s: t * t_scale,
+                        message: e.to_string(),
+                    },
+                    &y,
+                ));
+            }
+        }
         if time.volume_correction {
             for (k, (x, model)) in next.objects.iter_mut().zip(&sim.models).enumerate() {
                 let Some(target) = model.target_volume(t_next) else {

@@ -18,6 +18,16 @@ pub enum Component {
         /// Coordinate axis, 0..3.
         axis: usize,
     },
+    /// Coordinate `axis` of the reference (material) point `X_v` of vertex `vertex` of object `object`
+    /// ([`SceneState::references`], ALE meshes of elastic membranes).
+    Reference {
+        /// Object index, in scene order.
+        object: usize,
+        /// Vertex index within the object.
+        vertex: usize,
+        /// Coordinate axis, 0..3.
+        axis: usize,
+    },
     /// Scalar degree of freedom `index` (for a [`SceneState`], an entry of [`SceneState::scalars`]).
     Scalar {
         /// Index in the scalar list.
@@ -35,6 +45,15 @@ impl std::fmt::Display for Component {
             } => write!(
                 f,
                 "object {object}, vertex {vertex}, {} coordinate",
+                ["x", "y", "z"].get(*axis).copied().unwrap_or("?")
+            ),
+            Component::Reference {
+                object,
+                vertex,
+                axis,
+            } => write!(
+                f,
+                "object {object}, reference point of vertex {vertex}, {} coordinate",
                 ["x", "y", "z"].get(*axis).copied().unwrap_or("?")
             ),
             Component::Scalar { index } => write!(f, "scalar degree of freedom {index}"),
@@ -205,7 +224,7 @@ impl OdeVector for Vec<Vec<[f64; 3]>> {
 }
 
 /// The full dynamical state of a scene: the vertex positions of every moving object (in scene order, in
-/// internal length units) and the scalar degrees of freedom integrated alongside them (in the order the
+/// internal length units), the reference points of ALE meshes (below) and the scalar degrees of freedom integrated alongside them (in the order the
 /// scene assigns; for example the radius `R` of each bubble driven by the gas-pressure law of
 /// [`crate::scene::drive::GasPressureBubble`]). Its time derivative has the same type: vertex velocities and
 /// scalar rates.
@@ -213,34 +232,105 @@ impl OdeVector for Vec<Vec<[f64; 3]>> {
 pub struct SceneState {
     /// Vertex positions (or velocities) per object.
     pub objects: Vec<Vec<[f64; 3]>>,
+    /// Per object, the reference points `X_v` (or their rates `dX_v/dt`): for an elastic membrane whose
+    /// vertices are not material points (`mesh_motion = "normal_relaxed"`, [`crate::scene::mesh_motion`]),
+    /// the point of the stress-free surface that sits under vertex `v`, one per vertex, internal length
+    /// units; empty for every other object. An empty list (no object with ALE) is the same as one empty
+    /// list per object.
+    pub references: Vec<Vec<[f64; 3]>>,
     /// Scalar degrees of freedom (or their rates).
     pub scalars: Vec<f64>,
 }
 
+impl SceneState {
+    /// The reference points of object `k` (empty when it has none).
+    pub fn reference(&self, k: usize) -> &[[f64; 3]] {
+        self.references.get(k).map_or(&[], Vec::as_slice)
+    }
+}
+
+/// Whether two reference lists have the same shape; an empty list equals a list of empty lists.
+fn references_same_shape(a: &[Vec<[f64; 3]>], b: &[Vec<[f64; 3]>]) -> bool {
+    let n = a.len().max(b.len());
+    let len = |r: &[Vec<[f64; 3]>], k: usize| r.get(k).map_or(0, Vec::len);
+    (0..n).all(|k| len(a, k) == len(b, k))
+}
+
 impl OdeVector for SceneState {
     fn same_shape(&self, other: &Self) -> bool {
-        self.objects.same_shape(&other.objects) && self.scalars.len() == other.scalars.len()
+        self.objects.same_shape(&other.objects)
+            && references_same_shape(&self.references, &other.references)
+            && self.scalars.len() == other.scalars.len()
     }
     fn shape_description(&self) -> String {
+        let refs: usize = self.references.iter().map(Vec::len).sum();
         format!(
-            "{}, {} scalars",
+            "{}, {refs} reference points, {} scalars",
             objects_description(&self.objects),
             self.scalars.len()
         )
     }
     fn axpy(&mut self, a: f64, x: &Self) {
         self.objects.axpy(a, &x.objects);
+        if self.references.len() < x.references.len() {
+            self.references.resize(x.references.len(), Vec::new());
+        }
+        for (p, q) in self.references.iter_mut().zip(&x.references) {
+            points_axpy(p, a, q);
+        }
         self.scalars.axpy(a, &x.scalars);
     }
     fn first_non_finite(&self) -> Option<Component> {
         self.objects
             .first_non_finite()
+            .or_else(|| {
+                self.references.iter().enumerate().find_map(|(object, r)| {
+                    points_non_finite(object, r).map(|c| match c {
+                        Component::Vertex {
+                            object,
+                            vertex,
+                            axis,
+                        } => Component::Reference {
+                            object,
+                            vertex,
+                            axis,
+                        },
+                        other => other,
+                    })
+                })
+            })
             .or_else(|| self.scalars.first_non_finite())
     }
+    /// Positions and reference points are lengths, so both take `atol` as it is.
     fn error_norm(&self, y0: &Self, y1: &Self, atol: f64, rtol: f64) -> (f64, Option<Component>) {
         let mut best = self
             .objects
             .error_norm(&y0.objects, &y1.objects, atol, rtol);
+        for (object, e) in self.references.iter().enumerate() {
+            let (a, b) = (y0.reference(object), y1.reference(object));
+            if e.is_empty() || a.len() != e.len() || b.len() != e.len() {
+                continue;
+            }
+            let mut r = (0.0, None);
+            points_error(object, e, a, b, atol, rtol, &mut r);
+            if r.0.is_nan() || r.0 > best.0 {
+                best = (
+                    r.0,
+                    r.1.map(|c| match c {
+                        Component::Vertex {
+                            object,
+                            vertex,
+                            axis,
+                        } => Component::Reference {
+                            object,
+                            vertex,
+                            axis,
+                        },
+                        other => other,
+                    }),
+                );
+            }
+        }
         scalars_error(
             &self.scalars,
             &y0.scalars,

@@ -241,6 +241,7 @@ impl Trial {
         let s0 = speed(&u0);
         let mut y = SceneState {
             objects: vec![self.start.clone()],
+            references: Vec::new(),
             scalars: Vec::new(),
         };
         #[derive(Debug)]
@@ -258,6 +259,7 @@ impl Trial {
                 }
                 Ok(SceneState {
                     objects: vec![self.velocity(&s.objects[0]).map_err(StepFailed)?],
+                    references: Vec::new(),
                     scalars: Vec::new(),
                 })
             };

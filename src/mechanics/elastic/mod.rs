@@ -191,6 +191,27 @@ impl<L: StrainEnergy> ForceLaw for ElasticMembrane<L> {
     }
 }
 
+/// An elastic law whose stress-free state can be moved: the same constitutive law evaluated against another
+/// reference triangulation with the same connectivity.
+///
+/// This is what an ALE (arbitrary Lagrangian-Eulerian) mesh needs ([`crate::scene::mesh_motion`]): when the
+/// vertices are not material points, each vertex `v` carries the material point `X_v` of the stress-free
+/// surface that sits under it, and every triangle's energy is evaluated between the reference triangle
+/// `(X_a, X_b, X_c)` and the current one (the formulas of the module docs with `E_a` from the `X`).
+pub trait ReferenceElastic: ForceLaw {
+    /// The same law with the stress-free shape `reference` (same faces as the law's own reference, in the
+    /// same order). Errors like [`ElasticMembrane::new`] (degenerate or non-finite reference), and on a
+    /// connectivity that differs from the law's own.
+    fn with_reference(&self, reference: &TriMesh) -> Result<Box<dyn ForceLaw>>;
+}
+
+impl<L: StrainEnergy + Clone + 'static> ReferenceElastic for ElasticMembrane<L> {
+    fn with_reference(&self, reference: &TriMesh) -> Result<Box<dyn ForceLaw>> {
+        self.reference.check_deformed(reference)?;
+        Ok(Box::new(ElasticMembrane::new(reference, self.law.clone())?))
+    }
+}
+
 /// Energy `A^0 w` of one triangle and the derivatives `dW/de_1`, `dW/de_2` of its energy.
 struct TriangleForce {
     energy: f64,
