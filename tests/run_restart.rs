@@ -73,7 +73,11 @@ fn straight_and_resumed_with(step: &str, integrator: &str, motion: &str, tag: &s
     );
     assert_eq!(straight.steps, 6);
     // The interrupted run: the same scene stopped after 3 steps (it ends with a checkpoint) ...
-    let first = run(&scene_text(3, step, integrator, motion), &tmp.join("resumed"), None);
+    let first = run(
+        &scene_text(3, step, integrator, motion),
+        &tmp.join("resumed"),
+        None,
+    );
     assert_eq!(first.steps, 3);
     // ... then resumed to 6 steps in the same folder.
     let resumed = run(

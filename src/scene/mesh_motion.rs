@@ -4,9 +4,10 @@
 //! # Why
 //!
 //! The shape of an interface evolves only through the normal velocity `u.n`; the tangential velocity
-//! reparametrises it. Elastic membranes (RBCs, capsules) must move their vertices with the full fluid
-//! velocity, because their energy is referenced to material points (the Skalak and neo-Hookean laws compare
-//! each triangle with its stress-free one). Laws without a reference state do not need material vertices:
+//! reparametrises it. Elastic membranes (RBCs, capsules) are referenced to material points (the Skalak and
+//! neo-Hookean laws compare each triangle with its stress-free one): by default their vertices move with the
+//! full fluid velocity, or, with an ALE mesh (below), they carry the material point under them. Laws
+//! without a reference state do not need material vertices:
 //! the surface tension of a drop, the Marmottant shell of a bubble (a function of the total area), and the
 //! Helfrich bending with the global area and volume penalties of a vesicle (functions of the curvature, the
 //! total area and the volume; [`crate::mechanics::constraints`]). For those, tangential advection only harms:
@@ -86,12 +87,13 @@ use crate::mesh::vec3::{add, add_scaled, dot, mat_vec, norm, scale, sub};
 /// How an object's vertices move (module docs).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum MeshMotion {
-    /// Vertices are material points: they move with the fluid velocity. Required for elastic membranes and
-    /// rigid particles.
+    /// Vertices are material points: they move with the fluid velocity. The default for elastic membranes;
+    /// required for rigid particles.
     #[default]
     Material,
-    /// Vertices move with the normal fluid velocity `(u.n) n` plus a tangential mesh relaxation. For laws
-    /// without a reference state: drops, vesicles, bubbles.
+    /// Vertices move with the normal fluid velocity `(u.n) n` plus a tangential mesh relaxation. The
+    /// default for laws without a reference state (drops, vesicles, bubbles); for elastic membranes an ALE
+    /// mesh whose vertices carry their material points (module docs).
     NormalRelaxed,
 }
 

@@ -22,7 +22,9 @@
 //! 3. the vertex velocity ([`crate::scene::mesh_motion`], scene option `mesh_motion` of each object): the
 //!    fluid velocity for material vertices (RBCs, capsules, rigid particles), or the normal velocity
 //!    `(u.n) n` plus a tangential mesh relaxation for laws without a reference state (drops, vesicles,
-//!    bubbles: the default);
+//!    bubbles: the default) and for ALE membranes (RBCs, capsules with `"normal_relaxed"`), whose
+//!    material points `X_v` on the stress-free surface are integrated with the positions
+//!    (`dX_v/dt = G (w_v - u_v)`) and are the reference of their elastic energy;
 //! 4. an explicit Runge-Kutta step ([`crate::scene::integrate::rk_step`]: Euler, Heun's RK2 or RK4) with a
 //!    fixed step or the stability limit of the active laws ([`crate::scene::stability`]) times a safety
 //!    factor, recomputed from the shortest edge every step; or an embedded pair (Heun-Euler 2(1),
@@ -44,8 +46,8 @@
 //!
 //! # Restart
 //!
-//! A checkpoint holds the positions, the time, the step number and the step controller. The force laws' reference states are the
-//! initial meshes of the scene file, which are rebuilt identically, and every step depends only on the
+//! A checkpoint holds the positions, the ALE reference points, the time, the step number and the step controller. The force laws' reference states are the
+//! initial meshes of the scene file (or, for ALE membranes, the checkpointed reference points on the analytic stress-free surface), which are rebuilt identically, and every step depends only on the
 //! state, so `--resume` continues bit for bit. Per step the order is: evaluate at `(t, x)`, write the
 //! outputs due at this step, write the checkpoint due at this step, advance. A resumed run therefore skips
 //! the outputs of its first step (written before the checkpoint was) and drops rows and frames after the
