@@ -124,13 +124,58 @@ fn checkpoint_round_trip_is_bitwise_identical() {
     );
 }
 
+/// FNV-1a 64, the checksum of the format (src/io/checkpoint.rs module docs), to write a version-1 file
+/// by hand.
+fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+#[test]
+fn version_1_files_read_as_material_meshes() {
+    // A version-1 file is a version-2 file without the references block (module docs, "Versions").
+    let mut c = sample();
+    for r in &mut c.references {
+        r.clear();
+    }
+    let text = c.to_text();
+    let mut v1 = String::new();
+    let mut skip = 0usize;
+    for line in text.lines() {
+        if skip > 0 {
+            skip -= 1;
+            continue;
+        }
+        if line.starts_with("references ") {
+            continue;
+        }
+        if let Some(rest) = line.strip_prefix("reference ") {
+            skip = rest.split(' ').nth(1).unwrap().parse().unwrap();
+            continue;
+        }
+        if line.starts_with("checksum ") {
+            break;
+        }
+        v1.push_str(&line.replacen("hemobim-checkpoint 2", "hemobim-checkpoint 1", 1));
+        v1.push('\n');
+    }
+    let sum = fnv1a64(v1.as_bytes());
+    v1.push_str(&format!("checksum {sum:016x}\n"));
+    let read =
+        Checkpoint::from_text(&v1, std::path::Path::new("v1.ckpt")).expect("version 1 reads");
+    assert_eq!(bits(&read), bits(&c));
+    assert_eq!(read.references.len(), c.objects.len());
+    assert!(read.references.iter().all(Vec::is_empty));
+}
+
 #[test]
 fn damaged_old_and_foreign_files_are_refused() {
     let text = sample().to_text();
     let p = std::path::Path::new("test.ckpt");
     // Another version.
-    // Version 1 (before the ALE reference points) and a future version 3 are refused, naming both.
-    for old in ["1", "3"] {
+    // A future version 3 (and version 0) is refused, naming both.
+    for old in ["0", "3"] {
         let other = text.replacen(
             "hemobim-checkpoint 2\n",
             &format!("hemobim-checkpoint {old}\n"),
@@ -143,7 +188,7 @@ fn damaged_old_and_foreign_files_are_refused() {
         );
         assert!(
             e.to_string().contains(&format!("version {old}"))
-                && e.to_string().contains("version 2"),
+                && e.to_string().contains("versions 1 and 2"),
             "{e}"
         );
     }

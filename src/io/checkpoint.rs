@@ -28,7 +28,7 @@
 //! The file is written to a temporary file in the same directory, synced, and renamed over the target
 //! (atomic on POSIX file systems), so a crash leaves either the old or the new checkpoint, never a partial
 //! one; the checksum still catches a file damaged later. Reading checks the magic word, the version (only
-//! version [`CHECKPOINT_VERSION`] is read), every field's syntax and count, and the checksum; each error
+//! versions 1 and [`CHECKPOINT_VERSION`] are read), every field's syntax and count, and the checksum; each error
 //! names the line.
 //!
 //! # Versions
@@ -36,8 +36,9 @@
 //! - 1: without the `references` block.
 //! - 2 (current): the `references` block, for elastic membranes with an ALE mesh (`mesh_motion =
 //!   "normal_relaxed"`, [`crate::scene::mesh_motion`]), whose vertices are not material points. A version 1
-//!   checkpoint is refused with [`CheckpointError::UnsupportedVersion`]; the run it came from can be
-//!   restarted from the scene file with this build.
+//!   checkpoint is still read, as one with no reference points (every object material, which is all
+//!   version 1 could hold); resuming an ALE scene from it is refused by the run, which names the
+//!   objects whose mesh motion differs. Other versions get [`CheckpointError::UnsupportedVersion`].
 
 use std::fs::File;
 use std::io::Write;
@@ -72,8 +73,8 @@ pub enum CheckpointError {
         first_line: String,
     },
     /// The version is not the one this code reads.
-    #[error("{}: checkpoint format version {found} is not supported; this build reads version {supported} (version 1 \
-             lacks the ALE reference points of version 2: rerun the scene from its start)", path.display())]
+    #[error("{}: checkpoint format version {found} is not supported; this build reads versions 1 and {supported}",
+             path.display())]
     UnsupportedVersion {
         /// The file.
         path: PathBuf,
@@ -225,7 +226,9 @@ impl Checkpoint {
             });
         }
         let version = head.next().unwrap_or("").to_string();
-        if version != CHECKPOINT_VERSION.to_string() || head.next().is_some() {
+        // Version 1 has no references block: every object's vertices were material points.
+        let with_references = version == CHECKPOINT_VERSION.to_string();
+        if !(with_references || version == "1") || head.next().is_some() {
             return Err(CheckpointError::UnsupportedVersion {
                 path: path.to_path_buf(),
                 found: version,
@@ -259,14 +262,21 @@ impl Checkpoint {
             }
             objects.push(o);
         }
-        let n_references = p.keyed_count("references")?;
-        if n_references != n_objects {
+        let n_references = if with_references {
+            p.keyed_count("references")?
+        } else {
+            0
+        };
+        if with_references && n_references != n_objects {
             return Err(p.malformed(format!(
                 "references {n_references} does not match objects {n_objects}"
             )));
         }
         let mut references = Vec::with_capacity(n_objects.min(1 << 20));
-        for (k, object) in objects.iter().enumerate() {
+        if !with_references {
+            references.resize(n_objects, Vec::new());
+        }
+        for (k, object) in objects.iter().enumerate().filter(|_| with_references) {
             let h = p.keyed("reference", 2)?;
             let index = p.count(&h[0])?;
             if index != k {
