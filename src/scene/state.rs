@@ -250,6 +250,23 @@ impl SceneState {
 }
 
 /// Whether two reference lists have the same shape; an empty list equals a list of empty lists.
+/// The component of an ALE reference point that the point helpers, written for vertices, name as a
+/// vertex.
+fn as_reference(c: Component) -> Component {
+    match c {
+        Component::Vertex {
+            object,
+            vertex,
+            axis,
+        } => Component::Reference {
+            object,
+            vertex,
+            axis,
+        },
+        other => other,
+    }
+}
+
 fn references_same_shape(a: &[Vec<[f64; 3]>], b: &[Vec<[f64; 3]>]) -> bool {
     let n = a.len().max(b.len());
     let len = |r: &[Vec<[f64; 3]>], k: usize| r.get(k).map_or(0, Vec::len);
@@ -284,20 +301,10 @@ impl OdeVector for SceneState {
         self.objects
             .first_non_finite()
             .or_else(|| {
-                self.references.iter().enumerate().find_map(|(object, r)| {
-                    points_non_finite(object, r).map(|c| match c {
-                        Component::Vertex {
-                            object,
-                            vertex,
-                            axis,
-                        } => Component::Reference {
-                            object,
-                            vertex,
-                            axis,
-                        },
-                        other => other,
-                    })
-                })
+                self.references
+                    .iter()
+                    .enumerate()
+                    .find_map(|(object, r)| points_non_finite(object, r).map(as_reference))
             })
             .or_else(|| self.scalars.first_non_finite())
     }
@@ -314,21 +321,7 @@ impl OdeVector for SceneState {
             let mut r = (0.0, None);
             points_error(object, e, a, b, atol, rtol, &mut r);
             if r.0.is_nan() || r.0 > best.0 {
-                best = (
-                    r.0,
-                    r.1.map(|c| match c {
-                        Component::Vertex {
-                            object,
-                            vertex,
-                            axis,
-                        } => Component::Reference {
-                            object,
-                            vertex,
-                            axis,
-                        },
-                        other => other,
-                    }),
-                );
+                best = (r.0, r.1.map(as_reference));
             }
         }
         scalars_error(
