@@ -85,6 +85,7 @@ fn run(text: &str, out: &Path, resume: Option<std::path::PathBuf>) -> RunSummary
         &RunOptions {
             out: Some(out.to_path_buf()),
             resume,
+            start_from: None,
             progress: false,
         },
     )

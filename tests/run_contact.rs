@@ -61,6 +61,7 @@ fn capsules_pushed_together_stay_apart_by_about_the_range() {
         &RunOptions {
             out: Some(out.clone()),
             resume: None,
+            start_from: None,
             progress: false,
         },
     )

@@ -54,6 +54,7 @@ fn per_vertex_energies_sum_to_the_observables() {
         &RunOptions {
             out: Some(out.clone()),
             resume: None,
+            start_from: None,
             progress: false,
         },
     )

@@ -197,6 +197,7 @@ fn level_zero_is_refused_for_deformable_objects() {
         &RunOptions {
             out: Some(Path::new(env!("CARGO_TARGET_TMPDIR")).join("run_mesh_motion_level0")),
             resume: None,
+            start_from: None,
             progress: false,
         },
     )

@@ -49,6 +49,7 @@ fn run(text: &str, out: &Path, resume: Option<PathBuf>) -> RunSummary {
         &RunOptions {
             out: Some(out.to_path_buf()),
             resume,
+            start_from: None,
             progress: false,
         },
     )

@@ -1,4 +1,5 @@
-//! `hemobim run SCENE [--out DIR] [--resume CHECKPOINT]`: simulates a scene (see [`crate::scene::run`]).
+//! `hemobim run SCENE [--out DIR] [--resume CHECKPOINT | --start-from CHECKPOINT --start-scene OLD_SCENE]`:
+//! simulates a scene (see [`crate::scene::run`]; mesh continuation in [`crate::scene::remesh`]).
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -7,7 +8,7 @@ use clap::Args;
 
 use super::{CliError, Result};
 use crate::config::load_scene;
-use crate::scene::run::{RunOptions, run_scene};
+use crate::scene::run::{RunOptions, StartFrom, run_scene};
 
 /// Arguments of `run`.
 #[derive(Debug, Args)]
@@ -18,8 +19,28 @@ pub struct RunArgs {
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Continue from this checkpoint (a `checkpoint.hcp` written by an earlier run of the same scene).
-    #[arg(long, value_name = "CHECKPOINT")]
+    #[arg(long, value_name = "CHECKPOINT", conflicts_with = "start_from")]
     pub resume: Option<PathBuf>,
+    /// Start a new run of this scene (fresh outputs, at the checkpoint's time) from a checkpoint of a run
+    /// of --start-scene, whose objects are this scene's on other meshes: mesh continuation, for instance
+    /// level 5 from a converged level-4 state. Material meshes of deformable objects only.
+    #[arg(long, value_name = "CHECKPOINT", requires = "start_scene")]
+    pub start_from: Option<PathBuf>,
+    /// The scene of the run that wrote --start-from (its initial meshes are the reference meshes of that
+    /// checkpoint).
+    #[arg(long, value_name = "SCENE", requires = "start_from")]
+    pub start_scene: Option<PathBuf>,
+}
+
+/// The [`StartFrom`] of `args`: the start scene loaded, `None` without --start-from.
+fn start_from(args: &RunArgs) -> Result<Option<StartFrom>> {
+    match (&args.start_from, &args.start_scene) {
+        (Some(checkpoint), Some(scene)) => Ok(Some(StartFrom {
+            checkpoint: checkpoint.clone(),
+            scene: load_scene(scene)?,
+        })),
+        _ => Ok(None),
+    }
 }
 
 /// Runs the scene of `args`; prints where the outputs are. Exit code 2 for a bad scene or checkpoint, 1 for
@@ -52,6 +73,7 @@ pub fn run(args: &RunArgs) -> Result<()> {
     let options = RunOptions {
         out: args.out.clone(),
         resume: args.resume.clone(),
+        start_from: start_from(args)?,
         progress: std::io::stderr().is_terminal(),
     };
     report(run_scene(&scene, &options))
@@ -128,6 +150,8 @@ mod distributed {
         let options = RunOptions {
             out: args.out.clone(),
             resume: args.resume.clone(),
+            start_from: agreed(comm, super::start_from(args).map_err(|e| e.to_string()))
+                .map_err(bad)?,
             progress: comm.rank() == 0 && std::io::stderr().is_terminal(),
         };
         if comm.rank() == 0 {

@@ -75,6 +75,7 @@ pub mod free_space;
 pub mod integrate;
 pub mod mesh_motion;
 pub mod observables;
+pub mod remesh;
 pub mod restart;
 pub mod run;
 pub mod stability;

@@ -184,8 +184,22 @@ pub struct RunOptions {
     pub out: Option<PathBuf>,
     /// Checkpoint to continue from.
     pub resume: Option<PathBuf>,
+    /// Start a new run (fresh outputs) from the state of a run of another scene with the same objects on
+    /// other meshes ([`crate::scene::remesh`]); exclusive with `resume`.
+    pub start_from: Option<StartFrom>,
     /// Whether to draw a progress bar on standard error.
     pub progress: bool,
+}
+
+/// The state a run starts from instead of rest: a checkpoint of a run of `scene`, whose objects are those
+/// of the run's scene on other meshes ([`crate::scene::remesh`]). The run starts at the checkpoint's time,
+/// counts its steps from 0 and writes fresh outputs.
+#[derive(Clone, Debug)]
+pub struct StartFrom {
+    /// The checkpoint (`checkpoint.hcp` of the earlier run).
+    pub checkpoint: PathBuf,
+    /// The scene of the earlier run, whose initial meshes are the reference meshes of the checkpoint.
+    pub scene: SceneConfig,
 }
 
 /// What a finished run reports.
@@ -2053,7 +2067,56 @@ fn integrate(
         scalars: Vec::new(),
     };
     let mut ctrl = ControllerState::new(0.0);
+    if options.resume.is_some() && options.start_from.is_some() {
+        return Err(RunError::BadScene {
+            field: "--start-from".into(),
+            message: "cannot be combined with --resume: resume continues this scene's own run, start-from \
+                      begins a new one from another scene's state"
+                .into(),
+        });
+    }
     let (mut y, mut t, mut step, resumed) = match &options.resume {
+        None if options.start_from.is_some() => {
+            let from = options.start_from.as_ref().expect("checked");
+            let c = read_checkpoint(&from.checkpoint)?;
+            let bad = |message: String| RunError::Resume {
+                path: from.checkpoint.clone(),
+                message,
+            };
+            if c.references.iter().any(|r| !r.is_empty()) {
+                return Err(bad(
+                    "it holds ALE reference points; --start-from moves material meshes only \
+                                (the transfer of ALE reference points is not implemented)"
+                        .into(),
+                ));
+            }
+            let objects = crate::scene::remesh::transfer_positions(&from.scene, &c.objects, scene)
+                .map_err(|e| RunError::BadScene {
+                    field: e.field,
+                    message: format!(
+                        "{} (starting from {})",
+                        e.message,
+                        from.checkpoint.display()
+                    ),
+                })?;
+            tracing::info!(
+                step = c.step,
+                time_s = c.time * t_scale,
+                "run: starting from {} (a run of {}) on this scene's meshes",
+                from.checkpoint.display(),
+                from.scene.origin.display()
+            );
+            (
+                SceneState {
+                    objects,
+                    references: initial.references.clone(),
+                    scalars: Vec::new(),
+                },
+                c.time,
+                0,
+                false,
+            )
+        }
         None => (initial.clone(), 0.0, 0u64, false),
         Some(path) => {
             let c = read_checkpoint(path)?;
@@ -2119,14 +2182,20 @@ fn integrate(
         let observables = if resumed {
             ObservablesWriter::resume(&obs_path, &columns, t * t_scale)?
         } else {
-            ObservablesWriter::create(
-                &obs_path,
-                &columns,
-                &[&format!(
-                    "hemobim run {}: observables; lengths in um, velocities in m/s, energies in J",
-                    scene.origin.display()
-                )],
-            )?
+            let mut comments = vec![format!(
+                "hemobim run {}: observables; lengths in um, velocities in m/s, energies in J",
+                scene.origin.display()
+            )];
+            if let Some(from) = &options.start_from {
+                comments.push(format!(
+                    "started at t = {:e} s from {} (a run of {}) on this scene's meshes",
+                    t * t_scale,
+                    from.checkpoint.display(),
+                    from.scene.origin.display()
+                ));
+            }
+            let comments: Vec<&str> = comments.iter().map(String::as_str).collect();
+            ObservablesWriter::create(&obs_path, &columns, &comments)?
         };
         let pvd = if resumed && output.format == FrameFormat::Vtk {
             read_pvd(&folder.join("scene.pvd"), t * t_scale)?

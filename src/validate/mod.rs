@@ -665,6 +665,7 @@ pub fn validate(options: &ValidateOptions) -> Result<Validation> {
                 &RunOptions {
                     out: Some(folder.clone()),
                     resume: None,
+                    start_from: None,
                     progress: false,
                 },
             );

@@ -472,6 +472,7 @@ pub fn level_zero_answer() -> std::result::Result<(), String> {
         &crate::scene::run::RunOptions {
             out: Some(out.clone()),
             resume: None,
+            start_from: None,
             progress: false,
         },
     );

@@ -45,6 +45,7 @@ pub fn run_and_read(name: &str, scene: &SceneConfig) -> (RunSummary, Vec<HashMap
         &RunOptions {
             out: Some(out.clone()),
             resume: None,
+            start_from: None,
             progress: false,
         },
     )
