@@ -716,17 +716,9 @@ impl ObjectModel {
     }
 
     /// The stability limits of the membrane force laws alone (module [`crate::scene::stability`]): in-plane
-    /// elasticity, bending, tension and the vesicle's area penalty, for `method` at `safety`.
-    fn law_limits(
-        &self,
-        k: usize,
-        mesh: &TriMesh,
-        method: Method,
-        safety: f64,
-    ) -> Result<Vec<f64>> {
+    /// elasticity, bending, tension and the vesicle's area penalty, with the constants `c`.
+    fn law_limits(&self, k: usize, mesh: &TriMesh, c: StabilityConstants) -> Result<Vec<f64>> {
         let scene_err = self.scene_err(k);
-        let c = StabilityConstants::from_mode_analysis(method, self.viscosity_ratio, safety)
-            .map_err(&scene_err)?;
         let h = shortest_edge(mesh).map_err(&scene_err)?;
         let mut limits = Vec::new();
         if let Some(ks) = self.in_plane_modulus {
@@ -758,7 +750,9 @@ impl ObjectModel {
     /// The fastest relaxation rate `omega_max` (1/internal time) of the force laws on `mesh` by the mode
     /// analysis: `beta/dt` for Euler (`beta = 2`) at safety 1; 0 when no law acts.
     fn fastest_rate(&self, k: usize, mesh: &TriMesh) -> Result<f64> {
-        let limits = self.law_limits(k, mesh, Method::Euler, 1.0)?;
+        let c = StabilityConstants::from_mode_analysis(Method::Euler, self.viscosity_ratio, 1.0)
+            .map_err(self.scene_err(k))?;
+        let limits = self.law_limits(k, mesh, c)?;
         let dt = combined_time_step(&limits).map_err(self.scene_err(k))?;
         Ok(Method::Euler.real_stability_interval() / dt)
     }
@@ -830,7 +824,9 @@ impl ObjectModel {
         t: f64,
     ) -> Result<f64> {
         let scene_err = self.scene_err(k);
-        let mut limits = self.law_limits(k, mesh, method, safety)?;
+        let c = StabilityConstants::calibrated(method, self.viscosity_ratio, safety)
+            .map_err(&scene_err)?;
+        let mut limits = self.law_limits(k, mesh, c)?;
         if let Motion::Bubble(BubbleDrive::Gas(g)) = &self.motion {
             // The radius ODE R' = F(t, R) is stiff through the gas pressure: |dF/dR| by central differences
             // at the current radius; explicit steps are stable for dt |dF/dR| below the real stability
@@ -859,7 +855,9 @@ impl ObjectModel {
     /// step at or below it is stable. Infinite when no law bounds the step.
     fn stability_limit(&self, k: usize, mesh: &TriMesh, method: Method, t: f64) -> Result<f64> {
         let scene_err = self.scene_err(k);
-        let mut limits = self.law_limits(k, mesh, method, 1.0)?;
+        let c = StabilityConstants::from_mode_analysis(method, self.viscosity_ratio, 1.0)
+            .map_err(&scene_err)?;
+        let mut limits = self.law_limits(k, mesh, c)?;
         if let Motion::Bubble(BubbleDrive::Gas(g)) = &self.motion {
             let r = volume_radius(mesh.volume());
             let d = 1e-6 * r;
@@ -1866,7 +1864,7 @@ fn refuse_coarse_meshes(scene: &SceneConfig) -> Result<()> {
 
 /// The adaptive time step (internal time `T0`) that `hemobim run` takes for object `object` of a scene
 /// whose vertices are at `vertices` (internal lengths) at time `t`: the stability limits of its active
-/// force laws by the mode analysis of [`crate::scene::stability`] (shear `mu h/kappa_S`, bending
+/// force laws by the calibrated mode analysis of [`crate::scene::stability`] (shear `mu h/kappa_S`, bending
 /// `mu h^3/kappa_B`, tension `mu h/gamma`, the vesicle's area penalty), combined as `1/sum(1/dt_l)`, with
 /// `h` the shortest edge and the constants for `method` at `safety` in (0, 1]; bubbles add 32 steps per
 /// drive period and the stiffness of the gas-pressure law. `index` is the object's index in the scene

@@ -31,11 +31,24 @@
 //!
 //! with a safety factor `s` ([`StabilityConstants::from_mode_analysis`]). For Euler at `lambda = 1` and
 //! `s = 1`: `c_B = 8/pi^3 = 0.258`, `c_S = 4/pi = 1.27`, `c_T = 8/pi = 2.55`. The flat-membrane analysis
-//! ignores curvature and the irregular valences of a real mesh, whose discrete operators have somewhat larger
-//! eigenvalues than `omega(pi/h)`; use the shortest edge for `h`, keep `s < 1`
-//! ([`DEFAULT_SAFETY`] = 0.5, provisional) and calibrate the constants with the stress test that maps the
-//! stable step against mesh level for each law and integrator (issue 6). Several active laws add their rates;
-//! [`combined_time_step`] combines their limits as `1 / sum (1/dt_law)`.
+//! ignores curvature and the irregular valences of a real mesh; use the shortest edge for `h` and keep
+//! `s < 1` ([`DEFAULT_SAFETY`] = 0.5). Several active laws add their rates; [`combined_time_step`] combines
+//! their limits as `1 / sum (1/dt_law)`.
+//!
+//! # Calibration by the stable-step map
+//!
+//! The stress test of `hemobim validate stable_step_map` ([`crate::validate::stability_map`]) measures the
+//! largest stable fixed step of each law and integrator against mesh level. It finds the mode analysis
+//! pessimistic, by a factor that hardly depends on the level or the integrator: the measured stable step
+//! over the mode-analysis limit is 4.18, 4.18, 4.00 for bending at levels 1, 2, 3 (Heun; Euler and RK4
+//! alike), 2.95, 2.59, 2.48 for the neo-Hookean law, 3.08 and 2.71 for Skalak (levels 1, 2) and 1.3-2.1 for
+//! tension. (The discrete cotangent operators are softer at the grid scale than the continuum `k^4` and
+//! `k^2`: the cotangent Laplacian's largest eigenvalue on a regular triangular mesh is below `(pi/h)^2`.)
+//! `hemobim run` therefore takes the bending limit times [`BENDING_CALIBRATION`] = 2, half the smallest
+//! measured factor, so that with the safety 0.5 its step stays at or below a quarter of the measured stable
+//! step ([`StabilityConstants::calibrated`]). The in-plane and tension limits are left as the mode analysis
+//! gives them (their measured factors, 2.5 and 1.2 at the least, leave no such margin for tension and little
+//! for elasticity, and their steps rarely bind where bending is present).
 //!
 //! Units: any consistent set; with internal units `mu` in `mu0`, lengths in `L0`, `kappa_B` in
 //! `mu0 L0^3/T0`, `kappa_S` and `gamma` in `mu0 L0/T0`, the limits come out in `T0`.
@@ -44,8 +57,13 @@ use crate::mesh::TriMesh;
 use crate::scene::error::{Result, SceneError, non_negative, positive};
 use crate::scene::integrate::Method;
 
-/// Provisional safety factor `s` on the mode-analysis limits until the stress test calibrates them.
+/// Default safety factor `s` on the (calibrated) limits (module docs).
 pub const DEFAULT_SAFETY: f64 = 0.5;
+
+/// The factor on the mode-analysis bending constant `c_B` that [`StabilityConstants::calibrated`] applies:
+/// half the smallest stable-step factor the stable-step map measured for bending (4.00, level 3; module
+/// docs).
+pub const BENDING_CALIBRATION: f64 = 2.0;
 
 /// The constants `c_B`, `c_S`, `c_T` of the three limits (module docs), dimensionless.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -77,6 +95,16 @@ impl StabilityConstants {
             shear: sb / pi,
             tension: 2.0 * sb / pi,
         })
+    }
+}
+
+impl StabilityConstants {
+    /// The constants `hemobim run` uses: [`Self::from_mode_analysis`] with the bending constant times
+    /// [`BENDING_CALIBRATION`] (module docs, calibration by the stable-step map).
+    pub fn calibrated(method: Method, lambda: f64, safety: f64) -> Result<Self> {
+        let mut c = Self::from_mode_analysis(method, lambda, safety)?;
+        c.bending *= BENDING_CALIBRATION;
+        Ok(c)
     }
 }
 

@@ -331,8 +331,9 @@ pub fn write_report(v: &Validation, options: &ValidateOptions) -> Result<()> {
              perturbed sphere (module `hemobim::validate::stability_map`: stable means the largest vertex \
              speed has decreased after the trial's steps; bracket `[dt_stable, dt_unstable]`), the \
              mode-analysis limit `dt_mode` (safety 1) and the adaptive step `dt_adaptive` that `hemobim run` \
-             takes at the default safety 0.5. Times in `mu a/modulus`. The adaptive step must not exceed the \
-             stable one.\n",
+             takes at the default safety 0.5, with the bending limit calibrated by this map (times 2, half the \
+             smallest measured dt_stable/dt_mode of bending; module `hemobim::scene::stability`). Times in \
+             `mu a/modulus`. The adaptive step must not exceed the stable one.\n",
             m.command,
             opt(m.wall_time_s, |w| format!(" in {w:.0} s wall"))
         );

@@ -19,7 +19,8 @@
 //!
 //! # The search
 //!
-//! Start at the mode-analysis limit `dt_mode` ([`crate::scene::stability`], safety 1); double (or halve)
+//! Start at the mode-analysis limit `dt_mode` ([`mode_step`]: [`crate::scene::stability`], safety 1, without
+//! the calibration the map itself motivates); double (or halve)
 //! until the bracket `[stable, unstable]` is found, then `bisections` geometric bisections: the bracket
 //! ratio is `2^(1/2^bisections)` (4 bisections: 4.4 %).
 //!
@@ -30,7 +31,7 @@
 //! perturbed sphere ([`run_adaptive_step`]): a capsule (Skalak or neo-Hookean, `G_s = 1`), a capsule with
 //! bending `kappa_B = 1` and a negligible shear modulus (`1e-12`: its limit, `1e12` times the bending one at
 //! level 2, moves the combined step by `1e-12` relative), and a drop of tension 1; every one with
-//! `lambda = 1`. It agrees with the mode-analysis formula [`adaptive_step`] (`tests/validate_quick.rs` holds
+//! `lambda = 1`. It agrees with the calibrated formula [`adaptive_step`] (`tests/validate_quick.rs` holds
 //! it to 1e-9 on the unperturbed sphere). The map shows `dt_adaptive <= dt_stable`.
 
 use rand::{Rng, SeedableRng};
@@ -278,18 +279,34 @@ impl Trial {
     }
 }
 
-/// The step `hemobim run` takes for `law` on a mesh with shortest edge `h` at safety `safety` (module docs).
+/// The step `hemobim run` takes for `law` on a mesh with shortest edge `h` at safety `safety`: the
+/// calibrated limit ([`StabilityConstants::calibrated`], module docs).
 pub fn adaptive_step(law: MapLaw, method: Method, h: f64, safety: f64) -> Result<f64> {
     let what = format!("{} {}", law.name(), method.name());
-    let c =
-        StabilityConstants::from_mode_analysis(method, 1.0, safety).map_err(|e| fail(&what, e))?;
-    let dt = match law {
+    let c = StabilityConstants::calibrated(method, 1.0, safety).map_err(|e| fail(&what, e))?;
+    law_step(law, c, h).map_err(|e| fail(&what, e))
+}
+
+/// The flat-membrane mode-analysis limit of `law` on a mesh with shortest edge `h` (safety 1, no
+/// calibration): the `dt_mode` of the map.
+pub fn mode_step(law: MapLaw, method: Method, h: f64) -> Result<f64> {
+    let what = format!("{} {}", law.name(), method.name());
+    let c = StabilityConstants::from_mode_analysis(method, 1.0, 1.0).map_err(|e| fail(&what, e))?;
+    law_step(law, c, h).map_err(|e| fail(&what, e))
+}
+
+/// The limit of `law` (modulus 1, `mu = 1`) with the constants `c` on a mesh with shortest edge `h`.
+fn law_step(
+    law: MapLaw,
+    c: StabilityConstants,
+    h: f64,
+) -> std::result::Result<f64, crate::scene::SceneError> {
+    match law {
         MapLaw::Skalak => shear_time_step(c.shear, 1.0, h, 1.0 + SKALAK_AREA_RATIO),
         MapLaw::NeoHookean => shear_time_step(c.shear, 1.0, h, 2.0),
         MapLaw::Bending => bending_time_step(c.bending, 1.0, h, 1.0),
         MapLaw::Tension => tension_time_step(c.tension, 1.0, h, 1.0),
-    };
-    dt.map_err(|e| fail(&what, e))
+    }
 }
 
 /// The shear modulus of the bending-only object of [`run_adaptive_step`] (internal units): `hemobim run`
@@ -363,7 +380,7 @@ pub fn stable_step(
 ) -> Result<MapEntry> {
     let trial = Trial::new(law, method, level)?;
     let h = shortest_edge(&trial.reference).map_err(|e| fail(&trial.what(), e))?;
-    let dt_mode = adaptive_step(law, method, h, 1.0)?;
+    let dt_mode = mode_step(law, method, h)?;
     let (mut lo, mut hi);
     if trial.stable(dt_mode, steps)? {
         lo = dt_mode;
