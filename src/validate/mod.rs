@@ -614,6 +614,40 @@ fn bubble_flux(
     })
 }
 
+/// The state case `case` starts from: the final checkpoint of case `from` in `runs` with `from`'s scene.
+/// Errors when `from` has not been run.
+fn start_state(
+    root: &Path,
+    registry: &Registry,
+    runs: &Path,
+    case: &str,
+    from: &str,
+) -> Result<crate::scene::run::StartFrom> {
+    let start = registry
+        .cases
+        .iter()
+        .find(|c| c.name == from)
+        .expect("Registry::check: start_from names a listed case");
+    let checkpoint = runs.join(from).join("checkpoint.hcp");
+    if !checkpoint.is_file() {
+        return Err(ValidateError::BadValue {
+            field: format!("case {case}: start_from"),
+            value: format!("{from:?}"),
+            allowed: format!(
+                "needs {} from a finished run of that case: run `hemobim validate {from}` first",
+                checkpoint.display()
+            ),
+        });
+    }
+    let (path, text) = scene_text(root, start, false)?;
+    let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let scene = parse_scene(&text, &path, &base).map_err(|source| ValidateError::Scene {
+        case: from.to_string(),
+        source: Box::new(source),
+    })?;
+    Ok(crate::scene::run::StartFrom { checkpoint, scene })
+}
+
 /// Runs the selected cases (module docs), evaluates every case of the registry and writes the report.
 pub fn validate(options: &ValidateOptions) -> Result<Validation> {
     let root = &options.root;
@@ -658,6 +692,10 @@ pub fn validate(options: &ValidateOptions) -> Result<Validation> {
                 "validate: running {}",
                 path.display()
             );
+            let start_from = match (&case.start_from, options.quick) {
+                (Some(from), false) => Some(start_state(root, &registry, &runs, &case.name, from)?),
+                _ => None,
+            };
             let started = Instant::now();
             let _ = std::fs::remove_file(folder.join(FAILED_FILE));
             let ran = run_scene(
@@ -665,7 +703,7 @@ pub fn validate(options: &ValidateOptions) -> Result<Validation> {
                 &RunOptions {
                     out: Some(folder.clone()),
                     resume: None,
-                    start_from: None,
+                    start_from,
                     progress: false,
                 },
             );

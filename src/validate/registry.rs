@@ -77,6 +77,11 @@ pub struct Case {
     /// Why it is not run by `--all`.
     #[serde(default)]
     pub reason: Option<String>,
+    /// The case whose finished run this one starts from, on its own meshes (`hemobim run --start-from
+    /// runs/<case>/checkpoint.hcp --start-scene <its scene>`, mesh continuation, [`crate::scene::remesh`]);
+    /// `None` to start from rest. `--quick` runs every case from rest.
+    #[serde(default)]
+    pub start_from: Option<String>,
     /// The coarse version for `--quick`.
     pub quick: Quick,
     /// The comparison.
@@ -245,6 +250,15 @@ impl Registry {
                     "must be unique",
                 ));
             }
+            if let Some(from) = &c.start_from
+                && !self.cases[..i].iter().any(|d| &d.name == from)
+            {
+                return Err(bad(
+                    format!("case[{i}].start_from"),
+                    format!("{from:?}"),
+                    "the name of a case listed before this one",
+                ));
+            }
             if !(c.quick.t_end_s.is_finite() && c.quick.t_end_s > 0.0) {
                 return Err(bad(
                     format!("case[{i}].quick.t_end_s"),
@@ -363,5 +377,45 @@ impl Registry {
     /// The case named `name`.
     pub fn case(&self, name: &str) -> Option<&Case> {
         self.cases.iter().find(|c| c.name == name)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn registry(start_from: &str) -> String {
+        format!(
+            r#"
+[[case]]
+name = "coarse"
+title = "t"
+scene = "cases/a.toml"
+group = "g"
+quick = {{ level = 1, t_end_s = 1e-3 }}
+check = {{ kind = "steady", column = "d", window = 0.2, steady_tolerance = 0.01 }}
+
+[[case]]
+name = "fine"
+title = "t"
+scene = "cases/b.toml"
+group = "g"
+start_from = "{start_from}"
+quick = {{ level = 1, t_end_s = 1e-3 }}
+check = {{ kind = "steady", column = "d", window = 0.2, steady_tolerance = 0.01 }}
+"#
+        )
+    }
+
+    #[test]
+    fn start_from_must_name_an_earlier_case() {
+        let ok: Registry = toml::from_str(&registry("coarse")).unwrap();
+        ok.check().unwrap();
+        assert_eq!(ok.cases[1].start_from.as_deref(), Some("coarse"));
+        for wrong in ["fine", "missing"] {
+            let r: Registry = toml::from_str(&registry(wrong)).unwrap();
+            let e = r.check().unwrap_err().to_string();
+            assert!(e.contains("case[1].start_from") && e.contains(wrong), "{e}");
+        }
     }
 }
