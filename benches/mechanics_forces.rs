@@ -66,6 +66,32 @@ fn laws(c: &mut Criterion) {
         });
     }
     g.finish();
+    // A suspension: 27 spheres of level 3 on a 3 x 3 x 3 lattice at gaps of 0.15 radii, every neighbour pair
+    // within the contact range. `per_object` is what `hemobim run` did before session 8 (one `forces_on`
+    // per object: a hash of every triangle and a query of every vertex, per object), `all_pairs` what it
+    // does now (one `forces` per evaluation); both give every object's nodal forces, bit for bit.
+    let mut g = c.benchmark_group("suspension_contact");
+    g.sample_size(10);
+    let unit = icosphere(3, 1.0).unwrap();
+    let spheres: Vec<TriMesh> = (0..27)
+        .map(|i| {
+            let p = [(i % 3) as f64, ((i / 3) % 3) as f64, (i / 9) as f64].map(|q| 2.15 * q);
+            stretched(&unit, p)
+        })
+        .collect();
+    let refs: Vec<&TriMesh> = spheres.iter().collect();
+    let contact = ContactRepulsion::from_edge_length(1.0, 2.0, &refs, None).unwrap();
+    g.bench_function("per_object_27", |bn| {
+        bn.iter(|| {
+            (0..refs.len())
+                .map(|k| contact.forces_on(k, &refs, &[]).unwrap().pairs)
+                .sum::<usize>()
+        })
+    });
+    g.bench_function("all_pairs_27", |bn| {
+        bn.iter(|| contact.forces(&refs, &[]).unwrap().pairs)
+    });
+    g.finish();
 }
 
 // The macro generates an undocumented public function; document the group here instead: all laws above.

@@ -384,8 +384,9 @@ fn forces_do_not_depend_on_the_thread_count() {
 }
 
 /// The per-object contact force (what the owner of an object computes alone) is the all-pairs force on that
-/// object: the same pairs and the same terms, summed in another order, so equal to round-off (1e-12 of the
-/// largest nodal force).
+/// object: the same pairs and the same terms, added to that object's vertices in the same order (pairs by
+/// object, then vertex, then candidate), so equal bit for bit; `hemobim run` computes the all-pairs force
+/// once per evaluation and takes each object's part.
 #[test]
 fn per_object_contact_force_equals_the_all_pairs_one() {
     let (a, b, wall) = scene(11);
@@ -404,10 +405,7 @@ fn per_object_contact_force_equals_the_all_pairs_one() {
         let one = law.forces_on(k, &objects, &[&wall]).unwrap();
         for (f, g) in one.objects[k].iter().zip(&all.objects[k]) {
             for d in 0..3 {
-                assert!(
-                    (f[d] - g[d]).abs() <= 1e-12 * scale,
-                    "object {k}: {f:?} vs {g:?}"
-                );
+                assert_eq!(f[d].to_bits(), g[d].to_bits(), "object {k}: {f:?} vs {g:?}");
             }
         }
     }

@@ -76,7 +76,7 @@ use crate::io::pvd::{PvdDataSet, write_pvd_parts};
 use crate::io::vtk::{Field, write_vtp};
 use crate::mechanics::bending::{BendingLaw, BendingMethod, HelfrichParams};
 use crate::mechanics::constraints::{AreaPenalty, VolumePenalty, correct_volume};
-use crate::mechanics::contact::ContactRepulsion;
+use crate::mechanics::contact::{ContactForces, ContactRepulsion};
 use crate::mechanics::elastic::{ElasticMembrane, ReferenceElastic};
 use crate::mechanics::intersection::{IntersectionOptions, check_no_intersection};
 use crate::mechanics::shell::{BubbleShell, MarmottantShell, TensionLaw, area_radius};
@@ -124,6 +124,10 @@ pub enum RunError {
         /// The mechanics error.
         source: MechanicsError,
     },
+    /// The contact repulsion between the objects and walls failed (surfaces touching, overflow, a range
+    /// too large for the periodic box).
+    #[error("contact repulsion: {0}")]
+    Contact(MechanicsError),
     /// The boundary integral solve failed.
     #[error("boundary integral solve: {0}")]
     Solver(#[from] BimError),
@@ -1127,8 +1131,9 @@ impl Simulation<'_> {
         let comm = match self.comm {
             Some(c) if c.size() > 1 => c,
             _ => {
+                let contact = self.contact_forces(meshes)?;
                 let f = (0..meshes.len())
-                    .map(|k| self.forces_of(k, meshes, references, t))
+                    .map(|k| self.forces_of(k, meshes, references, t, contact.as_ref()))
                     .collect::<Result<Vec<_>>>()?;
                 tracing::debug!(
                     objects = f.len(),
@@ -1146,10 +1151,12 @@ impl Simulation<'_> {
         let ownership = crate::parallel::Ownership::balanced(&counts, comm.size());
         let owned = ownership.objects(comm.rank());
         let owned = owned.start.min(meshes.len())..owned.end.min(meshes.len());
-        let local = owned
-            .clone()
-            .map(|k| self.forces_of(k, meshes, references, t))
-            .collect::<Result<Vec<_>>>();
+        let local = self.contact_forces(meshes).and_then(|contact| {
+            owned
+                .clone()
+                .map(|k| self.forces_of(k, meshes, references, t, contact.as_ref()))
+                .collect::<Result<Vec<_>>>()
+        });
         let local = agree_all(self.comm, local)?;
         let seconds = started.elapsed().as_secs_f64();
         // Per object: traction jump (3 n), mean curvature (n), elastic, bending, surface energy, flux.
@@ -1266,39 +1273,49 @@ impl Simulation<'_> {
         }
     }
 
-    /// The force laws of object `k` at `meshes[k]` (time `t`), with the contact repulsion of its pairs added
-    /// to its traction jump.
+    /// The force laws of object `k` at `meshes[k]` (time `t`), with its nodal contact forces `contact`
+    /// (from [`Self::contact_forces`]) added to its traction jump.
     fn forces_of(
         &self,
         k: usize,
         meshes: &[TriMesh],
         references: &[Vec<[f64; 3]>],
         t: f64,
+        contact: Option<&ContactForces>,
     ) -> Result<ObjectForces> {
         let mut f = self.models[k].forces(k, &meshes[k], &references[k], t)?;
-        self.add_contact(k, meshes, &meshes[k], &mut f.traction_jump)?;
+        if let Some(c) = contact {
+            self.add_contact(k, &meshes[k], &c.objects[k], &mut f.traction_jump)?;
+        }
         Ok(f)
     }
 
-    /// Adds the contact repulsion on object `k` (its pairs with the other objects and the walls, periodic
-    /// images included) to its traction jump, `Delta f = -F/A` like the force laws
-    /// ([`crate::mechanics::traction_jump`]); computed per object so that its owner can compute it alone.
-    fn add_contact(
-        &self,
-        k: usize,
-        meshes: &[TriMesh],
-        mesh: &TriMesh,
-        traction_jump: &mut [[f64; 3]],
-    ) -> Result<()> {
+    /// The contact repulsion at `meshes` (every pair of objects and every object with every wall, periodic
+    /// images included), once per evaluation; `None` without `time.contact`. Object `k`'s nodal forces are
+    /// bitwise those of [`ContactRepulsion::forces_on`] for `k` (the same pairs added in the same order), so
+    /// each rank of a distributed run may take the ones it owns.
+    fn contact_forces(&self, meshes: &[TriMesh]) -> Result<Option<ContactForces>> {
         let Some(law) = &self.contact else {
-            return Ok(());
+            return Ok(None);
         };
         let objects: Vec<&TriMesh> = meshes.iter().collect();
         let walls: Vec<&TriMesh> = self.walls.iter().collect();
+        law.forces(&objects, &walls)
+            .map(Some)
+            .map_err(RunError::Contact)
+    }
+
+    /// Adds the nodal contact forces `nodal` of object `k` to its traction jump, `Delta f = -F/A` like the
+    /// force laws ([`crate::mechanics::traction_jump`]).
+    fn add_contact(
+        &self,
+        k: usize,
+        mesh: &TriMesh,
+        nodal: &[[f64; 3]],
+        traction_jump: &mut [[f64; 3]],
+    ) -> Result<()> {
         let err = mech(k, &self.models[k].name);
-        let c = law.forces_on(k, &objects, &walls).map_err(&err)?;
-        let dj =
-            crate::mechanics::traction_jump(&c.objects[k], &mesh.mixed_areas()).map_err(&err)?;
+        let dj = crate::mechanics::traction_jump(nodal, &mesh.mixed_areas()).map_err(&err)?;
         for (a, b) in traction_jump.iter_mut().zip(&dj) {
             for d in 0..3 {
                 a[d] += b[d];
