@@ -15,6 +15,8 @@ use hemobim::mechanics::spatial::mean_edge_length;
 use hemobim::mesh::TriMesh;
 use hemobim::scene::run::{RunOptions, run_scene};
 
+mod run_common;
+
 const SCENE: &str = r#"
 tolerance = 1e-3
 [domain]
@@ -78,9 +80,29 @@ fn capsules_pushed_together_stay_apart_by_about_the_range() {
         .forces(&[&meshes[0], &meshes[1]], &[])
         .unwrap()
         .min_distance;
+    let rows = run_common::observables_rows(&out.join("observables.csv"));
     let _ = std::fs::remove_dir_all(&out);
     assert!(
         gap > 0.2 * r_c && gap < 1.5 * r_c,
         "smallest gap {gap} um, contact range {r_c} um"
+    );
+    // The observables report the repulsion: none at the start (gap 0.5 um, several ranges), pairs in range
+    // at the end with a positive energy, and the smallest gap between them, which the probe above measures
+    // over every vertex-triangle pair (so the reported gap, over pairs within r_c, equals it when in range).
+    let (first, last) = (&rows[0], rows.last().unwrap());
+    assert_eq!(first["contact_pairs"], 0.0);
+    assert_eq!(first["contact_energy"], 0.0);
+    assert!(
+        (first["contact_min_gap"] - r_c).abs() < 1e-12 * r_c,
+        "{first:?}"
+    );
+    assert!(
+        last["contact_pairs"] > 0.0 && last["contact_energy"] > 0.0,
+        "{last:?}"
+    );
+    let reported = last["contact_min_gap"];
+    assert!(
+        reported <= r_c && reported > 0.2 * r_c,
+        "reported gap {reported}, range {r_c}"
     );
 }

@@ -39,7 +39,9 @@
 //! Outputs in the output folder: `frames/<object>_<frame>.vtp` (positions in um, point fields
 //! `velocity_m_per_s` (the fluid velocity), `traction_jump_pa`, `mean_curvature_per_um`, and the per-vertex
 //! energies `elastic_energy_j` and `bending_energy_j` in J, each summing to the object's energy) and `scene.pvd` (time in s) listing
-//! them, `observables.csv` (module [`crate::io::observables`]; units in the header), and `checkpoint.hcp`
+//! them, `observables.csv` (module [`crate::io::observables`]; units in the header; with `time.contact`
+//! the columns `contact_energy` (J), `contact_pairs` and `contact_min_gap` (um, the cut-off when no pair is
+//! in range)), and `checkpoint.hcp`
 //! ([`crate::io::checkpoint`]) every `checkpoint_every` steps and at the end. On a failure the run stops with
 //! the diagnostic and writes the last good state to `failure.hcp`. With `[output] format = "hdf5"` (feature
 //! `hdf5`, module `crate::io::hdf5`) the frames go to `frames.h5` with the sidecar `frames.xmf` instead.
@@ -294,7 +296,20 @@ struct Evaluation {
     /// plus the tangential relaxation for [`MeshMotion::NormalRelaxed`] (the integrator's right-hand side).
     mesh_velocity: SceneState,
     forces: Vec<ObjectForces>,
+    /// The contact repulsion's totals (`None` without `time.contact`).
+    contact: Option<ContactSummary>,
     gmres_iterations: usize,
+}
+
+/// Totals of the contact repulsion at one evaluation, for the observables (internal units).
+#[derive(Clone, Copy, Debug)]
+struct ContactSummary {
+    /// Total contact energy `E` of all vertex-triangle pairs in range.
+    energy: f64,
+    /// Number of vertex-triangle pairs in range.
+    pairs: usize,
+    /// The smallest vertex-triangle distance among them, or the cut-off `r_c` when none is in range.
+    min_gap: f64,
 }
 
 fn mech(k: usize, name: &str) -> impl Fn(MechanicsError) -> RunError + '_ {
@@ -1007,7 +1022,7 @@ impl Simulation<'_> {
     fn evaluate(&self, t: f64, state: &SceneState) -> Result<Evaluation> {
         let meshes = self.meshes(state);
         let references = self.references(state)?;
-        let mut forces = self.object_forces(&meshes, &references, t)?;
+        let (mut forces, contact) = self.object_forces(&meshes, &references, t)?;
         let mut objects: Vec<Object<'_>> = meshes
             .iter()
             .zip(&self.models)
@@ -1112,6 +1127,7 @@ impl Simulation<'_> {
                 scalars: Vec::new(),
             },
             forces,
+            contact,
             gmres_iterations: solution.gmres.map_or(0, |g| g.iterations),
         })
     }
@@ -1126,7 +1142,7 @@ impl Simulation<'_> {
         meshes: &[TriMesh],
         references: &[Vec<[f64; 3]>],
         t: f64,
-    ) -> Result<Vec<ObjectForces>> {
+    ) -> Result<(Vec<ObjectForces>, Option<ContactSummary>)> {
         let started = Instant::now();
         let comm = match self.comm {
             Some(c) if c.size() > 1 => c,
@@ -1140,7 +1156,7 @@ impl Simulation<'_> {
                     seconds = started.elapsed().as_secs_f64(),
                     "run: force laws"
                 );
-                return Ok(f);
+                return Ok((f, self.contact_summary(contact.as_ref())));
             }
         };
         let counts: Vec<usize> = meshes
@@ -1151,7 +1167,9 @@ impl Simulation<'_> {
         let ownership = crate::parallel::Ownership::balanced(&counts, comm.size());
         let owned = ownership.objects(comm.rank());
         let owned = owned.start.min(meshes.len())..owned.end.min(meshes.len());
+        let mut summary = None;
         let local = self.contact_forces(meshes).and_then(|contact| {
+            summary = self.contact_summary(contact.as_ref());
             owned
                 .clone()
                 .map(|k| self.forces_of(k, meshes, references, t, contact.as_ref()))
@@ -1178,7 +1196,7 @@ impl Simulation<'_> {
             "run: force laws of the owned objects"
         );
         let mut at = 0;
-        Ok(counts[..meshes.len()]
+        let forces = counts[..meshes.len()]
             .iter()
             .map(|&n| {
                 let p = &all[at..at + 4 * n + 4];
@@ -1192,7 +1210,19 @@ impl Simulation<'_> {
                     flux: p[4 * n + 3],
                 }
             })
-            .collect())
+            .collect();
+        // Every rank computed the whole contact repulsion from the same replicated state: its totals agree.
+        Ok((forces, summary))
+    }
+
+    /// The totals of a contact evaluation for the observables.
+    fn contact_summary(&self, contact: Option<&ContactForces>) -> Option<ContactSummary> {
+        let (law, c) = (self.contact.as_ref()?, contact?);
+        Some(ContactSummary {
+            energy: c.energy,
+            pairs: c.pairs,
+            min_gap: c.min_distance.min(law.range()),
+        })
     }
 
     /// One solve of eq. (3.5) with the domain's matrix-free backend.
@@ -1363,7 +1393,7 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
 /// length) and for bubbles the volume flux `Q`; in simple shear the intrinsic viscosity
 /// `sum_k S_xy^(k)/(mu gamma sum_k V_k)` (the dilute suspension's `mu_eff/mu = 1 + phi [mu]`, e.g. 5/2 for
 /// rigid spheres, Einstein 1906); then the GMRES iterations and the wall time of the step.
-fn columns(models: &[ObjectModel], shear: bool) -> Vec<Column> {
+fn columns(models: &[ObjectModel], shear: bool, contact: bool) -> Vec<Column> {
     let mut c = vec![
         Column::new("time", "s"),
         Column::new("step", "1"),
@@ -1390,6 +1420,11 @@ fn columns(models: &[ObjectModel], shear: bool) -> Vec<Column> {
     }
     if shear {
         c.push(Column::new("intrinsic_viscosity", "1"));
+    }
+    if contact {
+        c.push(Column::new("contact_energy", "J"));
+        c.push(Column::new("contact_pairs", "1"));
+        c.push(Column::new("contact_min_gap", "um"));
     }
     c.push(Column::new("gmres_iterations", "1"));
     c.push(Column::new("step_wall_time", "s"));
@@ -1605,6 +1640,9 @@ impl Outputs {
         }
         if let Some(rate) = self.shear_rate {
             values.push(stresslet_xy / (rate * total_volume));
+        }
+        if let Some(c) = eval.contact {
+            values.extend([c.energy * e, c.pairs as f64, c.min_gap * l]);
         }
         values.push(eval.gmres_iterations as f64);
         values.push(wall);
@@ -2063,7 +2101,7 @@ fn integrate(
         }
         _ => None,
     };
-    let columns = columns(&sim.models, shear_rate.is_some());
+    let columns = columns(&sim.models, shear_rate.is_some(), sim.contact.is_some());
     let ck_path = folder.join("checkpoint.hcp");
     let obs_path = folder.join("observables.csv");
 
