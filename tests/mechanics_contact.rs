@@ -411,3 +411,20 @@ fn per_object_contact_force_equals_the_all_pairs_one() {
     }
     assert!(law.forces_on(3, &objects, &[&wall]).is_err());
 }
+
+/// The pair stiffness is the derivative of the pair force: `phi''` against a central difference of `phi'`
+/// (step `1e-5 d`, truncation `O(step^2 phi'''')` about `1e-10` relative), `2 eps/r_c^2` at the cut-off and
+/// zero beyond it.
+#[test]
+fn contact_stiffness_is_the_second_derivative() {
+    let law = ContactRepulsion::new(2.5, 0.4).unwrap();
+    for d in [0.05, 0.1, 0.2, 0.3, 0.39] {
+        let e = 1e-5 * d;
+        let fd = (law.potential(d + e).1 - law.potential(d - e).1) / (2.0 * e);
+        let k = law.stiffness(d);
+        assert!((k - fd).abs() <= 1e-8 * k, "d = {d}: {k} vs {fd}");
+    }
+    assert!((law.stiffness(0.4 * (1.0 - 1e-12)) - 2.0 * 2.5 / 0.16).abs() < 1e-9);
+    assert_eq!(law.stiffness(0.4), 0.0);
+    assert_eq!(law.stiffness(1.0), 0.0);
+}

@@ -6,8 +6,8 @@ use std::f64::consts::PI;
 use hemobim::mesh::icosphere;
 use hemobim::scene::integrate::{Method, rk_step};
 use hemobim::scene::stability::{
-    StabilityConstants, bending_time_step, combined_time_step, shear_time_step, shortest_edge,
-    tension_time_step,
+    StabilityConstants, VERTEX_MOBILITY, bending_time_step, combined_time_step, contact_time_step,
+    shear_time_step, shortest_edge, tension_time_step,
 };
 
 /// The stability function `R(z)` of a method: one step of size 1 on `y' = z y` from `y = 1`, through the
@@ -80,4 +80,22 @@ fn combined_limits_add_rates_and_bad_input_is_named() {
     let h = shortest_edge(&m).unwrap();
     let mean = m.edge_lengths().iter().sum::<f64>() / m.edge_lengths().len() as f64;
     assert!(h > 0.0 && h < mean);
+}
+
+/// The contact limit is `s beta mu h/(2 m phi'')` with the flat-patch vertex mobility `m = 1/(4 sqrt 3)`,
+/// infinite without stiffness, and a negative stiffness is refused.
+#[test]
+fn contact_limit_follows_the_vertex_mobility() {
+    assert!((VERTEX_MOBILITY - 1.0 / (4.0 * 3f64.sqrt())).abs() < 1e-15);
+    let dt = contact_time_step(Method::Heun, 0.5, 2.0, 0.1, 30.0).unwrap();
+    let expected = 0.5 * 2.0 * 2.0 * 0.1 / (2.0 * VERTEX_MOBILITY * 30.0);
+    assert!(
+        (dt - expected).abs() < 1e-15 * expected,
+        "{dt} vs {expected}"
+    );
+    assert_eq!(
+        contact_time_step(Method::Euler, 0.5, 1.0, 0.1, 0.0).unwrap(),
+        f64::INFINITY
+    );
+    assert!(contact_time_step(Method::Euler, 0.5, 1.0, 0.1, -1.0).is_err());
 }

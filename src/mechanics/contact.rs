@@ -147,6 +147,17 @@ impl ContactRepulsion {
         self.strength
     }
 
+    /// The pair stiffness `phi''(d) = 2 eps r_c^2/d^4 + 4 eps (r_c/d - 1) r_c/d^3` (force per length) at
+    /// distance `d > 0`; zero beyond the range. It is `2 eps/r_c^2` at the cut-off and grows as `d^-4`.
+    pub fn stiffness(&self, d: f64) -> f64 {
+        if d >= self.range {
+            return 0.0;
+        }
+        let rc = self.range;
+        2.0 * self.strength * rc * rc / d.powi(4)
+            + 4.0 * self.strength * (rc / d - 1.0) * rc / d.powi(3)
+    }
+
     /// The pair potential `phi(d)` and its derivative `phi'(d)` (module docs); zero beyond the range.
     pub fn potential(&self, d: f64) -> (f64, f64) {
         if d >= self.range {

@@ -1215,6 +1215,37 @@ impl Simulation<'_> {
         Ok((forces, summary))
     }
 
+    /// The contact-repulsion limit of the step ([`crate::scene::stability::contact_time_step`]) at the
+    /// smallest gap of `contact`, with `h` the shortest edge of all objects.
+    fn contact_step(
+        &self,
+        meshes: &[TriMesh],
+        contact: ContactSummary,
+        method: Method,
+        safety: f64,
+    ) -> Result<f64> {
+        let Some(law) = &self.contact else {
+            return Ok(f64::INFINITY);
+        };
+        let err = |e: SceneError| RunError::Step {
+            step: 0,
+            time_s: 0.0,
+            message: format!("contact stability limit: {e}"),
+        };
+        let mut h = f64::INFINITY;
+        for m in meshes {
+            h = h.min(shortest_edge(m).map_err(err)?);
+        }
+        crate::scene::stability::contact_time_step(
+            method,
+            safety,
+            1.0,
+            h,
+            law.stiffness(contact.min_gap),
+        )
+        .map_err(err)
+    }
+
     /// The totals of a contact evaluation for the observables.
     fn contact_summary(&self, contact: Option<&ContactForces>) -> Option<ContactSummary> {
         let (law, c) = (self.contact.as_ref()?, contact?);
@@ -1839,9 +1870,10 @@ pub const MIN_DYNAMIC_LEVEL: u32 = 1;
 /// (default `range_edges` = [`crate::config::run::DEFAULT_CONTACT_RANGE_EDGES`]). Strength: `contact_strength_j`
 /// if given; otherwise `eps = k r_c^2/2` with `k = mu h/tau_min`, `tau_min` the shortest relaxation time of
 /// all force laws at the initial state (the Euler stability limits of [`crate::scene::stability`]). The
-/// pair stiffness at the cut-off, `phi''(r_c) = 2 eps/r_c^2 = k`, is then that of the stiffest law, so
-/// contact does not by itself shorten the stable step until the gap falls well below `r_c`. This default is a
-/// scaling choice of this code, not a published value (the seed thesis gives none).
+/// pair stiffness at the cut-off, `phi''(r_c) = 2 eps/r_c^2 = k`, is then that of the stiffest law. This
+/// default is a scaling choice of this code, not a published value (the seed thesis gives none). The pair
+/// stiffness grows as `d^-4` below the cut-off (32 k at `r_c/2`), so the adaptive step adds the contact
+/// limit at the smallest gap in range ([`crate::scene::stability::contact_time_step`]) to the laws' limits.
 fn contact_law(
     scene: &SceneConfig,
     sim: &Simulation<'_>,
@@ -2424,6 +2456,22 @@ fn integrate(
                     );
                 }
                 let mut dt = limits.iter().copied().fold(f64::INFINITY, f64::min);
+                if let Some(c) = eval.contact.filter(|c| c.pairs > 0) {
+                    // The pair's rate adds to the fastest object's: dt = 1/(1/dt + 1/dt_contact).
+                    let dt_c = sim
+                        .contact_step(&meshes, c, method, safety)
+                        .map_err(|e| failure(e, &y))?;
+                    dt = combined_time_step(&[dt, dt_c]).map_err(|e| {
+                        failure(
+                            RunError::Step {
+                                step,
+                                time_s: t * t_scale,
+                                message: format!("contact stability limit: {e}"),
+                            },
+                            &y,
+                        )
+                    })?;
+                }
                 if let Some(te) = t_end {
                     dt = dt.min(te - t);
                 }

@@ -135,6 +135,35 @@ pub fn tension_time_step(c_t: f64, mu: f64, h: f64, gamma: f64) -> Result<f64> {
     )
 }
 
+/// The normal self-mobility of a vertex of a flat mesh of edge `h` under its own traction, times `mu h`:
+/// a nodal force `F` spread as the traction `F/A_v` with the hat function of the vertex (support of radius
+/// `h`, `A_v = (sqrt 3/2) h^2` on a regular mesh) moves the vertex at
+/// `u = (1/(8 pi mu)) int phi_v (1/r) dA F/A_v ~ (pi h/(8 pi mu)) F/A_v = F/(4 sqrt 3 mu h)` (the
+/// Stokeslet's normal-normal part `1/r`, lambda = 1, the hat function integrated over a disc of radius `h`).
+pub const VERTEX_MOBILITY: f64 = 0.144_337_567_297_406_4;
+
+/// The contact-repulsion limit (time) for a pair stiffness `stiffness = phi''(d_min)` (force per length, at
+/// the smallest gap in range; [`crate::mechanics::contact::ContactRepulsion::stiffness`]) between surfaces
+/// of shortest edge `h`, viscosity `mu`, for `method` at `safety`: a vertex held by the pair spring relaxes
+/// towards the triangle at the rate `omega = 2 m phi''` with `m = VERTEX_MOBILITY/(mu h)` (both sides of the
+/// pair move), so `dt <= s beta mu h/(2 VERTEX_MOBILITY phi'')`. A flat-patch estimate like the laws' mode
+/// analysis, not measured by the stable-step map; infinite without pairs in range.
+pub fn contact_time_step(
+    method: Method,
+    safety: f64,
+    mu: f64,
+    h: f64,
+    stiffness: f64,
+) -> Result<f64> {
+    non_negative("contact stiffness", stiffness)?;
+    if stiffness == 0.0 {
+        return Ok(f64::INFINITY);
+    }
+    let rate = 2.0 * VERTEX_MOBILITY * stiffness
+        / (positive("mu (viscosity)", mu)? * positive("h (edge length)", h)?);
+    Ok(safety * method.real_stability_interval() / rate)
+}
+
 /// The limit of several active laws acting together: their relaxation rates add, so
 /// `dt = 1 / sum_l (1/dt_l)`. Infinite for an empty list (no law limits the step). Every entry must be `> 0`
 /// (`+inf` allowed).
