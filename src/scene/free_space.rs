@@ -58,11 +58,11 @@ use hemobim_fmm::freespace::{FreeSpaceOptions, FreeSpaceParams, FreeSpacePlan, b
 
 use rayon::prelude::*;
 
-use crate::bim::green::{Mat3, stokeslet_free, stresslet_n_free};
+use crate::bim::green::Mat3;
 use crate::bim::quadrature::{QPoint, point, regular_points};
 use crate::bim::rules::TriangleRule;
 use crate::bim::{Geometry, LayerOperator, NearField};
-use crate::mesh::vec3::{dist, sub};
+use crate::mesh::vec3::{dist, dot, sub};
 
 /// Sparse correction row of one target: `(source vertex, 3x3 block)`.
 type CorrectionRow = Vec<(usize, Mat3)>;
@@ -656,22 +656,26 @@ fn corrections(
             return;
         }
         let want_dl = double_layer[q];
-        let mut s_blk = [[[0.0; 3]; 3]; 3];
-        let mut d_blk = [[[0.0; 3]; 3]; 3];
+        // Both kernels are symmetric in (i, j): the blocks are accumulated as their 6 entries
+        // `SYM = [xx, xy, xz, yy, yz, zz]`, each term computed and added exactly as the full 3 x 3 loop
+        // would (so the blocks are the same bits), and expanded at the end.
+        let mut s_blk = [[0.0; 6]; 3];
+        let mut d_blk = [[0.0; 6]; 3];
         let n = face.normal;
         let corners = face.corners;
+        // On a triangle touching x0, (x - x0) . n = 0: the double layer vanishes there.
+        let dl_here = want_dl && vertex.is_none();
         near.visit(&corners, face.area, x0, vertex, &mut |x, phi, w| {
             let r = sub(x, x0);
-            let s = stokeslet_free(r);
-            // On a triangle touching x0, (x - x0) . n = 0: the double layer vanishes there.
-            let tn = (want_dl && vertex.is_none()).then(|| stresslet_n_free(r, n));
+            let (s, t) = kernels_sym(r, n, dl_here);
             for a in 0..3 {
-                for i in 0..3 {
-                    for j in 0..3 {
-                        s_blk[a][i][j] += w * phi[a] * s[i][j];
-                        if let Some(tn) = &tn {
-                            d_blk[a][i][j] += w * phi[a] * tn[i][j];
-                        }
+                let wa = w * phi[a];
+                for m in 0..6 {
+                    s_blk[a][m] += wa * s[m];
+                }
+                if dl_here {
+                    for m in 0..6 {
+                        d_blk[a][m] += wa * t[m];
                     }
                 }
             }
@@ -682,24 +686,22 @@ fn corrections(
                 continue;
             }
             let r = sub(x, x0);
-            let s = stokeslet_free(r);
-            let tn = if want_dl {
-                stresslet_n_free(r, n)
-            } else {
-                [[0.0; 3]; 3]
-            };
+            let (s, t) = kernels_sym(r, n, want_dl);
             let w = wq * face.area;
             for a in 0..3 {
-                for i in 0..3 {
-                    for j in 0..3 {
-                        s_blk[a][i][j] -= w * p[a] * s[i][j];
-                        if want_dl {
-                            d_blk[a][i][j] -= w * p[a] * tn[i][j];
-                        }
+                let wa = w * p[a];
+                for m in 0..6 {
+                    s_blk[a][m] -= wa * s[m];
+                }
+                if want_dl {
+                    for m in 0..6 {
+                        d_blk[a][m] -= wa * t[m];
                     }
                 }
             }
         }
+        let s_blk = s_blk.map(unpack_sym);
+        let d_blk = d_blk.map(unpack_sym);
         for a in 0..3 {
             sl.push((face.vertices[a], s_blk[a]));
             if want_dl {
@@ -708,6 +710,45 @@ fn corrections(
         }
     });
     (merge(sl), merge(dl))
+}
+
+/// The index pairs `(i, j)` of the 6 entries of a symmetric 3 x 3 block, in its packed order.
+const SYM: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+
+/// The free-space Stokeslet `S_ij(r)` and, when `with_dl`, the stresslet `T_ijk(r) n_k` as their 6 packed
+/// entries ([`SYM`]), each computed as [`crate::bim::green::stokeslet_free`] and
+/// [`crate::bim::green::stresslet_n_free`] compute it (the same
+/// bits); the stresslet is zero without `with_dl`.
+#[inline]
+fn kernels_sym(r: [f64; 3], n: [f64; 3], with_dl: bool) -> ([f64; 6], [f64; 6]) {
+    let r2 = dot(r, r);
+    let ri = 1.0 / r2.sqrt();
+    let ri3 = ri / r2;
+    let mut s = [0.0; 6];
+    let mut t = [0.0; 6];
+    for (m, &(i, j)) in SYM.iter().enumerate() {
+        s[m] = r[i] * r[j] * ri3;
+        if i == j {
+            s[m] += ri;
+        }
+    }
+    if with_dl {
+        let c = -6.0 * dot(r, n) / (r2 * r2 * r2.sqrt());
+        for (m, &(i, j)) in SYM.iter().enumerate() {
+            t[m] = c * r[i] * r[j];
+        }
+    }
+    (s, t)
+}
+
+/// The full 3 x 3 block of 6 packed symmetric entries ([`SYM`]).
+fn unpack_sym(p: [f64; 6]) -> Mat3 {
+    let mut m = [[0.0; 3]; 3];
+    for (k, &(i, j)) in SYM.iter().enumerate() {
+        m[i][j] = p[k];
+        m[j][i] = p[k];
+    }
+    m
 }
 
 /// Sums the blocks of equal source vertex (stable sort: the summation order is the visiting order).
