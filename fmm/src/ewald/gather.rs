@@ -4,7 +4,7 @@
 
 use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSliceMut};
 
-use super::spread::{GridGeometry, PointWeights, wide_available};
+use super::spread::{GridGeometry, PointWeights, prefetch_row, wide_available};
 
 /// Copies the periodic main region `[off, off + m)^3` of the grid into its padding.
 pub fn unfold(g: &GridGeometry, grid: &mut [f64]) {
@@ -104,6 +104,8 @@ fn gather_chunk<const P: usize>(
         let mut acc = [0.0; P];
         for a in 0..P {
             let pa = start + a * plane;
+            // the next y-row's leading edge ([`super::spread::prefetch_lines`])
+            prefetch_row(grid, pa + P * m3p, P);
             let mut sa = [0.0; P];
             for bb in 0..P {
                 let o = pa + bb * m3p;

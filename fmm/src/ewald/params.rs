@@ -128,7 +128,10 @@ const MAX_GRID_BYTES: usize = 3 << 29;
 /// spectrum per component (after the z and y transforms; the fused x pass,
 /// [`super::fft3d::Fft3d::x_fused`], overwrites the first three with the velocity components).
 pub fn grid_memory(grid: [usize; 3], support: usize, ncomp: usize) -> usize {
-    let real: usize = grid.iter().map(|m| m + support + 2).product::<usize>() * 8;
+    let real: usize = (grid[0] + support + 2)
+        * (grid[1] + support + 2)
+        * (grid[2] + support + 2).next_multiple_of(8)
+        * 8;
     let complex = grid[0] * grid[1] * (grid[2] / 2 + 1) * 16;
     real + ncomp * complex
 }

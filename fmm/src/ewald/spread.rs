@@ -15,7 +15,9 @@ use crate::periodic_box::PeriodicBox;
 pub struct GridGeometry {
     /// Grid points per dimension.
     pub m: [usize; 3],
-    /// Padded points per dimension, `m + P + 2`.
+    /// Padded points per dimension, `m + P + 2` in x and y; in z rounded up to a multiple of 8, so
+    /// that every row and plane starts at the same offset within a 64-byte line and spreading can
+    /// update whole aligned lines ([`spread`]).
     pub mp: [usize; 3],
     /// Offset of periodic index 0 in the padded grid, `ceil(P/2)`.
     pub off: usize,
@@ -30,7 +32,8 @@ pub struct GridGeometry {
 impl GridGeometry {
     /// The geometry of an `m` grid in `bx` with window support `p`.
     pub fn new(bx: &PeriodicBox, m: [usize; 3], p: usize) -> Self {
-        let mp = m.map(|v| v + p + 2);
+        let mut mp = m.map(|v| v + p + 2);
+        mp[2] = mp[2].next_multiple_of(ALIGN);
         GridGeometry {
             m,
             mp,
@@ -64,6 +67,9 @@ impl GridGeometry {
         self.mp[0].div_ceil(self.slab)
     }
 }
+
+/// Doubles per 64-byte cache line: the alignment of the rows that [`spread`] updates.
+const ALIGN: usize = 8;
 
 /// Window weights of a point set, sorted by slab.
 #[derive(Clone, Debug, Default)]
@@ -266,6 +272,14 @@ where
 }
 
 /// Spreads the sorted strengths `q` (one component) onto the padded grid `grid`, which is zeroed first.
+///
+/// Where the padded rows and planes are multiples of 8 doubles long (the single-node geometry of
+/// [`GridGeometry::new`]) and `P <= 17`, each window row is updated as whole aligned 64-byte lines (16 or
+/// 24 doubles, the weights placed at the row's offset within its first line and zeros around them), so
+/// that the overlapping rows of consecutive points are read back from the store buffer at the address
+/// and width they were stored with instead of stalling on partly overlapping unaligned stores. The lanes
+/// outside the window add `c * 0 = +-0`, which leaves every value unchanged, so the result is the same
+/// bit for bit as the row-of-`P` update (the fallback for other geometries).
 pub fn spread(g: &GridGeometry, pw: &PointWeights, q: &[f64], grid: &mut [f64]) {
     grid.par_chunks_mut(1 << 16).for_each(|c| c.fill(0.0));
     macro_rules! dispatch {
@@ -356,6 +370,9 @@ fn spread_slab<const P: usize>(
     plane: usize,
     m3p: usize,
 ) {
+    // offset of the chunk's first double within its cache line (f64 is 8-byte aligned)
+    let lead = (chunk.as_ptr() as usize / 8) % ALIGN;
+    let aligned = plane.is_multiple_of(ALIGN) && m3p.is_multiple_of(ALIGN);
     for i in range {
         let b = pw.base[i];
         let ws = &pw.w[i * 3 * P..(i + 1) * 3 * P];
@@ -364,6 +381,19 @@ fn spread_slab<const P: usize>(
         let wz: &[f64; P] = ws[2 * P..].try_into().unwrap();
         let qi = q[i];
         let start = (b[0] as usize - x0) * plane + b[1] as usize * m3p + b[2] as usize;
+        if aligned {
+            // the fewest whole lines that hold the row
+            let s = (lead + start) % ALIGN;
+            let done = match s + P {
+                ..=8 => spread_point_lines::<P, 8>(chunk, start, s, qi, wx, wy, wz, plane, m3p),
+                9..=16 => spread_point_lines::<P, 16>(chunk, start, s, qi, wx, wy, wz, plane, m3p),
+                17..=24 => spread_point_lines::<P, 24>(chunk, start, s, qi, wx, wy, wz, plane, m3p),
+                _ => false,
+            };
+            if done {
+                continue;
+            }
+        }
         for a in 0..P {
             let ca = qi * wx[a];
             let pa = start + a * plane;
@@ -375,6 +405,80 @@ fn spread_slab<const P: usize>(
                     row[k] += c * wz[k];
                 }
             }
+        }
+    }
+}
+
+/// Spreads one point's window at `start` of `chunk` as aligned lines of `L` doubles per row ([`spread`]):
+/// every row of the window starts `s` doubles into its first line (the same for all rows, the rows and
+/// planes being multiples of 8 long), and `s + P <= L`. Returns `false`, having written nothing, when
+/// the lines of the first or the last row would leave `chunk` (the caller then updates rows of `P`).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn spread_point_lines<const P: usize, const L: usize>(
+    chunk: &mut [f64],
+    start: usize,
+    s: usize,
+    qi: f64,
+    wx: &[f64; P],
+    wy: &[f64; P],
+    wz: &[f64; P],
+    plane: usize,
+    m3p: usize,
+) -> bool {
+    if s + P > L || start < s || start - s + (P - 1) * (plane + m3p) + L > chunk.len() {
+        return false;
+    }
+    let first = start - s;
+    let mut wl = [0.0; L];
+    wl[s..s + P].copy_from_slice(wz);
+    for a in 0..P {
+        let ca = qi * wx[a];
+        let pa = first + a * plane;
+        // the row after the window in y is the next y-row's leading edge (the points are sorted by
+        // y, then z, within a slab): fetch its lines ahead, out of memory that nothing else brings in
+        prefetch_lines::<L>(chunk, pa + P * m3p);
+        for bb in 0..P {
+            let c = ca * wy[bb];
+            let o = pa + bb * m3p;
+            let row: &mut [f64; L] = (&mut chunk[o..o + L]).try_into().unwrap();
+            for k in 0..L {
+                row[k] += c * wl[k];
+            }
+        }
+    }
+    true
+}
+
+/// Asks the CPU to bring the `L / 8` cache lines of `grid[o..o + L]` into its caches (a hint without
+/// effect on the results; nothing when the lines are not in `grid`).
+#[inline(always)]
+pub(crate) fn prefetch_lines<const L: usize>(grid: &[f64], o: usize) {
+    #[cfg(target_arch = "x86_64")]
+    if o + L <= grid.len() {
+        for l in (0..L).step_by(ALIGN) {
+            // SAFETY: `o + l < grid.len()`, so the pointer is inside `grid`; a prefetch reads nothing
+            // into the program and cannot fault.
+            unsafe {
+                std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+                    grid.as_ptr().add(o + l) as *const i8,
+                );
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = (grid, o);
+}
+
+/// [`prefetch_lines`] of the lines that hold `grid[o..o + len]` (`len <= 24`), wherever they start.
+#[inline(always)]
+pub(crate) fn prefetch_row(grid: &[f64], o: usize, len: usize) {
+    let lead = (grid.as_ptr() as usize / 8 + o) % ALIGN;
+    if o >= lead {
+        match lead + len {
+            ..=8 => prefetch_lines::<8>(grid, o - lead),
+            9..=16 => prefetch_lines::<16>(grid, o - lead),
+            _ => prefetch_lines::<24>(grid, o - lead),
         }
     }
 }
@@ -417,4 +521,59 @@ pub fn fold(g: &GridGeometry, grid: &mut [f64]) {
             }
         }
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The whole-line updates of [`spread`] against the row-of-`P` updates, which the same spreading
+    /// takes on a geometry whose padded rows are not a multiple of 8 long: after folding, the main
+    /// regions must agree bit for bit (every grid value receives the same products in the same order;
+    /// the extra lanes add `+-0`, which changes no value). Covers the 8-, 16- and 24-double lines
+    /// (`P` from 3 to 16) and the points whose lines would leave the slab (the fallback).
+    #[test]
+    fn line_updates_match_row_updates() {
+        let bx = PeriodicBox::new([1.0, 1.3, 0.8]).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let pts: Vec<[f64; 3]> = (0..3000)
+            .map(|_| std::array::from_fn(|d| rng.r#gen::<f64>() * bx.lengths[d]))
+            .collect();
+        let q: Vec<f64> = (0..pts.len()).map(|_| rng.r#gen::<f64>() - 0.5).collect();
+        for p in [3, 5, 8, 9, 12, 16] {
+            let m = [24, 30, 20];
+            let win = Window::new(p, 2.3 * p as f64);
+            let a = GridGeometry::new(&bx, m, p);
+            assert!(a.mp[2].is_multiple_of(ALIGN));
+            // the same grid with rows of m + p + 2 (+1 when that is a multiple of 8): no line updates
+            let mut b = a;
+            b.mp[2] = m[2] + p + 2;
+            if b.mp[2].is_multiple_of(ALIGN) {
+                b.mp[2] += 1;
+            }
+            let run = |g: &GridGeometry| {
+                let mut pw = PointWeights::default();
+                pw.compute(&bx, g, &win, &pts);
+                let qs: Vec<f64> = pw.order.iter().map(|&o| q[o as usize]).collect();
+                let mut grid = vec![0.0; g.len()];
+                spread(g, &pw, &qs, &mut grid);
+                fold(g, &mut grid);
+                let mut main = Vec::new();
+                for i in 0..m[0] {
+                    for j in 0..m[1] {
+                        let o = (i + g.off) * g.plane() + (j + g.off) * g.mp[2] + g.off;
+                        main.extend_from_slice(&grid[o..o + m[2]]);
+                    }
+                }
+                main
+            };
+            let (ua, ub) = (run(&a), run(&b));
+            assert!(ua.iter().any(|&v| v != 0.0));
+            for (k, (x, y)) in ua.iter().zip(&ub).enumerate() {
+                assert!(x.to_bits() == y.to_bits(), "P {p}, grid value {k}: {x} {y}");
+            }
+        }
+    }
 }
