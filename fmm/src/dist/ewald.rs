@@ -256,9 +256,11 @@ impl DistEwaldPlan {
         let ks = SlabKSpace::new(bx, m, params.xi, &window, fft.local_y());
         let halo = PlaneHalo::new(bx, m, params.support, &xs, rank);
         let ncomp = ncomp(kernel);
+        // the single-node plan's table ([`crate::ewald::EwaldPlan::new`])
+        let tol = options.tolerance;
         let table = match kernel {
-            KernelKind::Stokeslet => RadialTable::stokeslet(params.xi, params.r_c),
-            KernelKind::Stresslet => RadialTable::stresslet(params.xi, params.r_c),
+            KernelKind::Stokeslet => RadialTable::stokeslet_for(params.xi, params.r_c, tol),
+            KernelKind::Stresslet => RadialTable::stresslet_for(params.xi, params.r_c, tol),
         };
         Ok(DistEwaldPlan {
             bx: *bx,

@@ -11,6 +11,8 @@
 //! `simd_matches_scalar` holds them to `1e-14` of that sum.
 
 use crate::kernels::radial::RadialTable;
+#[cfg(target_arch = "x86_64")]
+use crate::kernels::radial::{CUBIC, DEGREE};
 
 /// Padding of the staged arrays and of the pair buffers, one SIMD vector of `f64`.
 pub(crate) const LANES: usize = 8;
@@ -173,13 +175,15 @@ impl PairKernel<'_> {
         if self.simd {
             // SAFETY: `simd` is only set when `avx512_available()` returned true on this CPU, so the
             // target features of the called functions are present; their memory accesses are proved
-            // in bounds at each access inside (from `Stage::finish`'s padding and lengths).
+            // in bounds at each access inside (from `Stage::finish`'s padding and lengths, and the
+            // degree `D` passed being the table's).
             unsafe {
                 let n = avx512::filter(st, t, self.rc2, k0, k1);
-                return if self.stresslet {
-                    avx512::stresslet(st, t, n, k0, self)
-                } else {
-                    avx512::stokeslet(st, t, n, k0, self)
+                return match (self.stresslet, self.table.degree() == CUBIC) {
+                    (true, true) => avx512::stresslet::<CUBIC>(st, t, n, k0, self),
+                    (true, false) => avx512::stresslet::<DEGREE>(st, t, n, k0, self),
+                    (false, true) => avx512::stokeslet::<CUBIC>(st, t, n, k0, self),
+                    (false, false) => avx512::stokeslet::<DEGREE>(st, t, n, k0, self),
                 };
             }
         }
@@ -290,7 +294,7 @@ mod avx512 {
     };
 
     use super::{LANES, PairKernel, Stage};
-    use crate::kernels::radial::{DEGREE, STRIDE};
+    use crate::kernels::radial::{CUBIC, STRIDE};
 
     /// [`super::filter_scalar`] with 8 lanes.
     ///
@@ -385,20 +389,25 @@ mod avx512 {
         }
     }
 
-    /// `(1/|r|, f0(|r|), f1(|r|))` of the table at `r2 = |r|^2` (lanes with `r2 = 0` give `1/0` and
-    /// are masked out by the caller).
+    /// `(1/|r|, f0(|r|), f1(|r|))` of the table of degree `D` at `r2 = |r|^2` (lanes with `r2 = 0`
+    /// give `1/0` and are masked out by the caller).
     ///
-    /// Each lane's interval coefficients are loaded as two aligned 8-lane rows (the table's
-    /// [`STRIDE`] layout) and transposed in registers ([`transpose8`]), instead of one gather per
-    /// coefficient: 16 loads and 48 shuffles against 14 gathers of 8 lanes, which cost about one cycle
-    /// per element on this machine's CPU. The Horner steps are the same operations on the same
-    /// coefficients as before, so the results are unchanged bit for bit.
+    /// Each lane's interval coefficients are loaded as aligned 8-lane rows (two for degree 6, the
+    /// table's [`STRIDE`] layout; one for a cubic table) and transposed in registers
+    /// ([`transpose8`]), instead of one gather per coefficient: 16 loads and 48 shuffles against 14
+    /// gathers of 8 lanes, which cost about one cycle per element on this machine's CPU (8 loads and
+    /// 24 shuffles for a cubic table). The Horner steps are those of [`RadialTable::eval`].
     ///
     /// # Safety
-    /// AVX-512F.
+    /// AVX-512F; `D` is the table's degree.
     #[target_feature(enable = "avx512f,avx2,fma")]
     #[inline]
-    unsafe fn radial(k: &PairKernel<'_>, r2: __m512d) -> (__m512d, __m512d, __m512d) {
+    unsafe fn radial<const D: usize>(
+        k: &PairKernel<'_>,
+        r2: __m512d,
+    ) -> (__m512d, __m512d, __m512d) {
+        debug_assert_eq!(k.table.degree(), D);
+        let stride = if D == CUBIC { LANES } else { STRIDE };
         let (coef, inv_h, last) = k.table.raw();
         let rn = _mm512_sqrt_pd(r2);
         let ir = _mm512_div_pd(_mm512_set1_pd(1.0), rn);
@@ -416,22 +425,26 @@ mod avx512 {
         let mut iv = [0i32; LANES];
         // SAFETY: `iv` holds 8 i32 = 32 bytes, the width of the unaligned store.
         unsafe { _mm256_storeu_si256(iv.as_mut_ptr() as *mut __m256i, i) };
-        // SAFETY: 0 <= iv[l] <= last, so the rows at iv[l] * STRIDE and iv[l] * STRIDE + 8 end at
-        // (last + 1) * STRIDE = coef.len() (`RadialTable::raw`).
+        // SAFETY: 0 <= iv[l] <= last, so the rows at iv[l] * stride (and iv[l] * stride + 8 for
+        // degree 6) end at (last + 1) * stride = coef.len() (`RadialTable::raw`, `D` the table's
+        // degree).
         let (a, b) = unsafe {
             let row = |l: usize, h: usize| {
-                _mm512_loadu_pd(coef.as_ptr().add(iv[l] as usize * STRIDE + 8 * h))
+                _mm512_loadu_pd(coef.as_ptr().add(iv[l] as usize * stride + 8 * h))
             };
-            (
-                transpose8(std::array::from_fn(|l| row(l, 0))),
-                transpose8(std::array::from_fn(|l| row(l, 1))),
-            )
+            let a = transpose8(std::array::from_fn(|l| row(l, 0)));
+            let b = if D == CUBIC {
+                a
+            } else {
+                transpose8(std::array::from_fn(|l| row(l, 1)))
+            };
+            (a, b)
         };
         // coefficient j of factor f is column 2 j + f of the interval: of `a` for 2 j + f < 8
         let col = |c: usize| if c < LANES { a[c] } else { b[c - LANES] };
-        let mut p0 = col(2 * DEGREE);
-        let mut p1 = col(2 * DEGREE + 1);
-        for c in (0..DEGREE).rev() {
+        let mut p0 = col(2 * D);
+        let mut p1 = col(2 * D + 1);
+        for c in (0..D).rev() {
             p0 = _mm512_fmadd_pd(p0, u, col(2 * c));
             p1 = _mm512_fmadd_pd(p1, u, col(2 * c + 1));
         }
@@ -489,9 +502,9 @@ mod avx512 {
     /// [`super::stokeslet_scalar`] with 8 lanes.
     ///
     /// # Safety
-    /// AVX-512F and FMA; `n` pairs filled by [`filter`] on `st`.
+    /// AVX-512F and FMA; `n` pairs filled by [`filter`] on `st`; `D` the degree of `k.table`.
     #[target_feature(enable = "avx512f,avx2,fma")]
-    pub(super) unsafe fn stokeslet(
+    pub(super) unsafe fn stokeslet<const D: usize>(
         st: &Stage,
         t: [f64; 3],
         n: usize,
@@ -514,7 +527,7 @@ mod avx512 {
                 ];
                 let coinc = _mm512_mask_cmp_pd_mask::<_CMP_LE_OQ>(valid, r2, thr2);
                 let pair = valid & !coinc;
-                let (ir, a, b) = radial(k, r2);
+                let (ir, a, b) = radial::<D>(k, r2);
                 let al = _mm512_mul_pd(a, ir);
                 let rf = _mm512_fmadd_pd(
                     r[2],
@@ -540,9 +553,10 @@ mod avx512 {
     /// [`super::stresslet_scalar`] with 8 lanes.
     ///
     /// # Safety
-    /// AVX-512F and FMA; `n` pairs filled by [`filter`] on `st`, the stresslet staged as records.
+    /// AVX-512F and FMA; `n` pairs filled by [`filter`] on `st`, the stresslet staged as records; `D`
+    /// the degree of `k.table`.
     #[target_feature(enable = "avx512f,avx2,fma")]
-    pub(super) unsafe fn stresslet(
+    pub(super) unsafe fn stresslet<const D: usize>(
         st: &Stage,
         t: [f64; 3],
         n: usize,
@@ -568,7 +582,7 @@ mod avx512 {
                 let f = [c[0], c[1], c[2]];
                 let nv = [c[3], c[4], c[5]];
                 let pair = _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(valid, r2, thr2);
-                let (ir, ct, d) = radial(k, r2);
+                let (ir, ct, d) = radial::<D>(k, r2);
                 let ir2 = _mm512_mul_pd(ir, ir);
                 let c = _mm512_mul_pd(ct, _mm512_mul_pd(_mm512_mul_pd(ir2, ir2), ir));
                 let dot = |a: &[__m512d; 3], b: &[__m512d; 3]| {

@@ -158,9 +158,11 @@ impl EwaldPlan {
             KernelKind::Stresslet => 6,
         };
         let cl = fft.complex_len();
+        // tabulated to a thousandth of the tolerance (cubics down to tolerance 1e-8)
+        let tol = options.tolerance;
         let table = match kernel {
-            KernelKind::Stokeslet => RadialTable::stokeslet(params.xi, params.r_c),
-            KernelKind::Stresslet => RadialTable::stresslet(params.xi, params.r_c),
+            KernelKind::Stokeslet => RadialTable::stokeslet_for(params.xi, params.r_c, tol),
+            KernelKind::Stresslet => RadialTable::stresslet_for(params.xi, params.r_c, tol),
         };
         Ok(EwaldPlan {
             bx: *bx,
