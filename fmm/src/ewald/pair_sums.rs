@@ -6,9 +6,16 @@
 //! `vcompresspd` for the filter, `vgatherdpd` for the strengths, the table coefficients of each lane
 //! loaded as two rows and transposed in registers, fused multiply-adds for the Horner steps) chosen at
 //! run time by `is_x86_feature_detected!`. They add the same
-//! terms in a different order (8 partial sums instead of one) and with fused multiply-adds, so they agree
+//! terms in a different order (16 partial sums instead of one) and with fused multiply-adds, so they agree
 //! to rounding, about `1e-16` times the sum of the magnitudes of the terms, not bit for bit; the test
 //! `simd_matches_scalar` holds them to `1e-14` of that sum.
+//!
+//! The AVX-512 evaluations take two blocks of 8 pairs per loop iteration into two sets of accumulators:
+//! one block's chain of dependent steps (index load, gathers, square root and division, table lines,
+//! transposes, Horner steps, contraction) is long against the CPU's window of instructions in flight,
+//! and two independent chains side by side keep more of its units busy (measured at N = 1e6, tolerance
+//! 1e-6, 1 thread, loaded machine, least of 3 runs: real space Stokeslet 0.975 -> 0.809 s, stresslet
+//! 1.487 -> 1.429 s).
 
 use crate::kernels::radial::RadialTable;
 #[cfg(target_arch = "x86_64")]
@@ -511,40 +518,54 @@ mod avx512 {
         k0: usize,
         k: &PairKernel<'_>,
     ) -> [f64; 3] {
-        let mut acc = [_mm512_setzero_pd(); 3];
         let thr2 = _mm512_set1_pd(k.thr2);
         let selfc = _mm512_set1_pd(k.selfc);
-        let mut p = 0;
-        while p < n {
-            // SAFETY: p < n; each valid lane's index is below k1 - k0 (the filter's ramp) and the
-            // invalid lanes' is 0, so the gathers at base k0 stay below k1 <= the staged length.
-            unsafe {
-                let (valid, r, r2, idx) = load_pairs(st, t, k0, p, n);
-                let f = [
-                    _mm512_i32gather_pd::<8>(idx, st.q[0].as_ptr().add(k0)),
-                    _mm512_i32gather_pd::<8>(idx, st.q[1].as_ptr().add(k0)),
-                    _mm512_i32gather_pd::<8>(idx, st.q[2].as_ptr().add(k0)),
-                ];
-                let coinc = _mm512_mask_cmp_pd_mask::<_CMP_LE_OQ>(valid, r2, thr2);
-                let pair = valid & !coinc;
-                let (ir, a, b) = radial::<D>(k, r2);
-                let al = _mm512_mul_pd(a, ir);
-                let rf = _mm512_fmadd_pd(
-                    r[2],
-                    f[2],
-                    _mm512_fmadd_pd(r[1], f[1], _mm512_mul_pd(r[0], f[0])),
-                );
-                let rf = _mm512_mul_pd(
-                    _mm512_mul_pd(b, _mm512_mul_pd(ir, _mm512_mul_pd(ir, ir))),
-                    rf,
-                );
-                for d in 0..3 {
-                    let v = _mm512_fmadd_pd(al, f[d], _mm512_mul_pd(rf, r[d]));
-                    acc[d] = _mm512_mask_add_pd(acc[d], pair, acc[d], v);
-                    acc[d] = _mm512_mask3_fmadd_pd(f[d], selfc, acc[d], coinc);
+        // the sum over the pair block at `p` added to `acc`
+        macro_rules! step {
+            ($p:expr, $acc:expr) => {
+                // SAFETY: p < n; each valid lane's index is below k1 - k0 (the filter's ramp) and the
+                // invalid lanes' is 0, so the gathers at base k0 stay below k1 <= the staged length.
+                unsafe {
+                    let (valid, r, r2, idx) = load_pairs(st, t, k0, $p, n);
+                    let f = [
+                        _mm512_i32gather_pd::<8>(idx, st.q[0].as_ptr().add(k0)),
+                        _mm512_i32gather_pd::<8>(idx, st.q[1].as_ptr().add(k0)),
+                        _mm512_i32gather_pd::<8>(idx, st.q[2].as_ptr().add(k0)),
+                    ];
+                    let coinc = _mm512_mask_cmp_pd_mask::<_CMP_LE_OQ>(valid, r2, thr2);
+                    let pair = valid & !coinc;
+                    let (ir, a, b) = radial::<D>(k, r2);
+                    let al = _mm512_mul_pd(a, ir);
+                    let rf = _mm512_fmadd_pd(
+                        r[2],
+                        f[2],
+                        _mm512_fmadd_pd(r[1], f[1], _mm512_mul_pd(r[0], f[0])),
+                    );
+                    let rf = _mm512_mul_pd(
+                        _mm512_mul_pd(b, _mm512_mul_pd(ir, _mm512_mul_pd(ir, ir))),
+                        rf,
+                    );
+                    for d in 0..3 {
+                        let v = _mm512_fmadd_pd(al, f[d], _mm512_mul_pd(rf, r[d]));
+                        $acc[d] = _mm512_mask_add_pd($acc[d], pair, $acc[d], v);
+                        $acc[d] = _mm512_mask3_fmadd_pd(f[d], selfc, $acc[d], coinc);
+                    }
                 }
-            }
-            p += LANES;
+            };
+        }
+        let mut acc = [_mm512_setzero_pd(); 3];
+        let mut acc2 = [_mm512_setzero_pd(); 3];
+        let mut p = 0;
+        while p + LANES < n {
+            step!(p, acc);
+            step!(p + LANES, acc2);
+            p += 2 * LANES;
+        }
+        if p < n {
+            step!(p, acc);
+        }
+        for d in 0..3 {
+            acc[d] = _mm512_add_pd(acc[d], acc2[d]);
         }
         // SAFETY: AVX-512F (this function's target features).
         unsafe { sums(acc) }
@@ -563,46 +584,60 @@ mod avx512 {
         k0: usize,
         k: &PairKernel<'_>,
     ) -> [f64; 3] {
-        let mut acc = [_mm512_setzero_pd(); 3];
         let thr2 = _mm512_set1_pd(k.thr2);
-        let mut p = 0;
-        while p < n {
-            // SAFETY: p < n; each valid lane's index is below k1 - k0 (the filter's ramp) and the
-            // invalid lanes' is 0 (a staged entry, n > 0), so the position gathers and the record
-            // loads at base k0 stay below k1 <= the staged length of `pos` and `rec`
-            // (`Stage::finish`); `iv` holds 8 i32, the width of the store.
-            unsafe {
-                let (valid, r, r2, idx) = load_pairs(st, t, k0, p, n);
-                let mut iv = [0i32; LANES];
-                _mm256_storeu_si256(iv.as_mut_ptr() as *mut __m256i, idx);
-                let rec = st.rec.as_ptr().add(k0) as *const f64;
-                let c = transpose8(std::array::from_fn(|l| {
-                    _mm512_loadu_pd(rec.add(8 * iv[l] as usize))
-                }));
-                let f = [c[0], c[1], c[2]];
-                let nv = [c[3], c[4], c[5]];
-                let pair = _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(valid, r2, thr2);
-                let (ir, ct, d) = radial::<D>(k, r2);
-                let ir2 = _mm512_mul_pd(ir, ir);
-                let c = _mm512_mul_pd(ct, _mm512_mul_pd(_mm512_mul_pd(ir2, ir2), ir));
-                let dot = |a: &[__m512d; 3], b: &[__m512d; 3]| {
-                    _mm512_fmadd_pd(
-                        a[2],
-                        b[2],
-                        _mm512_fmadd_pd(a[1], b[1], _mm512_mul_pd(a[0], b[0])),
-                    )
-                };
-                let rf = dot(&r, &f);
-                let rnn = dot(&r, &nv);
-                let fnn = dot(&f, &nv);
-                let a = _mm512_fmadd_pd(_mm512_mul_pd(c, rf), rnn, _mm512_mul_pd(d, fnn));
-                for e in 0..3 {
-                    let s = _mm512_fmadd_pd(f[e], rnn, _mm512_mul_pd(nv[e], rf));
-                    let v = _mm512_fmadd_pd(a, r[e], _mm512_mul_pd(d, s));
-                    acc[e] = _mm512_mask_add_pd(acc[e], pair, acc[e], v);
+        // the sum over the pair block at `p` added to `acc`
+        macro_rules! step {
+            ($p:expr, $acc:expr) => {
+                // SAFETY: p < n; each valid lane's index is below k1 - k0 (the filter's ramp) and the
+                // invalid lanes' is 0 (a staged entry, n > 0), so the position gathers and the record
+                // loads at base k0 stay below k1 <= the staged length of `pos` and `rec`
+                // (`Stage::finish`); `iv` holds 8 i32, the width of the store.
+                unsafe {
+                    let (valid, r, r2, idx) = load_pairs(st, t, k0, $p, n);
+                    let mut iv = [0i32; LANES];
+                    _mm256_storeu_si256(iv.as_mut_ptr() as *mut __m256i, idx);
+                    let rec = st.rec.as_ptr().add(k0) as *const f64;
+                    let c = transpose8(std::array::from_fn(|l| {
+                        _mm512_loadu_pd(rec.add(8 * iv[l] as usize))
+                    }));
+                    let f = [c[0], c[1], c[2]];
+                    let nv = [c[3], c[4], c[5]];
+                    let pair = _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(valid, r2, thr2);
+                    let (ir, ct, d) = radial::<D>(k, r2);
+                    let ir2 = _mm512_mul_pd(ir, ir);
+                    let c = _mm512_mul_pd(ct, _mm512_mul_pd(_mm512_mul_pd(ir2, ir2), ir));
+                    let dot = |a: &[__m512d; 3], b: &[__m512d; 3]| {
+                        _mm512_fmadd_pd(
+                            a[2],
+                            b[2],
+                            _mm512_fmadd_pd(a[1], b[1], _mm512_mul_pd(a[0], b[0])),
+                        )
+                    };
+                    let rf = dot(&r, &f);
+                    let rnn = dot(&r, &nv);
+                    let fnn = dot(&f, &nv);
+                    let a = _mm512_fmadd_pd(_mm512_mul_pd(c, rf), rnn, _mm512_mul_pd(d, fnn));
+                    for e in 0..3 {
+                        let s = _mm512_fmadd_pd(f[e], rnn, _mm512_mul_pd(nv[e], rf));
+                        let v = _mm512_fmadd_pd(a, r[e], _mm512_mul_pd(d, s));
+                        $acc[e] = _mm512_mask_add_pd($acc[e], pair, $acc[e], v);
+                    }
                 }
-            }
-            p += LANES;
+            };
+        }
+        let mut acc = [_mm512_setzero_pd(); 3];
+        let mut acc2 = [_mm512_setzero_pd(); 3];
+        let mut p = 0;
+        while p + LANES < n {
+            step!(p, acc);
+            step!(p + LANES, acc2);
+            p += 2 * LANES;
+        }
+        if p < n {
+            step!(p, acc);
+        }
+        for e in 0..3 {
+            acc[e] = _mm512_add_pd(acc[e], acc2[e]);
         }
         // SAFETY: AVX-512F (this function's target features).
         unsafe { sums(acc) }

@@ -667,7 +667,7 @@ mod tests {
     /// a duplicated point: a coincident pair) and separate targets, in a 1 x 2 x 3 box. Bounds, per
     /// target and component, relative to `scale = sum over pairs of |term|`: SIMD against scalar
     /// `1e-14` (the same terms, up to a few roundings each from fused multiply-adds and the order of
-    /// 8 partial sums: `~ n_pairs^(1/2) 1e-16`, about `1e-15` for 100 pairs, with a margin); both
+    /// 16 partial sums: `~ n_pairs^(1/2) 1e-16`, about `1e-15` for 100 pairs, with a margin); both
     /// against the exact kernel `1e-13` (the tables are within `1e-14` of each radial factor,
     /// `tables_match_formulas`, plus the same rounding).
     #[test]
