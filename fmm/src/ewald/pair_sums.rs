@@ -2,10 +2,12 @@
 //! then, per target, a filter collecting the staged sources within `r_c` and an evaluation of the
 //! tabulated real-space kernel ([`crate::kernels::radial::RadialTable`]) at them.
 //!
-//! Two implementations of the filter and the evaluation: portable scalar code, and AVX-512 (8 lanes,
-//! `vcompresspd` for the filter, `vgatherdpd` for the strengths, the table coefficients of each lane
-//! loaded as two rows and transposed in registers, fused multiply-adds for the Horner steps) chosen at
-//! run time by `is_x86_feature_detected!`. They add the same
+//! Two implementations of the filter and the evaluation: portable scalar code, and AVX-512 (a filter of
+//! 16 single-precision lanes with a margin on the cutoff and `vpcompressd` of the indices, then 8
+//! double-precision lanes, `vgatherdpd` for the positions and strengths, the table coefficients of each
+//! lane loaded as rows and transposed in registers, fused multiply-adds for the Horner steps) chosen at
+//! run time by `is_x86_feature_detected!`. The evaluations test `r^2 < r_c^2` in double precision, as
+//! the scalar filter does, so both sum over the same pairs. They add the same
 //! terms in a different order (16 partial sums instead of one) and with fused multiply-adds, so they agree
 //! to rounding, about `1e-16` times the sum of the magnitudes of the terms, not bit for bit; the test
 //! `simd_matches_scalar` holds them to `1e-14` of that sum.
@@ -15,7 +17,9 @@
 //! transposes, Horner steps, contraction) is long against the CPU's window of instructions in flight,
 //! and two independent chains side by side keep more of its units busy (measured at N = 1e6, tolerance
 //! 1e-6, 1 thread, loaded machine, least of 3 runs: real space Stokeslet 0.975 -> 0.809 s, stresslet
-//! 1.487 -> 1.429 s).
+//! 1.487 -> 1.429 s). The single-precision filter takes twice the lanes of the double-precision one it
+//! replaced (same measurement: Stokeslet 0.719 -> 0.703 s, stresslet 1.182 -> 1.083 s, the stresslet's
+//! larger cutoff giving it more candidates to sweep).
 
 use crate::kernels::radial::RadialTable;
 #[cfg(target_arch = "x86_64")]
@@ -24,8 +28,18 @@ use crate::kernels::radial::{CUBIC, DEGREE};
 /// Padding of the staged arrays and of the pair buffers, one SIMD vector of `f64`.
 pub(crate) const LANES: usize = 8;
 
-/// Staged entries filtered and evaluated per block (bounds the pair buffers and the staged indices).
+/// Staged entries filtered and evaluated per block (bounds the pair buffers and the staged indices); a
+/// multiple of [`LANES32`].
 const BLOCK: usize = 4096;
+
+/// Lanes of the single-precision prefilter of the AVX-512 code.
+const LANES32: usize = 16;
+
+/// Relative margin of the single-precision prefilter on `r_c^2`: its squared distances, from positions
+/// within a few `r_c` of the staging origin rounded to `f32` (relative error `6e-8` each), are within
+/// `1e-6` of `r_c^2` near the cutoff, so every pair within `r_c` passes, and the double-precision test
+/// of the evaluation drops the few beyond it.
+const PREFILTER_MARGIN: f32 = 1e-4;
 
 /// A staged source far from every target (its squared distance is about `1e60`, beyond any cutoff).
 const FAR: f64 = 1e30;
@@ -52,6 +66,11 @@ pub(crate) enum SortedStrengths<'a> {
 pub(crate) struct Stage {
     /// Staged positions `x_s - shift`, padded with [`FAR`] to a multiple of [`LANES`].
     pub(crate) pos: [Vec<f64>; 3],
+    /// The staged positions relative to [`Self::origin`] in single precision, for the prefilter of
+    /// the AVX-512 code, padded with [`FAR`] to a multiple of [`LANES32`].
+    pos32: [Vec<f32>; 3],
+    /// Origin of [`Self::pos32`] (the centre of the staged block's targets).
+    origin: [f64; 3],
     /// Staged strengths of the Stokeslet, `f1, f2, f3` in `q[0..3]`, padded with 0 (the stresslet's
     /// are in [`Self::rec`]).
     pub(crate) q: [Vec<f64>; 3],
@@ -67,9 +86,11 @@ pub(crate) struct Stage {
 }
 
 impl Stage {
-    /// Empties the staged sources.
-    pub(crate) fn clear(&mut self) {
+    /// Empties the staged sources; `origin` is a point near the targets that will sweep them.
+    pub(crate) fn clear(&mut self, origin: [f64; 3]) {
+        self.origin = origin;
         self.pos.iter_mut().for_each(Vec::clear);
+        self.pos32.iter_mut().for_each(Vec::clear);
         self.q.iter_mut().for_each(Vec::clear);
         self.rec.clear();
     }
@@ -86,7 +107,9 @@ impl Stage {
     ) {
         for d in 0..3 {
             let s = shift[d];
+            let o = s + self.origin[d];
             self.pos[d].extend(soa[d][k0..k1].iter().map(|&x| x - s));
+            self.pos32[d].extend(soa[d][k0..k1].iter().map(|&x| (x - o) as f32));
         }
         match strengths {
             SortedStrengths::Stokeslet(f) => {
@@ -104,6 +127,7 @@ impl Stage {
         let np = n.div_ceil(LANES) * LANES;
         for d in 0..3 {
             self.pos[d].resize(np, FAR);
+            self.pos32[d].resize(n.div_ceil(LANES32) * LANES32, FAR as f32);
         }
         if self.rec.is_empty() {
             for c in 0..3 {
@@ -112,12 +136,12 @@ impl Stage {
         } else {
             self.rec.resize(np, Record::default());
         }
-        if self.r2.len() < BLOCK + LANES {
+        if self.r2.len() < BLOCK + LANES32 {
             for d in 0..3 {
-                self.r[d].resize(BLOCK + LANES, 0.0);
+                self.r[d].resize(BLOCK + LANES32, 0.0);
             }
-            self.r2.resize(BLOCK + LANES, 0.0);
-            self.idx.resize(BLOCK + LANES, 0);
+            self.r2.resize(BLOCK + LANES32, 0.0);
+            self.idx.resize(BLOCK + LANES32, 0);
         }
     }
 
@@ -185,7 +209,7 @@ impl PairKernel<'_> {
             // in bounds at each access inside (from `Stage::finish`'s padding and lengths, and the
             // degree `D` passed being the table's).
             unsafe {
-                let n = avx512::filter(st, t, self.rc2, k0, k1);
+                let n = avx512::filter32(st, t, self.rc2, k0, k1);
                 return match (self.stresslet, self.table.degree() == CUBIC) {
                     (true, true) => avx512::stresslet::<CUBIC>(st, t, n, k0, self),
                     (true, false) => avx512::stresslet::<DEGREE>(st, t, n, k0, self),
@@ -288,66 +312,76 @@ mod avx512 {
     //! AVX-512F versions of the filter and the evaluations (module docs of the parent).
 
     use std::arch::x86_64::{
-        __m256i, __m512d, __mmask8, __mmask16, _CMP_GT_OQ, _CMP_LE_OQ, _CMP_LT_OQ,
+        __m256i, __m512d, __m512i, __mmask8, __mmask16, _CMP_GT_OQ, _CMP_LE_OQ, _CMP_LT_OQ,
         _mm256_max_epi32, _mm256_min_epi32, _mm256_set1_epi32, _mm256_setzero_si256,
         _mm256_storeu_si256, _mm512_add_epi32, _mm512_add_pd, _mm512_castsi512_si256,
-        _mm512_cmp_pd_mask, _mm512_cvtepi32_pd, _mm512_cvttpd_epi32, _mm512_div_pd,
-        _mm512_fmadd_pd, _mm512_i32gather_pd, _mm512_loadu_pd, _mm512_mask_add_pd,
-        _mm512_mask_cmp_pd_mask, _mm512_mask3_fmadd_pd, _mm512_maskz_compress_epi32,
-        _mm512_maskz_loadu_epi32, _mm512_mul_pd, _mm512_permutex2var_pd, _mm512_reduce_add_pd,
-        _mm512_set1_epi32, _mm512_set1_pd, _mm512_setr_epi32, _mm512_setr_epi64, _mm512_setzero_pd,
-        _mm512_shuffle_f64x2, _mm512_sqrt_pd, _mm512_sub_pd, _mm512_unpackhi_pd,
-        _mm512_unpacklo_pd,
+        _mm512_cmp_ps_mask, _mm512_cvtepi32_pd, _mm512_cvttpd_epi32, _mm512_div_pd,
+        _mm512_fmadd_pd, _mm512_fmadd_ps, _mm512_i32gather_pd, _mm512_loadu_pd, _mm512_loadu_ps,
+        _mm512_mask_add_pd, _mm512_mask_cmp_pd_mask, _mm512_mask3_fmadd_pd,
+        _mm512_maskz_compress_epi32, _mm512_maskz_loadu_epi32, _mm512_mul_pd, _mm512_mul_ps,
+        _mm512_permutex2var_pd, _mm512_reduce_add_pd, _mm512_set1_epi32, _mm512_set1_pd,
+        _mm512_set1_ps, _mm512_setr_epi32, _mm512_setr_epi64, _mm512_setzero_pd,
+        _mm512_shuffle_f64x2, _mm512_sqrt_pd, _mm512_storeu_si512, _mm512_sub_pd, _mm512_sub_ps,
+        _mm512_unpackhi_pd, _mm512_unpacklo_pd,
     };
 
     use super::{LANES, PairKernel, Stage};
     use crate::kernels::radial::{CUBIC, STRIDE};
 
-    /// [`super::filter_scalar`] with 8 lanes.
+    /// The single-precision prefilter: collects the staged indices `k0..k1` (relative to `k0`) whose
+    /// `f32` squared distance from `t` is below `rc2 (1 + PREFILTER_MARGIN)`, 16 lanes at a time, and
+    /// returns their count: every source within `r_c` of `t` and a few beyond it, which the evaluations
+    /// drop by the double-precision test `r^2 < r_c^2` ([`super::filter_scalar`]'s test).
     ///
     /// # Safety
-    /// The CPU must support AVX-512F. `st` must have been made by [`Stage::finish`].
+    /// The CPU must support AVX-512F. `st` must have been made by [`Stage::finish`]; `k0` a multiple
+    /// of [`super::LANES32`], `k1 - k0 <= BLOCK`.
     #[target_feature(enable = "avx512f,avx2,fma")]
-    pub(super) unsafe fn filter(
+    pub(super) unsafe fn filter32(
         st: &mut Stage,
         t: [f64; 3],
         rc2: f64,
         k0: usize,
         k1: usize,
     ) -> usize {
-        debug_assert!(
-            k0.is_multiple_of(LANES) && k1.is_multiple_of(LANES) && k1 - k0 <= super::BLOCK
-        );
-        debug_assert!(k1 <= st.len() && st.r2.len() >= super::BLOCK + LANES);
+        debug_assert!(k0.is_multiple_of(super::LANES32) && k1 - k0 <= super::BLOCK);
+        debug_assert!(st.r2.len() >= super::BLOCK + super::LANES32);
+        let o = st.origin;
         let (tx, ty, tz) = (
-            _mm512_set1_pd(t[0]),
-            _mm512_set1_pd(t[1]),
-            _mm512_set1_pd(t[2]),
+            _mm512_set1_ps((t[0] - o[0]) as f32),
+            _mm512_set1_ps((t[1] - o[1]) as f32),
+            _mm512_set1_ps((t[2] - o[2]) as f32),
         );
-        let vrc2 = _mm512_set1_pd(rc2);
-        let (xs, ys, zs) = (st.pos[0].as_ptr(), st.pos[1].as_ptr(), st.pos[2].as_ptr());
+        let vrc2 = _mm512_set1_ps(rc2 as f32 * (1.0 + super::PREFILTER_MARGIN));
+        let (xs, ys, zs) = (
+            st.pos32[0].as_ptr(),
+            st.pos32[1].as_ptr(),
+            st.pos32[2].as_ptr(),
+        );
         let bi = st.idx.as_mut_ptr();
-        let mut ramp = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 0, 0, 0, 0, 0, 0, 0, 0);
-        let eight = _mm512_set1_epi32(LANES as i32);
+        let mut ramp = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+        let sixteen = _mm512_set1_epi32(super::LANES32 as i32);
         let mut m = 0usize;
         let mut k = k0;
         while k < k1 {
-            // SAFETY: k + 8 <= k1 <= the staged length (k0, k1 multiples of 8 within it, `block`),
-            // so the 8-lane loads at k are in bounds; m <= k - k0 (at most 8 accepted per 8
-            // entries), so the 8-lane store at m ends at m + 8 <= BLOCK + 8 = the index buffer's
-            // length (Stage::finish).
+            // SAFETY: k + 16 <= the single-precision staged length (k0 a multiple of 16, k < k1 <= the
+            // staged length, which `Stage::finish` pads to a multiple of 16 there), so the 16-lane
+            // loads at k are in bounds; m <= k - k0 (at most 16 accepted per 16 entries), so the
+            // 16-lane store at m ends at m + 16 <= BLOCK + 16 = the index buffer's length. Lanes at or
+            // beyond the double-precision staged length hold FAR and are never accepted, so every
+            // index stored is below it.
             unsafe {
-                let rx = _mm512_sub_pd(tx, _mm512_loadu_pd(xs.add(k)));
-                let ry = _mm512_sub_pd(ty, _mm512_loadu_pd(ys.add(k)));
-                let rz = _mm512_sub_pd(tz, _mm512_loadu_pd(zs.add(k)));
-                let r2 = _mm512_fmadd_pd(rz, rz, _mm512_fmadd_pd(ry, ry, _mm512_mul_pd(rx, rx)));
-                let mask = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, vrc2);
-                let ci = _mm512_maskz_compress_epi32(mask as __mmask16, ramp);
-                _mm256_storeu_si256(bi.add(m) as *mut __m256i, _mm512_castsi512_si256(ci));
+                let rx = _mm512_sub_ps(tx, _mm512_loadu_ps(xs.add(k)));
+                let ry = _mm512_sub_ps(ty, _mm512_loadu_ps(ys.add(k)));
+                let rz = _mm512_sub_ps(tz, _mm512_loadu_ps(zs.add(k)));
+                let r2 = _mm512_fmadd_ps(rz, rz, _mm512_fmadd_ps(ry, ry, _mm512_mul_ps(rx, rx)));
+                let mask = _mm512_cmp_ps_mask::<_CMP_LT_OQ>(r2, vrc2);
+                let ci = _mm512_maskz_compress_epi32(mask, ramp);
+                _mm512_storeu_si512(bi.add(m) as *mut __m512i, ci);
                 m += mask.count_ones() as usize;
             }
-            ramp = _mm512_add_epi32(ramp, eight);
-            k += LANES;
+            ramp = _mm512_add_epi32(ramp, sixteen);
+            k += super::LANES32;
         }
         m
     }
@@ -519,6 +553,7 @@ mod avx512 {
         k: &PairKernel<'_>,
     ) -> [f64; 3] {
         let thr2 = _mm512_set1_pd(k.thr2);
+        let rc2 = _mm512_set1_pd(k.rc2);
         let selfc = _mm512_set1_pd(k.selfc);
         // the sum over the pair block at `p` added to `acc`
         macro_rules! step {
@@ -532,6 +567,7 @@ mod avx512 {
                         _mm512_i32gather_pd::<8>(idx, st.q[1].as_ptr().add(k0)),
                         _mm512_i32gather_pd::<8>(idx, st.q[2].as_ptr().add(k0)),
                     ];
+                    let valid = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(valid, r2, rc2);
                     let coinc = _mm512_mask_cmp_pd_mask::<_CMP_LE_OQ>(valid, r2, thr2);
                     let pair = valid & !coinc;
                     let (ir, a, b) = radial::<D>(k, r2);
@@ -585,6 +621,7 @@ mod avx512 {
         k: &PairKernel<'_>,
     ) -> [f64; 3] {
         let thr2 = _mm512_set1_pd(k.thr2);
+        let rc2 = _mm512_set1_pd(k.rc2);
         // the sum over the pair block at `p` added to `acc`
         macro_rules! step {
             ($p:expr, $acc:expr) => {
@@ -602,6 +639,7 @@ mod avx512 {
                     }));
                     let f = [c[0], c[1], c[2]];
                     let nv = [c[3], c[4], c[5]];
+                    let valid = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(valid, r2, rc2);
                     let pair = _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(valid, r2, thr2);
                     let (ir, ct, d) = radial::<D>(k, r2);
                     let ir2 = _mm512_mul_pd(ir, ir);

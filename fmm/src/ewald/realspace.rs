@@ -629,7 +629,7 @@ impl RowContext<'_> {
         if !any {
             return;
         }
-        st.clear();
+        st.clear(std::array::from_fn(|d| 0.5 * (lo[d] + hi[d])));
         for_each_row_box(&self.bx, l, self.rc, [lo, hi], [c0, c1], |r0, r1, shift| {
             st.push_row(self.soa, self.sorted, self.start[r0], self.start[r1], shift);
         });
