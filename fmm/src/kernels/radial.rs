@@ -19,8 +19,9 @@
 //! - for a tolerance ([`RadialTable::with_tolerance`]): degree 3 on intervals of width `w` in `x`, whose
 //!   error is at most [`cubic_error`]`(w) = 1.1e-8 (32 w)^4` of each factor's scale (the `h^4` law of
 //!   cubic interpolation; the largest errors measured on `x in [0, 6]` are `7.1e-9 (32 w)^4`), with `w`
-//!   the widest of `1/16 .. 1/256` that keeps it below `tol/1000`; degree 6 where none does (below
-//!   `tol ~ 1e-8`). The real-space sum's error from the table is then about `tol/1000` of the
+//!   the widest of `1/16 .. 1/128` that keeps it below `tol/1000`; degree 6 where none does (below
+//!   `tol = 4.3e-8`, so that plans at tolerance 1e-8 and below keep the full tables, whose real-space
+//!   sums other tests hold to `1e-13`). The real-space sum's error from the table is then about `tol/1000` of the
 //!   real-space part (the tabulation errors are fixed functions of `r` times random strengths, so they
 //!   add like the terms themselves), far below the parts of the error budget (`0.29 tol` each,
 //!   [`crate::ewald::params`]). A cubic interval's 8 coefficients fill one 64-byte line instead of two,
@@ -84,7 +85,7 @@ impl RadialTable {
     /// (module docs), for a sum of requested relative tolerance `tol`.
     pub fn with_tolerance(xi: f64, r_max: f64, tol: f64, f: impl Fn(f64) -> [f64; 2]) -> Self {
         let mut w = 1.0 / 16.0;
-        while cubic_error(w) > 1e-3 * tol && w > 1.0 / 256.0 {
+        while cubic_error(w) > 1e-3 * tol && w > 1.0 / 128.0 {
             w *= 0.5;
         }
         if cubic_error(w) <= 1e-3 * tol {
@@ -269,7 +270,7 @@ mod tests {
 
     /// Full tables within `1e-14` of each factor's scale (module docs: about `1e-16` by the
     /// interpolation error, plus rounding); tables for a tolerance within `tol/1000` (their design
-    /// bound, [`cubic_error`] of the chosen width), cubic from `tol = 1e-3` down to `1e-8` and full below.
+    /// bound, [`cubic_error`] of the chosen width), cubic from `tol = 1e-3` down to `1e-7` and full below.
     #[test]
     fn tables_match_formulas() {
         for xi in [0.7, 13.0, 115.0] {
@@ -282,7 +283,7 @@ mod tests {
             for tol in [1e-3, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-12] {
                 let ts = RadialTable::stokeslet_for(xi, rmax, tol);
                 let tt = RadialTable::stresslet_for(xi, rmax, tol);
-                let cubic = tol >= 1e-8;
+                let cubic = tol >= 1e-7;
                 assert_eq!(ts.degree() == CUBIC, cubic, "tol {tol}");
                 assert_eq!(tt.degree() == CUBIC, cubic, "tol {tol}");
                 let w = worst(&ts, &tt, xi, rmax);
