@@ -729,7 +729,7 @@ impl DistEwaldPlan {
                 all_str.push(s);
             }
             self.cells.build(&self.bx, rc, x_range, &all_pos, &all_str);
-            self.cells.sum(xi, stresslet, t_cell, u);
+            self.cells.sum(xi, stresslet, &self.table, t_cell, u);
         }
         self.lap(&t, |x| &mut x.real_space);
         Ok(())

@@ -12,7 +12,8 @@
 use rayon::prelude::{IndexedParallelIterator, ParallelIterator, ParallelSliceMut};
 
 use crate::direct::COINCIDENT_FRACTION;
-use crate::kernels::{stokeslet, stresslet};
+use crate::kernels::radial::RadialTable;
+use crate::kernels::stokeslet;
 use crate::periodic_box::PeriodicBox;
 
 /// The cell list of one slab's sources (module docs).
@@ -137,8 +138,17 @@ impl SlabCells {
     /// The real-space sum at the targets, written to `out` (same order as `targets`): the Stokeslet
     /// (`stresslet == false`, with the self term `-(4 xi/sqrt(pi)) f` at coincident pairs) or the
     /// stresslet (coincident pairs skipped), with the single-node coincidence threshold
-    /// `COINCIDENT_FRACTION` times the shortest box side.
-    pub fn sum(&mut self, xi: f64, stresslet: bool, targets: &[[f64; 3]], out: &mut [[f64; 3]]) {
+    /// `COINCIDENT_FRACTION` times the shortest box side, and the radial factors of `table` (the
+    /// plan's, which the single-node pair sums of [`crate::ewald::realspace`] use), so that it agrees
+    /// with the single-node plan to rounding whatever the table's precision.
+    pub fn sum(
+        &mut self,
+        xi: f64,
+        stresslet: bool,
+        table: &RadialTable,
+        targets: &[[f64; 3]],
+        out: &mut [[f64; 3]],
+    ) {
         let min_len = self.lengths.iter().cloned().fold(f64::INFINITY, f64::min);
         let thr2 = (COINCIDENT_FRACTION * min_len).powi(2);
         let mut order = std::mem::take(&mut self.order);
@@ -168,11 +178,11 @@ impl SlabCells {
                             if r2 <= thr2 {
                                 return;
                             }
-                            stresslet::real_space_apply(r, xi, f, [q[3], q[4], q[5]])
+                            table_stresslet(table, r, r2, f, [q[3], q[4], q[5]])
                         } else if r2 <= thr2 {
                             [selfc * f[0], selfc * f[1], selfc * f[2]]
                         } else {
-                            stokeslet::real_space_apply(r, xi, f)
+                            table_stokeslet(table, r, r2, f)
                         };
                         u[0] += v[0];
                         u[1] += v[1];
@@ -187,6 +197,40 @@ impl SlabCells {
         self.order = order;
         self.sorted = sorted;
     }
+}
+
+/// `S^R(r) f` from the tabulated factors `(a, b)`: `(a/r) f + (b/r^3) (r.f) r` (the single-node scalar
+/// pair sum's arithmetic).
+#[inline]
+fn table_stokeslet(table: &RadialTable, r: [f64; 3], r2: f64, f: [f64; 3]) -> [f64; 3] {
+    let rn = r2.sqrt();
+    let ir = 1.0 / rn;
+    let (a, b) = table.eval(rn);
+    let al = a * ir;
+    let rf = b * ir * ir * ir * (r[0] * f[0] + r[1] * f[1] + r[2] * f[2]);
+    std::array::from_fn(|d| al * f[d] + rf * r[d])
+}
+
+/// `T^R(r) : f n` from the tabulated factors `(c~, d)`: `(c~/r^5) (r.f) (r.n) r + d ((f.n) r + (r.n) f
+/// + (r.f) n)` (the single-node scalar pair sum's arithmetic).
+#[inline]
+fn table_stresslet(
+    table: &RadialTable,
+    r: [f64; 3],
+    r2: f64,
+    f: [f64; 3],
+    n: [f64; 3],
+) -> [f64; 3] {
+    let rn = r2.sqrt();
+    let ir = 1.0 / rn;
+    let (ct, d) = table.eval(rn);
+    let ir2 = ir * ir;
+    let c = ct * ir2 * ir2 * ir;
+    let rf = r[0] * f[0] + r[1] * f[1] + r[2] * f[2];
+    let rnn = r[0] * n[0] + r[1] * n[1] + r[2] * n[2];
+    let fnn = f[0] * n[0] + f[1] * n[1] + f[2] * n[2];
+    let a = c * rf * rnn + d * fnn;
+    std::array::from_fn(|e| a * r[e] + d * (f[e] * rnn + n[e] * rf))
 }
 
 /// Wraps a cell index; returns it and the image shift (in box lengths) to add to the target.

@@ -158,7 +158,7 @@ impl EwaldPlan {
             KernelKind::Stresslet => 6,
         };
         let cl = fft.complex_len();
-        // tabulated to a thousandth of the tolerance (cubics down to tolerance 4.3e-8)
+        // tabulated to a thousandth of the tolerance (cubics down to tolerance 2.2e-8)
         let tol = options.tolerance;
         let table = match kernel {
             KernelKind::Stokeslet => RadialTable::stokeslet_for(params.xi, params.r_c, tol),

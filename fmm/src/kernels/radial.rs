@@ -9,24 +9,27 @@
 //! - stresslet (af Klinteberg and Tornberg 2014): `T^R = (c~/r^5) r r r + d (delta r + ...)` with
 //!   `c~(x) = -2 [3 erfc(x) + (2x/sqrt(pi)) (3 + 2x^2) e^{-x^2}]` and `d(x) = (4 xi^3/sqrt(pi)) e^{-x^2}`.
 //!
-//! [`RadialTable`] holds a pair of such factors as piecewise polynomials of `r` on `[0, r_max]`, interpolated
-//! at Chebyshev nodes on each interval and stored as monomials of the local variable `u in [-1, 1]`, in
-//! one of two precisions:
+//! [`RadialTable`] holds a pair of such factors as piecewise polynomials of `r` on `[0, r_max]`, stored as
+//! monomials of the local variable `u in [-1, 1]` of each interval, in one of two precisions:
 //!
-//! - full ([`RadialTable::new`]): degree 6 on intervals of width `1/32` in `x`. The interpolation error
+//! - full ([`RadialTable::new`]): degree 6 on intervals of width `1/32` in `x`, interpolated at Chebyshev
+//!   nodes. The interpolation error
 //!   of degree 6 on a half-width `h = 1/64` is `h^7 max|f^(7)|/7! ~ 2e-13 * 1e-3 ~ 1e-16` of the factors'
 //!   scale (`|f^(7)|` of `erfc` and `x e^{-x^2}` is below 1e3 on `x >= 0`);
-//! - for a tolerance ([`RadialTable::with_tolerance`]): degree 3 on intervals of width `w` in `x`, whose
-//!   error is at most [`cubic_error`]`(w) = 1.1e-8 (32 w)^4` of each factor's scale (the `h^4` law of
-//!   cubic interpolation; the largest errors measured on `x in [0, 6]` are `7.1e-9 (32 w)^4`), with `w`
-//!   the widest of `1/16 .. 1/128` that keeps it below `tol/1000`; degree 6 where none does (below
-//!   `tol = 4.3e-8`, so that plans at tolerance 1e-8 and below keep the full tables, whose real-space
-//!   sums other tests hold to `1e-13`). The real-space sum's error from the table is then about `tol/1000` of the
-//!   real-space part (the tabulation errors are fixed functions of `r` times random strengths, so they
-//!   add like the terms themselves), far below the parts of the error budget (`0.29 tol` each,
-//!   [`crate::ewald::params`]). A cubic interval's 8 coefficients fill one 64-byte line instead of two,
-//!   which the vectorised evaluation loads and transposes in half the shuffles (measured at N = 1e6,
-//!   tolerance 1e-6, 1 thread: real space 13-16 % faster for both kernels).
+//! - for a tolerance ([`RadialTable::with_tolerance`]): degree 3 on intervals of width `w` in `x`, the
+//!   cubic Hermite interpolants of the degree-6 ones' values and slopes at the interval ends, so that
+//!   the table is continuous (to a few `1e-16`) and a distance that rounds differently (another image shift,
+//!   another rank's coordinates in [`crate::dist`]) changes its value by rounding only. Their error is at
+//!   most [`cubic_error`]`(w) = 9e-8 (32 w)^4` of each factor's scale (the `h^4/384` law of cubic
+//!   Hermite interpolation; the largest errors measured on `x in [0, 6]` are `5.6e-8 (32 w)^4`), with
+//!   `w` the widest of `1/16 .. 1/256` that keeps it below `tol/1000`; degree 6 where none does (below
+//!   `tol = 2.2e-8`, so that plans at tolerance 1e-8 and below keep the full tables, whose real-space
+//!   sums other tests hold to `1e-13`). The real-space sum's error from the table is then about
+//!   `tol/1000` of the real-space part (the tabulation errors are fixed functions of `r` times random
+//!   strengths, so they add like the terms themselves), far below the parts of the error budget
+//!   (`0.29 tol` each, [`crate::ewald::params`]). A cubic interval's 8 coefficients fill one 64-byte
+//!   line instead of two, which the vectorised evaluation loads and transposes in half the shuffles
+//!   (measured at N = 1e6, tolerance 1e-6, 1 thread: real space 10-16 % faster for both kernels).
 //!
 //! The test `tables_match_formulas` holds the full tables to `1e-14` of each factor's largest value over
 //! the range, i.e. to `1e-14` relative of the kernel at every distance, and the cubic ones to their bound.
@@ -49,9 +52,9 @@ pub const STRIDE: usize = 16;
 const _: () = assert!(2 * (DEGREE + 1) <= STRIDE && 2 * (CUBIC + 1) == LINE);
 
 /// The largest error of a cubic table of interval width `w` in `x`, relative to each factor's scale
-/// (module docs): `1.1e-8 (32 w)^4`.
+/// (module docs): `9e-8 (32 w)^4`.
 pub fn cubic_error(w: f64) -> f64 {
-    1.1e-8 * (32.0 * w).powi(4)
+    9e-8 * (32.0 * w).powi(4)
 }
 
 /// One 64-byte line of coefficients, aligned to a cache line.
@@ -85,7 +88,7 @@ impl RadialTable {
     /// (module docs), for a sum of requested relative tolerance `tol`.
     pub fn with_tolerance(xi: f64, r_max: f64, tol: f64, f: impl Fn(f64) -> [f64; 2]) -> Self {
         let mut w = 1.0 / 16.0;
-        while cubic_error(w) > 1e-3 * tol && w > 1.0 / 128.0 {
+        while cubic_error(w) > 1e-3 * tol && w > 1.0 / 256.0 {
             w *= 0.5;
         }
         if cubic_error(w) <= 1e-3 * tol {
@@ -95,54 +98,44 @@ impl RadialTable {
         }
     }
 
-    /// Degree-`D` interpolants on intervals of width `width_x` in `x` (module docs).
+    /// Degree-`D` interpolants on intervals of width `width_x` in `x` (module docs): for degree 6 at
+    /// Chebyshev nodes; for degree 3 the cubic Hermite interpolant of the degree-6 one's values and
+    /// derivatives at the interval's ends, so that neighbouring intervals meet in value and slope (to
+    /// the degree-6 fits' `1e-16`) and a distance rounded differently (another image shift, another
+    /// rank's coordinates) changes the tabulated factors by rounding only, not by a jump between two
+    /// interpolants.
     fn tabulate<const D: usize>(
         xi: f64,
         r_max: f64,
         width_x: f64,
         f: impl Fn(f64) -> [f64; 2],
     ) -> Self {
-        let nc = D + 1;
-        let lines = (2 * nc).div_ceil(LINE);
+        let lines = (2 * (D + 1)).div_ceil(LINE);
         let h = width_x / xi;
         let n = ((r_max / h).ceil() as usize).max(1);
-        // Chebyshev nodes of the first kind and the monomial coefficients of T_k(u), k <= D
-        let nodes: Vec<f64> = (0..nc)
-            .map(|j| (std::f64::consts::PI * (j as f64 + 0.5) / nc as f64).cos())
-            .collect();
-        let mut tmon = vec![vec![0.0f64; nc]; nc];
-        tmon[0][0] = 1.0;
-        tmon[1][1] = 1.0;
-        for k in 2..nc {
-            for p in 0..nc {
-                let up = if p > 0 { 2.0 * tmon[k - 1][p - 1] } else { 0.0 };
-                tmon[k][p] = up - tmon[k - 2][p];
-            }
-        }
         let mut coef = Vec::with_capacity(n * lines);
         for i in 0..n {
-            let centre = (i as f64 + 0.5) * h;
-            let vals: Vec<[f64; 2]> = nodes
-                .iter()
-                .map(|u| f((centre + 0.5 * h * u).max(0.0)))
-                .collect();
+            let mono = chebyshev_monomials(DEGREE, (i as f64 + 0.5) * h, h, &f);
             let mut out = [0.0; STRIDE];
-            for c in 0..2 {
-                // Chebyshev coefficients by the discrete orthogonality at the nodes
-                let mut cheb = vec![0.0; nc];
-                for (k, ck) in cheb.iter_mut().enumerate() {
-                    let mut s = 0.0;
-                    for (j, v) in vals.iter().enumerate() {
-                        s += v[c]
-                            * (std::f64::consts::PI * k as f64 * (j as f64 + 0.5) / nc as f64)
-                                .cos();
+            for (c, m) in mono.iter().enumerate() {
+                if D == DEGREE {
+                    for (p, v) in m.iter().enumerate() {
+                        out[2 * p + c] = *v;
                     }
-                    *ck = s * 2.0 / nc as f64;
-                }
-                cheb[0] *= 0.5;
-                for (k, ck) in cheb.iter().enumerate() {
-                    for p in 0..nc {
-                        out[2 * p + c] += ck * tmon[k][p];
+                } else {
+                    // values and u-derivatives at u = -1, 1, then p(u) = a0 + a1 u + a2 u^2 + a3 u^3
+                    let at = |u: f64| m.iter().rev().fold(0.0, |acc, v| acc * u + v);
+                    let dat = |u: f64| {
+                        (1..m.len())
+                            .rev()
+                            .fold(0.0, |acc, k| acc * u + k as f64 * m[k])
+                    };
+                    let (f0, f1, d0, d1) = (at(-1.0), at(1.0), dat(-1.0), dat(1.0));
+                    let (sum, dif, pd) = (0.5 * (f1 + f0), 0.5 * (f1 - f0), 0.5 * (d1 + d0));
+                    let a2 = 0.25 * (d1 - d0);
+                    let a3 = 0.5 * (pd - dif);
+                    for (p, v) in [sum - a2, dif - a3, a2, a3].into_iter().enumerate() {
+                        out[2 * p + c] = v;
                     }
                 }
             }
@@ -227,6 +220,53 @@ impl RadialTable {
     }
 }
 
+/// The monomial coefficients (powers of `u in [-1, 1]`) of the degree-`deg` interpolants of both factors
+/// of `f` at the Chebyshev nodes of the first kind on `[centre - h/2, centre + h/2]` (`r` clamped at 0).
+fn chebyshev_monomials(
+    deg: usize,
+    centre: f64,
+    h: f64,
+    f: &impl Fn(f64) -> [f64; 2],
+) -> [Vec<f64>; 2] {
+    let nc = deg + 1;
+    let nodes: Vec<f64> = (0..nc)
+        .map(|j| (std::f64::consts::PI * (j as f64 + 0.5) / nc as f64).cos())
+        .collect();
+    // monomial coefficients of T_k(u), k <= deg
+    let mut tmon = vec![vec![0.0f64; nc]; nc];
+    tmon[0][0] = 1.0;
+    tmon[1][1] = 1.0;
+    for k in 2..nc {
+        for p in 0..nc {
+            let up = if p > 0 { 2.0 * tmon[k - 1][p - 1] } else { 0.0 };
+            tmon[k][p] = up - tmon[k - 2][p];
+        }
+    }
+    let vals: Vec<[f64; 2]> = nodes
+        .iter()
+        .map(|u| f((centre + 0.5 * h * u).max(0.0)))
+        .collect();
+    std::array::from_fn(|c| {
+        // Chebyshev coefficients by the discrete orthogonality at the nodes
+        let mut cheb = vec![0.0; nc];
+        for (k, ck) in cheb.iter_mut().enumerate() {
+            let mut s = 0.0;
+            for (j, v) in vals.iter().enumerate() {
+                s += v[c] * (std::f64::consts::PI * k as f64 * (j as f64 + 0.5) / nc as f64).cos();
+            }
+            *ck = s * 2.0 / nc as f64;
+        }
+        cheb[0] *= 0.5;
+        let mut mono = vec![0.0; nc];
+        for (k, ck) in cheb.iter().enumerate() {
+            for p in 0..nc {
+                mono[p] += ck * tmon[k][p];
+            }
+        }
+        mono
+    })
+}
+
 /// The Stokeslet's radial factors `(a, b)` at `r` (module docs).
 fn stokeslet_factors(r: f64, xi: f64) -> [f64; 2] {
     let (a, b, _) = hasimoto_factors(r, xi);
@@ -271,6 +311,9 @@ mod tests {
     /// Full tables within `1e-14` of each factor's scale (module docs: about `1e-16` by the
     /// interpolation error, plus rounding); tables for a tolerance within `tol/1000` (their design
     /// bound, [`cubic_error`] of the chosen width), cubic from `tol = 1e-3` down to `1e-7` and full below.
+    /// Cubic tables are continuous across their interval ends (to `4e-15`: the values of neighbouring
+    /// intervals there, each within about `1e-16` of the formula, plus the rounding of the
+    /// coefficients and of the Horner steps, a few units of `1.1e-16`).
     #[test]
     fn tables_match_formulas() {
         for xi in [0.7, 13.0, 115.0] {
@@ -289,6 +332,30 @@ mod tests {
                 let w = worst(&ts, &tt, xi, rmax);
                 let bound = if cubic { 1e-3 * tol } else { 1e-14 };
                 assert!(w.iter().all(|&w| w <= bound), "xi {xi}, tol {tol}: {w:?}");
+                if cubic {
+                    // both sides of every interval end, each factor relative to its scale
+                    let dmax = 2.0 * TWO_OVER_SQRT_PI * xi * xi * xi;
+                    let side = |t: &RadialTable, i: usize, u: f64| {
+                        let c = &t.coef[i].0;
+                        let p =
+                            |f: usize| (0..=CUBIC).rev().fold(0.0, |acc, k| acc * u + c[2 * k + f]);
+                        [p(0), p(1)]
+                    };
+                    for i in 1..=ts.last {
+                        let (s0, s1) = (side(&ts, i - 1, 1.0), side(&ts, i, -1.0));
+                        let (t0, t1) = (side(&tt, i - 1, 1.0), side(&tt, i, -1.0));
+                        let jumps = [
+                            (s1[0] - s0[0]).abs(),
+                            (s1[1] - s0[1]).abs(),
+                            (t1[0] - t0[0]).abs() / 6.0,
+                            (t1[1] - t0[1]).abs() / dmax,
+                        ];
+                        assert!(
+                            jumps.iter().all(|&j| j < 4e-15),
+                            "xi {xi} tol {tol} end {i}: {jumps:?}"
+                        );
+                    }
+                }
             }
         }
     }
